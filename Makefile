@@ -1,0 +1,31 @@
+# The two commands of the quick start: `make run` and `make test`.
+# Both create .venv from the pinned requirements when it is missing (and only
+# then), install the package into it, then run or test.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: run test lint clean
+
+$(STAMP): requirements.txt constraints.txt
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt
+	touch $(STAMP)
+
+# The package is installed as a user would install it (console scripts in
+# bin/, data files in share/), again whenever a source or config file changes.
+SOURCES := $(shell find quad_ros config resource -type f -not -name '*.pyc') setup.py setup.cfg package.xml
+$(VENV)/.package: $(STAMP) $(SOURCES)
+	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation --force-reinstall .
+	rm -rf build quad_ros.egg-info
+	touch $@
+
+run: $(VENV)/.package
+	$(BIN)/quad-ros run mission_noisy
+
+test: $(VENV)/.package
+	$(BIN)/python -m pytest -q
+
+clean:
+	rm -rf $(VENV) build *.egg-info runs

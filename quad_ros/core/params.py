@@ -1,0 +1,309 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Parameters: reading the ROS parameter YAML in ``config/`` and validating values.
+
+The YAML files are ordinary ROS 2 parameter files (``--ros-args --params-file``):
+values shared by every node sit under ``/**``, values of one node under
+``/**/<node>``. The core reads the same files, so each value has one source of
+truth. Nested keys are flattened with dots, as rclpy does (``vehicle.mass_kg``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import yaml
+
+#: Folder holding the parameter files shipped with the package.
+CONFIG_DIR = Path(__file__).resolve().parent.parent.parent / "config"
+
+
+class ParameterError(ValueError):
+    """A parameter is missing, of the wrong type, non-finite or out of range.
+
+    The message is one line and names the key.
+    """
+
+
+def config_path(name: str) -> Path:
+    """Path of a shipped parameter file (``default`` or ``seed`` profile, or a file name).
+
+    Looks beside the source tree first, then in the installed share folder.
+    """
+    file_name = name if name.endswith(".yaml") else f"{name}.yaml"
+    candidates = [CONFIG_DIR / file_name]
+    try:  # installed layout: share/quad_ros/config/
+        from importlib import resources  # noqa: PLC0415
+
+        candidates.append(Path(str(resources.files("quad_ros"))).parent / "config" / file_name)
+    except (ImportError, TypeError):
+        pass
+    import sys  # noqa: PLC0415
+
+    candidates.append(Path(sys.prefix) / "share" / "quad_ros" / "config" / file_name)
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise ParameterError(f"parameter file '{file_name}' not found in {CONFIG_DIR}")
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Flatten nested mappings into dotted keys, as rclpy names nested parameters."""
+    flat: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def load_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Read a ROS parameter YAML into ``{node pattern: {dotted key: value}}``.
+
+    Raises
+    ------
+    ParameterError
+        If the file is missing, is not YAML, or lacks ``ros__parameters``.
+    """
+    path = Path(path)
+    try:
+        document = yaml.safe_load(path.read_text())
+    except OSError as error:
+        raise ParameterError(f"cannot read parameter file {path}: {error.strerror}") from None
+    except yaml.YAMLError as error:
+        raise ParameterError(f"parameter file {path} is not valid YAML: {error}") from None
+    if not isinstance(document, Mapping):
+        raise ParameterError(f"parameter file {path} holds no node sections")
+    sections: dict[str, dict[str, Any]] = {}
+    for pattern, body in document.items():
+        if not isinstance(body, Mapping) or not isinstance(body.get("ros__parameters"), Mapping):
+            raise ParameterError(f"parameter file {path}: section '{pattern}' has no ros__parameters")
+        sections[str(pattern)] = flatten(body["ros__parameters"])
+    return sections
+
+
+def merge_sections(*sections: Mapping[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Overlay parameter files section by section, later keys winning."""
+    merged: dict[str, dict[str, Any]] = {}
+    for document in sections:
+        for pattern, values in document.items():
+            merged.setdefault(pattern, {}).update(values)
+    return merged
+
+
+def node_parameters(sections: Mapping[str, Mapping[str, Any]], node: str) -> dict[str, Any]:
+    """The flat parameters a node named ``node`` would receive: ``/**`` then ``/**/node``."""
+    values: dict[str, Any] = {}
+    for pattern in ("/**", f"/**/{node}", f"/{node}", node):
+        values.update(sections.get(pattern, {}))
+    return values
+
+
+def scenario_names() -> list[str]:
+    """Names of the shipped scenarios (the files in ``config/scenarios/``)."""
+    folder = config_path("default").parent / "scenarios"
+    return sorted(path.stem for path in folder.glob("*.yaml"))
+
+
+def run_parameter_files(scenario: str, profile: str = "default") -> list[Path]:
+    """The parameter files of a run, in order: the default profile, the profile
+    overlay (``seed``), then the scenario overlay. Later files win, as with
+    several ``--params-file`` arguments.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown scenario or profile.
+    """
+    known = scenario_names()
+    if scenario not in known:
+        raise ParameterError(f"unknown scenario '{scenario}' (known: {', '.join(known)})")
+    files = [config_path("default")]
+    if profile != "default":
+        files.append(config_path(profile))
+    files.append(config_path("default").parent / "scenarios" / f"{scenario}.yaml")
+    return files
+
+
+def load_run_parameters(scenario: str, profile: str = "default") -> dict[str, dict[str, Any]]:
+    """Merged parameter sections of a run (see :func:`run_parameter_files`)."""
+    return merge_sections(*(load_parameter_file(f) for f in run_parameter_files(scenario, profile)))
+
+
+def load_profile(name: str = "default", node: str | None = None) -> dict[str, Any]:
+    """Shortcut: flat parameters of ``node`` (or only the shared ones) from a shipped profile."""
+    sections = load_parameter_file(config_path(name))
+    return node_parameters(sections, node) if node else dict(sections.get("/**", {}))
+
+
+# --- validated getters --------------------------------------------------------------
+
+
+def _lookup(values: Mapping[str, Any], key: str) -> Any:
+    if key not in values:
+        raise ParameterError(f"parameter '{key}' is missing")
+    return values[key]
+
+
+def _check_range(key: str, number: float, minimum: float | None, maximum: float | None,
+                 exclusive_minimum: bool) -> None:
+    if minimum is not None:
+        if exclusive_minimum and not number > minimum:
+            raise ParameterError(f"parameter '{key}' = {number} must be > {minimum}")
+        if not exclusive_minimum and not number >= minimum:
+            raise ParameterError(f"parameter '{key}' = {number} must be >= {minimum}")
+    if maximum is not None and not number <= maximum:
+        raise ParameterError(f"parameter '{key}' = {number} must be <= {maximum}")
+
+
+def get_float(values: Mapping[str, Any], key: str, *, minimum: float | None = None,
+              maximum: float | None = None, exclusive_minimum: bool = False) -> float:
+    """A finite real number, optionally bounded."""
+    raw = _lookup(values, key)
+    if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+        raise ParameterError(f"parameter '{key}' must be a number, got {raw!r}")
+    number = float(raw)
+    if not math.isfinite(number):
+        raise ParameterError(f"parameter '{key}' must be finite, got {raw!r}")
+    _check_range(key, number, minimum, maximum, exclusive_minimum)
+    return number
+
+
+def get_positive(values: Mapping[str, Any], key: str, *, maximum: float | None = None) -> float:
+    """A finite number strictly greater than zero."""
+    return get_float(values, key, minimum=0.0, maximum=maximum, exclusive_minimum=True)
+
+
+def get_int(values: Mapping[str, Any], key: str, *, minimum: int | None = None,
+            maximum: int | None = None) -> int:
+    """An integer, optionally bounded."""
+    raw = _lookup(values, key)
+    if isinstance(raw, bool) or not isinstance(raw, int):
+        raise ParameterError(f"parameter '{key}' must be an integer, got {raw!r}")
+    _check_range(key, raw, minimum, maximum, False)
+    return int(raw)
+
+
+def get_bool(values: Mapping[str, Any], key: str) -> bool:
+    """A boolean (YAML ``true``/``false``)."""
+    raw = _lookup(values, key)
+    if not isinstance(raw, bool):
+        raise ParameterError(f"parameter '{key}' must be true or false, got {raw!r}")
+    return raw
+
+
+def get_str(values: Mapping[str, Any], key: str, *, choices: Sequence[str] | None = None) -> str:
+    """A string, optionally one of ``choices``."""
+    raw = _lookup(values, key)
+    if not isinstance(raw, str):
+        raise ParameterError(f"parameter '{key}' must be a string, got {raw!r}")
+    if choices is not None and raw not in choices:
+        raise ParameterError(f"parameter '{key}' = '{raw}' must be one of {', '.join(choices)}")
+    return raw
+
+
+def get_vector(values: Mapping[str, Any], key: str, length: int | None = None, *,
+               minimum: float | None = None, maximum: float | None = None,
+               exclusive_minimum: bool = False) -> tuple[float, ...]:
+    """A list of finite numbers of the given length (any length if ``None``)."""
+    raw = _lookup(values, key)
+    if isinstance(raw, (str, bytes)) or not isinstance(raw, Sequence):
+        raise ParameterError(f"parameter '{key}' must be a list of numbers, got {raw!r}")
+    if length is not None and len(raw) != length:
+        raise ParameterError(f"parameter '{key}' must have {length} elements, got {len(raw)}")
+    numbers = []
+    for index, item in enumerate(raw):
+        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
+            raise ParameterError(f"parameter '{key}[{index}]' must be a finite number, got {item!r}")
+        _check_range(f"{key}[{index}]", float(item), minimum, maximum, exclusive_minimum)
+        numbers.append(float(item))
+    return tuple(numbers)
+
+
+# --- the vehicle --------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Physical constants of the quadcopter (SPEC §2), SI units.
+
+    Attributes
+    ----------
+    gravity_mps2 : g, m/s².
+    mass_kg : m, kg.
+    arm_length_m : L, rotor arm, m.
+    thrust_coefficient : k, thrust in N per unit of γ (γ = ω², a squared rotor speed).
+    linear_drag_nspm : k_d, linear translational drag, N·s/m.
+    inertia_kgm2 : diagonal of I, (Ixx, Iyy, Izz), kg·m².
+    yaw_torque_coefficient : b, reaction torque in N·m per unit of γ.
+    gamma_min, gamma_max : limits of each γ_i.
+    air_density_kgpm3 : ρ, kg/m³ (the seed writes kg m², SPEC §2 item 3).
+    frontal_area_m2 : A, windward area, m².
+    drag_coefficient : C_D of the wind force, dimensionless.
+    """
+
+    gravity_mps2: float = 9.8
+    mass_kg: float = 0.3
+    arm_length_m: float = 0.25
+    thrust_coefficient: float = 1.0
+    linear_drag_nspm: float = 0.2
+    inertia_kgm2: tuple[float, float, float] = (1.0, 1.0, 0.4)
+    yaw_torque_coefficient: float = 0.2
+    gamma_min: float = 0.0
+    gamma_max: float = 1.5
+    air_density_kgpm3: float = 1.225
+    frontal_area_m2: float = 0.1
+    drag_coefficient: float = 0.08
+
+    @property
+    def hover_gamma(self) -> float:
+        """γ_i that holds hover: mg/(4k) (0.735 with the defaults; SPEC §2 item 1)."""
+        return self.mass_kg * self.gravity_mps2 / (4.0 * self.thrust_coefficient)
+
+    @property
+    def wind_drag_factor(self) -> float:
+        """½·ρ·C_D·A in kg/m, so that F_wind = factor·|v_rel|·v_rel."""
+        return 0.5 * self.air_density_kgpm3 * self.drag_coefficient * self.frontal_area_m2
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any], prefix: str = "vehicle.") -> "VehicleParams":
+        """Build from flat parameters (``vehicle.mass_kg`` …); raise :class:`ParameterError`."""
+        p = prefix
+        gamma_min = get_float(values, p + "gamma_min", minimum=0.0)
+        params = cls(
+            gravity_mps2=get_positive(values, p + "gravity_mps2"),
+            mass_kg=get_positive(values, p + "mass_kg"),
+            arm_length_m=get_positive(values, p + "arm_length_m"),
+            thrust_coefficient=get_positive(values, p + "thrust_coefficient"),
+            linear_drag_nspm=get_float(values, p + "linear_drag_nspm", minimum=0.0),
+            inertia_kgm2=get_vector(values, p + "inertia_kgm2", 3, minimum=0.0,
+                                    exclusive_minimum=True),  # type: ignore[arg-type]
+            yaw_torque_coefficient=get_positive(values, p + "yaw_torque_coefficient"),
+            gamma_min=gamma_min,
+            gamma_max=get_float(values, p + "gamma_max", minimum=gamma_min, exclusive_minimum=True),
+            air_density_kgpm3=get_float(values, p + "air_density_kgpm3", minimum=0.0),
+            frontal_area_m2=get_float(values, p + "frontal_area_m2", minimum=0.0),
+            drag_coefficient=get_float(values, p + "drag_coefficient", minimum=0.0),
+        )
+        if params.hover_gamma > params.gamma_max:
+            raise ParameterError(
+                f"parameter '{p}gamma_max' = {params.gamma_max} is below the hover input "
+                f"{params.hover_gamma:.4g}: the vehicle cannot hover")
+        return params
