@@ -36,13 +36,13 @@ INPUT_SIZE = 4
 #: Index names of the state vector.
 STATE_NAMES = ("px", "py", "pz", "vx", "vy", "vz", "roll", "pitch", "yaw", "wx", "wy", "wz")
 
-Derivative = Callable[[Sequence[float], Sequence[float], Sequence[float]], list]
+Derivative = Callable[[Sequence[float], Sequence[float], Sequence[float] | None], list]
 
 ZERO3 = (0.0, 0.0, 0.0)
 
 
 def derivative(x: Sequence[float], gamma: Sequence[float], params: VehicleParams,
-               wind_mps: Sequence[float] = ZERO3) -> list[float]:
+               wind_mps: Sequence[float] | None = None) -> list[float]:
     """ẋ = f(x, γ) of the nonlinear model, with the wind force.
 
     Parameters
@@ -52,9 +52,12 @@ def derivative(x: Sequence[float], gamma: Sequence[float], params: VehicleParams
     gamma : sequence of 4 floats
         Squared rotor speeds γ1..γ4 (not clamped here).
     params : VehicleParams
-    wind_mps : sequence of 3 floats
+    wind_mps : sequence of 3 floats, or None
         Wind velocity in the world frame, m/s. The force is
-        ``F = ½ρC_D A |v_rel| v_rel`` with ``v_rel = v_wind − ṗ`` (SPEC §2 item 2).
+        ``F = ½ρC_D A |v_rel| v_rel`` with ``v_rel = v_wind − ṗ`` (SPEC §2 item 2),
+        so with a wind of zero it is the quadratic drag of still air. ``None``
+        leaves the air model out: the course template's model of Q1–Q3, whose
+        only drag is the linear ``k_d``.
 
     Returns
     -------
@@ -72,10 +75,13 @@ def derivative(x: Sequence[float], gamma: Sequence[float], params: VehicleParams
 
     thrust_per_mass = p.thrust_coefficient * (g1 + g2 + g3 + g4) / m
     drag = p.linear_drag_nspm / m
-    rx = wind_mps[0] - vx
-    ry = wind_mps[1] - vy
-    rz = wind_mps[2] - vz
-    wind = p.wind_drag_factor * math.sqrt(rx * rx + ry * ry + rz * rz) / m
+    if wind_mps is None:
+        rx = ry = rz = wind = 0.0
+    else:
+        rx = wind_mps[0] - vx
+        ry = wind_mps[1] - vy
+        rz = wind_mps[2] - vz
+        wind = p.wind_drag_factor * math.sqrt(rx * rx + ry * ry + rz * rz) / m
 
     ax = (cp * st * cf + sp * sf) * thrust_per_mass - drag * vx + wind * rx
     ay = (sp * st * cf - cp * sf) * thrust_per_mass - drag * vy + wind * ry
@@ -100,7 +106,7 @@ def derivative(x: Sequence[float], gamma: Sequence[float], params: VehicleParams
 
 
 def rk4_step(f: Derivative, x: Sequence[float], gamma: Sequence[float], dt: float,
-             wind_mps: Sequence[float] = ZERO3) -> list[float]:
+             wind_mps: Sequence[float] | None = None) -> list[float]:
     """One classical Runge–Kutta step of ``ẋ = f(x, γ, wind)`` over ``dt`` seconds.
 
     ``γ`` and the wind are held constant over the step (zero-order hold).
@@ -150,8 +156,10 @@ class Quadcopter:
         self.acceleration_mps2: tuple[float, float, float] = ZERO3
         self.resting = False
 
-    def step(self, gamma: Sequence[float], dt: float, wind_mps: Sequence[float] = ZERO3) -> list[float]:
-        """Advance ``dt`` seconds with inputs ``γ`` (clamped to the limits) and the wind.
+    def step(self, gamma: Sequence[float], dt: float,
+             wind_mps: Sequence[float] | None = None) -> list[float]:
+        """Advance ``dt`` seconds with inputs ``γ`` (clamped to the limits) and the wind
+        (``None``: no air model, see :func:`derivative`).
 
         The ground is a plane at z = 0: the vehicle never goes below it, and when
         the thrust cannot lift it the vehicle rests there, level, with no velocity.

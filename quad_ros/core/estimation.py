@@ -1,0 +1,652 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""State estimation (Q4): a Kalman filter on the hover model, and an EKF on the nonlinear one.
+
+Both estimate the full 12-state ``x`` of :mod:`quad_ros.core.model` in absolute
+coordinates from partial, noisy measurements. The measurement model is the
+seed's 9×12 ``C`` (:data:`MEASUREMENT_MATRIX`): position (GPS), Euler angles
+(IMU orientation) and body rates (gyro); velocity is never measured. The
+sensors run at different rates, so each has its own update on its rows of
+``C``; all three in one step give the same result as one update with the
+stacked ``C``. The state update is ``x̂ ← x̂⁻ + L(y − C x̂⁻)`` with one matrix
+``C`` in the gain as well (the seed's mix of ``H`` and ``C`` is SPEC §2 item 4).
+
+The IMU's specific force is an optional fourth measurement. With linear drag,
+``f = Rᵀ(p̈ + g ẑ) = [0, 0, kΣγ/m] − (k_d/m)·Rᵀṗ + Rᵀ F_wind/m``: gravity and
+the thrust tilt cancel, and what is left is the drag, a direct reading of the
+velocity (``σ_f·m/k_d`` ≈ 0.075 m/s per sample with the defaults).
+
+Measurement covariances are arguments of each update, because in the running
+system they arrive with every message.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+from scipy.linalg import expm
+
+from .frames import rotation_matrix, world_to_body
+from .model import INPUT_SIZE, STATE_SIZE, derivative, rk4_step
+from .params import ParameterError, VehicleParams, get_bool, get_float, get_str
+
+#: Values of the ``filter`` parameter.
+FILTER_CHOICES = ("kf", "ekf")
+
+#: State groups, in the order of the state vector, with their ``process_sigma.*``
+#: keys (white-noise densities, unit/√s) and ``initial_sigma.*`` keys (unit).
+PROCESS_SIGMA_KEYS = ("position_mps", "velocity_mps2", "attitude_radps", "rate_radps2")
+INITIAL_SIGMA_KEYS = ("position_m", "velocity_mps", "attitude_rad", "rate_radps")
+
+#: The air the nonlinear filters assume: still, so the model keeps the quadratic
+#: drag of moving through it (``½ρC_D A|ṗ|ṗ``) but knows no wind.
+STILL_AIR = (0.0, 0.0, 0.0)
+
+POSITION = slice(0, 3)
+VELOCITY = slice(3, 6)
+ATTITUDE = slice(6, 9)
+RATES = slice(9, 12)
+
+
+def _rows(block: slice) -> np.ndarray:
+    rows = np.eye(STATE_SIZE)[block].copy()
+    rows.flags.writeable = False
+    return rows
+
+
+#: Rows of ``C`` for each sensor, shape (3, 12) each.
+POSITION_ROWS = _rows(POSITION)
+ATTITUDE_ROWS = _rows(ATTITUDE)
+RATE_ROWS = _rows(RATES)
+
+#: The seed's measurement matrix, shape (9, 12): ``y = [p, Θ, ω] = C x``.
+MEASUREMENT_MATRIX = np.vstack([POSITION_ROWS, ATTITUDE_ROWS, RATE_ROWS])
+MEASUREMENT_MATRIX.flags.writeable = False
+
+
+def wrap_angles(angles: np.ndarray) -> np.ndarray:
+    """Angles in rad wrapped to [−π, π), elementwise; same shape as ``angles``."""
+    return (angles + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def nees(x_true: Sequence[float], x_est: Sequence[float], P: Any) -> float:
+    """Normalised estimation error squared ``eᵀ P⁻¹ e``, ``e = x_true − x_est``.
+
+    Parameters
+    ----------
+    x_true, x_est : array_like, shape (n,)
+        True and estimated state. For the 12-state vector the attitude error
+        is wrapped to [−π, π), so a yaw of π − ε against −π + ε is an error of 2ε.
+    P : array_like, shape (n, n)
+        Covariance of the estimate.
+
+    Returns
+    -------
+    float
+        χ²-distributed with n degrees of freedom when the filter is consistent.
+    """
+    error = np.asarray(x_true, dtype=float) - np.asarray(x_est, dtype=float)
+    if error.shape == (STATE_SIZE,):
+        error[ATTITUDE] = wrap_angles(error[ATTITUDE])
+    return float(error @ np.linalg.solve(np.asarray(P, dtype=float), error))
+
+
+# --- process noise -----------------------------------------------------------------
+
+
+def discrete_process_noise(A: Any, noise_density: Any,
+                           dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """ZOH transition and discrete process noise of ``ẋ = A x + w``, Van Loan's method.
+
+    ``w`` is white noise of spectral density ``Q_c``; over one period the noise
+    it adds has covariance ``Q = ∫₀^dt e^{Aτ} Q_c e^{Aᵀτ} dτ``. Van Loan (1978):
+    the exponential of ``[[−A, Q_c], [0, Aᵀ]]·dt`` holds ``e^{Aᵀdt}`` in its
+    lower right block and ``e^{−A dt} Q`` in its upper right one.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        Continuous state matrix, 1/s.
+    noise_density : array_like, shape (n, n)
+        ``Q_c`` (``G Q_c Gᵀ`` when the noise enters through ``G``), unit²/s.
+    dt_s : float
+        Period, s.
+
+    Returns
+    -------
+    Ad : ndarray, shape (n, n)
+        ``e^{A·dt}``.
+    Q : ndarray, shape (n, n)
+        Symmetric, positive semi-definite.
+    """
+    A = np.asarray(A, dtype=float)
+    Qc = np.asarray(noise_density, dtype=float)
+    n = A.shape[0]
+    block = np.zeros((2 * n, 2 * n))
+    block[:n, :n] = -A
+    block[:n, n:] = Qc
+    block[n:, n:] = A.T
+    exponential = expm(block * dt_s)
+    Ad = exponential[n:, n:].T
+    Q = Ad @ exponential[:n, n:]
+    return Ad, 0.5 * (Q + Q.T)
+
+
+def _group_diagonal(values: Mapping[str, Any], prefix: str, keys: Sequence[str],
+                    strictly_positive: bool) -> np.ndarray:
+    """Diagonal of 12 squared σ, three per state group, from ``prefix + key`` parameters."""
+    diagonal = np.empty(STATE_SIZE)
+    for group, key in enumerate(keys):
+        sigma = get_float(values, prefix + key, minimum=0.0, exclusive_minimum=strictly_positive)
+        diagonal[3 * group:3 * group + 3] = sigma * sigma
+    return diagonal
+
+
+def process_noise_density(values: Mapping[str, Any]) -> np.ndarray:
+    """``Q_c`` (12, 12) from ``process_sigma.*``: diagonal, σ² per state group.
+
+    Each σ is the density of white noise on that group's derivative, the
+    standard deviation of the random walk it drives after one second:
+    ``position_mps`` (unmodelled velocity, m/s/√Hz), ``velocity_mps2``
+    (unmodelled acceleration, m/s²/√Hz: wind, linearisation),
+    ``attitude_radps`` (rad/s/√Hz) and ``rate_radps2`` (rad/s²/√Hz). Zero is allowed.
+
+    Raises
+    ------
+    ParameterError
+        Naming the key that is missing, not a number or negative.
+    """
+    return np.diag(_group_diagonal(values, "process_sigma.", PROCESS_SIGMA_KEYS, False))
+
+
+def initial_covariance(values: Mapping[str, Any]) -> np.ndarray:
+    """``P0`` (12, 12) from ``initial_sigma.*``: diagonal, σ² per state group (σ > 0).
+
+    Raises
+    ------
+    ParameterError
+        Naming the key that is missing, not a number or not positive.
+    """
+    return np.diag(_group_diagonal(values, "initial_sigma.", INITIAL_SIGMA_KEYS, True))
+
+
+# --- specific force ------------------------------------------------------------------
+
+
+def specific_force(x: Sequence[float], gamma: Sequence[float], params: VehicleParams) -> np.ndarray:
+    """What an ideal accelerometer reads in :data:`STILL_AIR`: ``f = Rᵀ(p̈ + g ẑ)``, body frame.
+
+    Parameters
+    ----------
+    x : sequence of 12 floats
+        State.
+    gamma : sequence of 4 floats
+        Inputs applied, squared rotor speeds.
+    params : VehicleParams
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        Specific force, m/s² (``[0, 0, g]`` at hover).
+    """
+    xdot = derivative(x, gamma, params, STILL_AIR)
+    rotation = rotation_matrix(x[6], x[7], x[8])
+    return np.array(world_to_body(rotation, (xdot[3], xdot[4], xdot[5] + params.gravity_mps2)))
+
+
+def specific_force_jacobian(x: Sequence[float], gamma: Sequence[float],
+                            params: VehicleParams) -> np.ndarray:
+    """``∂f/∂x`` of :func:`specific_force`, shape (3, 12), analytic.
+
+    With ``a(v) = −(k_d/m)v − (c/m)|v|v`` the drag acceleration in still air
+    (``c = ½ρC_D A``), ``f = [0, 0, kΣγ/m] + Rᵀ a``: it depends on velocity
+    and attitude only, so the position and rate columns are zero. ``γ`` enters
+    only the thrust term, which has no state derivative.
+    """
+    m = params.mass_kg
+    v = np.asarray(x[3:6], dtype=float)
+    phi, theta, psi = float(x[6]), float(x[7]), float(x[8])
+    speed = math.sqrt(float(v @ v))
+    c = params.wind_drag_factor / m
+    drag = -(params.linear_drag_nspm / m + c * speed) * v
+    d_drag = -(params.linear_drag_nspm / m + c * speed) * np.eye(3)
+    if speed > 0.0:
+        d_drag -= (c / speed) * np.outer(v, v)
+    # Rᵀ = Rx(φ)ᵀ Ry(θ)ᵀ Rz(ψ)ᵀ and the derivative of each factor.
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    rx_t = np.array([[1.0, 0.0, 0.0], [0.0, cf, sf], [0.0, -sf, cf]])
+    ry_t = np.array([[ct, 0.0, -st], [0.0, 1.0, 0.0], [st, 0.0, ct]])
+    rz_t = np.array([[cp, sp, 0.0], [-sp, cp, 0.0], [0.0, 0.0, 1.0]])
+    d_rx_t = np.array([[0.0, 0.0, 0.0], [0.0, -sf, cf], [0.0, -cf, -sf]])
+    d_ry_t = np.array([[-st, 0.0, -ct], [0.0, 0.0, 0.0], [ct, 0.0, -st]])
+    d_rz_t = np.array([[-sp, cp, 0.0], [-cp, -sp, 0.0], [0.0, 0.0, 0.0]])
+    drag_yawed = rz_t @ drag
+    drag_level = ry_t @ drag_yawed
+    jacobian = np.zeros((3, STATE_SIZE))
+    jacobian[:, VELOCITY] = rx_t @ ry_t @ rz_t @ d_drag
+    jacobian[:, 6] = d_rx_t @ drag_level
+    jacobian[:, 7] = rx_t @ (d_ry_t @ drag_yawed)
+    jacobian[:, 8] = rx_t @ (ry_t @ (d_rz_t @ drag))
+    return jacobian
+
+
+def hover_specific_force_model(params: VehicleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The specific force linearised at hover: ``f ≈ C_f x + D_f (γ − u0) + f_hover``.
+
+    From ``f = [0, 0, kΣγ/m] − (k_d/m)·Rᵀṗ + Rᵀ F_wind/m`` at ``ṗ = 0``, ``Θ = 0``:
+    ``∂f/∂ṗ = −(k_d/m) I`` (the quadratic wind drag has zero slope there), the
+    attitude enters only through ``Rᵀṗ`` and so drops out, and ``∂f_z/∂γ_i = k/m``.
+
+    Returns
+    -------
+    C_f : ndarray, shape (3, 12)
+        ``−k_d/m`` on the three velocity columns, 1/s.
+    D_f : ndarray, shape (3, 4)
+        ``k/m`` on the z row, m/s² per unit γ.
+    f_hover : ndarray, shape (3,)
+        ``[0, 0, g]``, m/s².
+    """
+    drag = params.linear_drag_nspm / params.mass_kg
+    C_f = np.zeros((3, STATE_SIZE))
+    C_f[:, VELOCITY] = -drag * np.eye(3)
+    D_f = np.zeros((3, INPUT_SIZE))
+    D_f[2, :] = params.thrust_coefficient / params.mass_kg
+    return C_f, D_f, np.array([0.0, 0.0, params.gravity_mps2])
+
+
+# --- argument checks -----------------------------------------------------------------
+
+
+def _vector(value: Any, length: int, name: str) -> np.ndarray:
+    array = np.asarray(value, dtype=float).reshape(-1)
+    if array.shape != (length,) or not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be {length} finite numbers, got {np.shape(value)}")
+    return array
+
+
+def _covariance(value: Any, size: int, name: str = "R") -> np.ndarray:
+    """An (m, m) covariance from (m, m) or its m·m row-major elements (a ROS covariance field)."""
+    array = np.asarray(value, dtype=float)
+    if array.size != size * size:
+        raise ValueError(f"{name} must be {size}x{size}, got shape {array.shape}")
+    array = array.reshape(size, size)
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite")
+    # A negative diagonal is REP-145's "unknown" mark (element 0 = −1), not a covariance.
+    if np.any(np.diag(array) < 0.0):
+        raise ValueError(f"{name} has a negative variance: the field is marked unknown")
+    return array
+
+
+# --- the filters ---------------------------------------------------------------------
+
+
+class _KalmanEstimator:
+    """Measurement updates shared by the two filters, on a filterpy KalmanFilter.
+
+    The state lives in ``self._kf.x`` (12, 1) and ``self._kf.P`` (12, 12).
+    Subclasses provide :meth:`predict` and :meth:`update_specific_force`.
+    """
+
+    def __init__(self, Q: Any, P0: Any, x0: Any, vehicle: VehicleParams | None,
+                 use_specific_force: bool, clamp_to_ground: bool) -> None:
+        self._kf = KalmanFilter(dim_x=STATE_SIZE, dim_z=MEASUREMENT_MATRIX.shape[0],
+                                dim_u=INPUT_SIZE)
+        self._kf.H = np.array(MEASUREMENT_MATRIX)
+        self._kf.Q = _covariance(Q, STATE_SIZE, "Q")
+        self.reset(x0, P0)
+        self.vehicle = vehicle
+        #: Whether the IMU's specific force should be fed to :meth:`update_specific_force`.
+        self.use_specific_force = bool(use_specific_force)
+        #: Whether the estimate is kept at or above the ground z = 0 (SPEC §2).
+        self.clamp_to_ground = bool(clamp_to_ground)
+
+    def reset(self, x0: Any, P0: Any) -> None:
+        """Restart from state ``x0`` (12,) with covariance ``P0`` (12, 12)."""
+        self._kf.x = _vector(x0, STATE_SIZE, "x0")[:, None]
+        self._kf.P = _covariance(P0, STATE_SIZE, "P0").copy()
+
+    @property
+    def x(self) -> np.ndarray:
+        """State estimate, shape (12,) (a copy)."""
+        return self._kf.x[:, 0].copy()
+
+    @property
+    def P(self) -> np.ndarray:
+        """Covariance of the estimate, shape (12, 12) (a copy)."""
+        return self._kf.P.copy()
+
+    @property
+    def Q(self) -> np.ndarray:
+        """Discrete process noise added per predict, shape (12, 12) (a copy)."""
+        return self._kf.Q.copy()
+
+    @property
+    def last_nis(self) -> float:
+        """Normalised innovation squared ``yᵀS⁻¹y`` of the last update (χ², m dof)."""
+        y = self._kf.y
+        return float((y.T @ self._kf.SI @ y).item())
+
+    def _gamma(self, gamma: Any) -> np.ndarray:
+        """γ as the plant applies it: clamped to the vehicle's limits."""
+        gamma = _vector(gamma, INPUT_SIZE, "gamma")
+        if self.vehicle is not None:
+            gamma = np.clip(gamma, self.vehicle.gamma_min, self.vehicle.gamma_max)
+        return gamma
+
+    def _correct(self, innovation: np.ndarray, H: np.ndarray, R: np.ndarray) -> None:
+        """Kalman update with innovation ``y`` (m,), Jacobian ``H`` (m, 12) and ``R`` (m, m).
+
+        filterpy forms ``y = z − H x⁻``; handing it ``z = y + H x⁻`` lets the
+        innovation be a wrapped angle or come from a nonlinear ``h``. filterpy
+        updates P in Joseph form, which stays symmetric and positive.
+        """
+        self._kf.update(innovation[:, None] + H @ self._kf.x, R=R, H=H)
+        self._project_on_ground()
+
+    def _project_on_ground(self) -> None:
+        # The vehicle cannot be below the ground, nor move into it when there.
+        if self.clamp_to_ground and self._kf.x[2, 0] < 0.0:
+            self._kf.x[2, 0] = 0.0
+            self._kf.x[5, 0] = max(self._kf.x[5, 0], 0.0)
+
+    def update(self, z: Any, C_rows: Any, R: Any) -> None:
+        """Generic linear update ``y = C_rows x + v``, ``v ~ N(0, R)``.
+
+        Parameters
+        ----------
+        z : array_like, shape (m,)
+            Measurement.
+        C_rows : array_like, shape (m, 12)
+            Its rows of the measurement matrix (any rows, e.g. :data:`MEASUREMENT_MATRIX`).
+        R : array_like, shape (m, m) or (m·m,)
+            Measurement noise covariance.
+        """
+        H = np.asarray(C_rows, dtype=float)
+        if H.ndim != 2 or H.shape[1] != STATE_SIZE:
+            raise ValueError(f"C_rows must be m x {STATE_SIZE}, got shape {H.shape}")
+        z = _vector(z, H.shape[0], "z")
+        self._correct(z - H @ self._kf.x[:, 0], H, _covariance(R, H.shape[0]))
+
+    def update_position(self, p_enu_m: Any, R: Any) -> None:
+        """GPS update: position (3,) in m, world ENU; ``R`` (3, 3) in m²."""
+        self.update(p_enu_m, POSITION_ROWS, R)
+
+    def update_attitude(self, euler_rad: Any, R: Any) -> None:
+        """AHRS update: ZYX Euler angles (3,) in rad; ``R`` (3, 3) in rad².
+
+        The innovation is wrapped to [−π, π): a yaw measured at −π + ε with the
+        estimate at π − ε is an innovation of 2ε. The state itself is not
+        wrapped, so the yaw estimate stays continuous for the controller.
+        """
+        euler = _vector(euler_rad, 3, "euler_rad")
+        innovation = wrap_angles(euler - self._kf.x[ATTITUDE, 0])
+        self._correct(innovation, np.asarray(ATTITUDE_ROWS), _covariance(R, 3))
+
+    def update_rates(self, rates_radps: Any, R: Any) -> None:
+        """Gyro update: body rates (3,) in rad/s; ``R`` (3, 3) in (rad/s)²."""
+        self.update(rates_radps, RATE_ROWS, R)
+
+    def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> None:
+        """Accelerometer update: specific force (3,) in m/s², body frame, at inputs γ (4,).
+
+        ``R`` (3, 3) in (m/s²)². Callers feed it when :attr:`use_specific_force` is set.
+        """
+        raise NotImplementedError
+
+    def _require_vehicle(self) -> VehicleParams:
+        if self.vehicle is None:
+            raise ValueError("the specific-force update needs the vehicle parameters")
+        return self.vehicle
+
+
+class HoverKalmanFilter(_KalmanEstimator):
+    """Linear Kalman filter on the ZOH-discretised hover model (the seed's Q4).
+
+    Predicts ``x⁻ = Ad·x + Bd·(γ − u0)`` on the absolute state: ``A`` does not
+    depend on the position and the hover point has zero velocity, attitude and
+    rates, so the deviation from hover and the state differ only by a position
+    that ``Ad`` carries unchanged. Valid near hover at a yaw close to the one
+    ``A`` was taken at (the hover ``A`` maps pitch to x and roll to y
+    accelerations; at a yaw of 90° that is wrong, and the EKF is the option).
+
+    Parameters
+    ----------
+    Ad : array_like, shape (12, 12)
+    Bd : array_like, shape (12, 4)
+        ZOH model over the filter period.
+    u0 : array_like, shape (4,)
+        Hover input γ.
+    Q : array_like, shape (12, 12)
+        Discrete process noise per period.
+    P0 : array_like, shape (12, 12)
+        Initial covariance.
+    x0 : array_like, shape (12,)
+        Initial state.
+    vehicle : VehicleParams, optional
+        Needed for the specific-force update and to clamp γ to the input limits
+        as the plant does.
+    use_specific_force : bool
+        Flag for callers: whether to feed the IMU's specific force.
+    clamp_to_ground : bool
+        Keep the estimate at z ≥ 0 (and not descending when on the ground).
+    """
+
+    def __init__(self, Ad: Any, Bd: Any, u0: Any, Q: Any, P0: Any, x0: Any, *,
+                 vehicle: VehicleParams | None = None, use_specific_force: bool = False,
+                 clamp_to_ground: bool = False) -> None:
+        super().__init__(Q, P0, x0, vehicle, use_specific_force, clamp_to_ground)
+        Ad = np.asarray(Ad, dtype=float)
+        Bd = np.asarray(Bd, dtype=float)
+        if Ad.shape != (STATE_SIZE, STATE_SIZE) or Bd.shape != (STATE_SIZE, INPUT_SIZE):
+            raise ValueError(f"Ad must be 12x12 and Bd 12x4, got {Ad.shape} and {Bd.shape}")
+        self._kf.F = Ad.copy()
+        self._kf.B = Bd.copy()
+        self.u0 = _vector(u0, INPUT_SIZE, "u0")
+        if vehicle is not None:
+            self._force_model = hover_specific_force_model(vehicle)
+
+    def predict(self, gamma: Any) -> None:
+        """Propagate one period with the inputs ``γ`` (4,) applied over it."""
+        # filterpy multiplies B by u as given: a 1-D u would broadcast to a matrix.
+        self._kf.predict(u=(self._gamma(gamma) - self.u0)[:, None])
+        self._project_on_ground()
+
+    def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> None:
+        """Accelerometer update on the hover-linearised model (:func:`hover_specific_force_model`).
+
+        ``f_body_mps2`` (3,) m/s², body frame; ``gamma`` (4,) the inputs applied;
+        ``R`` (3, 3) in (m/s²)².
+        """
+        self._require_vehicle()
+        f = _vector(f_body_mps2, 3, "f_body_mps2")
+        C_f, D_f, f_hover = self._force_model
+        predicted = C_f @ self._kf.x[:, 0] + D_f @ (self._gamma(gamma) - self.u0) + f_hover
+        self._correct(f - predicted, C_f, _covariance(R, 3))
+
+
+Jacobian = Callable[[VehicleParams, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def _model_jacobians(params: VehicleParams, x: np.ndarray, gamma: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    from .linearize import jacobians  # noqa: PLC0415 (written alongside; imported on use)
+
+    return jacobians(params, x, gamma, STILL_AIR)
+
+
+class ExtendedKalmanFilter(_KalmanEstimator):
+    """Extended Kalman filter on the nonlinear model of :mod:`quad_ros.core.model`.
+
+    Predict: the state by one RK4 step of the model over the period (inputs held,
+    in :data:`STILL_AIR`: the filter does not know the wind), the covariance with
+    ``F = e^{A(x, γ)·dt}``, ``A`` the model's Jacobian at the current estimate.
+    The updates are those of the linear filter; the specific force uses the
+    nonlinear ``h`` and its Jacobian at the estimate.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+    dt_s : float
+        Filter period, s.
+    Q : array_like, shape (12, 12)
+        Discrete process noise per period (the hover one serves: the noise
+        intensities are small and ``A`` changes little with attitude).
+    P0 : array_like, shape (12, 12)
+    x0 : array_like, shape (12,)
+    jacobian : callable ``(params, x, γ) -> (A, B)``, optional
+        Continuous Jacobians; default :func:`quad_ros.core.linearize.jacobians` in still air.
+    use_specific_force, clamp_to_ground : bool
+        As for :class:`HoverKalmanFilter`.
+    """
+
+    def __init__(self, vehicle: VehicleParams, dt_s: float, Q: Any, P0: Any, x0: Any, *,
+                 jacobian: Jacobian | None = None, use_specific_force: bool = False,
+                 clamp_to_ground: bool = False) -> None:
+        super().__init__(Q, P0, x0, vehicle, use_specific_force, clamp_to_ground)
+        if not dt_s > 0.0 or not math.isfinite(dt_s):
+            raise ValueError(f"dt_s must be a finite number > 0, got {dt_s}")
+        self.dt_s = float(dt_s)
+        self._jacobian = jacobian or _model_jacobians
+        self._dynamics = lambda x, u, w: derivative(x, u, vehicle, w)
+
+    def predict(self, gamma: Any) -> None:
+        """Propagate one period with the inputs ``γ`` (4,) applied over it."""
+        gamma = self._gamma(gamma)
+        x = self._kf.x[:, 0]
+        A, _ = self._jacobian(self.vehicle, x, gamma)
+        F = expm(np.asarray(A) * self.dt_s)
+        x_next = rk4_step(self._dynamics, x.tolist(), gamma.tolist(), self.dt_s, STILL_AIR)
+        kf = self._kf
+        kf.F = F
+        kf.x = np.array(x_next)[:, None]
+        kf.P = F @ kf.P @ F.T + kf.Q
+        self._project_on_ground()
+        kf.x_prior = kf.x.copy()
+        kf.P_prior = kf.P.copy()
+
+    def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> None:
+        """Accelerometer update on the nonlinear ``f = Rᵀ(p̈ + g ẑ)`` (:func:`specific_force`).
+
+        ``f_body_mps2`` (3,) m/s², body frame; ``gamma`` (4,) the inputs applied;
+        ``R`` (3, 3) in (m/s²)².
+        """
+        vehicle = self._require_vehicle()
+        f = _vector(f_body_mps2, 3, "f_body_mps2")
+        gamma = self._gamma(gamma)
+        x = self._kf.x[:, 0]
+        H = specific_force_jacobian(x, gamma, vehicle)
+        self._correct(f - specific_force(x, gamma, vehicle), H, _covariance(R, 3))
+
+
+# --- from parameters -----------------------------------------------------------------
+
+
+class EstimatorSettings:
+    """The validated ``estimator`` section.
+
+    Attributes
+    ----------
+    filter : str, ``kf`` or ``ekf``.
+    use_specific_force, clamp_to_ground : bool.
+    noise_density : (12, 12) ``Q_c`` (see :func:`process_noise_density`).
+    P0 : (12, 12) initial covariance.
+    """
+
+    def __init__(self, values: Mapping[str, Any]) -> None:
+        self.filter = get_str(values, "filter", choices=FILTER_CHOICES)
+        self.use_specific_force = get_bool(values, "use_specific_force")
+        self.clamp_to_ground = get_bool(values, "clamp_to_ground")
+        self.noise_density = process_noise_density(values)
+        self.P0 = initial_covariance(values)
+
+
+def _checked_setup(estimator_values: Mapping[str, Any], dt_s: float,
+                   initial_state: Any) -> tuple[EstimatorSettings, np.ndarray]:
+    settings = EstimatorSettings(estimator_values)
+    if isinstance(dt_s, bool) or not isinstance(dt_s, (int, float)) or not (
+            math.isfinite(dt_s) and dt_s > 0.0):
+        raise ParameterError(f"estimator period dt_s = {dt_s!r} must be a finite number > 0")
+    try:
+        x0 = _vector(initial_state, STATE_SIZE, "initial_state")
+    except ValueError:
+        raise ParameterError(
+            f"parameter 'initial_state' must be {STATE_SIZE} finite numbers") from None
+    return settings, x0
+
+
+def _hover_model(vehicle: VehicleParams, settings: EstimatorSettings, dt_s: float
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(Ad, Bd, u0, Q)`` of the hover model over one period; ``Q`` by Van Loan."""
+    from .design import discretize  # noqa: PLC0415 (written alongside; imported on use)
+    from .linearize import hover_jacobians, hover_trim  # noqa: PLC0415
+
+    _, u0 = hover_trim(vehicle)
+    A, B = hover_jacobians(vehicle)
+    Ad, Bd = discretize(A, B, dt_s)
+    _, Q = discrete_process_noise(A, settings.noise_density, dt_s)
+    return Ad, Bd, u0, Q
+
+
+def kalman_filter_from_params(vehicle: VehicleParams, estimator_values: Mapping[str, Any],
+                              dt_s: float, initial_state: Sequence[float]) -> HoverKalmanFilter:
+    """The linear hover filter from the ``estimator`` parameters (``filter`` is not read).
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+    estimator_values : mapping
+        Flat parameters of the estimator node (``process_sigma.*``,
+        ``initial_sigma.*``, ``use_specific_force``, ``clamp_to_ground``, ``filter``).
+    dt_s : float
+        Filter period, s (the control period).
+    initial_state : sequence of 12 floats
+        Prior mean; ``P0`` from ``initial_sigma.*`` is its covariance.
+
+    Raises
+    ------
+    ParameterError
+        Naming the key that is missing or out of range.
+    """
+    settings, x0 = _checked_setup(estimator_values, dt_s, initial_state)
+    Ad, Bd, u0, Q = _hover_model(vehicle, settings, dt_s)
+    return HoverKalmanFilter(Ad, Bd, u0, Q, settings.P0, x0, vehicle=vehicle,
+                             use_specific_force=settings.use_specific_force,
+                             clamp_to_ground=settings.clamp_to_ground)
+
+
+def extended_kalman_filter_from_params(vehicle: VehicleParams,
+                                       estimator_values: Mapping[str, Any], dt_s: float,
+                                       initial_state: Sequence[float]) -> ExtendedKalmanFilter:
+    """The EKF from the ``estimator`` parameters; arguments as :func:`kalman_filter_from_params`."""
+    settings, x0 = _checked_setup(estimator_values, dt_s, initial_state)
+    _, _, _, Q = _hover_model(vehicle, settings, dt_s)
+    return ExtendedKalmanFilter(vehicle, dt_s, Q, settings.P0, x0,
+                                use_specific_force=settings.use_specific_force,
+                                clamp_to_ground=settings.clamp_to_ground)
+
+
+def estimator_from_params(vehicle: VehicleParams, estimator_values: Mapping[str, Any],
+                          dt_s: float, initial_state: Sequence[float]
+                          ) -> HoverKalmanFilter | ExtendedKalmanFilter:
+    """The filter the ``filter`` parameter selects (``kf`` or ``ekf``), built from parameters."""
+    kind = get_str(estimator_values, "filter", choices=FILTER_CHOICES)
+    build = kalman_filter_from_params if kind == "kf" else extended_kalman_filter_from_params
+    return build(vehicle, estimator_values, dt_s, initial_state)

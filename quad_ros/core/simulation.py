@@ -1,0 +1,261 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The closed loop without ROS: plant, wind, sensors, estimator, controller and reference.
+
+This is the baseline the node graph is measured against: the same core
+objects, called in the same order the lockstep graph calls them, in one
+Python loop. At each control tick ``t_k``:
+
+1. the sensors that are due sample the true state at ``t_k``;
+2. the estimator predicts from ``t_{k-1}`` with the inputs applied since, then
+   takes the new measurements;
+3. the reference is sampled at ``t_k`` and the controller computes ``γ_k`` from
+   the estimate (or the truth, or plays open-loop inputs);
+4. the plant integrates ``γ_k`` and the wind over ``[t_k, t_{k+1})`` at the
+   physics rate.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from . import metrics
+from .controller import TrackingController
+from .design import design_from_params
+from .estimation import estimator_from_params
+from .frames import quaternion_to_euler
+from .linearize import hover_trim, linear_dynamics
+from .model import Quadcopter, clamp_inputs
+from .params import (ParameterError, VehicleParams, get_bool, get_float, get_int, get_str,
+                     get_vector, load_run_parameters, node_parameters)
+from .rng import make_rng
+from .sensors import GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams, ImuSensor, fix_to_enu
+from .trajectory import trajectory_from_params
+from .wind import WindModel, WindParams
+
+FEEDBACK_CHOICES = ("estimate", "ground_truth", "open_loop")
+
+
+def control_ratio(physics_rate_hz: float, control_rate_hz: float) -> int:
+    """Physics steps per control period; the rates must divide exactly."""
+    ratio = physics_rate_hz / control_rate_hz
+    if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+        raise ParameterError(
+            f"parameter 'physics_rate_hz' = {physics_rate_hz} must be a whole multiple of "
+            f"'control_rate_hz' = {control_rate_hz}")
+    return int(round(ratio))
+
+
+def open_loop_inputs(vehicle: VehicleParams, values: Mapping[str, Any]) -> list[float]:
+    """Fixed inputs ``γ_i = scale·mg/(4k) + offset_i`` of the open-loop scenarios (Q1, Q2)."""
+    scale = get_float(values, "open_loop_hover_scale", minimum=0.0)
+    offset = get_vector(values, "open_loop_offset", 4)
+    return clamp_inputs([scale * vehicle.hover_gamma + o for o in offset], vehicle)
+
+
+@dataclass
+class SimulationResult:
+    """Time series of a closed-loop run, sampled at the control rate (N samples).
+
+    Attributes
+    ----------
+    time_s : (N,) sim time of each control tick.
+    state : (N, 12) true state.
+    reference : (N, 12) the setpoint's position and velocity, with the feed-forward
+        attitude and yaw the controller derived from it.
+    gamma : (N, 4) rotor commands applied over the next period.
+    wind_mps : (N, 3) true wind velocity, world frame.
+    estimate, covariance : (N, 12) and (N, 12, 12), or ``None`` without estimator.
+    """
+
+    scenario: str
+    seed: int
+    time_s: np.ndarray
+    state: np.ndarray
+    reference: np.ndarray
+    gamma: np.ndarray
+    wind_mps: np.ndarray
+    estimate: np.ndarray | None
+    covariance: np.ndarray | None
+    vehicle: VehicleParams
+    landing_target_m: np.ndarray
+    wall_time_s: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def metrics(self) -> dict[str, Any]:
+        """The figures of ``metrics.json`` (SPEC §7) for this run."""
+        sim_time = float(self.time_s[-1] - self.time_s[0]) if len(self.time_s) > 1 else 0.0
+        result: dict[str, Any] = {
+            "scenario": self.scenario,
+            "seed": self.seed,
+            "sim_time_s": sim_time,
+            "wall_time_s": self.wall_time_s,
+            "real_time_factor": sim_time / self.wall_time_s if self.wall_time_s > 0 else None,
+        }
+        result.update(metrics.tracking_metrics(self.state[:, 0:3], self.reference[:, 0:3]))
+        result.update(metrics.estimation_metrics(self.state, self.estimate, self.covariance))
+        result.update(metrics.landing_metrics(self.time_s, self.state, self.landing_target_m))
+        result["input_saturation_pct"] = metrics.saturation_pct(
+            self.gamma, self.vehicle.gamma_min, self.vehicle.gamma_max)
+        result["final_position_m"] = [float(v) for v in self.state[-1, 0:3]]
+        return result
+
+
+def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
+             duration_s: float | None = None) -> SimulationResult:
+    """Run the closed loop described by merged parameter sections.
+
+    Parameters
+    ----------
+    sections : mapping
+        ``{node pattern: flat parameters}``, e.g. from
+        :func:`quad_ros.core.params.load_run_parameters`.
+    seed : int, optional
+        Run seed; defaults to the ``seed`` parameter.
+    duration_s : float, optional
+        Sim time to run; defaults to ``scenario.duration_s`` (0: the reference's duration).
+    """
+    shared = node_parameters(sections, "plant")
+    vehicle = VehicleParams.from_params(shared)
+    seed = get_int(shared, "seed", minimum=0) if seed is None else seed
+    scenario = get_str(shared, "scenario.name")
+    physics_rate = get_positive_rate(shared, "physics_rate_hz")
+    control_rate = get_positive_rate(shared, "control_rate_hz")
+    ratio = control_ratio(physics_rate, control_rate)
+    dt = 1.0 / physics_rate
+    control_dt = ratio * dt
+
+    plant_values = node_parameters(sections, "plant")
+    initial_state = get_vector(plant_values, "initial_state", 12)
+    model_kind = get_str(plant_values, "model", choices=("nonlinear", "linear"))
+    dynamics = None
+    if model_kind == "linear":
+        x0, u0 = hover_trim(vehicle, initial_state[0:3])
+        dynamics = linear_dynamics(vehicle, x0, u0)
+    plant = Quadcopter(vehicle, initial_state, dynamics)
+    wind_params = WindParams.from_params(plant_values)
+    wind = WindModel(wind_params, make_rng(seed, wind_params.seed))
+    wind_on = wind_params.enabled
+
+    reference = trajectory_from_params(node_parameters(sections, "reference"))
+    if duration_s is None:
+        duration_s = get_float(shared, "scenario.duration_s", minimum=0.0)
+        if duration_s == 0.0:
+            duration_s = reference.duration_s
+    ticks = int(round(duration_s / control_dt)) + 1
+
+    controller_values = node_parameters(sections, "controller")
+    feedback = get_str(controller_values, "feedback", choices=FEEDBACK_CHOICES)
+    design = design_from_params(vehicle, controller_values, control_dt)
+    controller = TrackingController(vehicle, design.K,
+                                    get_bool(controller_values, "use_feed_forward"))
+    fixed_gamma = open_loop_inputs(vehicle, controller_values)
+
+    use_estimator = get_bool(shared, "scenario.estimator") or feedback == "estimate"
+    estimator = gps = imu = gyro = None
+    if use_estimator:
+        estimator = estimator_from_params(vehicle, node_parameters(sections, "estimator"),
+                                          control_dt, initial_state)
+        gps_params = GpsParams.from_params(node_parameters(sections, "gps"))
+        imu_params = ImuParams.from_params(node_parameters(sections, "imu"))
+        gyro_params = GyroParams.from_params(node_parameters(sections, "gyro"))
+        gps = GpsSensor(gps_params, make_rng(seed, gps_params.seed))
+        imu = ImuSensor(imu_params, make_rng(seed, imu_params.seed))
+        gyro = GyroSensor(gyro_params, make_rng(seed, gyro_params.seed))
+
+    time_s = np.empty(ticks)
+    states = np.empty((ticks, 12))
+    references = np.empty((ticks, 12))
+    gammas = np.empty((ticks, 4))
+    winds = np.empty((ticks, 3))
+    estimates = np.empty((ticks, 12)) if estimator else None
+    covariances = np.empty((ticks, 12, 12)) if estimator else None
+
+    gamma = fixed_gamma
+    started = time.perf_counter()
+    for k in range(ticks):
+        t = k * control_dt
+        x = plant.state
+        if estimator is not None:
+            if k > 0:
+                estimator.predict(gamma)
+            _update_estimator(estimator, gps, imu, gyro, t, x, plant.acceleration_mps2,
+                              vehicle, gamma)
+        setpoint = reference.sample(t)
+        r, gamma_ff = controller.reference(setpoint.position_m, setpoint.velocity_mps,
+                                           setpoint.acceleration_mps2, setpoint.yaw_rad)
+        if feedback == "open_loop":
+            gamma = fixed_gamma
+        else:
+            feedback_state = estimator.x if feedback == "estimate" else x
+            gamma = controller.command(feedback_state, r, gamma_ff)
+
+        time_s[k] = t
+        states[k] = x
+        references[k] = r
+        references[k, 0:3] = setpoint.position_m  # the setpoint, not the landing press
+        gammas[k] = gamma
+        winds[k] = wind.velocity(t)
+        if estimator is not None:
+            estimates[k] = estimator.x
+            covariances[k] = estimator.P
+
+        for _ in range(ratio):
+            # Without wind the plant has no air model (the course template, Q1–Q3).
+            plant.step(gamma, dt, wind.velocity(plant.time_s) if wind_on else None)
+    wall = time.perf_counter() - started
+
+    return SimulationResult(
+        scenario=scenario, seed=seed, time_s=time_s, state=states, reference=references,
+        gamma=gammas, wind_mps=winds, estimate=estimates, covariance=covariances,
+        vehicle=vehicle, landing_target_m=np.asarray(reference.sample(reference.duration_s).position_m),
+        wall_time_s=wall,
+        extra={"reachability_rank": design.rank,
+               "spectral_radius": float(design.spectral_radius)},
+    )
+
+
+def get_positive_rate(values: Mapping[str, Any], key: str) -> float:
+    """A rate in Hz, strictly positive."""
+    return get_float(values, key, minimum=0.0, exclusive_minimum=True)
+
+
+def _update_estimator(estimator, gps, imu, gyro, t, x, acceleration, vehicle, gamma) -> None:
+    """Feed the estimator every measurement due at ``t``, as the sensor nodes would."""
+    if gps.due(t):
+        fix = gps.measure(x[0:3])
+        enu = fix_to_enu(fix.latitude_deg, fix.longitude_deg, fix.altitude_m, gps.params.datum)
+        estimator.update_position(np.asarray(enu), np.asarray(fix.covariance_enu_m2).reshape(3, 3))
+    if imu.due(t):
+        sample = imu.measure(x, acceleration, vehicle.gravity_mps2)
+        estimator.update_attitude(np.asarray(quaternion_to_euler(*sample.orientation_xyzw)),
+                                  np.asarray(sample.orientation_covariance).reshape(3, 3))
+        if estimator.use_specific_force:
+            estimator.update_specific_force(np.asarray(sample.specific_force_body_mps2), gamma,
+                                            np.asarray(sample.specific_force_covariance).reshape(3, 3))
+    if gyro.due(t):
+        sample = gyro.measure(x)
+        estimator.update_rates(np.asarray(sample.rates_body_radps),
+                               np.asarray(sample.covariance).reshape(3, 3))
+
+
+def run_scenario(name: str, seed: int = 0, profile: str = "default",
+                 duration_s: float | None = None) -> SimulationResult:
+    """Run a shipped scenario (``config/scenarios/NAME.yaml``) in the core closed loop."""
+    return simulate(load_run_parameters(name, profile), seed=seed, duration_s=duration_s)

@@ -1,0 +1,112 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Parameter files and validation: one source of truth, clear errors naming the key."""
+
+import math
+
+import pytest
+
+from quad_ros.core.params import (ParameterError, VehicleParams, load_parameter_file,
+                                  load_profile, load_run_parameters, merge_sections,
+                                  node_parameters, run_parameter_files, scenario_names)
+
+
+def test_default_profile_holds_the_course_template_vehicle():
+    vehicle = VehicleParams.from_params(load_profile("default"))
+    assert vehicle == VehicleParams()  # the dataclass defaults are SPEC §2's
+    assert vehicle.hover_gamma == pytest.approx(0.3 * 9.8 / 4)
+    assert vehicle.wind_drag_factor == pytest.approx(0.5 * 1.225 * 0.08 * 0.1)
+
+
+@pytest.mark.parametrize("key", ["vehicle.mass_kg", "vehicle.inertia_kgm2", "vehicle.gamma_max"])
+def test_missing_key_is_named(key):
+    values = load_profile("default")
+    del values[key]
+    with pytest.raises(ParameterError, match=key.replace(".", r"\.")):
+        VehicleParams.from_params(values)
+
+
+@pytest.mark.parametrize("key, bad, why", [
+    ("vehicle.mass_kg", -0.3, "must be >"),
+    ("vehicle.mass_kg", float("nan"), "finite"),
+    ("vehicle.arm_length_m", float("inf"), "finite"),
+    ("vehicle.linear_drag_nspm", -1.0, "must be >="),
+    ("vehicle.mass_kg", "heavy", "must be a number"),
+    ("vehicle.mass_kg", True, "must be a number"),
+    ("vehicle.inertia_kgm2", [1.0, 1.0], "3 elements"),
+    ("vehicle.inertia_kgm2", [1.0, 0.0, 0.4], r"inertia_kgm2\[1\]"),
+    ("vehicle.gamma_max", 0.5, "cannot hover"),
+])
+def test_bad_values_raise_one_line_naming_the_key(key, bad, why):
+    values = load_profile("default")
+    values[key] = bad
+    with pytest.raises(ParameterError, match=why) as caught:
+        VehicleParams.from_params(values)
+    message = str(caught.value)
+    assert key.split("[")[0] in message and "\n" not in message
+
+
+def test_parameter_error_is_a_value_error():
+    assert issubclass(ParameterError, ValueError)
+
+
+def test_node_sections_overlay_the_shared_one(tmp_path):
+    path = tmp_path / "p.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    a: 1\n    nested: {b: 2}\n"
+                    "/**/gps:\n  ros__parameters:\n    a: 3\n")
+    sections = load_parameter_file(path)
+    assert node_parameters(sections, "gps") == {"a": 3, "nested.b": 2}
+    assert node_parameters(sections, "imu") == {"a": 1, "nested.b": 2}
+
+
+def test_bad_files_are_reported(tmp_path):
+    with pytest.raises(ParameterError, match="cannot read"):
+        load_parameter_file(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  parameters: {a: 1}\n")
+    with pytest.raises(ParameterError, match="ros__parameters"):
+        load_parameter_file(bad)
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("/**: [unclosed\n")
+    with pytest.raises(ParameterError, match="not valid YAML"):
+        load_parameter_file(broken)
+
+
+def test_seed_profile_overlays_default():
+    sections = load_run_parameters("mission", "seed")
+    gps = node_parameters(sections, "gps")
+    assert gps["control_rate_hz"] == 10.0 and gps["sigma_m"] == [1.0, 1.0, 1.0]
+    assert gps["seed"] == load_profile("default", "gps")["seed"]  # untouched keys stay
+    assert [p.name for p in run_parameter_files("mission", "seed")] == [
+        "default.yaml", "seed.yaml", "mission.yaml"]
+
+
+def test_scenarios_ship_and_unknown_ones_are_refused():
+    assert {"hover", "free_fall", "yaw_spin", "linear_vs_nonlinear", "mission",
+            "mission_noisy", "circle"} <= set(scenario_names())
+    with pytest.raises(ParameterError, match="unknown scenario 'moon'"):
+        load_run_parameters("moon")
+
+
+def test_every_scenario_names_itself_and_loads():
+    for name in scenario_names():
+        shared = node_parameters(load_run_parameters(name), "plant")
+        assert shared["scenario.name"] == name
+        assert math.isfinite(shared["scenario.duration_s"])
+
+
+def test_merge_keeps_later_values():
+    merged = merge_sections({"/**": {"a": 1, "b": 1}}, {"/**": {"b": 2}, "/**/x": {"c": 3}})
+    assert merged == {"/**": {"a": 1, "b": 2}, "/**/x": {"c": 3}}
