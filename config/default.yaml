@@ -31,7 +31,7 @@
       latitude_deg: 47.397742
       longitude_deg: 8.545594
       altitude_m: 488.0
-    seed: 0                          # run seed, combined with each component's own seed
+    run_seed: 0                      # combined with each random component's own seed
     # Where the vehicle starts (shared: the estimator's prior is the known start).
     initial_state: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     scenario:

@@ -133,7 +133,7 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
     """
     shared = node_parameters(sections, "plant")
     vehicle = VehicleParams.from_params(shared)
-    seed = get_int(shared, "seed", minimum=0) if seed is None else seed
+    seed = get_int(shared, "run_seed", minimum=0) if seed is None else seed
     scenario = get_str(shared, "scenario.name")
     physics_rate = get_positive_rate(shared, "physics_rate_hz")
     control_rate = get_positive_rate(shared, "control_rate_hz")
@@ -195,8 +195,9 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         if estimator is not None:
             if k > 0:
                 estimator.predict(gamma)
+            # The command applied since the last tick (none before the first).
             _update_estimator(estimator, gps, imu, gyro, t, x, plant.acceleration_mps2,
-                              vehicle, gamma)
+                              vehicle, gamma if k > 0 else None)
         setpoint = reference.sample(t)
         r, gamma_ff = controller.reference(setpoint.position_m, setpoint.velocity_mps,
                                            setpoint.acceleration_mps2, setpoint.yaw_rad)
@@ -246,7 +247,7 @@ def _update_estimator(estimator, gps, imu, gyro, t, x, acceleration, vehicle, ga
         sample = imu.measure(x, acceleration, vehicle.gravity_mps2)
         estimator.update_attitude(np.asarray(quaternion_to_euler(*sample.orientation_xyzw)),
                                   np.asarray(sample.orientation_covariance).reshape(3, 3))
-        if estimator.use_specific_force:
+        if estimator.use_specific_force and gamma is not None:
             estimator.update_specific_force(np.asarray(sample.specific_force_body_mps2), gamma,
                                             np.asarray(sample.specific_force_covariance).reshape(3, 3))
     if gyro.due(t):

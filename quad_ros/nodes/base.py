@@ -1,0 +1,166 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""What every quad_ros node shares: parameters from the YAML, validation, QoS, ``main``.
+
+A node declares every parameter its section of ``config/default.yaml`` holds
+(``/**`` plus ``/**/<role>``), with the file's values as defaults, so a node
+started with no parameter file runs the default profile. ``--params-file``
+overrides them as usual. The node turns the flat values into core objects in
+``build`` (which raises :class:`ParameterError` for a bad value) and uses them
+in ``apply``; a change made at run time goes through ``build`` first and is
+rejected with its one-line reason if it fails.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, Callable
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..core.params import ParameterError, config_path, load_parameter_file, node_parameters
+
+#: Vehicle namespace when none is given on the command line (``-r __ns:=/quad2``).
+DEFAULT_NAMESPACE = "quad"
+
+#: Reliable, volatile, deep enough that a slow recorder loses nothing in lockstep.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+#: Latched: a late subscriber still gets the planned path.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+_UNITS = (("_hz", "Hz"), ("_mps2", "m/s²"), ("_mps", "m/s"), ("_radps2", "rad/s²"),
+          ("_radps", "rad/s"), ("_rad", "rad"), ("_deg", "deg"), ("_m2", "m²"), ("_m", "m"),
+          ("_s", "s"), ("_kg", "kg"), ("_kgm2", "kg·m²"), ("_kgpm3", "kg/m³"),
+          ("_nspm", "N·s/m"))
+
+
+def describe(key: str) -> str:
+    """A parameter's description: its name, unit (from the suffix) and where it is documented."""
+    leaf = key.rsplit(".", 1)[-1]
+    unit = next((u for suffix, u in _UNITS if leaf.endswith(suffix)), None)
+    unit_text = f" [{unit}]" if unit else ""
+    return f"{key}{unit_text}; documented in config/default.yaml (SPEC §2–4)"
+
+
+def default_values(role: str) -> dict[str, Any]:
+    """The flat parameters of ``role`` in the shipped default profile."""
+    return node_parameters(load_parameter_file(config_path("default")), role)
+
+
+class QuadNode(Node):
+    """Base of the quad_ros nodes.
+
+    Subclasses set ``ROLE`` (node name and YAML section) and implement
+    ``build(values) -> config`` (pure; raise :class:`ParameterError`) and
+    ``apply(config)``.
+    """
+
+    ROLE = ""
+
+    def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
+        super().__init__(kwargs.pop("node_name", self.ROLE), **kwargs)
+        defaults = default_values(self.ROLE)
+        defaults.pop("use_sim_time", None)
+        for key, value in sorted(defaults.items()):
+            self.declare_parameter(key, value, ParameterDescriptor(
+                description=describe(key), dynamic_typing=True))
+        # Every node runs on sim time unless told otherwise on the command line.
+        if not self._parameter_overrides.get("use_sim_time"):
+            self.set_parameters([Parameter("use_sim_time", value=True)])
+        self.values = {key: self.get_parameter(key).value for key in defaults}
+        self._pending: tuple[dict[str, Any], Any] | None = None
+        self.config = self.build(self.values)
+        self.add_on_set_parameters_callback(self._validate_change)
+        self.add_post_set_parameters_callback(self._apply_change)
+
+    # --- to implement -------------------------------------------------------------
+
+    def build(self, values: dict[str, Any]) -> Any:
+        """Turn flat parameters into the node's core objects; raise ParameterError."""
+        raise NotImplementedError
+
+    def apply(self, config: Any) -> None:
+        """Start using a configuration built by :meth:`build` at run time."""
+        self.config = config
+
+    # --- run-time parameter changes ----------------------------------------------
+
+    def _validate_change(self, parameters: list[Parameter]) -> SetParametersResult:
+        candidate = dict(self.values)
+        for parameter in parameters:
+            if parameter.name in candidate:
+                candidate[parameter.name] = parameter.value
+        try:
+            config = self.build(candidate)
+        except ParameterError as error:
+            self._pending = None
+            return SetParametersResult(successful=False, reason=str(error))
+        self._pending = (candidate, config)
+        return SetParametersResult(successful=True)
+
+    def _apply_change(self, parameters: list[Parameter]) -> None:
+        if self._pending is None:
+            return
+        self.values, config = self._pending
+        self._pending = None
+        self.apply(config)
+
+
+def spin_until_shutdown(node: Node) -> None:
+    """Spin one node with the events executor in a ``spin_once`` loop (it honours Ctrl-C)."""
+    from rclpy.experimental import EventsExecutor  # noqa: PLC0415
+
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while rclpy.ok(context=node.context):
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+
+
+def run_node(factory: Callable[[], Node], role: str, args: list[str] | None = None) -> int:
+    """Entry point body of a node executable.
+
+    A bad parameter gives one line on stderr and exit code 2, never a traceback.
+    """
+    rclpy.init(args=sys.argv if args is None else args)
+    try:
+        node = factory()
+    except ParameterError as error:
+        print(f"{role}: error: {error}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        spin_until_shutdown(node)
+    finally:
+        on_exit = getattr(node, "on_exit", None)
+        if on_exit is not None:
+            on_exit()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

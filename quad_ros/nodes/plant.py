@@ -1,0 +1,220 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The plant: the simulated vehicle, the wind, and the sim-time authority.
+
+Publishes ``/clock``, ``ground_truth/odom``, ``ground_truth/accel`` (world
+acceleration, what the IMU model needs) and ``wind`` at every control tick;
+subscribes to ``rotor_cmd``.
+
+Lockstep (``lockstep: true``, the default): after publishing tick ``t_k`` the
+plant waits for one ``rotor_cmd`` and only then integrates to ``t_{k+1}``, so a
+run goes as fast as the graph answers and is deterministic. Real time
+(``lockstep: false``): a wall-clock timer steps the plant at
+``control_rate_hz × realtime_factor`` with the latest command.
+
+A command with NaN, an infinity or the wrong length is refused with one
+rate-limited error line; the plant keeps its last valid command (and, in
+lockstep, still counts the tick as answered so the graph goes on).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from rclpy.clock import Clock, ClockType
+from rosgraph_msgs.msg import Clock as ClockMsg
+from geometry_msgs.msg import AccelStamped, Vector3Stamped
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Empty, Float64MultiArray
+
+from .. import messages
+from ..core.linearize import hover_trim, linear_dynamics
+from ..core.model import Quadcopter
+from ..core.params import VehicleParams, get_bool, get_float, get_int, get_str, get_vector
+from ..core.rng import make_rng
+from ..core.simulation import control_ratio
+from ..core.wind import WindModel, WindParams
+from .base import STREAM_QOS, QuadNode, run_node
+
+
+@dataclass
+class PlantConfig:
+    """What the plant node runs with, built from its parameters."""
+
+    vehicle: VehicleParams
+    physics_dt_s: float
+    steps_per_tick: int
+    model: str
+    initial_state: tuple[float, ...]
+    wind: WindParams
+    seed: int
+    lockstep: bool
+    realtime_factor: float
+    duration_s: float
+    autostart: bool
+    start_delay_s: float
+
+
+class PlantNode(QuadNode):
+    """The vehicle and its environment (see module docstring)."""
+
+    ROLE = "plant"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        c = self.config
+        self.plant = self._make_plant(c)
+        self.wind = WindModel(c.wind, make_rng(c.seed, c.wind.seed))
+        self.gamma = [0.0] * 4  # rotors off until the first command
+        self.commands_received = 0
+        self.tick = 0
+        self.started = False
+        self.finished = False
+        self.on_finished: Callable[[], None] | None = None
+        self.rejected_commands = 0
+
+        self.clock_pub = self.create_publisher(ClockMsg, "/clock", STREAM_QOS)
+        self.odom_pub = self.create_publisher(Odometry, "ground_truth/odom", STREAM_QOS)
+        self.accel_pub = self.create_publisher(AccelStamped, "ground_truth/accel", STREAM_QOS)
+        self.wind_pub = self.create_publisher(Vector3Stamped, "wind", STREAM_QOS)
+        self.create_subscription(Float64MultiArray, "rotor_cmd", self._on_command, STREAM_QOS)
+        self.create_subscription(Empty, "~/start", lambda _msg: self.start(), STREAM_QOS)
+
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = None
+        if c.autostart:
+            self._start_timer = self.create_timer(c.start_delay_s, self._autostart, clock=self._wall)
+        self.get_logger().info(
+            f"{c.model} model, {'lockstep' if c.lockstep else f'real time x{c.realtime_factor:g}'}, "
+            f"physics {1.0 / c.physics_dt_s:g} Hz, {c.steps_per_tick} steps per tick, "
+            f"wind {'on' if c.wind.enabled else 'off'}")
+
+    # --- parameters ------------------------------------------------------------
+
+    def build(self, values: dict[str, Any]) -> PlantConfig:
+        """Validate the plant's parameters into a :class:`PlantConfig`."""
+        physics_rate = get_float(values, "physics_rate_hz", minimum=0.0, exclusive_minimum=True)
+        control_rate = get_float(values, "control_rate_hz", minimum=0.0, exclusive_minimum=True)
+        return PlantConfig(
+            vehicle=VehicleParams.from_params(values),
+            physics_dt_s=1.0 / physics_rate,
+            steps_per_tick=control_ratio(physics_rate, control_rate),
+            model=get_str(values, "model", choices=("nonlinear", "linear")),
+            initial_state=get_vector(values, "initial_state", 12),
+            wind=WindParams.from_params(values),
+            seed=get_int(values, "run_seed", minimum=0),
+            lockstep=get_bool(values, "lockstep"),
+            realtime_factor=get_float(values, "realtime_factor", minimum=0.0,
+                                      exclusive_minimum=True),
+            duration_s=get_float(values, "scenario.duration_s", minimum=0.0),
+            autostart=get_bool(values, "autostart"),
+            start_delay_s=get_float(values, "start_delay_s", minimum=0.0),
+        )
+
+    def apply(self, config: PlantConfig) -> None:
+        """Run-time changes: the wind and the pacing take effect at the next tick;
+        the vehicle constants too (the state carries on)."""
+        old = self.config
+        self.config = config
+        self.plant.params = config.vehicle
+        if config.wind != old.wind:
+            self.wind = WindModel(config.wind, make_rng(config.seed, config.wind.seed))
+        if self._timer is not None and config.realtime_factor != old.realtime_factor:
+            self._restart_realtime_timer()
+
+    @staticmethod
+    def _make_plant(c: PlantConfig) -> Quadcopter:
+        dynamics = None
+        if c.model == "linear":
+            x0, u0 = hover_trim(c.vehicle, c.initial_state[0:3])
+            dynamics = linear_dynamics(c.vehicle, x0, u0)
+        return Quadcopter(c.vehicle, c.initial_state, dynamics)
+
+    # --- running ---------------------------------------------------------------
+
+    def _autostart(self) -> None:
+        self.destroy_timer(self._start_timer)
+        self.start()
+
+    def start(self) -> None:
+        """Publish tick 0 (lockstep) or start the wall-clock timer (real time)."""
+        if self.started:
+            return
+        self.started = True
+        self._publish_tick()
+        if not self.config.lockstep:
+            self._restart_realtime_timer()
+
+    def _restart_realtime_timer(self) -> None:
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        period = self.config.physics_dt_s * self.config.steps_per_tick / self.config.realtime_factor
+        self._timer = self.create_timer(period, self._advance, clock=self._wall)
+
+    def time_ns(self) -> int:
+        """Sim time of the current tick, integer nanoseconds."""
+        c = self.config
+        return messages.seconds_to_ns(self.tick * c.steps_per_tick * c.physics_dt_s)
+
+    def _publish_tick(self) -> None:
+        stamp = messages.stamp_from_ns(self.time_ns())
+        t = self.plant.time_s
+        self.clock_pub.publish(messages.clock_message(self.time_ns()))
+        self.wind_pub.publish(messages.vector3_stamped(self._wind_at(t) or (0.0, 0.0, 0.0), stamp))
+        self.accel_pub.publish(messages.accel_stamped(self.plant.acceleration_mps2, stamp))
+        self.odom_pub.publish(messages.odometry_from_state(self.plant.state, stamp))
+
+    def _wind_at(self, t_s: float):
+        # Without wind the plant has no air model (the course template, Q1–Q3).
+        return self.wind.velocity(t_s) if self.config.wind.enabled else None
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        self.commands_received += 1
+        try:
+            self.gamma = messages.parse_rotor_command(msg)
+        except ValueError as error:
+            self.rejected_commands += 1
+            self.get_logger().error(f"{error}; keeping the last valid command",
+                                    throttle_duration_sec=1.0)
+        if self.config.lockstep and self.started and not self.finished:
+            self._advance()
+
+    def _advance(self) -> None:
+        """Integrate one control period with the current command, then publish the tick."""
+        if self.finished:
+            return
+        c = self.config
+        for _ in range(c.steps_per_tick):
+            self.plant.step(self.gamma, c.physics_dt_s, self._wind_at(self.plant.time_s))
+        self.tick += 1
+        self._publish_tick()
+        if c.duration_s > 0.0 and self.plant.time_s >= c.duration_s - 0.5 * c.physics_dt_s:
+            self.finished = True
+            if self._timer is not None:
+                self.destroy_timer(self._timer)
+                self._timer = None
+            self.get_logger().info(f"scenario complete at t = {self.plant.time_s:.3f} s")
+            if self.on_finished is not None:
+                self.on_finished()
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run quad_ros plant``."""
+    return run_node(PlantNode, PlantNode.ROLE, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

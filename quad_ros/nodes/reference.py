@@ -1,0 +1,81 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The reference generator: the setpoint at every tick and the whole planned path.
+
+Publishes ``reference`` (``trajectory_msgs/MultiDOFJointTrajectory``, one point:
+position and yaw, velocity and acceleration feed-forward, world frame) stamped
+with each ``/clock`` tick, and ``path`` (``nav_msgs/Path``, transient local) once.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from nav_msgs.msg import Path
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from .. import messages
+from ..core.trajectory import Trajectory, trajectory_from_params
+from .base import LATCHED_QOS, STREAM_QOS, QuadNode, run_node
+
+#: Spacing of the published planned path, s.
+PATH_STEP_S = 0.5
+
+
+class ReferenceNode(QuadNode):
+    """Samples the configured trajectory (mission, hover or circle) at each tick."""
+
+    ROLE = "reference"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.publisher = self.create_publisher(MultiDOFJointTrajectory, "reference", STREAM_QOS)
+        self.path_publisher = self.create_publisher(Path, "path", LATCHED_QOS)
+        self.create_subscription(Clock, "/clock", self._on_clock, STREAM_QOS)
+        self._last_ns = -1
+        self._publish_path()
+        trajectory = self.config
+        self.get_logger().info(
+            f"{self.values['trajectory']} trajectory, {trajectory.duration_s:.2f} s, "
+            f"{len(trajectory.waypoints)} waypoints")
+
+    def build(self, values: dict[str, Any]) -> Trajectory:
+        return trajectory_from_params(values)
+
+    def apply(self, config: Trajectory) -> None:
+        self.config = config
+        self._publish_path()
+
+    def _publish_path(self) -> None:
+        self.path_publisher.publish(messages.path_message(self.config.path(PATH_STEP_S),
+                                                          messages.stamp_from_ns(0)))
+
+    def _on_clock(self, msg: Clock) -> None:
+        stamp_ns = messages.stamp_to_ns(msg.clock)
+        if stamp_ns <= self._last_ns:
+            return
+        self._last_ns = stamp_ns
+        setpoint = self.config.sample(stamp_ns * 1e-9)
+        self.publisher.publish(messages.reference_message(setpoint, msg.clock))
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run quad_ros reference``."""
+    return run_node(ReferenceNode, ReferenceNode.ROLE, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
