@@ -118,11 +118,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.set_defaults(func=command_run)
-    try:
-        from . import graph_tools  # noqa: PLC0415
-        graph_tools.add_subcommands(sub)
-    except (ImportError, AttributeError):
-        pass
+    from . import graph_tools  # noqa: PLC0415  (what ros2 topic and ros2 bag do, without them)
+    for name, helptext, add, func in (
+            ("topics", "list the graph's topics and types", graph_tools.add_topics_arguments,
+             graph_tools.cli_topics),
+            ("echo", "print a topic's messages", graph_tools.add_echo_arguments,
+             graph_tools.cli_echo),
+            ("record", "record topics into a rosbag2 (MCAP) bag",
+             graph_tools.add_record_arguments, graph_tools.cli_record)):
+        add(sub.add_parser(name, help=helptext)).set_defaults(func=func)
     return parser
 
 

@@ -1,0 +1,403 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Write and read rosbag2 bags (version 9, MCAP storage) without a ROS install.
+
+:class:`BagWriter` stores CDR bytes exactly as rclpy serialised them; message
+definitions and type hashes come from the rosbags type store of ROS 2 Jazzy,
+so ``ros2 bag info``, ``ros2 bag play`` and Foxglove read the result.
+
+The bag survives Ctrl-C. The storage is written by a background thread, so a
+``KeyboardInterrupt`` raised in the main thread can never land half-way
+through a record; :meth:`BagWriter.close` (also run by the context manager,
+on ``SystemExit`` and at interpreter exit) drains what was queued and writes
+the MCAP summary and ``metadata.yaml``. SIGTERM ends a process without any
+clean-up unless someone handles it: rclpy does after ``rclpy.init()``, and
+:func:`sigterm_as_keyboard_interrupt` does for plain scripts.
+"""
+
+from __future__ import annotations
+
+import atexit
+import queue
+import signal
+import threading
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import yaml
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+from rosbags.rosbag2.metadata import parse_qos
+from rosbags.typesys import Stores, get_typestore
+
+#: The rosbag2 format version written (the one of ROS 2 Jazzy).
+BAG_VERSION = 9
+
+#: What ``compression=`` accepts: MCAP chunk compression, as rosbag2's
+#: ``zstd_fast``/``zstd_small`` storage presets do.
+COMPRESSIONS = (None, "zstd")
+
+_INFINITE = QosTime(0x7FFFFFFF, 0xFFFFFFFF)
+#: What a topic is said to have been offered when the caller does not know:
+#: rclpy's default profile (reliable, volatile, keep last 10).
+DEFAULT_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,
+                  _INFINITE, _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
+
+_TYPESTORE = None
+
+
+def typestore():
+    """Return the rosbags type store of ROS 2 Jazzy (loaded once).
+
+    Returns
+    -------
+    rosbags.typesys.store.Typestore
+        Message definitions, RIHS01 hashes and a CDR (de)serialiser.
+    """
+    global _TYPESTORE
+    if _TYPESTORE is None:
+        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+    return _TYPESTORE
+
+
+def _time(duration: Any) -> QosTime:
+    """Convert an rclpy ``Duration`` (or ``None``) to a rosbags ``QosTime``."""
+    nanoseconds = getattr(duration, "nanoseconds", 0)
+    if nanoseconds <= 0 or nanoseconds >= 0x7FFFFFFF * 10**9:
+        return _INFINITE
+    return QosTime(nanoseconds // 10**9, nanoseconds % 10**9)
+
+
+def _enum(kind: type, value: Any) -> Any:
+    """Map an rclpy QoS policy enum member onto the rosbags enum of the same name."""
+    name = getattr(value, "name", str(value)).upper()
+    return kind.__members__.get(name, kind.__members__["UNKNOWN"])
+
+
+def to_bag_qos(profile: Any) -> Qos:
+    """Convert one QoS profile to the form stored in a bag.
+
+    Parameters
+    ----------
+    profile : rosbags.interfaces.Qos or rclpy.qos.QoSProfile
+        An rclpy profile, e.g. ``TopicEndpointInfo.qos_profile`` of a
+        publisher, is converted; a rosbags one is returned unchanged.
+
+    Returns
+    -------
+    rosbags.interfaces.Qos
+        The profile as rosbags writes it into ``metadata.yaml``.
+    """
+    if isinstance(profile, Qos):
+        return profile
+    return Qos(_enum(QosHistory, profile.history), int(profile.depth),
+               _enum(QosReliability, profile.reliability),
+               _enum(QosDurability, profile.durability),
+               _time(profile.deadline), _time(profile.lifespan),
+               _enum(QosLiveliness, profile.liveliness),
+               _time(profile.liveliness_lease_duration),
+               bool(profile.avoid_ros_namespace_conventions))
+
+
+def offered_qos(qos: Any = None) -> list[Qos]:
+    """Normalise the QoS profiles a topic was offered with.
+
+    Parameters
+    ----------
+    qos : None, str, rclpy.qos.QoSProfile, rosbags Qos, or a list of those or of dicts
+        ``None`` means :data:`DEFAULT_QOS`; a string is the YAML of
+        ``offered_qos_profiles`` as in a rosbag2 ``metadata.yaml``.
+
+    Returns
+    -------
+    list of rosbags.interfaces.Qos
+    """
+    if qos is None:
+        return [DEFAULT_QOS]
+    if isinstance(qos, str):
+        return parse_qos(qos)
+    if isinstance(qos, Qos) or hasattr(qos, "reliability"):
+        return [to_bag_qos(qos)]
+    profiles = list(qos)
+    if profiles and isinstance(profiles[0], dict):
+        return parse_qos(profiles)
+    return [to_bag_qos(p) for p in profiles]
+
+
+_CLOSE = object()
+_open_writers: set[BagWriter] = set()
+
+
+@atexit.register
+def _close_open_writers() -> None:
+    for writer in list(_open_writers):
+        writer.close()
+
+
+class BagWriter:
+    """A rosbag2 bag, version 9 with MCAP storage, written from raw CDR bytes.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The bag folder; it must not exist yet.
+    compression : {None, "zstd"}, optional
+        ``"zstd"`` compresses MCAP chunks (the file stays a plain ``.mcap``).
+
+    Raises
+    ------
+    FileExistsError
+        If ``path`` exists.
+
+    Examples
+    --------
+    >>> with BagWriter("out/bag") as bag:                    # doctest: +SKIP
+    ...     bag.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+    ...     bag.write("/clock", 1_000_000, serialize_message(clock))
+    """
+
+    def __init__(self, path: str | Path, *, compression: str | None = None) -> None:
+        if compression not in COMPRESSIONS:
+            raise ValueError(f"compression must be one of {COMPRESSIONS}, not {compression!r}")
+        self.path = Path(path)
+        if self.path.exists():
+            raise FileExistsError(f"bag folder {self.path} exists already, not overwriting it")
+        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+        if compression == "zstd":
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        self._writer.open()
+        self._connections: dict[str, Any] = {}
+        self._counts: dict[str, int] = {}
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._error: BaseException | None = None
+        self._closed = False
+        self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
+        self._thread.start()
+        _open_writers.add(self)
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc_info: Any) -> None:
+        self.close()
+
+    @property
+    def topics(self) -> dict[str, str]:
+        """Message type of each topic added, by topic name."""
+        return {name: conn.msgtype for name, conn in self._connections.items()}
+
+    @property
+    def message_counts(self) -> dict[str, int]:
+        """Messages written to storage so far, by topic (queued ones not yet counted)."""
+        return dict(self._counts)
+
+    def add_topic(self, name: str, msgtype: str, qos: Any = None) -> None:
+        """Declare a topic before writing to it.
+
+        Parameters
+        ----------
+        name : str
+            Fully qualified topic name, e.g. ``/quad/imu/data``.
+        msgtype : str
+            ROS 2 type name, e.g. ``sensor_msgs/msg/Imu`` (``sensor_msgs/Imu``
+            is accepted too). It must be in the Jazzy type store.
+        qos : optional
+            The profiles the publishers offered; see :func:`offered_qos`.
+
+        Raises
+        ------
+        ValueError
+            If the topic was added already, the type is unknown or the bag is closed.
+        """
+        if self._closed:
+            raise ValueError(f"bag {self.path} is closed")
+        if name in self._connections:
+            raise ValueError(f"topic {name} is in the bag already")
+        msgtype = normalise_type_name(msgtype)
+        store = typestore()
+        if msgtype not in store.fielddefs:
+            raise ValueError(f"{msgtype} is not a ROS 2 Jazzy message type known to rosbags")
+        # Topics are added from the caller's thread while the storage thread
+        # may be writing: the connection is made by that thread, in order.
+        done = threading.Event()
+        self._queue.put((self._add_connection, (name, msgtype, offered_qos(qos), done)))
+        done.wait()
+        self._raise_error()
+
+    def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
+        """Queue one serialised message for writing.
+
+        Parameters
+        ----------
+        topic : str
+            A topic given to :meth:`add_topic`.
+        timestamp_ns : int
+            Receive time in nanoseconds (the bag's log time).
+        data : bytes
+            The CDR bytes, as from ``rclpy.serialization.serialize_message``
+            or a ``raw=True`` subscription. They are stored unchanged.
+        """
+        self._raise_error()
+        if self._closed:
+            raise ValueError(f"bag {self.path} is closed")
+        connection = self._connections.get(topic)
+        if connection is None:
+            raise ValueError(f"topic {topic} was not added to bag {self.path}")
+        timestamp_ns = int(timestamp_ns)
+        if timestamp_ns < 0:
+            raise ValueError(f"negative timestamp {timestamp_ns} on {topic}")
+        if not isinstance(data, bytes):
+            data = bytes(data)
+        self._queue.put((connection, timestamp_ns, data))
+
+    def close(self) -> None:
+        """Write what was queued, the MCAP summary and ``metadata.yaml``.
+
+        Safe to call more than once. A second Ctrl-C while the queue drains is
+        ignored, so the bag is always left readable.
+        """
+        if self._closed:
+            return
+        self._closed = True
+        _open_writers.discard(self)
+        self._queue.put(_CLOSE)
+        while self._thread.is_alive():
+            try:
+                self._thread.join()
+            except KeyboardInterrupt:
+                continue
+        self._raise_error()
+
+    def _add_connection(self, name: str, msgtype: str, qos: list[Qos],
+                        done: threading.Event) -> None:
+        try:
+            self._connections[name] = self._writer.add_connection(
+                name, msgtype, typestore=typestore(), offered_qos_profiles=qos)
+            self._counts[name] = 0
+        finally:
+            done.set()
+
+    def _drain(self) -> None:
+        """Storage thread: write queued items until :meth:`close` asks to stop."""
+        while True:
+            item = self._queue.get()
+            if item is _CLOSE:
+                break
+            try:
+                if callable(item[0]):
+                    item[0](*item[1])
+                else:
+                    connection, timestamp, data = item
+                    self._writer.write(connection, timestamp, data)
+                    self._counts[connection.topic] += 1
+            except Exception as error:  # the first one is reported on the next call
+                self._error = self._error or error
+        try:
+            self._writer.close()
+        except Exception as error:
+            self._error = self._error or error
+
+    def _raise_error(self) -> None:
+        if self._error is not None:
+            error, self._error = self._error, None
+            raise RuntimeError(f"writing bag {self.path} failed: {error}") from error
+
+
+def normalise_type_name(msgtype: str) -> str:
+    """Return ``pkg/msg/Name`` for ``pkg/msg/Name`` or ``pkg/Name``."""
+    parts = msgtype.strip("/").split("/")
+    if len(parts) == 2:
+        parts.insert(1, "msg")
+    if len(parts) != 3 or not all(parts):
+        raise ValueError(f"not a message type name: {msgtype!r}")
+    return "/".join(parts)
+
+
+class BagMessage(NamedTuple):
+    """One message read back from a bag."""
+
+    topic: str
+    msgtype: str
+    timestamp_ns: int
+    message: Any
+
+
+def read_bag(path: str | Path, topics: Iterable[str] | None = None) -> list[BagMessage]:
+    """Read every message of a bag, in log-time order.
+
+    Messages are deserialised with the rosbags type store, not rclpy: the
+    check is independent of the library that wrote the bytes, and it works
+    where rclpy is not installed. Field names are the ROS ones
+    (``msg.header.stamp.sec``); fixed and numeric arrays come back as numpy
+    arrays.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The bag folder (with ``metadata.yaml``).
+    topics : iterable of str, optional
+        Only these topics; all by default.
+
+    Returns
+    -------
+    list of BagMessage
+        ``(topic, msgtype, timestamp_ns, message)`` tuples.
+    """
+    store = typestore()
+    wanted = None if topics is None else set(topics)
+    out = []
+    with Reader(path) as reader:
+        connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        for connection, timestamp, data in reader.messages(connections=connections):
+            message = store.deserialize_cdr(data, connection.msgtype)
+            out.append(BagMessage(connection.topic, connection.msgtype, timestamp, message))
+    return out
+
+
+def bag_info(path: str | Path) -> dict[str, Any]:
+    """Summarise a bag from its ``metadata.yaml``, as ``ros2 bag info`` does.
+
+    Returns
+    -------
+    dict
+        ``version``, ``storage``, ``message_count``, ``duration_ns`` and
+        ``topics``: topic name to ``(msgtype, message_count)``.
+    """
+    text = (Path(path) / "metadata.yaml").read_text()
+    info = yaml.safe_load(text)["rosbag2_bagfile_information"]
+    return {
+        "version": info["version"],
+        "storage": info["storage_identifier"],
+        "message_count": info["message_count"],
+        "duration_ns": info["duration"]["nanoseconds"],
+        "topics": {t["topic_metadata"]["name"]: (t["topic_metadata"]["type"], t["message_count"])
+                   for t in info["topics_with_message_count"]},
+    }
+
+
+def sigterm_as_keyboard_interrupt() -> None:
+    """Make SIGTERM raise ``KeyboardInterrupt``, so ``finally`` blocks close bags.
+
+    For scripts that write bags without rclpy; after ``rclpy.init()`` rclpy
+    handles SIGTERM itself (it shuts the context down), and this is not needed.
+    Call it from the main thread.
+    """
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    signal.signal(signal.SIGTERM, handler)

@@ -1,0 +1,233 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The ``recorder`` node: records topics into a rosbag2 bag (MCAP), like ``ros2 bag record``.
+
+Subscriptions are raw, so the CDR bytes the publishers sent go into the bag
+unchanged. Each message is stamped with its receive time on the node clock,
+which is ``/clock`` time when ``use_sim_time`` is on (as in every quad_ros
+graph): that is what ``ros2 bag record --use-sim-time`` does. Header stamps
+are not used, since not every message has one (``/clock``, ``rotor_cmd``).
+In lockstep the receive time can lag the header stamp by a step; messages
+received before the first ``/clock`` are stamped 0.
+
+Parameters: ``output`` (bag folder, default ``rosbag2_<date>-<time>``) and
+``topics`` (string array of topic names; empty means every topic of the
+graph, found again every ``discovery_period_s`` as nodes come and go).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+
+from ..bag import BagWriter
+from ..graph_tools import compatible_qos, import_message_type, make_executor, spin_until
+
+#: Topics left out when recording everything (``ros2 bag record -a`` keeps
+#: them; here they are only noise).
+DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
+
+
+class Recorder(Node):
+    """Record topics of the graph into a :class:`~quad_ros.bag.BagWriter`.
+
+    A topic is subscribed once it has a publisher, with a QoS that publisher
+    can serve: reliable, and transient local when it offers it (the planned
+    ``path`` is latched). Publishers that appear later with another QoS
+    keep the subscription made for the first ones.
+
+    Parameters
+    ----------
+    output : str or pathlib.Path, optional
+        Bag folder; overrides the ``output`` parameter.
+    topics : sequence, optional
+        Topic names or ``(name, type)`` pairs; overrides the ``topics``
+        parameter. Empty or ``None`` (and an empty parameter) means all.
+    writer : BagWriter, optional
+        Write into this bag instead of creating one at ``output``.
+    use_sim_time : bool or None
+        Stamp with ``/clock`` time (default) or wall time; ``None`` takes
+        the ``use_sim_time`` parameter as configured.
+    depth : int
+        History depth of each subscription: room for bursts a slow
+        recorder has not written yet.
+    discovery_period_s : float
+        Wall-clock seconds between two looks at the graph.
+    exclude : sequence of str
+        Topics not recorded when recording everything.
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
+        ``parameter_overrides``, ...).
+    """
+
+    def __init__(self, output: str | Path | None = None, topics: Sequence[Any] | None = None,
+                 *, writer: BagWriter | None = None, use_sim_time: bool | None = True,
+                 depth: int = 1000, discovery_period_s: float = 0.2,
+                 exclude: Sequence[str] = DEFAULT_EXCLUDE, **kwargs: Any) -> None:
+        if use_sim_time is not None:
+            overrides = list(kwargs.pop("parameter_overrides", None) or [])
+            overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time))
+            kwargs["parameter_overrides"] = overrides
+        super().__init__("recorder", **kwargs)
+        output_parameter = self.declare_parameter("output", "")
+        # Declared by type: an empty list default would make it a byte array.
+        topics_parameter = self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
+        if output is None:
+            output = output_parameter.value or time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+        if not topics:
+            topics = topics_parameter.value or []
+
+        self._wanted: dict[str, str | None] = {}
+        for entry in topics:
+            name, msgtype = (entry, None) if isinstance(entry, str) else entry
+            self._wanted[self.resolve_topic_name(name)] = msgtype
+        self._record_all = not self._wanted
+        self._exclude = set(exclude)
+        self._depth = depth
+        self._bag = writer if writer is not None else BagWriter(output)
+        self._recorded: dict[str, Any] = {}
+        self._received: dict[str, int] = {}
+        self._skipped: set[str] = set()
+        self._closed = False
+
+        self.get_logger().info(
+            f"recording {'all topics' if self._record_all else ', '.join(self._wanted)} "
+            f"to {self._bag.path}")
+        # Wall-clock polling: the sim clock may not run yet, or run very fast.
+        self._timer = self.create_timer(discovery_period_s, self._discover,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._discover()
+
+    @property
+    def path(self) -> Path:
+        """The bag folder."""
+        return self._bag.path
+
+    @property
+    def recorded_topics(self) -> dict[str, str]:
+        """Type of each topic subscribed so far, by name."""
+        return self._bag.topics
+
+    @property
+    def received_counts(self) -> dict[str, int]:
+        """Messages received so far, by topic (some may still be on their way to disk)."""
+        return dict(self._received)
+
+    @property
+    def message_counts(self) -> dict[str, int]:
+        """Messages written so far, by topic (final once :meth:`close` returned)."""
+        return self._bag.message_counts
+
+    def close(self) -> None:
+        """Stop recording and finalise the bag (MCAP summary and ``metadata.yaml``).
+
+        Safe to call more than once; called by :func:`main` on shutdown and
+        on Ctrl-C.
+        """
+        if self._closed:
+            return
+        self._closed = True
+        self._timer.cancel()
+        for subscription in self._recorded.values():
+            self.destroy_subscription(subscription)
+        self._recorded.clear()
+        self._bag.close()
+        counts = self._bag.message_counts
+        self.get_logger().info(
+            f"wrote {sum(counts.values())} messages on {len(counts)} topics to {self._bag.path}")
+
+    def _discover(self) -> None:
+        """Subscribe to the wanted topics that now have a publisher."""
+        if self._closed:
+            return
+        if self._record_all:
+            candidates = {
+                name: types[0] for name, types in self.get_topic_names_and_types()
+                if name not in self._exclude and not topic_or_service_is_hidden(name)}
+        else:
+            candidates = dict(self._wanted)
+        for name, msgtype in candidates.items():
+            if name in self._recorded or name in self._skipped:
+                continue
+            publishers = self.get_publishers_info_by_topic(name)
+            if publishers:
+                self._subscribe(name, msgtype or publishers[0].topic_type, publishers)
+        if not self._record_all and len(self._recorded) + len(self._skipped) == len(self._wanted):
+            self._timer.cancel()
+
+    def _subscribe(self, name: str, msgtype: str, publishers: list) -> None:
+        try:
+            msg_class = import_message_type(msgtype)
+            self._bag.add_topic(name, msgtype, [p.qos_profile for p in publishers])
+        except (ImportError, ValueError) as error:
+            self.get_logger().warning(f"not recording {name}: {error}")
+            self._skipped.add(name)
+            return
+        write = self._bag.write
+        clock = self.get_clock()
+        received = self._received
+        received[name] = 0
+
+        def on_message(data: bytes) -> None:
+            if not self._closed:
+                write(name, clock.now().nanoseconds, data)
+                received[name] += 1
+
+        self._recorded[name] = self.create_subscription(
+            msg_class, name, on_message, compatible_qos(publishers, self._depth), raw=True)
+        self.get_logger().debug(f"recording {name} [{msgtype}]")
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the ``recorder`` executable until Ctrl-C or shutdown.
+
+    Returns
+    -------
+    int
+        Exit code: 0, or 2 with a one-line error if the bag folder exists.
+    """
+    rclpy.init(args=args)
+    recorder = None
+    code = 0
+    try:
+        recorder = Recorder(use_sim_time=None)
+        executor = make_executor(recorder.context)
+        executor.add_node(recorder)
+        spin_until(executor, lambda: False)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except FileExistsError as error:
+        print(f"recorder: error: {error}", file=sys.stderr)
+        code = 2
+    finally:
+        if recorder is not None:
+            recorder.close()
+            recorder.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

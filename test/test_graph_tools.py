@@ -1,0 +1,378 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Tests of the topic tools and the recorder node: list, echo, record, YAML text, Ctrl-C."""
+
+from __future__ import annotations
+
+import io
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+import rclpy
+import yaml
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
+from nav_msgs.msg import Path as PathMsg
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, NavSatFix
+from std_msgs.msg import Empty, Float64MultiArray, String, UInt32
+
+from quad_ros.bag import read_bag
+from quad_ros.graph_tools import (compatible_qos, echo, import_message_type, list_topics,
+                                  make_executor, message_to_yaml, record, spin_until)
+from quad_ros.nodes.recorder import Recorder
+
+ROOT = Path(__file__).resolve().parents[1]
+#: A ROS domain of this test process alone (other runs have other pids).
+DOMAIN = 1 + (os.getpid() + 41) % 100
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@pytest.fixture(scope="module")
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def node(context):
+    """A publishing node; its topics carry the test's name, so tests do not mix."""
+    pub = Node("publisher", context=context)
+    yield pub
+    pub.destroy_node()
+
+
+class Repeater:
+    """Publish ``make(i)`` every ``period_s`` from a thread (publishing needs no spin)."""
+
+    def __init__(self, publisher, make, period_s: float = 0.01) -> None:
+        self.count = 0
+        self._stop = threading.Event()
+
+        def run() -> None:
+            while not self._stop.is_set():
+                publisher.publish(make(self.count))
+                self.count += 1
+                time.sleep(period_s)
+
+        self._thread = threading.Thread(target=run, daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+def child_env() -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DOMAIN_ID": str(DOMAIN)}
+
+
+def test_import_message_type():
+    assert import_message_type("sensor_msgs/msg/Imu") is Imu
+    assert import_message_type("nav_msgs/Path") is PathMsg
+    for bad in ("sensor_msgs/msg/NoSuch", "no_such_msgs/msg/Imu", "Imu", "a/srv/B"):
+        with pytest.raises(ImportError):
+            import_message_type(bad)
+
+
+def test_message_to_yaml_writes_what_ros2_topic_echo_prints():
+    wind = Vector3Stamped()
+    wind.header.stamp = Time(sec=12, nanosec=500)
+    wind.header.frame_id = "map"
+    wind.vector.x = 1.25
+    wind.vector.z = -0.5
+    assert message_to_yaml(wind) == (
+        "header:\n  stamp:\n    sec: 12\n    nanosec: 500\n  frame_id: map\n"
+        "vector:\n  x: 1.25\n  y: 0.0\n  z: -0.5\n")
+    cmd = Float64MultiArray(data=[0.735, 0.0, 1.5, 0.7])
+    assert message_to_yaml(cmd) == (
+        "layout:\n  dim: []\n  data_offset: 0\ndata: [0.735, 0.0, 1.5, 0.7]\n")
+    assert message_to_yaml(Empty()) == "{}\n"
+    assert message_to_yaml(String(data="")) == "data: ''\n"
+    assert message_to_yaml(String(data="yes")) == "data: 'yes'\n"
+
+
+def test_message_to_yaml_is_yaml_with_the_field_values():
+    path = PathMsg()
+    path.header.frame_id = "map"
+    for z in (2.5, 5.0):
+        pose = PoseStamped()
+        pose.pose.position.z = z
+        path.poses.append(pose)
+    text = message_to_yaml(path)
+    assert "poses:\n- header:\n    stamp:\n" in text
+    loaded = yaml.safe_load(text)
+    assert [p["pose"]["position"]["z"] for p in loaded["poses"]] == [2.5, 5.0]
+    assert loaded["poses"][1]["pose"]["orientation"]["w"] == 1.0
+    fix = NavSatFix()
+    fix.status.status = -1
+    fix.latitude = 47.3977
+    fix.position_covariance[8] = 0.25
+    loaded = yaml.safe_load(message_to_yaml(fix))
+    assert loaded["status"] == {"status": -1, "service": 0}
+    assert loaded["latitude"] == 47.3977
+    assert loaded["position_covariance"] == [0.0] * 8 + [0.25]
+
+
+def endpoint(reliability, durability):
+    return SimpleNamespace(qos_profile=QoSProfile(depth=10, reliability=reliability,
+                                                  durability=durability))
+
+
+def test_compatible_qos_follows_the_publishers():
+    reliable, best_effort = ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT
+    volatile, latched = DurabilityPolicy.VOLATILE, DurabilityPolicy.TRANSIENT_LOCAL
+    qos = compatible_qos([endpoint(reliable, latched)])
+    assert (qos.reliability, qos.durability) == (reliable, latched)
+    qos = compatible_qos([endpoint(reliable, latched), endpoint(reliable, volatile)])
+    assert (qos.reliability, qos.durability) == (reliable, volatile)
+    qos = compatible_qos([endpoint(best_effort, volatile), endpoint(reliable, volatile)])
+    assert qos.reliability == best_effort
+    qos = compatible_qos([], depth=7)
+    assert (qos.reliability, qos.durability, qos.depth) == (reliable, volatile, 7)
+
+
+def test_list_topics_finds_a_published_topic_with_its_type(node):
+    node.create_publisher(Imu, "/list_test/imu/data", 10)
+    node.create_publisher(Clock, "/list_test/clock", 10)
+    topics = dict(list_topics(node, wait_s=0.3))
+    assert topics["/list_test/imu/data"] == ["sensor_msgs/msg/Imu"]
+    assert topics["/list_test/clock"] == ["rosgraph_msgs/msg/Clock"]
+
+
+def test_echo_once_prints_one_message_from_another_thread(node, context):
+    publisher = node.create_publisher(Imu, "/echo_test/imu/data", 10)
+
+    def make(i: int) -> Imu:
+        msg = Imu()
+        msg.header.frame_id = "base_link"
+        msg.angular_velocity.z = 0.5
+        msg.orientation_covariance[0] = -1.0
+        return msg
+
+    repeater = Repeater(publisher, make)
+    out = io.StringIO()
+    try:
+        assert echo("/echo_test/imu/data", once=True, timeout_s=10, out=out,
+                    context=context) == 1
+    finally:
+        repeater.stop()
+    text = out.getvalue()
+    assert text.endswith("\n---\n")
+    assert text.count("---") == 1
+    loaded = yaml.safe_load(text.removesuffix("---\n"))
+    assert loaded["header"]["frame_id"] == "base_link"
+    assert loaded["angular_velocity"]["z"] == 0.5
+    assert loaded["orientation_covariance"][0] == -1.0
+
+
+def test_echo_gets_a_latched_path_published_before_it_started(node, context):
+    publisher = node.create_publisher(PathMsg, "/echo_test/path", LATCHED)
+    path = PathMsg()
+    path.header.frame_id = "map"
+    path.poses.append(PoseStamped())
+    publisher.publish(path)
+    out = io.StringIO()
+    assert echo("/echo_test/path", once=True, timeout_s=10, out=out, context=context) == 1
+    assert yaml.safe_load(out.getvalue().removesuffix("---\n"))["header"]["frame_id"] == "map"
+
+
+def test_echo_counts_messages_until_the_timeout(node, context):
+    publisher = node.create_publisher(UInt32, "/echo_test/count", 10)
+    repeater = Repeater(publisher, lambda i: UInt32(data=i), period_s=0.02)
+    out = io.StringIO()
+    try:
+        printed = echo("/echo_test/count", timeout_s=1.0, out=out, context=context)
+    finally:
+        repeater.stop()
+    assert printed >= 5
+    assert out.getvalue().count("---\n") == printed
+    values = [int(line.split()[1]) for line in out.getvalue().splitlines() if "data" in line]
+    assert values == list(range(values[0], values[0] + printed))
+
+
+def test_echo_without_a_publisher_times_out(context):
+    with pytest.raises(TimeoutError, match="no publisher on /echo_test/nothing"):
+        echo("/echo_test/nothing", timeout_s=0.3, context=context)
+
+
+def stamped_imu(i: int) -> Imu:
+    msg = Imu()
+    msg.header.stamp = Time(sec=0, nanosec=i * 1000)
+    msg.angular_velocity.x = float(i)
+    return msg
+
+
+def test_recorder_records_every_topic_of_a_publisher_in_the_same_process(node, context,
+                                                                          tmp_path):
+    path_pub = node.create_publisher(PathMsg, "/rec_test/path", LATCHED)
+    imu_pub = node.create_publisher(Imu, "/rec_test/imu/data", 10)
+    clock_pub = node.create_publisher(Clock, "/clock", 10)
+    planned = PathMsg()
+    planned.header.frame_id = "map"
+    path_pub.publish(planned)  # before the recorder exists: only transient local gets it
+    recorder = Recorder(tmp_path / "bag", context=context, discovery_period_s=0.05)
+    executor = make_executor(context)
+    executor.add_node(recorder)
+    wanted = {"/rec_test/path", "/rec_test/imu/data", "/clock"}
+    spin_until(executor, lambda: wanted <= set(recorder.recorded_topics),
+               time.monotonic() + 10)
+    assert wanted <= set(recorder.recorded_topics)
+    time.sleep(0.2)  # let the subscriptions match the publishers
+    n = 200
+    streams = ("/rec_test/imu/data", "/clock")
+    for i in range(1, n + 1):
+        clock_pub.publish(Clock(clock=Time(sec=0, nanosec=i * 1000)))
+        imu_pub.publish(stamped_imu(i))
+        spin_until(executor, lambda: min(recorder.received_counts[t] for t in streams) >= i,
+                   time.monotonic() + 5)
+    recorder.close()
+    recorder.close()
+    executor.shutdown(timeout_sec=0)
+    hashes = {t: node.get_publishers_info_by_topic(t)[0].topic_type_hash for t in wanted}
+    recorder.destroy_node()
+
+    counts = recorder.message_counts
+    assert (counts["/rec_test/path"], counts["/rec_test/imu/data"], counts["/clock"]) == (1, n, n)
+    imus = read_bag(tmp_path / "bag", ["/rec_test/imu/data"])
+    assert [m.message.angular_velocity.x for m in imus] == [float(i) for i in range(1, n + 1)]
+    assert [m.message.header.stamp.nanosec for m in imus] == [i * 1000 for i in range(1, n + 1)]
+    # Stamps are receive times on the sim clock: at most the last /clock published.
+    stamps = [m.timestamp_ns for m in read_bag(tmp_path / "bag")]
+    assert max(stamps) <= n * 1000
+    assert stamps[-1] >= (n - 1) * 1000
+    info = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())
+    topics = {t["topic_metadata"]["name"]: t["topic_metadata"]
+              for t in info["rosbag2_bagfile_information"]["topics_with_message_count"]}
+    assert topics["/rec_test/path"]["offered_qos_profiles"][0]["durability"] == "transient_local"
+    assert topics["/rec_test/imu/data"]["offered_qos_profiles"][0]["durability"] == "volatile"
+    for topic in wanted:
+        assert topics[topic]["type_description_hash"] == str(hashes[topic])
+    assert "/rosout" not in topics
+
+
+def test_recorder_parameters_choose_the_output_and_the_topics(node, context, tmp_path):
+    wanted = node.create_publisher(UInt32, "/param_test/wanted", 10)
+    node.create_publisher(UInt32, "/param_test/other", 10)
+    output = tmp_path / "chosen"
+    recorder = Recorder(context=context, use_sim_time=False, parameter_overrides=[
+        Parameter("output", Parameter.Type.STRING, str(output)),
+        Parameter("topics", Parameter.Type.STRING_ARRAY, ["/param_test/wanted"])])
+    executor = make_executor(context)
+    executor.add_node(recorder)
+    assert set(recorder.recorded_topics) == {"/param_test/wanted"}
+    time.sleep(0.2)
+    for i in range(20):
+        wanted.publish(UInt32(data=i))
+        spin_until(executor, lambda: recorder.received_counts["/param_test/wanted"] > i,
+                   time.monotonic() + 5)
+    recorder.close()
+    executor.shutdown(timeout_sec=0)
+    recorder.destroy_node()
+    messages = read_bag(output)
+    assert [m.message.data for m in messages] == list(range(20))
+    assert {m.topic for m in messages} == {"/param_test/wanted"}
+    wall = time.time_ns()
+    assert all(abs(m.timestamp_ns - wall) < 60 * 10**9 for m in messages)
+
+
+def test_record_runs_for_its_duration(node, context, tmp_path):
+    publisher = node.create_publisher(UInt32, "/record_test/count", 10)
+    repeater = Repeater(publisher, lambda i: UInt32(data=i), period_s=0.01)
+    started = time.monotonic()
+    try:
+        counts = record(tmp_path / "bag", ["/record_test/count"], duration_s=1.0,
+                        use_sim_time=False, context=context)
+    finally:
+        repeater.stop()
+    assert 0.9 < time.monotonic() - started < 5
+    assert counts["/record_test/count"] >= 20
+    values = [m.message.data for m in read_bag(tmp_path / "bag")]
+    assert len(values) == counts["/record_test/count"]
+    assert values == list(range(values[0], values[0] + len(values)))
+
+
+def test_quad_ros_echo_once_in_another_process(node):
+    publisher = node.create_publisher(String, "/cli_test/chatter", 10)
+    repeater = Repeater(publisher, lambda i: String(data=f"hello {i}"), period_s=0.02)
+    code = ("import sys; from quad_ros.graph_tools import cli_echo; "
+            "sys.exit(cli_echo(sys.argv[1:]))")
+    try:
+        done = subprocess.run(
+            [sys.executable, "-c", code, "/cli_test/chatter", "--once", "--timeout", "20"],
+            capture_output=True, text=True, env=child_env(), timeout=30)
+        missing = subprocess.run(
+            [sys.executable, "-c", code, "/cli_test/nothing", "--timeout", "0.5"],
+            capture_output=True, text=True, env=child_env(), timeout=30)
+    finally:
+        repeater.stop()
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("data: hello ")
+    assert done.stdout.endswith("\n---\n")
+    assert done.stdout.count("---") == 1
+    assert missing.returncode == 1
+    assert missing.stderr.strip().splitlines() == [
+        "quad-ros echo: error: no publisher on /cli_test/nothing after 0.5 s"]
+
+
+def wait_for_subscriber(node: Node, topic: str, timeout_s: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not node.get_subscriptions_info_by_topic(topic):
+        assert time.monotonic() < deadline, f"nothing subscribed to {topic}"
+        time.sleep(0.05)
+
+
+def test_recorder_executable_leaves_a_readable_bag_on_ctrl_c(node, tmp_path):
+    topic = "/sigint_test/count"
+    publisher = node.create_publisher(UInt32, topic, 10)
+    bag = tmp_path / "bag"
+    child = subprocess.Popen(
+        [sys.executable, "-m", "quad_ros.nodes.recorder", "--ros-args",
+         "-p", f"output:={bag}", "-p", f"topics:=[{topic}]", "-p", "use_sim_time:=false"],
+        env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        wait_for_subscriber(node, topic)
+        time.sleep(0.3)
+        sent = 300
+        for i in range(sent):
+            publisher.publish(UInt32(data=i))
+            time.sleep(0.001)
+        assert publisher.wait_for_all_acked(Duration(seconds=5))
+        time.sleep(0.5)  # all of those are written; the next ones arrive with the signal
+        repeater = Repeater(publisher, lambda i: UInt32(data=sent + i), period_s=0.0005)
+        time.sleep(0.2)
+        child.send_signal(signal.SIGINT)
+        log, _ = child.communicate(timeout=20)
+        repeater.stop()
+    finally:
+        child.kill()
+    assert child.returncode == 0, log
+    values = [m.message.data for m in read_bag(bag)]
+    assert values[:sent] == list(range(sent))
+    assert values == list(range(len(values)))
+    assert f"wrote {len(values)} messages on 1 topics" in log
