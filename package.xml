@@ -23,11 +23,12 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- control, filterpy and pymap3d come from pip (requirements.txt); rosdep
-       resolves these keys to pip packages where it knows them. -->
-  <exec_depend>python3-control-pip</exec_depend>
+  <!-- Python packages from pip (pinned in requirements.txt). These two keys
+       are in rosdep's python.yaml and resolve to pip installs. control and
+       rosbags (the recorder's bag writer) have no rosdep key: they are
+       installed with pip, see the README. -->
   <exec_depend>python3-filterpy-pip</exec_depend>
-  <exec_depend>python3-pymap3d-pip</exec_depend>
+  <exec_depend>pymap3d-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -12,29 +12,99 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Build script: an ament_python package that also installs with plain pip."""
+"""Build script: an ament_python package that also installs with plain pip.
 
+``ros2 run quad_ros <node>`` looks for an executable file named ``<node>`` in
+``<prefix>/lib/quad_ros/`` of a prefix on ``AMENT_PREFIX_PATH``. The two ways
+this package gets installed put the console scripts in different places:
+
+* colcon (a Jazzy workspace) runs ``setup.py ... install --install-scripts
+  $base/lib/quad_ros install_data`` through setuptools directly, with the
+  script directory of ``setup.cfg``: the console scripts themselves land in
+  ``install/quad_ros/lib/quad_ros/``. Nothing more is needed.
+* pip builds a wheel (``setup.py bdist_wheel``, or the PEP 517 backend, which
+  runs the same command). A wheel always puts console scripts in
+  ``<prefix>/bin/``, whatever ``setup.cfg`` says (setuptools ignores the
+  ``[install]`` directories of configuration files inside a virtual
+  environment, and ``bdist_wheel`` sets them itself anyway). So for a wheel
+  this script also ships, as data files, one small ``/bin/sh`` launcher per
+  node into ``<prefix>/lib/quad_ros/<node>`` that execs ``<prefix>/bin/<node>``.
+
+The launchers are added only when a wheel is being built: under colcon they
+would be installed into the very folder the console scripts go to, and one
+would overwrite the other.
+
+A launcher is written with mode 0755 before it is listed as a data file:
+``install_data`` copies files with their mode, ``bdist_wheel`` stores the
+mode in the wheel's zip entries, and pip restores the executable bit of any
+file of a wheel that had it. ``test/test_packaging.py`` checks each step.
+"""
+
+import os
+import sys
 from glob import glob
 
 from setuptools import find_packages, setup
 
 PACKAGE = "quad_ros"
 
+#: One executable per node: ``ros2 run quad_ros <name>`` (the node's role).
+NODES = {
+    "plant": "quad_ros.nodes.plant:main",
+    "gps": "quad_ros.nodes.sensors:gps_main",
+    "imu": "quad_ros.nodes.sensors:imu_main",
+    "gyro": "quad_ros.nodes.sensors:gyro_main",
+    "estimator": "quad_ros.nodes.estimator:main",
+    "controller": "quad_ros.nodes.controller:main",
+    "reference": "quad_ros.nodes.reference:main",
+    "recorder": "quad_ros.nodes.recorder:main",
+}
+
 # Console scripts: the bringup command and one executable per node.
-CONSOLE_SCRIPTS = [
-    "quad-ros = quad_ros.cli:main",
+CONSOLE_SCRIPTS = ["quad-ros = quad_ros.cli:main"] + [
+    f"{name} = {target}" for name, target in NODES.items()
 ]
+
+#: Setuptools commands that build a wheel; only a wheel needs the launchers.
+WHEEL_COMMANDS = ("bdist_wheel", "editable_wheel")
+
+#: Where the launchers are written before they are copied into the wheel.
+LAUNCHER_DIR = os.path.join("build", "ros2_run_launchers")
+
+LAUNCHER = """\
+#!/bin/sh
+# ros2 run {package} {name}: pip installed the console script in <prefix>/bin.
+exec "$(dirname "$0")/../../bin/{name}" "$@"
+"""
+
+
+def node_launchers() -> list[str]:
+    """Write the ``lib/quad_ros/<node>`` launchers with mode 0755; return their paths."""
+    os.makedirs(LAUNCHER_DIR, exist_ok=True)
+    paths = []
+    for name in NODES:
+        path = os.path.join(LAUNCHER_DIR, name)
+        with open(path, "w", encoding="utf-8", newline="\n") as stream:
+            stream.write(LAUNCHER.format(package=PACKAGE, name=name))
+        os.chmod(path, 0o755)
+        paths.append(path)
+    return paths
+
+
+DATA_FILES = [
+    ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+    (f"share/{PACKAGE}", ["package.xml"]),
+    (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+    (f"share/{PACKAGE}/config/scenarios", sorted(glob("config/scenarios/*.yaml"))),
+]
+if any(command in sys.argv[1:] for command in WHEEL_COMMANDS):
+    DATA_FILES.append((f"lib/{PACKAGE}", node_launchers()))
 
 setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    data_files=[
-        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
-        (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
-        (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
-    ],
+    data_files=DATA_FILES,
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="quad_ros maintainers",

@@ -43,16 +43,16 @@ class ParameterError(ValueError):
 def config_path(name: str) -> Path:
     """Path of a shipped parameter file (``default`` or ``seed`` profile, or a file name).
 
-    Looks beside the source tree first, then in the installed share folder.
+    Looks beside the source tree first, then in the share folder of the prefix
+    the package is installed in, then in the interpreter's.
     """
     file_name = name if name.endswith(".yaml") else f"{name}.yaml"
     candidates = [CONFIG_DIR / file_name]
-    try:  # installed layout: share/quad_ros/config/
-        from importlib import resources  # noqa: PLC0415
-
-        candidates.append(Path(str(resources.files("quad_ros"))).parent / "config" / file_name)
-    except (ImportError, TypeError):
-        pass
+    # Installed: <prefix>/lib/pythonX.Y/site-packages/quad_ros/core/params.py next to
+    # <prefix>/share/quad_ros/config/ (a colcon install prefix or a venv).
+    here = Path(__file__).resolve()
+    if len(here.parents) > 5:
+        candidates.append(here.parents[5] / "share" / "quad_ros" / "config" / file_name)
     import sys  # noqa: PLC0415
 
     candidates.append(Path(sys.prefix) / "share" / "quad_ros" / "config" / file_name)
