@@ -215,15 +215,20 @@ class Progress:
 
 def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
                    progress: Progress | None = None, timeout_s: float = 3600.0) -> RunOutcome:
-    """Every node in this process, one events executor, until the scenario ends."""
+    """Every node in this process, delivering to each other through a local bus
+    (:mod:`quad_ros.nodes.intra`); the middleware carries the topics to anyone
+    outside. Runs until the scenario ends or Ctrl-C."""
     import rclpy  # noqa: PLC0415
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
     from rclpy.experimental import EventsExecutor  # noqa: PLC0415
 
+    from .nodes.base import attach_clock_to_bus  # noqa: PLC0415
+    from .nodes.intra import LocalBus  # noqa: PLC0415
     from .nodes.recorder import Recorder  # noqa: PLC0415
 
     context = rclpy.Context()
     rclpy.init(args=["quad-ros", "--ros-args", "--params-file", str(params_file)], context=context)
+    bus = LocalBus()
     nodes: list[Any] = []
     recorder = None
     executor = None
@@ -233,24 +238,28 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
     try:
         ns = plan.namespace
         for role in plan.roles:
-            nodes.append(_node_class(role)(context=context, namespace=ns))
+            nodes.append(_node_class(role)(context=context, namespace=ns, bus=bus))
         plant = nodes[0]
         twin = None
         if plan.linear_twin:
             from rclpy.parameter import Parameter  # noqa: PLC0415
             twin = _node_class("plant")(
-                context=context, namespace=ns, node_name=LINEAR_PLANT,
+                context=context, namespace=ns, node_name=LINEAR_PLANT, bus=bus,
                 cli_args=["--ros-args", *[a for r in LINEAR_REMAPS for a in ("-r", r)]],
                 parameter_overrides=[Parameter("model", value="linear"),
                                      Parameter("autostart", value=False)])
             nodes.append(twin)
-        recorder = Recorder(str(bag_path), list(plan.topics().items()), context=context)
+        topics = plan.topics()
+        latched = {name: kind for name, kind in topics.items() if name.endswith("/path")}
+        recorder = Recorder(str(bag_path), list(latched.items()), context=context)
+        recorder.record_bus(bus, {n: k for n, k in topics.items() if n not in latched})
+        attach_clock_to_bus(recorder, bus)
         executor = EventsExecutor(context=context)
         for node in [*nodes, recorder]:
             executor.add_node(node)
-        wanted = set(plan.topics())
         deadline = time.perf_counter() + 30.0
-        while not (set(recorder.recorded_topics) >= wanted and _all_matched([*nodes, recorder])):
+        while not (set(recorder.recorded_topics) >= set(topics)
+                   and _all_matched([*nodes, recorder])):
             executor.spin_once(timeout_sec=0.01)
             if time.perf_counter() > deadline:
                 raise RuntimeError("the graph did not connect within 30 s")
@@ -261,7 +270,12 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
         progress = progress or Progress(plan, enabled=False)
         end = time.perf_counter() + timeout_s
         while not _drained(plant, recorder, plan):
-            executor.spin_once(timeout_sec=0.1)
+            # Lockstep runs inside drain(); the executor serves timers (real time),
+            # parameter services and the middleware in between.
+            delivered = bus.drain(limit=5000)
+            executor.spin_once(timeout_sec=0.0 if delivered else 0.002)
+            if not rclpy.ok(context=context):
+                raise ExternalShutdownException()
             progress.update(plant.plant.time_s)
             if time.perf_counter() > end:
                 raise RuntimeError(f"the run did not finish within {timeout_s:.0f} s")

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import (AccelStamped, PoseStamped, Transform, Twist, Vector3,
                                Vector3Stamped)
@@ -68,7 +69,7 @@ def clock_message(nanoseconds: int) -> Clock:
 
 
 def odometry_from_state(state: Sequence[float], stamp: Time,
-                        covariance: Sequence[Sequence[float]] | None = None) -> Odometry:
+                        covariance: np.ndarray | None = None) -> Odometry:
     """``nav_msgs/Odometry`` of a 12-state vector; twist in the body frame.
 
     ``covariance`` (12×12, state order) fills the pose covariance (x, y, z,
@@ -89,33 +90,28 @@ def odometry_from_state(state: Sequence[float], stamp: Time,
     twist.linear.x, twist.linear.y, twist.linear.z = vb
     twist.angular.x, twist.angular.y, twist.angular.z = (float(v) for v in state[9:12])
     if covariance is not None:
-        msg.pose.covariance = _pose_covariance(covariance)
-        msg.twist.covariance = _twist_covariance(covariance, rotation)
+        P = np.asarray(covariance, dtype=float)
+        msg.pose.covariance = _pose_covariance(P)
+        msg.twist.covariance = _twist_covariance(P, rotation)
     return msg
 
 
-def _pose_covariance(P: Sequence[Sequence[float]]) -> list[float]:
-    index = (0, 1, 2, 6, 7, 8)
-    return [float(P[i][j]) for i in index for j in index]
+_POSE_INDEX = np.array([0, 1, 2, 6, 7, 8])
 
 
-def _twist_covariance(P: Sequence[Sequence[float]], rotation) -> list[float]:
+def _pose_covariance(P: np.ndarray) -> list[float]:
+    return P[np.ix_(_POSE_INDEX, _POSE_INDEX)].ravel().tolist()
+
+
+def _twist_covariance(P: np.ndarray, rotation) -> list[float]:
     # Body velocity v_b = Rᵀ v_w, so its covariance is Rᵀ Σ_w R; rates are body already.
-    R = rotation
-    vel = [[P[3 + i][3 + j] for j in range(3)] for i in range(3)]
-    rt_s = [[sum(R[k][i] * vel[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
-    body = [[sum(rt_s[i][k] * R[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
-    # Cross terms velocity–rate: Rᵀ Σ_vw.
-    cross = [[sum(R[k][i] * P[3 + k][9 + j] for k in range(3)) for j in range(3)]
-             for i in range(3)]
-    out = [0.0] * 36
-    for i in range(3):
-        for j in range(3):
-            out[6 * i + j] = float(body[i][j])
-            out[6 * i + 3 + j] = float(cross[i][j])
-            out[6 * (3 + j) + i] = float(cross[i][j])
-            out[6 * (3 + i) + 3 + j] = float(P[9 + i][9 + j])
-    return out
+    R = np.asarray(rotation)
+    out = np.empty((6, 6))
+    out[0:3, 0:3] = R.T @ P[3:6, 3:6] @ R
+    out[0:3, 3:6] = R.T @ P[3:6, 9:12]
+    out[3:6, 0:3] = out[0:3, 3:6].T
+    out[3:6, 3:6] = P[9:12, 9:12]
+    return out.ravel().tolist()
 
 
 def state_from_odometry(msg: Odometry) -> list[float]:

@@ -238,22 +238,21 @@ def get_positive_rate(values: Mapping[str, Any], key: str) -> float:
 
 
 def _update_estimator(estimator, gps, imu, gyro, t, x, acceleration, vehicle, gamma) -> None:
-    """Feed the estimator every measurement due at ``t``, as the sensor nodes would."""
+    """Feed the estimator every measurement due at ``t``, in the estimator node's order."""
     if gps.due(t):
         fix = gps.measure(x[0:3])
         enu = fix_to_enu(fix.latitude_deg, fix.longitude_deg, fix.altitude_m, gps.params.datum)
-        estimator.update_position(np.asarray(enu), np.asarray(fix.covariance_enu_m2).reshape(3, 3))
+        estimator.update_position(enu, fix.covariance_enu_m2)
     if imu.due(t):
         sample = imu.measure(x, acceleration, vehicle.gravity_mps2)
-        estimator.update_attitude(np.asarray(quaternion_to_euler(*sample.orientation_xyzw)),
-                                  np.asarray(sample.orientation_covariance).reshape(3, 3))
+        estimator.update_attitude(quaternion_to_euler(*sample.orientation_xyzw),
+                                  sample.orientation_covariance)
         if estimator.use_specific_force and gamma is not None:
-            estimator.update_specific_force(np.asarray(sample.specific_force_body_mps2), gamma,
-                                            np.asarray(sample.specific_force_covariance).reshape(3, 3))
+            estimator.update_specific_force(sample.specific_force_body_mps2, gamma,
+                                            sample.specific_force_covariance)
     if gyro.due(t):
         sample = gyro.measure(x)
-        estimator.update_rates(np.asarray(sample.rates_body_radps),
-                               np.asarray(sample.covariance).reshape(3, 3))
+        estimator.update_rates(sample.rates_body_radps, sample.covariance)
 
 
 def run_scenario(name: str, seed: int = 0, profile: str = "default",

@@ -36,6 +36,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..core.params import ParameterError, config_path, load_parameter_file, node_parameters
+from .intra import BusPublisher, LocalBus
 
 #: Vehicle namespace when none is given on the command line (``-r __ns:=/quad2``).
 DEFAULT_NAMESPACE = "quad"
@@ -78,8 +79,9 @@ class QuadNode(Node):
 
     ROLE = ""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, *, bus: LocalBus | None = None, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
+        self.bus = bus
         super().__init__(kwargs.pop("node_name", self.ROLE), **kwargs)
         defaults = default_values(self.ROLE)
         defaults.pop("use_sim_time", None)
@@ -94,6 +96,22 @@ class QuadNode(Node):
         self.config = self.build(self.values)
         self.add_on_set_parameters_callback(self._validate_change)
         self.add_post_set_parameters_callback(self._apply_change)
+        if bus is not None:
+            attach_clock_to_bus(self, bus)
+
+    # --- topics: through the local bus in one process, else the middleware --------
+
+    def advertise(self, msg_type: Any, topic: str, qos: QoSProfile = STREAM_QOS) -> BusPublisher:
+        """A publisher (see :class:`quad_ros.nodes.intra.BusPublisher`)."""
+        return BusPublisher(self.create_publisher(msg_type, topic, qos), self.bus)
+
+    def listen(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
+               qos: QoSProfile = STREAM_QOS) -> None:
+        """Subscribe: on the local bus if there is one, else through the middleware."""
+        if self.bus is None:
+            self.create_subscription(msg_type, topic, callback, qos)
+        else:
+            self.bus.subscribe(self.resolve_topic_name(topic), callback)
 
     # --- to implement -------------------------------------------------------------
 
@@ -126,6 +144,18 @@ class QuadNode(Node):
         self.values, config = self._pending
         self._pending = None
         self.apply(config)
+
+
+def attach_clock_to_bus(node: Node, bus: LocalBus) -> None:
+    """Feed the node's sim-time source from the bus instead of its own ``/clock``
+    subscription (one middleware delivery a tick less per node)."""
+    source = getattr(node, "_time_source", None)
+    subscription = getattr(source, "_clock_sub", None)
+    if source is None or subscription is None:
+        return
+    node.destroy_subscription(subscription)
+    source._clock_sub = None
+    bus.subscribe("/clock", source.clock_callback)
 
 
 def spin_until_shutdown(node: Node) -> None:

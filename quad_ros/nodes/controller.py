@@ -62,12 +62,12 @@ class ControllerNode(QuadNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.inbox = TickInbox(("reference", "estimate", "ground_truth"))
-        self.publisher = self.create_publisher(Float64MultiArray, "rotor_cmd", STREAM_QOS)
-        self.create_subscription(Clock, "/clock", self._on_clock, STREAM_QOS)
-        self.create_subscription(MultiDOFJointTrajectory, "reference",
+        self.publisher = self.advertise(Float64MultiArray, "rotor_cmd", STREAM_QOS)
+        self.listen(Clock, "/clock", self._on_clock, STREAM_QOS)
+        self.listen(MultiDOFJointTrajectory, "reference",
                                  lambda m: self._on_input("reference", m), STREAM_QOS)
         for channel, topic in FEEDBACK_TOPICS.items():
-            self.create_subscription(Odometry, topic,
+            self.listen(Odometry, topic,
                                      lambda m, c=channel: self._on_input(c, m), STREAM_QOS)
         self._log_design()
 

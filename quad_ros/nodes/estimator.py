@@ -74,14 +74,14 @@ class EstimatorNode(QuadNode):
         self.ticks_done = 0
         self.expected: dict[int, tuple[str, ...]] = {}
 
-        self.publisher = self.create_publisher(Odometry, "estimate/odom", STREAM_QOS)
-        self.create_subscription(Clock, "/clock", self._on_clock, STREAM_QOS)
-        self.create_subscription(NavSatFix, "gps/fix", lambda m: self._on_input("gps", m),
+        self.publisher = self.advertise(Odometry, "estimate/odom", STREAM_QOS)
+        self.listen(Clock, "/clock", self._on_clock, STREAM_QOS)
+        self.listen(NavSatFix, "gps/fix", lambda m: self._on_input("gps", m),
                                  STREAM_QOS)
-        self.create_subscription(Imu, "imu/data", lambda m: self._on_input("imu", m), STREAM_QOS)
-        self.create_subscription(Imu, "gyro/data", lambda m: self._on_input("gyro", m),
+        self.listen(Imu, "imu/data", lambda m: self._on_input("imu", m), STREAM_QOS)
+        self.listen(Imu, "gyro/data", lambda m: self._on_input("gyro", m),
                                  STREAM_QOS)
-        self.create_subscription(Float64MultiArray, "rotor_cmd", self._on_command, STREAM_QOS)
+        self.listen(Float64MultiArray, "rotor_cmd", self._on_command, STREAM_QOS)
         self.get_logger().info(
             f"{self.values['filter']} filter at {1.0 / c.dt_s:g} Hz, specific force "
             f"{'used' if self.filter.use_specific_force else 'not used'}")
@@ -154,22 +154,22 @@ class EstimatorNode(QuadNode):
         if "gps" in expected:
             fix = self.inbox.take("gps", stamp_ns)
             enu = fix_to_enu(fix.latitude, fix.longitude, fix.altitude, self.config.datum)
-            f.update_position(np.asarray(enu), np.asarray(fix.position_covariance))
+            f.update_position(enu, fix.position_covariance)
         if "imu" in expected:
             imu = self.inbox.take("imu", stamp_ns)
             q = imu.orientation
-            f.update_attitude(np.asarray(quaternion_to_euler(q.x, q.y, q.z, q.w)),
-                              np.asarray(imu.orientation_covariance))
+            f.update_attitude(quaternion_to_euler(q.x, q.y, q.z, q.w),
+                              imu.orientation_covariance)
             if f.use_specific_force and gamma is not None:
                 a = imu.linear_acceleration
-                f.update_specific_force(np.array([a.x, a.y, a.z]), gamma,
-                                        np.asarray(imu.linear_acceleration_covariance))
+                f.update_specific_force((a.x, a.y, a.z), gamma,
+                                        imu.linear_acceleration_covariance)
         if "gyro" in expected:
             gyro = self.inbox.take("gyro", stamp_ns)
             w = gyro.angular_velocity
-            f.update_rates(np.array([w.x, w.y, w.z]), np.asarray(gyro.angular_velocity_covariance))
+            f.update_rates((w.x, w.y, w.z), gyro.angular_velocity_covariance)
         self.publisher.publish(messages.odometry_from_state(
-            f.x.tolist(), messages.stamp_from_ns(stamp_ns), f.P.tolist()))
+            f.x.tolist(), messages.stamp_from_ns(stamp_ns), f.P))
 
 
 def main(args: list[str] | None = None) -> int:

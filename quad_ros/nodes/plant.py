@@ -86,11 +86,11 @@ class PlantNode(QuadNode):
         self.on_finished: Callable[[], None] | None = None
         self.rejected_commands = 0
 
-        self.clock_pub = self.create_publisher(ClockMsg, "/clock", STREAM_QOS)
-        self.odom_pub = self.create_publisher(Odometry, "ground_truth/odom", STREAM_QOS)
-        self.accel_pub = self.create_publisher(AccelStamped, "ground_truth/accel", STREAM_QOS)
-        self.wind_pub = self.create_publisher(Vector3Stamped, "wind", STREAM_QOS)
-        self.create_subscription(Float64MultiArray, "rotor_cmd", self._on_command, STREAM_QOS)
+        self.clock_pub = self.advertise(ClockMsg, "/clock", STREAM_QOS)
+        self.odom_pub = self.advertise(Odometry, "ground_truth/odom", STREAM_QOS)
+        self.accel_pub = self.advertise(AccelStamped, "ground_truth/accel", STREAM_QOS)
+        self.wind_pub = self.advertise(Vector3Stamped, "wind", STREAM_QOS)
+        self.listen(Float64MultiArray, "rotor_cmd", self._on_command, STREAM_QOS)
         self.create_subscription(Empty, "~/start", lambda _msg: self.start(), STREAM_QOS)
 
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)

@@ -158,6 +158,39 @@ class Recorder(Node):
         self.get_logger().info(
             f"wrote {sum(counts.values())} messages on {len(counts)} topics to {self._bag.path}")
 
+    def record_bus(self, bus: Any, topics: dict[str, str]) -> None:
+        """Record these topics (absolute name -> type) from a local bus instead of
+        the middleware (see :mod:`quad_ros.nodes.intra`).
+
+        Each message is serialised here with rclpy's CDR serialiser, the bytes a
+        middleware subscription would have handed over, and stamped with the sim
+        time of the last ``/clock`` on the bus: in lockstep that is the tick the
+        message belongs to, so the bag's timestamps are deterministic too.
+        """
+        from rclpy.serialization import serialize_message  # noqa: PLC0415
+
+        from ..nodes.base import STREAM_QOS  # noqa: PLC0415
+
+        now = {"ns": 0}
+
+        def on_clock(msg: Any) -> None:
+            now["ns"] = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+
+        bus.subscribe("/clock", on_clock)
+        write = self._bag.write
+        received = self._received
+        for name, msgtype in topics.items():
+            self._bag.add_topic(name, msgtype, [STREAM_QOS])
+            self._skipped.add(name)  # not subscribed through the middleware
+            received[name] = 0
+
+            def on_message(msg: Any, name: str = name) -> None:
+                if not self._closed:
+                    write(name, now["ns"], serialize_message(msg))
+                    received[name] += 1
+
+            bus.subscribe(name, on_message)
+
     def _discover(self) -> None:
         """Subscribe to the wanted topics that now have a publisher."""
         if self._closed:

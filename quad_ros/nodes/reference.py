@@ -42,9 +42,9 @@ class ReferenceNode(QuadNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.publisher = self.create_publisher(MultiDOFJointTrajectory, "reference", STREAM_QOS)
+        self.publisher = self.advertise(MultiDOFJointTrajectory, "reference", STREAM_QOS)
         self.path_publisher = self.create_publisher(Path, "path", LATCHED_QOS)
-        self.create_subscription(Clock, "/clock", self._on_clock, STREAM_QOS)
+        self.listen(Clock, "/clock", self._on_clock, STREAM_QOS)
         self._last_ns = -1
         self._publish_path()
         trajectory = self.config

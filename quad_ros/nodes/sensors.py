@@ -70,8 +70,8 @@ class GpsNode(_SensorNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.publisher = self.create_publisher(NavSatFix, "gps/fix", STREAM_QOS)
-        self.create_subscription(Odometry, "ground_truth/odom", self._on_truth, STREAM_QOS)
+        self.publisher = self.advertise(NavSatFix, "gps/fix", STREAM_QOS)
+        self.listen(Odometry, "ground_truth/odom", self._on_truth, STREAM_QOS)
 
     def _on_truth(self, msg: Odometry) -> None:
         t = messages.stamp_to_ns(msg.header.stamp) * 1e-9
@@ -93,10 +93,10 @@ class ImuNode(_SensorNode):
         super().__init__(**kwargs)
         self.gravity_mps2 = VehicleParams.from_params(self.values).gravity_mps2
         self.inbox = TickInbox(("odom", "accel"))
-        self.publisher = self.create_publisher(Imu, "imu/data", STREAM_QOS)
-        self.create_subscription(Odometry, "ground_truth/odom",
+        self.publisher = self.advertise(Imu, "imu/data", STREAM_QOS)
+        self.listen(Odometry, "ground_truth/odom",
                                  lambda m: self._on_input("odom", m), STREAM_QOS)
-        self.create_subscription(AccelStamped, "ground_truth/accel",
+        self.listen(AccelStamped, "ground_truth/accel",
                                  lambda m: self._on_input("accel", m), STREAM_QOS)
 
     def _on_input(self, channel: str, msg: Any) -> None:
@@ -123,8 +123,8 @@ class GyroNode(_SensorNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.publisher = self.create_publisher(Imu, "gyro/data", STREAM_QOS)
-        self.create_subscription(Odometry, "ground_truth/odom", self._on_truth, STREAM_QOS)
+        self.publisher = self.advertise(Imu, "gyro/data", STREAM_QOS)
+        self.listen(Odometry, "ground_truth/odom", self._on_truth, STREAM_QOS)
 
     def _on_truth(self, msg: Odometry) -> None:
         t = messages.stamp_to_ns(msg.header.stamp) * 1e-9
