@@ -34,6 +34,9 @@
     run_seed: 0                      # combined with each random component's own seed
     # Where the vehicle starts (shared: the estimator's prior is the known start).
     initial_state: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    # Several vehicles (quad-ros run --vehicles N) start this far apart along x,
+    # each flying the scenario's path moved by the same amount.
+    vehicle_spacing_m: 3.0
     scenario:
       name: custom                   # set by each scenario overlay
       duration_s: 0.0                # 0: until the reference ends
@@ -44,6 +47,7 @@
     model: nonlinear                 # nonlinear | linear (Jacobian at hover)
     lockstep: true                   # advance only when the graph answered the last tick
     realtime_factor: 1.0             # wall-clock pacing when lockstep is false
+    clock: own                       # own: publish /clock | follow: a shared clock node does
     autostart: true                  # start by itself after start_delay_s (wall time)
     start_delay_s: 1.0               # lets the other nodes connect first
     wind:
@@ -56,6 +60,10 @@
       random_amplitude_mps: [0.5, 0.5, 0.1]
       random_period_s: 0.1           # how often U(0,1) is drawn again
       seed: 4
+
+/**/clock:
+  ros__parameters:
+    vehicles: [""]                   # namespaces whose rotor_cmd it waits for (set by the bringup)
 
 /**/gps:
   ros__parameters:
@@ -110,6 +118,7 @@
 /**/reference:
   ros__parameters:
     trajectory: mission              # mission | hover | circle
+    offset_m: [0.0, 0.0, 0.0]        # the whole path moved by this (one vehicle of several)
     yaw_rad: 0.0                     # heading held throughout (ENU: 0 faces east)
     # The course path (SPEC §4). Every leg starts and ends at rest; speed ramps
     # are raised cosines with peak acceleration max_acceleration_mps2 (on the

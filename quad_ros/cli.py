@@ -74,7 +74,7 @@ def command_run(args: argparse.Namespace) -> int:
     from .graph import plan_run, run, write_parameter_file  # noqa: PLC0415
 
     plan = plan_run(args.scenario, seed=args.seed, profile=args.profile,
-                    duration_s=args.duration, realtime=args.realtime)
+                    duration_s=args.duration, realtime=args.realtime, vehicles=args.vehicles)
     out = Path(args.out) if args.out else _default_out(args.scenario)
     if args.core:
         from .core.simulation import simulate  # noqa: PLC0415
@@ -89,13 +89,17 @@ def command_run(args: argparse.Namespace) -> int:
 
     outcome = run(plan, out, processes=args.processes, progress=not args.quiet)
     vehicle = VehicleParams.from_params(node_parameters(plan.sections, "plant"))
-    result = result_from_bag(out / "bag", scenario=plan.scenario, seed=plan.seed,
-                             vehicle=vehicle, namespace=plan.namespace,
-                             wall_time_s=outcome.wall_time_s)
+    results = {ns: result_from_bag(out / "bag", scenario=plan.scenario, seed=plan.seed,
+                                   vehicle=vehicle, namespace=ns,
+                                   wall_time_s=outcome.wall_time_s)
+               for ns in plan.namespaces}
+    result = results[plan.namespace]
     mode = "processes" if args.processes else "in_process"
     figures = _metrics(result, outcome, {
         "profile": args.profile, "mode": mode, "lockstep": not args.realtime,
         "message_counts": result.extra["message_counts"]})
+    if len(results) > 1:
+        figures["vehicles"] = {ns: _metrics(r, outcome) for ns, r in results.items()}
     _write_outputs(out, figures, result, not args.no_plots)
     _summary(figures, out)
     return 130 if outcome.interrupted else 0
@@ -113,6 +117,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=float, default=None, help="sim seconds to run")
     run.add_argument("--realtime", action="store_true", help="pace /clock to the wall clock")
     run.add_argument("--processes", action="store_true", help="one OS process per node")
+    run.add_argument("--vehicles", type=int, default=1,
+                     help="vehicles in namespaces /quad1../quadN on one clock (default 1: /quad)")
     run.add_argument("--core", action="store_true",
                      help="run the no-ROS closed loop of the core instead of the graph")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")

@@ -37,7 +37,8 @@ from typing import Any, Callable
 
 import yaml
 
-from .core.params import (get_bool, get_float, get_str, load_run_parameters, node_parameters)
+from .core.params import (ParameterError, get_bool, get_float, get_str, get_vector,
+                          load_run_parameters, node_parameters)
 from .core.trajectory import trajectory_from_params
 
 #: Every topic of one vehicle, relative to its namespace, with its type (SPEC §5).
@@ -64,8 +65,12 @@ NODES = {
     "estimator": ("quad_ros.nodes.estimator", "EstimatorNode", "main"),
     "controller": ("quad_ros.nodes.controller", "ControllerNode", "main"),
     "reference": ("quad_ros.nodes.reference", "ReferenceNode", "main"),
+    "clock": ("quad_ros.nodes.clock", "ClockNode", "main"),
 }
 ESTIMATION_ROLES = ("gps", "imu", "gyro", "estimator")
+
+#: The folder holding this ``quad_ros`` package: node processes import the same code.
+PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 
 #: The second plant of ``linear_vs_nonlinear``: same commands, linear model, own topics.
 LINEAR_PLANT = "plant_linear"
@@ -83,30 +88,54 @@ class RunPlan:
     roles: list[str]
     duration_s: float
     control_period_s: float
-    namespace: str = "/quad"
+    namespaces: list[str] = field(default_factory=lambda: ["/quad"])
     linear_twin: bool = False
+
+    @property
+    def namespace(self) -> str:
+        """The first (with one vehicle, the only) vehicle namespace."""
+        return self.namespaces[0]
+
+    @property
+    def shared_clock(self) -> bool:
+        """Several vehicles share one clock node; one vehicle's plant is its own clock."""
+        return len(self.namespaces) > 1
 
     @property
     def ticks(self) -> int:
         """Number of ticks published, tick 0 and the final one included."""
         return int(round(self.duration_s / self.control_period_s)) + 1
 
-    def topics(self) -> dict[str, str]:
-        """Absolute topic name -> type of what this run publishes."""
-        wanted = dict(TOPICS)
+    def vehicle_topics(self, namespace: str) -> dict[str, str]:
+        """Absolute topic name -> type of one vehicle (no ``/clock``)."""
+        wanted = {name: kind for name, kind in TOPICS.items() if not name.startswith("/")}
         if "estimator" not in self.roles:
             for name in ("gps/fix", "imu/data", "gyro/data", "estimate/odom"):
                 wanted.pop(name)
         if self.linear_twin:
             wanted["linear/ground_truth/odom"] = TOPICS["ground_truth/odom"]
-        return {name if name.startswith("/") else f"{self.namespace}/{name}": kind
-                for name, kind in wanted.items()}
+        return {f"{namespace}/{name}": kind for name, kind in wanted.items()}
+
+    def topics(self) -> dict[str, str]:
+        """Absolute topic name -> type of everything this run publishes."""
+        wanted = {"/clock": TOPICS["/clock"]}
+        for namespace in self.namespaces:
+            wanted.update(self.vehicle_topics(namespace))
+        return wanted
 
 
 def plan_run(scenario: str, *, seed: int | None = None, profile: str = "default",
              duration_s: float | None = None, realtime: bool = False,
-             realtime_factor: float | None = None) -> RunPlan:
-    """Resolve a scenario into parameters and nodes; raise ParameterError for bad input."""
+             realtime_factor: float | None = None, vehicles: int = 1) -> RunPlan:
+    """Resolve a scenario into parameters and nodes; raise ParameterError for bad input.
+
+    With ``vehicles`` > 1 the vehicles are ``/quad1`` … ``/quadN``, each with its
+    own nodes, starting ``vehicle_spacing_m`` apart along x and flying the path
+    moved by as much, each with its own noise (run seed + 1000·(i − 1)), all on
+    one shared clock.
+    """
+    if vehicles < 1:
+        raise ParameterError(f"--vehicles must be at least 1, got {vehicles}")
     sections = load_run_parameters(scenario, profile)
     shared = sections.setdefault("/**", {})
     if seed is not None:
@@ -115,6 +144,8 @@ def plan_run(scenario: str, *, seed: int | None = None, profile: str = "default"
     reference = trajectory_from_params(node_parameters(sections, "reference"))
     if duration_s is None:
         duration_s = get_float(plant, "scenario.duration_s", minimum=0.0) or reference.duration_s
+    if not duration_s > 0.0:
+        raise ParameterError(f"--duration must be > 0, got {duration_s}")
     shared["scenario.duration_s"] = float(duration_s)
     plant_section = sections.setdefault("/**/plant", {})
     plant_section["autostart"] = False  # started by the bringup once the graph is connected
@@ -129,9 +160,25 @@ def plan_run(scenario: str, *, seed: int | None = None, profile: str = "default"
     physics = get_float(plant, "physics_rate_hz", minimum=0.0, exclusive_minimum=True)
     control = get_float(plant, "control_rate_hz", minimum=0.0, exclusive_minimum=True)
     period = round(physics / control) / physics
-    return RunPlan(scenario=scenario, seed=int(node_parameters(sections, "plant")["run_seed"]),
-                   sections=sections, roles=roles, duration_s=float(duration_s),
-                   control_period_s=period, linear_twin=scenario == "linear_vs_nonlinear")
+    run_seed = int(node_parameters(sections, "plant")["run_seed"])
+    namespaces = ["/quad"]
+    if vehicles > 1:
+        namespaces = [f"/quad{i}" for i in range(1, vehicles + 1)]
+        spacing = get_float(plant, "vehicle_spacing_m", minimum=0.0)
+        start = list(get_vector(plant, "initial_state", 12))
+        offset = list(get_vector(node_parameters(sections, "reference"), "offset_m", 3))
+        plant_section["clock"] = "follow"
+        sections["/**/clock"] = {"vehicles": namespaces}
+        for i, namespace in enumerate(namespaces):
+            moved = list(start)
+            moved[0] += i * spacing
+            sections[f"{namespace}/**"] = {"initial_state": moved,
+                                           "run_seed": run_seed + 1000 * i}
+            sections[f"{namespace}/reference"] = {
+                "offset_m": [offset[0] + i * spacing, offset[1], offset[2]]}
+    return RunPlan(scenario=scenario, seed=run_seed, sections=sections, roles=roles,
+                   duration_s=float(duration_s), control_period_s=period,
+                   namespaces=namespaces, linear_twin=scenario == "linear_vs_nonlinear")
 
 
 def unflatten(flat: dict[str, Any]) -> dict[str, Any]:
@@ -235,12 +282,21 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
     interrupted = False
     started = time.perf_counter()
     plant = None
+    plants: list[Any] = []
     try:
-        ns = plan.namespace
-        for role in plan.roles:
-            nodes.append(_node_class(role)(context=context, namespace=ns, bus=bus))
-        plant = nodes[0]
+        for ns in plan.namespaces:
+            for role in plan.roles:
+                nodes.append(_node_class(role)(context=context, namespace=ns, bus=bus))
+                if role == "plant":
+                    plants.append(nodes[-1])
+        plant = plants[0]
         twin = None
+        clock = None
+        if plan.shared_clock:
+            from .nodes.clock import ClockNode  # noqa: PLC0415
+            clock = ClockNode(context=context, bus=bus)
+            nodes.append(clock)
+        ns = plan.namespace
         if plan.linear_twin:
             from rclpy.parameter import Parameter  # noqa: PLC0415
             twin = _node_class("plant")(
@@ -264,12 +320,13 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
             if time.perf_counter() > deadline:
                 raise RuntimeError("the graph did not connect within 30 s")
         started = time.perf_counter()
-        if twin is not None:
-            twin.start()
-        plant.start()
+        for vehicle in [*([twin] if twin else []), *plants]:
+            vehicle.start()
+        if clock is not None:
+            clock.start()
         progress = progress or Progress(plan, enabled=False)
         end = time.perf_counter() + timeout_s
-        while not _drained(plant, recorder, plan):
+        while not _drained(plants, recorder, plan):
             # Lockstep runs inside drain(); the executor serves timers (real time),
             # parameter services and the middleware in between.
             delivered = bus.drain(limit=5000)
@@ -295,12 +352,12 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
     return RunOutcome(sim_time_s=plant.plant.time_s if plant else 0.0, wall_time_s=wall,
                       interrupted=interrupted,
                       message_counts=recorder.message_counts if recorder else {},
-                      rejected_commands=plant.rejected_commands if plant else 0)
+                      rejected_commands=sum(p.rejected_commands for p in plants))
 
 
-def _drained(plant, recorder, plan: RunPlan) -> bool:
-    """The plant finished and the recorder holds the whole final tick (its answer too)."""
-    if not plant.finished:
+def _drained(plants, recorder, plan: RunPlan) -> bool:
+    """The plants finished and the recorder holds the whole final tick (the answers too)."""
+    if not all(plant.finished for plant in plants):
         return False
     counts = recorder.received_counts
     return all(counts.get(name, 0) >= plan.ticks for name in plan.topics() if name.endswith(
@@ -314,7 +371,8 @@ def node_command(role: str, params_file: Path, namespace: str,
                  extra: tuple[str, ...] = ()) -> list[str]:
     """The command line of one node process (the same entry as ``ros2 run quad_ros <role>``)."""
     module, _, function = NODES["plant" if role == LINEAR_PLANT else role]
-    code = f"import sys; from {module} import {function}; sys.exit({function}())"
+    code = (f"import sys; sys.path.insert(0, {str(PACKAGE_ROOT)!r}); "
+            f"from {module} import {function}; sys.exit({function}())")
     return [sys.executable, "-c", code, "--ros-args", "--params-file", str(params_file),
             "-r", f"__ns:={namespace}", *extra]
 
@@ -332,8 +390,14 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
     from .nodes.base import STREAM_QOS  # noqa: PLC0415
     from .nodes.recorder import Recorder  # noqa: PLC0415
 
-    commands = {role: node_command(role, params_file, plan.namespace) for role in plan.roles}
+    commands = {f"{ns}/{role}": node_command(role, params_file, ns)
+                for ns in plan.namespaces for role in plan.roles}
+    start_topics = [f"{ns}/plant/start" for ns in plan.namespaces]
+    if plan.shared_clock:
+        commands["/clock"] = node_command("clock", params_file, "/")
+        start_topics.append("/clock/start")
     if plan.linear_twin:
+        start_topics.append(f"{plan.namespace}/{LINEAR_PLANT}/start")
         remaps = [a for r in LINEAR_REMAPS for a in ("-r", r)]
         commands[LINEAR_PLANT] = node_command(
             LINEAR_PLANT, params_file, plan.namespace,
@@ -349,9 +413,9 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
     try:
         for role, command in commands.items():
             children[role] = subprocess.Popen(command, stdin=subprocess.DEVNULL)
-        supervisor = Node("bringup", namespace=plan.namespace, context=context)
-        start_pubs = [supervisor.create_publisher(Empty, f"{name}/start", STREAM_QOS)
-                      for name in ("plant", *([LINEAR_PLANT] if plan.linear_twin else []))]
+        supervisor = Node("bringup", context=context)
+        start_pubs = [supervisor.create_publisher(Empty, topic, STREAM_QOS)
+                      for topic in start_topics]
 
         def on_clock(msg: Clock) -> None:
             latest["t"] = msg.clock.sec + msg.clock.nanosec * 1e-9
@@ -406,40 +470,33 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
 
 
 def _expected_endpoints(plan: RunPlan) -> dict[str, tuple[int, int]]:
-    """Topic -> (publishers, subscribers) the node processes bring (recorder excluded)."""
-    ns = plan.namespace
-    roles = set(plan.roles)
-    est = "estimator" in roles
-    # Every node subscribes to /clock through its sim-time source.
-    nodes = len(plan.roles) + (1 if plan.linear_twin else 0)
-    table = {
-        "/clock": (1, nodes + 2),  # + the estimator's, controller's and reference's own
-        f"{ns}/ground_truth/odom": (1, 1 + (3 if est else 0)),
-        f"{ns}/rotor_cmd": (1, 1 + (1 if est else 0) + (1 if plan.linear_twin else 0)),
-        f"{ns}/reference": (1, 1),
-    }
-    if est:
-        table["/clock"] = (1, nodes + 3)
-        table[f"{ns}/estimate/odom"] = (1, 1)
-        table[f"{ns}/imu/data"] = (1, 1)
-        table[f"{ns}/gyro/data"] = (1, 1)
-        table[f"{ns}/gps/fix"] = (1, 1)
-        table[f"{ns}/ground_truth/accel"] = (1, 1)
+    """Topic -> (publishers, subscribers) the node processes bring, at least."""
+    est = "estimator" in plan.roles
+    table: dict[str, tuple[int, int]] = {}
+    for ns in plan.namespaces:
+        table[f"{ns}/ground_truth/odom"] = (1, 1 + (3 if est else 0))
+        table[f"{ns}/rotor_cmd"] = (1, 1 + int(est) + int(plan.linear_twin)
+                                    + int(plan.shared_clock))
+        table[f"{ns}/reference"] = (1, 1)
+        if est:
+            for topic in ("estimate/odom", "imu/data", "gyro/data", "gps/fix",
+                          "ground_truth/accel"):
+                table[f"{ns}/{topic}"] = (1, 1)
+    # /clock: the reference's and controller's own (and the estimator's) per vehicle.
+    table["/clock"] = (1, len(plan.namespaces) * (2 + int(est)))
     return table
 
 
 def _graph_connected(node, plan: RunPlan) -> bool:
-    # The bringup's own /clock subscription and the recorder add one subscriber each.
-    extra = {"/clock": 2}
+    """Every endpoint the node processes bring is discovered (the recorder's too)."""
     for topic, (pubs, subs) in _expected_endpoints(plan).items():
-        if node.count_publishers(topic) < pubs:
-            return False
-        if node.count_subscribers(topic) < subs + extra.get(topic, 1):
+        if node.count_publishers(topic) < pubs or node.count_subscribers(topic) < subs + 1:
             return False
     return True
 
 
 def _recorded_all(recorder, plan: RunPlan) -> bool:
+    """The recorder holds every vehicle's whole final tick, its answer included."""
     counts = recorder.received_counts
     names = [n for n in plan.topics() if n.endswith(("/clock", "odom", "rotor_cmd", "reference"))]
     return all(counts.get(name, 0) >= plan.ticks for name in names)

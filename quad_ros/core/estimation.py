@@ -395,9 +395,17 @@ class _KalmanEstimator:
         The innovation is wrapped to [−π, π): a yaw measured at −π + ε with the
         estimate at π − ε is an innovation of 2ε. The state itself is not
         wrapped, so the yaw estimate stays continuous for the controller.
+        Every attitude has two ZYX triples, (φ, θ, ψ) and (φ + π, π − θ, ψ + π);
+        a quaternion converted back gives the one with |θ| ≤ π/2, which under
+        large noise (the ``seed`` profile's 1 rad) may be the far one from the
+        estimate. The innovation uses whichever is nearer.
         """
         euler = _vector(euler_rad, 3, "euler_rad")
-        innovation = wrap_angles(euler - self._kf.x[ATTITUDE, 0])
+        prior = self._kf.x[ATTITUDE, 0]
+        innovation = wrap_angles(euler - prior)
+        other = wrap_angles(euler + np.array([np.pi, np.pi - 2.0 * euler[1], np.pi]) - prior)
+        if other @ other < innovation @ innovation:
+            innovation = other
         self._correct(innovation, np.asarray(ATTITUDE_ROWS), _covariance(R, 3))
 
     def update_rates(self, rates_radps: Any, R: Any) -> None:

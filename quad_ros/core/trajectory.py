@@ -483,7 +483,39 @@ def _circle_from_params(values: Mapping[str, Any], yaw_rad: float) -> Trajectory
                              start_m=_point(values, p + "start_m"), yaw_rad=yaw_rad)
 
 
-def trajectory_from_params(values: Mapping[str, Any]) -> Trajectory:
+class ShiftedTrajectory:
+    """A trajectory translated by a constant offset (another vehicle's copy of it).
+
+    Same interface as :class:`Trajectory`: ``duration_s``, ``sample``, ``path``,
+    ``waypoints``, ``segment_index``.
+    """
+
+    def __init__(self, trajectory: Trajectory, offset_m: Sequence[float]) -> None:
+        self.trajectory = trajectory
+        self.offset_m = _as_vector(offset_m)
+        self.duration_s = trajectory.duration_s
+        self.segments = trajectory.segments
+        self.waypoints = [self._shift(p) for p in trajectory.waypoints]
+
+    def _shift(self, position: Sequence[float]) -> Vector3:
+        ox, oy, oz = self.offset_m
+        return (position[0] + ox, position[1] + oy, position[2] + oz)
+
+    def segment_index(self, t_s: float) -> int:
+        """Index of the segment flown at ``t_s``."""
+        return self.trajectory.segment_index(t_s)
+
+    def sample(self, t_s: float) -> Setpoint:
+        """The setpoint at ``t_s``, shifted."""
+        point = self.trajectory.sample(t_s)
+        return point._replace(position_m=self._shift(point.position_m))
+
+    def path(self, step_s: float) -> list[tuple[float, Vector3]]:
+        """The planned path, shifted."""
+        return [(t, self._shift(p)) for t, p in self.trajectory.path(step_s)]
+
+
+def trajectory_from_params(values: Mapping[str, Any]) -> Trajectory | ShiftedTrajectory:
     """Build the trajectory the ``reference`` node's flat parameters describe.
 
     ``trajectory`` picks ``mission``, ``hover`` or ``circle``; ``yaw_rad`` is the
@@ -498,8 +530,11 @@ def trajectory_from_params(values: Mapping[str, Any]) -> Trajectory:
     kind = get_str(values, "trajectory", choices=TRAJECTORY_KINDS)
     yaw_rad = get_float(values, "yaw_rad")
     if kind == "mission":
-        return _mission_from_params(values, yaw_rad)
-    if kind == "circle":
-        return _circle_from_params(values, yaw_rad)
-    return hover_trajectory(_point(values, "hover.position_m"),
-                            get_positive(values, "hover.duration_s"), yaw_rad)
+        trajectory = _mission_from_params(values, yaw_rad)
+    elif kind == "circle":
+        trajectory = _circle_from_params(values, yaw_rad)
+    else:
+        trajectory = hover_trajectory(_point(values, "hover.position_m"),
+                                      get_positive(values, "hover.duration_s"), yaw_rad)
+    offset = get_vector(values, "offset_m", 3) if "offset_m" in values else (0.0, 0.0, 0.0)
+    return ShiftedTrajectory(trajectory, offset) if any(offset) else trajectory

@@ -66,6 +66,7 @@ class PlantConfig:
     duration_s: float
     autostart: bool
     start_delay_s: float
+    own_clock: bool
 
 
 class PlantNode(QuadNode):
@@ -80,6 +81,8 @@ class PlantNode(QuadNode):
         self.wind = WindModel(c.wind, make_rng(c.seed, c.wind.seed))
         self.gamma = [0.0] * 4  # rotors off until the first command
         self.commands_received = 0
+        self._published_tick = -1
+        self._shared_clock_ns = -1
         self.tick = 0
         self.started = False
         self.finished = False
@@ -92,6 +95,10 @@ class PlantNode(QuadNode):
         self.wind_pub = self.advertise(Vector3Stamped, "wind", STREAM_QOS)
         self.listen(Float64MultiArray, "rotor_cmd", self._on_command, STREAM_QOS)
         self.create_subscription(Empty, "~/start", lambda _msg: self.start(), STREAM_QOS)
+        if not c.own_clock:
+            # Several vehicles: a shared clock node publishes /clock once every
+            # vehicle has answered; this plant publishes its tick when it comes.
+            self.listen(ClockMsg, "/clock", self._on_shared_clock, STREAM_QOS)
 
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None
@@ -122,6 +129,7 @@ class PlantNode(QuadNode):
             duration_s=get_float(values, "scenario.duration_s", minimum=0.0),
             autostart=get_bool(values, "autostart"),
             start_delay_s=get_float(values, "start_delay_s", minimum=0.0),
+            own_clock=get_str(values, "clock", choices=("own", "follow")) == "own",
         )
 
     def apply(self, config: PlantConfig) -> None:
@@ -154,7 +162,10 @@ class PlantNode(QuadNode):
         if self.started:
             return
         self.started = True
-        self._publish_tick()
+        if self.config.own_clock:
+            self._publish_tick()
+        else:
+            self._publish_if_ticked()
         if not self.config.lockstep:
             self._restart_realtime_timer()
 
@@ -169,10 +180,22 @@ class PlantNode(QuadNode):
         c = self.config
         return messages.seconds_to_ns(self.tick * c.steps_per_tick * c.physics_dt_s)
 
+    def _on_shared_clock(self, msg: ClockMsg) -> None:
+        # The shared tick and this plant's own step may arrive in either order.
+        self._shared_clock_ns = messages.stamp_to_ns(msg.clock)
+        self._publish_if_ticked()
+
+    def _publish_if_ticked(self) -> None:
+        if (self.started and self._shared_clock_ns == self.time_ns()
+                and self._published_tick < self.tick):
+            self._publish_tick()
+
     def _publish_tick(self) -> None:
+        self._published_tick = self.tick
         stamp = messages.stamp_from_ns(self.time_ns())
         t = self.plant.time_s
-        self.clock_pub.publish(messages.clock_message(self.time_ns()))
+        if self.config.own_clock:
+            self.clock_pub.publish(messages.clock_message(self.time_ns()))
         self.wind_pub.publish(messages.vector3_stamped(self._wind_at(t) or (0.0, 0.0, 0.0), stamp))
         self.accel_pub.publish(messages.accel_stamped(self.plant.acceleration_mps2, stamp))
         self.odom_pub.publish(messages.odometry_from_state(self.plant.state, stamp))
@@ -200,7 +223,10 @@ class PlantNode(QuadNode):
         for _ in range(c.steps_per_tick):
             self.plant.step(self.gamma, c.physics_dt_s, self._wind_at(self.plant.time_s))
         self.tick += 1
-        self._publish_tick()
+        if c.own_clock:
+            self._publish_tick()
+        else:
+            self._publish_if_ticked()
         if c.duration_s > 0.0 and self.plant.time_s >= c.duration_s - 0.5 * c.physics_dt_s:
             self.finished = True
             if self._timer is not None:
