@@ -124,6 +124,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.set_defaults(func=command_run)
+    from . import bench  # noqa: PLC0415
+    bench.add_bench_arguments(sub.add_parser("bench", help="measure real-time factors")
+                              ).set_defaults(func=bench.cli_bench)
     from . import graph_tools  # noqa: PLC0415  (what ros2 topic and ros2 bag do, without them)
     for name, helptext, add, func in (
             ("topics", "list the graph's topics and types", graph_tools.add_topics_arguments,

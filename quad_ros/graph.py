@@ -215,6 +215,8 @@ class RunOutcome:
     interrupted: bool = False
     message_counts: dict[str, int] = field(default_factory=dict)
     rejected_commands: int = 0
+    #: Wall time (perf_counter, s) at which each tick went out: the lockstep rounds.
+    tick_wall_s: list[float] = field(default_factory=list)
 
 
 def _node_class(role: str):
@@ -352,7 +354,8 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
     return RunOutcome(sim_time_s=plant.plant.time_s if plant else 0.0, wall_time_s=wall,
                       interrupted=interrupted,
                       message_counts=recorder.message_counts if recorder else {},
-                      rejected_commands=sum(p.rejected_commands for p in plants))
+                      rejected_commands=sum(p.rejected_commands for p in plants),
+                      tick_wall_s=list(plant.tick_wall_s) if plant else [])
 
 
 def _drained(plants, recorder, plan: RunPlan) -> bool:
@@ -410,6 +413,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
     interrupted = False
     started = time.perf_counter()
     latest = {"t": 0.0, "ticks": 0}
+    tick_wall: list[float] = []
     try:
         for role, command in commands.items():
             children[role] = subprocess.Popen(command, stdin=subprocess.DEVNULL)
@@ -417,9 +421,12 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
         start_pubs = [supervisor.create_publisher(Empty, topic, STREAM_QOS)
                       for topic in start_topics]
 
+        tick_wall: list[float] = []
+
         def on_clock(msg: Clock) -> None:
             latest["t"] = msg.clock.sec + msg.clock.nanosec * 1e-9
             latest["ticks"] += 1
+            tick_wall.append(time.perf_counter())
 
         supervisor.create_subscription(Clock, "/clock", on_clock, STREAM_QOS)
         recorder = Recorder(str(bag_path), list(plan.topics().items()), context=context)
@@ -466,7 +473,8 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
                 node.destroy_node()
         rclpy.try_shutdown(context=context)
     return RunOutcome(sim_time_s=latest["t"], wall_time_s=wall, interrupted=interrupted,
-                      message_counts=recorder.message_counts if recorder else {})
+                      message_counts=recorder.message_counts if recorder else {},
+                      tick_wall_s=tick_wall)
 
 
 def _expected_endpoints(plan: RunPlan) -> dict[str, tuple[int, int]]:

@@ -31,6 +31,7 @@ lockstep, still counts the tick as answered so the graph goes on).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -82,6 +83,7 @@ class PlantNode(QuadNode):
         self.gamma = [0.0] * 4  # rotors off until the first command
         self.commands_received = 0
         self._published_tick = -1
+        self.tick_wall_s: list[float] = []  # when each tick went out (the bench reads it)
         self._shared_clock_ns = -1
         self.tick = 0
         self.started = False
@@ -192,6 +194,7 @@ class PlantNode(QuadNode):
 
     def _publish_tick(self) -> None:
         self._published_tick = self.tick
+        self.tick_wall_s.append(time.perf_counter())
         stamp = messages.stamp_from_ns(self.time_ns())
         t = self.plant.time_s
         if self.config.own_clock:

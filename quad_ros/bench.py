@@ -1,0 +1,142 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``quad-ros bench``: real-time factors of the core loop and of the graph.
+
+Every figure is the median of several runs of ``mission_noisy`` on the
+``default`` profile (physics 1 kHz, control 100 Hz, GPS 10 Hz, recording on),
+measured in this one process so that the ratios compare like with like. The
+lockstep round latency is the wall time between two ticks of the plant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SCENARIO = "mission_noisy"
+
+
+def _core_rtf(duration_s: float) -> float:
+    from .core.simulation import run_scenario  # noqa: PLC0415
+
+    result = run_scenario(SCENARIO, duration_s=duration_s)
+    return duration_s / result.wall_time_s
+
+
+def _graph_run(duration_s: float, *, processes: bool = False, vehicles: int = 1,
+               control_rate_hz: float | None = None) -> dict[str, Any]:
+    from .graph import plan_run, run  # noqa: PLC0415
+
+    plan = plan_run(SCENARIO, duration_s=duration_s, vehicles=vehicles)
+    if control_rate_hz is not None:
+        plan.sections["/**"]["control_rate_hz"] = float(control_rate_hz)
+        plan.control_period_s = 1.0 / control_rate_hz
+    with tempfile.TemporaryDirectory(prefix="quad_ros_bench_") as folder:
+        outcome = run(plan, Path(folder) / "run", processes=processes, progress=False)
+    ticks = np.diff(np.asarray(outcome.tick_wall_s)) if outcome.tick_wall_s else np.array([])
+    return {"rtf": outcome.sim_time_s / outcome.wall_time_s,
+            "round_ms": ticks * 1e3}
+
+
+def _median(values: list[float]) -> float:
+    return float(statistics.median(values))
+
+
+def run_bench(runs: int = 3, duration_s: float = 20.0, quick: bool = False) -> dict[str, Any]:
+    """Measure every figure; ``quick`` skips the processes and the sweeps (for tests)."""
+    started = time.perf_counter()
+    report: dict[str, Any] = {
+        "scenario": SCENARIO, "profile": "default", "sim_duration_s": duration_s,
+        "runs_per_figure": runs,
+        "machine": {"python": platform.python_version(), "processor": platform.processor(),
+                    "machine": platform.machine(), "cpus": _cpus()},
+    }
+    report["rtf_core"] = _median([_core_rtf(duration_s) for _ in range(runs)])
+    in_process = [_graph_run(duration_s) for _ in range(runs)]
+    report["rtf_in_process"] = _median([r["rtf"] for r in in_process])
+    rounds = np.concatenate([r["round_ms"] for r in in_process])
+    report["round_latency_ms"] = {"p50": float(np.percentile(rounds, 50)),
+                                  "p99": float(np.percentile(rounds, 99))}
+    report["graph_overhead"] = report["rtf_core"] / report["rtf_in_process"]
+    if not quick:
+        processes = [_graph_run(duration_s, processes=True) for _ in range(runs)]
+        report["rtf_processes"] = _median([r["rtf"] for r in processes])
+        rounds = np.concatenate([r["round_ms"] for r in processes])
+        report["round_latency_processes_ms"] = {"p50": float(np.percentile(rounds, 50)),
+                                                "p99": float(np.percentile(rounds, 99))}
+        report["rtf_10_vehicles"] = _median([_graph_run(duration_s, vehicles=10)["rtf"]
+                                             for _ in range(runs)])
+        report["sweep_control_rate_hz"] = {
+            str(rate): _graph_run(duration_s, control_rate_hz=rate)["rtf"]
+            for rate in (50, 100, 200)}
+        report["sweep_vehicles"] = {
+            str(n): _graph_run(duration_s, vehicles=n)["rtf"] for n in (1, 2, 4, 10)}
+    report["bench_wall_time_s"] = time.perf_counter() - started
+    return report
+
+
+def _cpus() -> int:
+    import os  # noqa: PLC0415
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+
+
+def format_table(report: dict[str, Any]) -> str:
+    """The report as a plain-text table."""
+    lines = [f"quad-ros bench: {report['scenario']}, {report['sim_duration_s']:g} s sim, "
+             f"median of {report['runs_per_figure']} runs, {report['machine']['cpus']} CPUs",
+             f"  {'rtf_core':24s} {report['rtf_core']:8.1f}",
+             f"  {'rtf_in_process':24s} {report['rtf_in_process']:8.1f}"]
+    for key in ("rtf_processes", "rtf_10_vehicles"):
+        if key in report:
+            lines.append(f"  {key:24s} {report[key]:8.1f}")
+    lines.append(f"  {'graph_overhead':24s} {report['graph_overhead']:8.2f}")
+    lat = report["round_latency_ms"]
+    lines.append(f"  {'round p50 / p99 (ms)':24s} {lat['p50']:8.3f} / {lat['p99']:.3f}")
+    if "round_latency_processes_ms" in report:
+        lat = report["round_latency_processes_ms"]
+        lines.append(f"  {'processes p50 / p99':24s} {lat['p50']:8.3f} / {lat['p99']:.3f}")
+    for key in ("sweep_control_rate_hz", "sweep_vehicles"):
+        if key in report:
+            cells = ", ".join(f"{k}: {v:.1f}" for k, v in report[key].items())
+            lines.append(f"  {key:24s} {cells}")
+    return "\n".join(lines)
+
+
+def cli_bench(args: argparse.Namespace) -> int:
+    """``quad-ros bench [--json FILE] [--runs N] [--duration S]``."""
+    report = run_bench(runs=args.runs, duration_s=args.duration, quick=args.quick)
+    print(format_table(report))
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Options of ``quad-ros bench``."""
+    parser.add_argument("--json", help="also write the figures to this JSON file")
+    parser.add_argument("--runs", type=int, default=3, help="runs per figure (median)")
+    parser.add_argument("--duration", type=float, default=20.0, help="sim seconds per run")
+    parser.add_argument("--quick", action="store_true",
+                        help="core and in-process only (no processes, no sweeps)")
+    return parser

@@ -1,0 +1,86 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Several vehicles on one lockstep clock, and the benchmark command."""
+
+from __future__ import annotations
+
+import os
+
+#: A ROS domain of this test process alone, set before rclpy is imported.
+os.environ["ROS_DOMAIN_ID"] = str(1 + (os.getpid() + 57) % 100)
+
+import json  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from quad_ros import cli  # noqa: E402
+from quad_ros.core.params import ParameterError  # noqa: E402
+from quad_ros.core.simulation import run_scenario  # noqa: E402
+from quad_ros.graph import plan_run  # noqa: E402
+
+DURATION_S = 4.0
+
+
+@pytest.fixture(scope="module")
+def fleet(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fleet") / "run"
+    code = cli.main(["run", "mission", "--vehicles", "3", "--duration", str(DURATION_S),
+                     "--out", str(out), "--quiet", "--no-plots"])
+    assert code == 0
+    return json.loads((out / "metrics.json").read_text())
+
+
+def test_each_vehicle_has_its_namespace_and_one_clock_is_shared(fleet):
+    counts = fleet["message_counts"]
+    ticks = int(round(DURATION_S / 0.01)) + 1
+    assert counts["/clock"] == ticks
+    for i in (1, 2, 3):
+        for topic in ("ground_truth/odom", "reference", "rotor_cmd"):
+            assert counts[f"/quad{i}/{topic}"] == ticks
+    assert "/quad/ground_truth/odom" not in counts
+
+
+def test_vehicles_start_apart_and_fly_the_same_path_moved(fleet):
+    alone = run_scenario("mission", duration_s=DURATION_S).state[-1, 0:3]
+    spacing = 3.0  # vehicle_spacing_m of the default profile
+    for i, (name, figures) in enumerate(sorted(fleet["vehicles"].items())):
+        expected = alone + np.array([i * spacing, 0.0, 0.0])
+        assert np.allclose(figures["final_position_m"], expected, atol=1e-9), name
+        assert figures["tracking_rmse_m"] == pytest.approx(
+            fleet["vehicles"]["/quad1"]["tracking_rmse_m"], abs=1e-12)
+
+
+def test_noisy_vehicles_get_their_own_noise():
+    plan = plan_run("mission_noisy", vehicles=2, duration_s=1.0)
+    seeds = [plan.sections[f"/quad{i}/**"]["run_seed"] for i in (1, 2)]
+    assert seeds[0] != seeds[1]
+    assert plan.topics().keys() >= {"/clock", "/quad1/gps/fix", "/quad2/estimate/odom"}
+
+
+def test_zero_vehicles_is_refused():
+    with pytest.raises(ParameterError, match="vehicles"):
+        plan_run("mission", vehicles=0)
+
+
+def test_bench_quick_writes_the_figures(tmp_path):
+    out = tmp_path / "bench.json"
+    assert cli.main(["bench", "--quick", "--runs", "1", "--duration", "1", "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    for key in ("rtf_core", "rtf_in_process", "graph_overhead", "round_latency_ms"):
+        assert key in report
+    assert report["rtf_core"] > 0 and report["rtf_in_process"] > 0
+    assert report["graph_overhead"] == pytest.approx(report["rtf_core"] / report["rtf_in_process"])
+    assert report["round_latency_ms"]["p99"] >= report["round_latency_ms"]["p50"] > 0
