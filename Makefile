@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint clean
+.PHONY: run test report bench clean
 
 $(STAMP): requirements.txt constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -26,6 +26,12 @@ run: $(VENV)/.package
 
 test: $(VENV)/.package
 	$(BIN)/python -m pytest -q
+
+report: $(VENV)/.package
+	$(BIN)/quad-ros report --out report
+
+bench: $(VENV)/.package
+	$(BIN)/quad-ros bench --json bench.json
 
 clean:
 	rm -rf $(VENV) build *.egg-info runs
