@@ -14,4 +14,12 @@
 
 """quad_ros: a quadcopter simulated and flown through noisy sensors, a Kalman filter and LQR."""
 
+import os
+
+# The matrices here are 12x12: a multi-threaded BLAS only adds thread hand-offs
+# (an EKF predict was seen at 10 ms instead of 0.1 ms on a busy 2-core machine).
+# Set before numpy loads its BLAS; a value chosen by the user is kept.
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
+
 __version__ = "0.1.0"

@@ -124,6 +124,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.set_defaults(func=command_run)
+    from . import report  # noqa: PLC0415
+    report.add_report_arguments(sub.add_parser(
+        "report", help="reproduce the four studies (Q1-Q4) as report.md with figures")
+    ).set_defaults(func=report.cli_report)
     from . import bench  # noqa: PLC0415
     bench.add_bench_arguments(sub.add_parser("bench", help="measure real-time factors")
                               ).set_defaults(func=bench.cli_bench)

@@ -1,0 +1,159 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``quad-ros report``: a quick report through the graph, its links, tables and numbers."""
+
+from __future__ import annotations
+
+import os
+
+#: A ROS domain of this test process alone, set before rclpy is imported.
+os.environ["ROS_DOMAIN_ID"] = str(1 + (os.getpid() + 71) % 100)
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import re  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from quad_ros import report  # noqa: E402
+from quad_ros.core.params import ParameterError, VehicleParams, scenario_names  # noqa: E402
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+IMAGE_LINK = re.compile(r"!\[[^\]]*\]\(([^)\s]+)\)")
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    path = report.write_report(out, seed=0, quick=True)
+    return path, path.read_text()
+
+
+def _table_rows(text: str, heading: str) -> dict[str, list[str]]:
+    """Rows (first cell without backticks -> the other cells) of the table after ``heading``."""
+    lines = text[text.index(heading):].splitlines()[1:]
+    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
+    rows = {}
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip("|").split(" | ")]
+        rows[cells[0].strip("`")] = cells[1:]
+    return rows
+
+
+def test_report_has_every_section(quick):
+    path, text = quick
+    assert path.name == report.REPORT_FILE and path.is_file()
+    for heading in ("## Q1", "### Hover", "### Free fall", "### Yaw spin", "## Q2",
+                    "### What the source's operating point gives", "## Q3",
+                    "### The mission on ground truth", "## Q4", "### Wind",
+                    "### Consistency: NEES", "## EKF against the linear Kalman filter",
+                    "## Every scenario's metrics", "### `default` profile", "### `seed` profile",
+                    "## What the source got wrong"):
+        assert heading in text, heading
+    corrections = text[text.index("## What the source got wrong"):]
+    assert all(f"\n{i}. **" in corrections for i in range(1, 6))
+
+
+def test_every_image_link_is_a_png_in_the_report_folder(quick):
+    path, text = quick
+    links = IMAGE_LINK.findall(text)
+    assert len(links) >= 18
+    for link in links:
+        assert not link.startswith("/") and ".." not in link, link
+        target = path.parent / link
+        assert target.is_file(), link
+        assert target.read_bytes()[:8] == PNG_SIGNATURE, link
+        assert target.stat().st_size > 10_000, link  # drawn, not blank
+    written = {p.name for p in (path.parent / report.FIGURE_FOLDER).glob("*.png")}
+    assert written == {link.split("/")[-1] for link in links}
+
+
+def test_no_absolute_paths(quick):
+    path, text = quick
+    folder = str(path.parent)
+    for document in (text, (path.parent / "report.json").read_text()):
+        assert folder not in document
+        assert not re.search(r"(^|[\s(\"'`])/(tmp|home|root|work|usr|opt|var)/", document)
+        assert not re.search(r"[A-Za-z]:\\\\", document)
+
+
+def test_metrics_table_has_numbers_for_every_scenario(quick):
+    _, text = quick
+    rows = _table_rows(text, "## Headline")
+    for name in scenario_names():
+        assert name in rows, name
+        cells = rows[name]
+        assert len(cells) == len(report.METRIC_COLUMNS)
+        float(cells[0])  # tracking RMSE
+        float(cells[-1])  # real-time factor
+    noisy = rows["mission_noisy"]
+    assert 0.0 < float(noisy[3]) < 1.0  # estimation RMSE, m
+    assert float(noisy[4]) > 0.0  # NEES mean
+    assert rows["hover"][3] == "–"  # no estimator in the open-loop runs
+    assert "*Skipped in quick mode.*" in text
+
+
+def test_printed_numbers(quick):
+    path, text = quick
+    free_fall = re.search(r"Free-fall max error .*?\*\*([0-9.e+-]+) m\*\*", text, re.S)
+    assert free_fall and float(free_fall.group(1)) < 1e-6
+    rank = re.search(r"Reachability: rank .*? = \*\*(\d+)\*\* of 12", text)
+    assert rank and int(rank.group(1)) == 12
+    source_rank = re.search(r"reachability matrix has rank \*\*(\d+)\*\* of 12", text)
+    assert source_rank and int(source_rank.group(1)) < 12
+    data = json.loads((path.parent / "report.json").read_text())
+    assert data["free_fall_max_error_m"] == pytest.approx(float(free_fall.group(1)), rel=0.1)
+    assert data["reachability_rank"] == 12
+    assert data["seed_model_height_m"] > data["true_hover_height_m"] + 10.0
+
+
+def test_free_fall_curve_solves_the_drag_equation():
+    vehicle = VehicleParams()
+    t = np.linspace(0.0, 1.0, 2001)
+    z = report.free_fall_analytic(t, 5.0, vehicle)
+    h = t[1] - t[0]
+    velocity = np.gradient(z, h)
+    acceleration = np.gradient(velocity, h)
+    expected = -vehicle.gravity_mps2 - vehicle.linear_drag_nspm / vehicle.mass_kg * velocity
+    assert z[0] == 5.0
+    assert np.max(np.abs(acceleration[5:-5] - expected[5:-5])) < 1e-3
+
+
+def test_nees_band_and_blocks():
+    low, high = report.chi2_band(6)
+    assert low == pytest.approx(1.2373, abs=1e-3) and high == pytest.approx(14.449, abs=1e-2)
+    state = np.zeros((1, 12))
+    estimate = np.zeros((1, 12))
+    estimate[0, 0] = 2.0   # position error 2, σ 1 -> 4 in the pose block
+    estimate[0, 8] = 2 * np.pi + 0.1  # a yaw error of 0.1 once wrapped
+    covariance = np.eye(12)[None] * 1.0
+    covariance[0, 8, 8] = 0.01
+    pose = report.nees_series(state, estimate, covariance, report.POSE_INDEX)
+    twist = report.nees_series(state, estimate, covariance, report.TWIST_INDEX)
+    assert pose[0] == pytest.approx(4.0 + 1.0)
+    assert twist[0] == pytest.approx(0.0)
+
+
+def test_command_line_options():
+    parser = report.add_report_arguments(argparse.ArgumentParser())
+    args = parser.parse_args([])
+    assert (args.out, args.seed, args.quick) == ("report", 0, False)
+    args = parser.parse_args(["--out", "elsewhere", "--seed", "3", "--quick"])
+    assert (args.out, args.seed, args.quick) == ("elsewhere", 3, True)
+    with pytest.raises(ParameterError, match="--seed"):
+        report.cli_report(parser.parse_args(["--seed", "-1"]))
