@@ -85,8 +85,11 @@ def command_run(args: argparse.Namespace) -> int:
         _write_outputs(out, figures, result, not args.no_plots)
         _summary(figures, out)
         return 0
+    from .bag import sigterm_as_keyboard_interrupt  # noqa: PLC0415
     from .run_metrics import result_from_bag  # noqa: PLC0415
 
+    # rclpy handles signals only for its default context; the run has its own.
+    sigterm_as_keyboard_interrupt()
     outcome = run(plan, out, processes=args.processes, progress=not args.quiet)
     vehicle = VehicleParams.from_params(node_parameters(plan.sections, "plant"))
     results = {ns: result_from_bag(out / "bag", scenario=plan.scenario, seed=plan.seed,

@@ -88,7 +88,10 @@ def load_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
     except OSError as error:
         raise ParameterError(f"cannot read parameter file {path}: {error.strerror}") from None
     except yaml.YAMLError as error:
-        raise ParameterError(f"parameter file {path} is not valid YAML: {error}") from None
+        where = getattr(error, "problem_mark", None)
+        at = f" (line {where.line + 1}, column {where.column + 1})" if where else ""
+        problem = getattr(error, "problem", None) or "syntax error"
+        raise ParameterError(f"parameter file {path} is not valid YAML{at}: {problem}") from None
     if not isinstance(document, Mapping):
         raise ParameterError(f"parameter file {path} holds no node sections")
     sections: dict[str, dict[str, Any]] = {}

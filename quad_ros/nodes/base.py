@@ -31,20 +31,32 @@ from typing import Any, Callable
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..core.params import ParameterError, config_path, load_parameter_file, node_parameters
+
+RCLError = _rclpy.RCLError
 from .intra import BusPublisher, LocalBus
 
 #: Vehicle namespace when none is given on the command line (``-r __ns:=/quad2``).
 DEFAULT_NAMESPACE = "quad"
 
-#: Reliable, volatile, deep enough that a slow recorder loses nothing in lockstep.
+#: The graph's streams: reliable, deep enough that a slow recorder loses nothing
+#: in lockstep, and transient local so that a node whose subscription matched a
+#: moment late (separate processes discover each other asynchronously) still
+#: gets tick 0, without which lockstep would wait for ever. Volatile readers
+#: (``ros2 topic echo``, ``ros2 bag record``) are compatible and get no history.
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Commands into the plant: volatile, so any publisher can command it (a
+#: transient-local reader would refuse a volatile writer such as ``ros2 topic pub``).
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
 #: Latched: a late subscriber still gets the planned path.
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
@@ -106,12 +118,13 @@ class QuadNode(Node):
         return BusPublisher(self.create_publisher(msg_type, topic, qos), self.bus)
 
     def listen(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
-               qos: QoSProfile = STREAM_QOS) -> None:
-        """Subscribe: on the local bus if there is one, else through the middleware."""
+               qos: QoSProfile = STREAM_QOS) -> Any:
+        """Subscribe: on the local bus if there is one (returns ``None``), else through
+        the middleware (returns the subscription)."""
         if self.bus is None:
-            self.create_subscription(msg_type, topic, callback, qos)
-        else:
-            self.bus.subscribe(self.resolve_topic_name(topic), callback)
+            return self.create_subscription(msg_type, topic, callback, qos)
+        self.bus.subscribe(self.resolve_topic_name(topic), callback)
+        return None
 
     # --- to implement -------------------------------------------------------------
 
@@ -173,12 +186,32 @@ def spin_until_shutdown(node: Node) -> None:
         executor.shutdown()
 
 
+def check_parameter_files(args: list[str]) -> None:
+    """Read every ``--params-file`` of a command line as the core does, so that a
+    missing file, broken YAML or a key left without a value is one clear line
+    (rcl would stop with a traceback)."""
+    for index, arg in enumerate(args[:-1]):
+        if arg == "--params-file":
+            for pattern, values in load_parameter_file(args[index + 1]).items():
+                for key, value in values.items():
+                    if value is None:
+                        raise ParameterError(
+                            f"parameter '{key}' of '{pattern}' in {args[index + 1]} has no value")
+
+
 def run_node(factory: Callable[[], Node], role: str, args: list[str] | None = None) -> int:
     """Entry point body of a node executable.
 
-    A bad parameter gives one line on stderr and exit code 2, never a traceback.
+    A bad parameter or parameter file gives one line on stderr and exit code 2,
+    never a traceback.
     """
-    rclpy.init(args=sys.argv if args is None else args)
+    args = sys.argv if args is None else args
+    try:
+        check_parameter_files(args)
+        rclpy.init(args=args)
+    except (ParameterError, RCLError) as error:
+        print(f"{role}: error: {str(error).splitlines()[0]}", file=sys.stderr)
+        return 2
     try:
         node = factory()
     except ParameterError as error:

@@ -48,7 +48,7 @@ from ..core.params import VehicleParams, get_bool, get_float, get_int, get_str, 
 from ..core.rng import make_rng
 from ..core.simulation import control_ratio
 from ..core.wind import WindModel, WindParams
-from .base import STREAM_QOS, QuadNode, run_node
+from .base import COMMAND_QOS, STREAM_QOS, QuadNode, run_node
 
 
 @dataclass
@@ -95,7 +95,8 @@ class PlantNode(QuadNode):
         self.odom_pub = self.advertise(Odometry, "ground_truth/odom", STREAM_QOS)
         self.accel_pub = self.advertise(AccelStamped, "ground_truth/accel", STREAM_QOS)
         self.wind_pub = self.advertise(Vector3Stamped, "wind", STREAM_QOS)
-        self.listen(Float64MultiArray, "rotor_cmd", self._on_command, STREAM_QOS)
+        self.command_sub = self.listen(Float64MultiArray, "rotor_cmd", self._on_command,
+                                       COMMAND_QOS)
         self.create_subscription(Empty, "~/start", lambda _msg: self.start(), STREAM_QOS)
         if not c.own_clock:
             # Several vehicles: a shared clock node publishes /clock once every
@@ -104,6 +105,7 @@ class PlantNode(QuadNode):
 
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None
+        self._start_retry = None
         if c.autostart:
             self._start_timer = self.create_timer(c.start_delay_s, self._autostart, clock=self._wall)
         self.get_logger().info(
@@ -160,9 +162,21 @@ class PlantNode(QuadNode):
         self.start()
 
     def start(self) -> None:
-        """Publish tick 0 (lockstep) or start the wall-clock timer (real time)."""
+        """Publish tick 0 (lockstep) or start the wall-clock timer (real time).
+
+        In lockstep over the middleware, tick 0 waits until a ``rotor_cmd``
+        publisher is matched: the command that answers it must not be lost.
+        """
         if self.started:
             return
+        if (self.config.lockstep and self.command_sub is not None
+                and self.command_sub.get_publisher_count() == 0):
+            if self._start_retry is None:
+                self._start_retry = self.create_timer(0.01, self._retry_start, clock=self._wall)
+            return
+        if self._start_retry is not None:
+            self.destroy_timer(self._start_retry)
+            self._start_retry = None
         self.started = True
         if self.config.own_clock:
             self._publish_tick()
@@ -170,6 +184,10 @@ class PlantNode(QuadNode):
             self._publish_if_ticked()
         if not self.config.lockstep:
             self._restart_realtime_timer()
+
+    def _retry_start(self) -> None:
+        if self.command_sub.get_publisher_count() > 0:
+            self.start()
 
     def _restart_realtime_timer(self) -> None:
         if self._timer is not None:

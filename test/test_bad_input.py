@@ -1,0 +1,316 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Bad input (SPEC §8): one clear line naming what is wrong, never a traceback, and the
+running graph keeps its last valid state.
+
+Covered: rotor commands with NaN, infinities or the wrong length sent to a running
+plant; parameters set out of range at run time; node executables started with a
+bad parameter file; ``quad-ros run`` with an unknown scenario or a bad option.
+"""
+
+from __future__ import annotations
+
+import os
+
+#: A ROS domain of this test process alone (set before rclpy is imported).
+DOMAIN = 1 + (os.getpid() + 67) % 100
+os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
+
+import math  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
+import rclpy  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from quad_ros import cli, graph  # noqa: E402
+from quad_ros.core.params import VehicleParams  # noqa: E402
+from quad_ros.nodes.controller import ControllerNode  # noqa: E402
+from quad_ros.nodes.plant import PlantNode  # noqa: E402
+from quad_ros.nodes.sensors import GpsNode  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+HOVER = VehicleParams().hover_gamma
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def subprocess_env() -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DOMAIN_ID": str(DOMAIN)}
+
+
+@pytest.fixture(scope="module")
+def params_file(tmp_path_factory) -> Path:
+    """The run parameters of ``hover`` (at rest at 5 m; the plant waits to be started)."""
+    plan = graph.plan_run("hover")
+    return graph.write_parameter_file(plan, tmp_path_factory.mktemp("bad_input") / "params.yaml")
+
+
+@pytest.fixture(scope="module")
+def context(params_file):
+    ctx = rclpy.Context()
+    rclpy.init(args=["test_bad_input", "--ros-args", "--params-file", str(params_file)],
+               context=ctx, domain_id=DOMAIN)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+class Rig:
+    """A plant, and a node that commands it and counts the ground truth it publishes."""
+
+    def __init__(self, context) -> None:
+        self.plant = PlantNode(context=context)
+        self.node = Node("commander", namespace="quad", context=context)
+        self.publisher = self.node.create_publisher(Float64MultiArray, "rotor_cmd", QOS)
+        self.truth: list[Odometry] = []
+        self.node.create_subscription(Odometry, "ground_truth/odom", self.truth.append, QOS)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.plant)
+        self.executor.add_node(self.node)
+        self.spin_until(lambda: self.publisher.get_subscription_count() >= 1
+                        and self.plant.odom_pub.get_subscription_count() >= 1)
+
+    def spin_until(self, condition, timeout_s: float = 10.0) -> None:
+        deadline = time.perf_counter() + timeout_s
+        while not condition():
+            assert time.perf_counter() < deadline, "timed out"
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def command(self, data) -> None:
+        """Send one command and wait for the tick it answers (the lockstep advance)."""
+        ticks = len(self.truth)
+        msg = Float64MultiArray()
+        msg.data = [float(v) for v in data]
+        self.publisher.publish(msg)
+        self.spin_until(lambda: len(self.truth) == ticks + 1)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.plant.destroy_node()
+
+
+@pytest.fixture
+def rig(context):
+    r = Rig(context)
+    yield r
+    r.close()
+
+
+BAD_COMMANDS = {
+    "nan": ([math.nan, HOVER, HOVER, HOVER], "gamma1 is nan"),
+    "inf": ([HOVER, HOVER, math.inf, HOVER], "gamma3 is inf"),
+    "-inf": ([HOVER, -math.inf, HOVER, HOVER], "gamma2 is -inf"),
+    "three values": ([HOVER, HOVER, HOVER], "got 3"),
+    "five values": ([HOVER] * 5, "got 5"),
+    "empty": ([], "got 0"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_COMMANDS))
+def test_a_bad_rotor_command_is_refused_and_the_last_valid_one_kept(rig, capfd, case):
+    data, reason = BAD_COMMANDS[case]
+    rig.plant.start()
+    rig.spin_until(lambda: len(rig.truth) == 1)  # tick 0
+    rig.command([HOVER] * 4)                     # tick 1: a valid hover command
+    capfd.readouterr()
+    rig.command(data)                            # tick 2: the bad one still answers tick 1
+    rig.command([HOVER] * 4)                     # tick 3: and the graph goes on
+    err = capfd.readouterr().err
+    errors = [line for line in err.splitlines() if "[ERROR]" in line]
+    assert len(errors) == 1, err
+    assert "[quad.plant]" in errors[0] and "rotor_cmd" in errors[0]
+    assert reason in errors[0] and "keeping the last valid command" in errors[0]
+    assert "Traceback" not in err
+    assert rig.plant.rejected_commands == 1
+    assert rig.plant.commands_received == 3
+    assert rig.plant.tick == 3 and len(rig.truth) == 4
+    assert rig.plant.gamma == [HOVER] * 4
+    # The plant flew the hover command through the bad tick: still at rest at 5 m.
+    for msg in rig.truth:
+        p = msg.pose.pose.position
+        assert abs(p.x) < 1e-9 and abs(p.y) < 1e-9 and abs(p.z - 5.0) < 1e-9
+    assert rig.plant.plant.time_s == pytest.approx(0.03, abs=1e-12)
+
+
+def test_bad_commands_in_a_row_keep_the_command_before_them(rig, capfd):
+    rig.plant.start()
+    rig.spin_until(lambda: len(rig.truth) == 1)
+    climb = [HOVER + 0.1] * 4
+    rig.command(climb)
+    for data, _ in BAD_COMMANDS.values():
+        rig.command(data)
+    assert rig.plant.rejected_commands == len(BAD_COMMANDS)
+    assert rig.plant.gamma == climb
+    # Every tick applied the climb command: z(t) rises as with constant thrust (> 5 m).
+    heights = [m.pose.pose.position.z for m in rig.truth]
+    assert heights == sorted(heights) and heights[-1] > 5.0 + 1e-4
+    # Rate-limited: a burst of bad commands gives one line, not one per message.
+    errors = [line for line in capfd.readouterr().err.splitlines() if "[ERROR]" in line]
+    assert len(errors) == 1
+
+
+# --- run-time parameter changes ------------------------------------------------------------
+
+BAD_PARAMETERS = {
+    "gps sigma_m negative": (GpsNode, "sigma_m", [-0.5, 0.5, 0.5], "sigma_m[0]"),
+    "gps sigma_m too short": (GpsNode, "sigma_m", [0.5, 0.5], "sigma_m"),
+    "plant realtime_factor 0": (PlantNode, "realtime_factor", 0.0, "realtime_factor"),
+    "plant model unknown": (PlantNode, "model", "quadratic", "model"),
+    "plant mass negative": (PlantNode, "vehicle.mass_kg", -0.3, "vehicle.mass_kg"),
+    "controller q_diag length 11": (ControllerNode, "q_diag", [1.0] * 11, "q_diag"),
+    "controller feedback unknown": (ControllerNode, "feedback", "telepathy", "feedback"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_PARAMETERS))
+def test_a_run_time_parameter_out_of_range_is_rejected_with_its_reason(context, case):
+    cls, key, value, named = BAD_PARAMETERS[case]
+    node = cls(context=context)
+    try:
+        before = node.get_parameter(key).value
+        config = node.config
+        result = node.set_parameters([Parameter(key, value=value)])[0]
+        assert result.successful is False
+        assert named in result.reason and "\n" not in result.reason
+        print(f"{case}: {result.reason}")
+        assert node.get_parameter(key).value == before
+        assert node.values[key] == before
+        assert node.config is config
+    finally:
+        node.destroy_node()
+
+
+def test_a_valid_run_time_parameter_is_applied(context):
+    node = GpsNode(context=context)
+    try:
+        result = node.set_parameters([Parameter("sigma_m", value=[1.0, 2.0, 3.0])])[0]
+        assert result.successful, result.reason
+        assert list(node.get_parameter("sigma_m").value) == [1.0, 2.0, 3.0]
+        assert node.config.sigma_m == (1.0, 2.0, 3.0)
+    finally:
+        node.destroy_node()
+
+
+# --- bad parameter files and bad command lines ---------------------------------------------
+
+NODE_CODE = "import sys; from quad_ros.nodes.{module} import {function}; sys.exit({function}())"
+
+#: case -> (node module, entry, parameter file text, what the one line must name)
+BAD_FILES = {
+    "negative mass": ("plant", "main", "/**:\n  ros__parameters:\n    vehicle:\n"
+                      "      mass_kg: -1.0\n", "vehicle.mass_kg"),
+    "unknown model": ("plant", "main", "/**/plant:\n  ros__parameters:\n"
+                      "    model: quadratic\n", "model"),
+    "short initial state": ("plant", "main", "/**:\n  ros__parameters:\n"
+                            "    initial_state: [1.0, 2.0]\n", "initial_state"),
+    "nan realtime factor": ("plant", "main", "/**/plant:\n  ros__parameters:\n"
+                            "    realtime_factor: .nan\n", "realtime_factor"),
+    "text for a number": ("plant", "main", "/**:\n  ros__parameters:\n"
+                          "    physics_rate_hz: fast\n", "physics_rate_hz"),
+    "negative gps sigma": ("sensors", "gps_main", "/**/gps:\n  ros__parameters:\n"
+                           "    sigma_m: [0.5, -0.5, 0.5]\n", "sigma_m"),
+    "q_diag of 11": ("controller", "main", "/**/controller:\n  ros__parameters:\n"
+                     "    q_diag: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n",
+                     "q_diag"),
+    "missing value": ("plant", "main", "/**:\n  ros__parameters:\n    vehicle:\n"
+                      "      mass_kg:\n", "mass_kg"),
+    "not YAML": ("plant", "main", "/**:\n  ros__parameters:\n    vehicle: [\n", "not valid YAML"),
+}
+
+#: case -> (quad-ros arguments, what the one line must name); run as a user would.
+BAD_COMMAND_LINES = {
+    "unknown scenario": (["run", "no_such_scenario"], "unknown scenario 'no_such_scenario'"),
+}
+#: The same, run in this process (cheaper).
+BAD_OPTIONS = {
+    "negative duration": (["run", "hover", "--duration", "-1"], "--duration"),
+    "negative seed": (["run", "hover", "--seed", "-3"], "run_seed"),
+    "unknown profile": (["run", "hover", "--profile", "no_such_profile"], "no_such_profile"),
+    "unknown scenario": (["run", "no_such_scenario"], "unknown scenario 'no_such_scenario'"),
+}
+
+
+@pytest.fixture(scope="module")
+def refused(tmp_path_factory):
+    """Every bad start at once (each is its own process): case -> (exit code, stdout, stderr)."""
+    folder = tmp_path_factory.mktemp("bad_files")
+    children = {}
+    for case, (module, function, text, _) in BAD_FILES.items():
+        path = folder / f"{case.replace(' ', '_')}.yaml"
+        path.write_text(text)
+        children[case] = subprocess.Popen(
+            [sys.executable, "-c", NODE_CODE.format(module=module, function=function),
+             "--ros-args", "--params-file", str(path)],
+            cwd=ROOT, env=subprocess_env(), stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for case, (args, _) in BAD_COMMAND_LINES.items():
+        out = folder / f"out_{case.replace(' ', '_')}"
+        children[case] = subprocess.Popen(
+            [sys.executable, "-m", "quad_ros.cli", *args, "--out", str(out), "--quiet",
+             "--no-plots"],
+            cwd=ROOT, env=subprocess_env(), stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    results = {}
+    for case, child in children.items():
+        try:
+            stdout, stderr = child.communicate(timeout=90)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            stdout, stderr = child.communicate()
+        results[case] = (child.returncode, stdout, stderr)
+    return results
+
+
+def one_line_error(result, prefix: str, named: str) -> None:
+    code, stdout, stderr = result
+    assert "Traceback" not in stderr, stderr
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, stderr
+    assert lines[0].startswith(prefix) and named in lines[0], lines[0]
+    assert code != 0
+
+
+@pytest.mark.parametrize("case", list(BAD_FILES))
+def test_a_node_started_with_a_bad_parameter_file_says_why_in_one_line(refused, case):
+    module, function, _, named = BAD_FILES[case]
+    role = "gps" if function == "gps_main" else module
+    one_line_error(refused[case], f"{role}: error: ", named)
+    assert refused[case][0] == 2
+    assert refused[case][1] == ""
+
+
+@pytest.mark.parametrize("case", list(BAD_COMMAND_LINES))
+def test_quad_ros_run_with_bad_input_says_why_in_one_line(refused, case):
+    _, named = BAD_COMMAND_LINES[case]
+    one_line_error(refused[case], "quad-ros: error: ", named)
+    assert refused[case][0] == 2
+
+
+@pytest.mark.parametrize("case", list(BAD_OPTIONS))
+def test_quad_ros_run_with_a_bad_option_says_why_in_one_line(tmp_path, capfd, case):
+    args, named = BAD_OPTIONS[case]
+    code = cli.main([*args, "--out", str(tmp_path / "out"), "--quiet", "--no-plots"])
+    captured = capfd.readouterr()
+    one_line_error((code, captured.out, captured.err), "quad-ros: error: ", named)
+    assert code == 2
+    assert not (tmp_path / "out" / "bag").exists()

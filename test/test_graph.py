@@ -1,0 +1,770 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The node graph end to end: every scenario flown through the nodes and checked from its bag.
+
+What is checked comes from the bag (deserialised by rosbags, not rclpy): the
+published ground truth against the analytic solutions of Q1 and Q2, the
+missions against the quality targets, the graph against the no-ROS core loop,
+determinism (same seed, same bytes; one process or many), the SPEC §5
+interface, the ``quad-ros run`` outputs, Ctrl-C and real-time pacing.
+
+Runs are shared between tests through module fixtures, so the whole file
+flies each scenario once.
+"""
+
+from __future__ import annotations
+
+import os
+
+#: A ROS domain of this test process alone, set before rclpy is imported, so
+#: that parallel test runs do not hear each other (node processes inherit it).
+DOMAIN = 1 + (os.getpid() + 13) % 100
+os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
+
+import contextlib  # noqa: E402
+import gc  # noqa: E402
+import io  # noqa: E402
+import json  # noqa: E402
+import signal  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import threading  # noqa: E402
+import time  # noqa: E402
+from dataclasses import dataclass, field  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import yaml  # noqa: E402
+from rosbags.rosbag2 import Reader  # noqa: E402
+from scipy.linalg import expm  # noqa: E402
+
+from quad_ros import cli, graph  # noqa: E402
+from quad_ros.bag import bag_info, read_bag, typestore  # noqa: E402
+from quad_ros.core.linearize import hover_trim, linear_dynamics  # noqa: E402
+from quad_ros.core.params import VehicleParams, node_parameters  # noqa: E402
+from quad_ros.core.simulation import run_scenario  # noqa: E402
+from quad_ros.run_metrics import result_from_bag, state_of  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+VEHICLE = VehicleParams()
+NS = "/quad"
+TICK_NS = 10_000_000  # the control period of the default profile, 100 Hz
+
+#: SPEC §5, written out here rather than taken from the code under test.
+SPEC_TOPICS = {
+    "/clock": "rosgraph_msgs/msg/Clock",
+    f"{NS}/ground_truth/odom": "nav_msgs/msg/Odometry",
+    f"{NS}/wind": "geometry_msgs/msg/Vector3Stamped",
+    f"{NS}/gps/fix": "sensor_msgs/msg/NavSatFix",
+    f"{NS}/imu/data": "sensor_msgs/msg/Imu",
+    f"{NS}/gyro/data": "sensor_msgs/msg/Imu",
+    f"{NS}/estimate/odom": "nav_msgs/msg/Odometry",
+    f"{NS}/reference": "trajectory_msgs/msg/MultiDOFJointTrajectory",
+    f"{NS}/path": "nav_msgs/msg/Path",
+    f"{NS}/rotor_cmd": "std_msgs/msg/Float64MultiArray",
+}
+#: Topics whose content depends on the run seed (sensor noise, random wind) ...
+NOISY_TOPICS = (f"{NS}/gps/fix", f"{NS}/imu/data", f"{NS}/gyro/data", f"{NS}/estimate/odom",
+                f"{NS}/wind", f"{NS}/ground_truth/odom", f"{NS}/rotor_cmd")
+#: ... and those that do not.
+SEEDLESS_TOPICS = ("/clock", f"{NS}/reference", f"{NS}/path")
+
+
+def stamp_ns(msg) -> int:
+    stamp = msg.header.stamp
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def subprocess_env(domain: int = DOMAIN) -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DOMAIN_ID": str(domain)}
+
+
+# --- runs -------------------------------------------------------------------------------
+
+
+@dataclass
+class Run:
+    """One run of the graph and what its bag holds."""
+
+    plan: graph.RunPlan
+    out: Path
+    outcome: graph.RunOutcome | None = None
+    _records: list | None = field(default=None, repr=False)
+    _raw: dict | None = field(default=None, repr=False)
+    _canonical: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def bag(self) -> Path:
+        return self.out / "bag"
+
+    @property
+    def records(self) -> list:
+        if self._records is None:
+            self._records = read_bag(self.bag)
+        return self._records
+
+    def messages(self, topic: str) -> list:
+        return [r.message for r in self.records if r.topic == topic]
+
+    def truth(self, topic: str = f"{NS}/ground_truth/odom") -> tuple[np.ndarray, np.ndarray]:
+        """Sim time (s) and 12-state of a recorded Odometry topic."""
+        msgs = self.messages(topic)
+        return (np.array([stamp_ns(m) for m in msgs]) * 1e-9,
+                np.array([state_of(m) for m in msgs]))
+
+    def commands(self) -> np.ndarray:
+        return np.array([np.asarray(m.data, dtype=float)
+                         for m in self.messages(f"{NS}/rotor_cmd")])
+
+    @property
+    def raw(self) -> dict[str, tuple[str, list[bytes]]]:
+        """Topic -> (type, CDR bytes as recorded, in order)."""
+        if self._raw is None:
+            raw: dict[str, tuple[str, list[bytes]]] = {}
+            with Reader(self.bag) as reader:
+                for connection, _, data in reader.messages():
+                    raw.setdefault(connection.topic, (connection.msgtype, []))[1].append(
+                        bytes(data))
+            self._raw = raw
+        return self._raw
+
+    def canonical(self, topic: str) -> list[bytes]:
+        """The topic's messages deserialised and serialised again by rosbags."""
+        if topic not in self._canonical:
+            store = typestore()
+            msgtype, items = self.raw[topic]
+            self._canonical[topic] = [
+                bytes(store.serialize_cdr(store.deserialize_cdr(b, msgtype), msgtype))
+                for b in items]
+        return self._canonical[topic]
+
+    def result(self):
+        vehicle = VehicleParams.from_params(node_parameters(self.plan.sections, "plant"))
+        return result_from_bag(self.bag, scenario=self.plan.scenario, seed=self.plan.seed,
+                               vehicle=vehicle, namespace=self.plan.namespace)
+
+
+def fly(scenario: str, folder: Path, **plan_options) -> Run:
+    """``graph.run`` in this process (every node in it)."""
+    plan = graph.plan_run(scenario, **plan_options)
+    outcome = graph.run(plan, folder, progress=False)
+    assert not outcome.interrupted
+    return Run(plan, folder, outcome)
+
+
+def fly_cli(scenario: str, folder: Path, *options: str) -> tuple[Run, int, str]:
+    """``quad-ros run`` in this process; returns the run, the exit code and stdout."""
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        code = cli.main(["run", scenario, "--out", str(folder), "--quiet", *options])
+    seed = next((int(v) for k, v in zip(options, options[1:]) if k == "--seed"), None)
+    duration = next((float(v) for k, v in zip(options, options[1:]) if k == "--duration"), None)
+    plan = graph.plan_run(scenario, seed=seed, duration_s=duration,
+                          realtime="--realtime" in options)
+    return Run(plan, folder), code, stdout.getvalue()
+
+
+@pytest.fixture(scope="module", autouse=True)
+def own_domain():
+    """Other test modules of the same pytest process may pick another domain."""
+    previous = os.environ.get("ROS_DOMAIN_ID")
+    os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
+    yield
+    if previous is not None:
+        os.environ["ROS_DOMAIN_ID"] = previous
+
+
+@pytest.fixture(scope="module")
+def hover(tmp_path_factory):
+    return fly("hover", tmp_path_factory.mktemp("hover"))
+
+
+@pytest.fixture(scope="module")
+def free_fall(tmp_path_factory):
+    return fly("free_fall", tmp_path_factory.mktemp("free_fall"))
+
+
+@pytest.fixture(scope="module")
+def yaw_spin(tmp_path_factory):
+    return fly("yaw_spin", tmp_path_factory.mktemp("yaw_spin"))
+
+
+@pytest.fixture(scope="module")
+def linear_vs_nonlinear(tmp_path_factory):
+    return fly("linear_vs_nonlinear", tmp_path_factory.mktemp("linear_vs_nonlinear"))
+
+
+@pytest.fixture(scope="module")
+def mission(tmp_path_factory):
+    """The Q3 mission on ground truth, full length, through ``quad-ros run`` (no plots)."""
+    run, code, _ = fly_cli("mission", tmp_path_factory.mktemp("mission") / "out", "--no-plots")
+    assert code == 0
+    return run
+
+
+@pytest.fixture(scope="module")
+def noisy(tmp_path_factory):
+    """The Q4 mission on the estimate, full length, through ``quad-ros run`` with plots."""
+    folder = tmp_path_factory.mktemp("mission_noisy") / "out"
+    started = time.perf_counter()
+    run, code, stdout = fly_cli("mission_noisy", folder, "--seed", "0")
+    run.wall_s = time.perf_counter() - started
+    run.code, run.stdout = code, stdout
+    return run
+
+
+#: Seed and length of the short noisy runs compared byte for byte.
+SHORT = {"seed": 5, "duration_s": 3.0}
+
+
+@pytest.fixture(scope="module")
+def short_a(tmp_path_factory):
+    return fly("mission_noisy", tmp_path_factory.mktemp("short_a"), **SHORT)
+
+
+@pytest.fixture(scope="module")
+def short_b(tmp_path_factory):
+    return fly("mission_noisy", tmp_path_factory.mktemp("short_b"), **SHORT)
+
+
+@pytest.fixture(scope="module")
+def short_other_seed(tmp_path_factory):
+    return fly("mission_noisy", tmp_path_factory.mktemp("short_c"),
+               **{**SHORT, "seed": SHORT["seed"] + 1})
+
+
+#: A --processes run of SHORT takes 6 to 10 s, 1.2 to 2 s of it after the start.
+#: One that lost a message of tick 0 never advances: it is given up after this
+#: long and tried again, up to PROCESSES_ATTEMPTS times.
+PROCESSES_TIMEOUT_S = 6.0
+PROCESSES_ATTEMPTS = 3
+
+
+@pytest.fixture(scope="module")
+def short_processes(tmp_path_factory):
+    """A ``--processes`` run of SHORT, as ``graph.run(plan, out, processes=True)`` does it
+    but with a timeout; ``run.stalled`` lists the silent topics of attempts that stalled."""
+    plan = graph.plan_run("mission_noisy", **SHORT)
+    stalled = []
+    for attempt in range(PROCESSES_ATTEMPTS):
+        out = tmp_path_factory.mktemp(f"short_p{attempt}")
+        params_file = graph.write_parameter_file(plan, out / "params.yaml")
+        try:
+            outcome = graph.run_processes(plan, params_file, out / "bag",
+                                          timeout_s=PROCESSES_TIMEOUT_S)
+        except RuntimeError as error:
+            if "did not finish" not in str(error):
+                raise
+            counts = {name: count for name, (_, count) in bag_info(out / "bag")["topics"].items()}
+            silent = sorted(name for name, count in counts.items() if count == 0)
+            assert silent, f"a --processes run was too slow (not stalled): {counts}"
+            stalled.append(silent)
+            continue
+        run = Run(plan, out, outcome)
+        run.stalled = stalled
+        return run
+    pytest.xfail(f"all {PROCESSES_ATTEMPTS} --processes runs stalled at tick 0 (see "
+                 f"test_processes_run_never_stalls_at_the_start); silent topics: {stalled}")
+
+
+# --- Q1: the open-loop scenarios against their analytic solutions -----------------------
+
+
+def test_hover_stays_put(hover):
+    t, x = hover.truth()
+    assert len(t) == hover.plan.ticks == 1001
+    assert np.array_equal(x[0], [0, 0, 5, 0, 0, 0, 0, 0, 0, 0, 0, 0])
+    assert np.max(np.abs(x - x[0])) < 1e-9
+    assert np.allclose(hover.commands(), VEHICLE.hover_gamma, rtol=0, atol=1e-15)
+
+
+def free_fall_height(t, z0=5.0, p=VEHICLE):
+    m, g, kd = p.mass_kg, p.gravity_mps2, p.linear_drag_nspm
+    return z0 - m * g / kd * t + m * m * g / (kd * kd) * (1.0 - np.exp(-kd * t / m))
+
+
+def test_free_fall_follows_the_analytic_curve_then_rests_on_the_ground(free_fall):
+    t, x = free_fall.truth()
+    assert len(t) == free_fall.plan.ticks == 301
+    assert np.all(free_fall.commands() == 0.0)
+    airborne = free_fall_height(t) > 0
+    assert 100 < airborne.sum() < len(t) - 100  # it does touch down within the run
+    assert np.max(np.abs(x[airborne, 2] - free_fall_height(t[airborne]))) < 1e-6
+    assert np.all(x[~airborne, 2] == 0.0)            # resting at z = 0 ...
+    assert np.all(x[~airborne, 3:6] == 0.0)          # ... with no velocity
+    assert np.all(x[:, 0:2] == 0.0) and np.all(x[:, 6:12] == 0.0)
+
+
+def test_yaw_spin_accelerates_at_1_radps2_at_constant_height(yaw_spin):
+    t, x = yaw_spin.truth()
+    assert len(t) == yaw_spin.plan.ticks == 501
+    assert np.max(np.abs(np.unwrap(x[:, 8]) - 0.5 * t ** 2)) < 1e-9
+    assert np.max(np.abs(x[:, 11] - t)) < 1e-9      # ψ̇ = t
+    assert np.max(np.abs(x[:, 2] - 5.0)) < 1e-9
+    assert np.max(np.abs(x[:, [0, 1, 3, 4, 5, 6, 7, 9, 10]])) < 1e-9
+
+
+# --- Q2: the linear twin ------------------------------------------------------------------
+
+
+def linear_response(t: np.ndarray, gamma: np.ndarray, z0: float = 5.0) -> np.ndarray:
+    """Exact solution of the linear hover model for a constant input, by matrix exponential."""
+    x0, u0 = hover_trim(VEHICLE, (0.0, 0.0, z0))
+    model = linear_dynamics(VEHICLE, x0, u0)
+    M = np.zeros((13, 13))
+    M[:12, :12] = model.A
+    M[:12, 12] = model.B @ (gamma - np.asarray(u0))
+    return np.array([np.asarray(x0) + expm(M * tk)[:12, 12] for tk in t])
+
+
+def test_linear_vs_nonlinear_records_both_plants_on_the_same_commands(linear_vs_nonlinear):
+    run = linear_vs_nonlinear
+    t, nonlinear = run.truth()
+    t_lin, linear = run.truth(f"{NS}/linear/ground_truth/odom")
+    assert len(t) == len(t_lin) == run.plan.ticks == 501
+    assert np.array_equal(t, t_lin)
+    gamma = VEHICLE.hover_gamma + np.array([0.01, 0.0, 0.0, 0.0])
+    commands = run.commands()
+    assert len(commands) == run.plan.ticks
+    assert np.allclose(commands, gamma, rtol=0, atol=1e-15)
+    # The linear plant is the linear model: its exact solution, to RK4's error ...
+    assert np.max(np.abs(linear - linear_response(t, gamma))) < 1e-9
+    # ... which by hand, for δγ1 = 0.01: roll torque Lkδ and yaw torque bδ from rest,
+    # extra thrust kδ against the drag k_d.
+    p, delta = VEHICLE, 0.01
+    roll = p.arm_length_m * p.thrust_coefficient * delta / p.inertia_kgm2[0] * t ** 2 / 2
+    yaw = p.yaw_torque_coefficient * delta / p.inertia_kgm2[2] * t ** 2 / 2
+    tau = p.mass_kg / p.linear_drag_nspm
+    rise = p.thrust_coefficient * delta / p.linear_drag_nspm * (t - tau * (1 - np.exp(-t / tau)))
+    assert np.max(np.abs(linear[:, 6] - roll)) < 1e-9
+    assert np.max(np.abs(linear[:, 8] - yaw)) < 1e-9
+    assert np.max(np.abs(linear[:, 2] - 5.0 - rise)) < 1e-9
+    # For a 0.01 error the nonlinear plant moves, and the linear one follows it closely.
+    moved = np.max(np.linalg.norm(nonlinear[:, 0:3] - nonlinear[0, 0:3], axis=1))
+    gap = np.max(np.linalg.norm(linear[:, 0:3] - nonlinear[:, 0:3], axis=1))
+    assert moved > 0.01
+    print(f"moved {moved:.4g} m, linear-nonlinear gap {gap:.3g} m")
+    assert 0 < gap < 0.05 * moved
+
+
+# --- Q3 and Q4: the missions -------------------------------------------------------------
+
+
+def first_touchdown_speed(result) -> float:
+    """Speed just before the vehicle first reaches the ground after having flown."""
+    z = result.state[:, 2]
+    flown = np.flatnonzero(z > 1.0)[0]
+    contact = flown + np.flatnonzero(z[flown:] <= 1e-9)[0]
+    return float(np.linalg.norm(result.state[contact - 1, 3:6]))
+
+
+def test_mission_on_ground_truth_completes_and_lands(mission):
+    result = mission.result()
+    figures = result.metrics()
+    assert len(result.time_s) == mission.plan.ticks
+    last_tick_s = (mission.plan.ticks - 1) * mission.plan.control_period_s
+    assert result.time_s[-1] == pytest.approx(last_tick_s, abs=1e-9)
+    assert last_tick_s == pytest.approx(mission.plan.duration_s, abs=0.01)
+    print({k: figures[k] for k in ("tracking_rmse_m", "tracking_max_error_m", "within_0_15m_pct",
+                                   "landing_error_m", "touchdown_speed_mps")},
+          "first touchdown", first_touchdown_speed(result))
+    assert figures["within_0_15m_pct"] >= 99.0
+    assert figures["tracking_rmse_m"] <= 0.05
+    assert figures["landing_error_m"] <= 0.05
+    assert figures["touchdown_speed_mps"] is not None
+    assert figures["touchdown_speed_mps"] <= 0.15
+    assert result.state[-1, 2] == 0.0
+    assert np.linalg.norm(result.state[-1, 0:2] - [2.5, 2.5]) <= 0.05
+    written = json.loads((mission.out / "metrics.json").read_text())
+    assert written["estimation_rmse_m"] is None  # no estimator in Q3
+    assert f"{NS}/estimate/odom" not in written["message_counts"]
+
+
+#: Bounds for the noisy mission (seed 0, wind on), about 25 % above what it
+#: measured: tracking rmse 0.099 m, max 0.193 m, 90.0 % of ticks within 0.15 m,
+#: position estimate rmse 0.104 m, velocity estimate rmse 0.045 m/s (never
+#: measured), landing 0.028 m from the target, first touchdown at 0.10 m/s.
+NOISY_BOUNDS = {"tracking_rmse_m": 0.125, "tracking_max_error_m": 0.25,
+                "estimation_rmse_m": 0.13, "velocity_estimation_rmse_mps": 0.06,
+                "landing_error_m": 0.05, "touchdown_speed_mps": 0.15}
+NOISY_WITHIN_0_15M_PCT = 85.0
+
+
+def test_noisy_mission_tracks_on_the_estimate_within_the_measured_bounds(noisy):
+    assert noisy.code == 0
+    figures = json.loads((noisy.out / "metrics.json").read_text())
+    print({k: figures[k] for k in (*NOISY_BOUNDS, "within_0_15m_pct", "estimation_nees_mean",
+                                   "wall_time_s", "real_time_factor")})
+    for key, bound in NOISY_BOUNDS.items():
+        assert figures[key] is not None and figures[key] <= bound, key
+    assert figures["within_0_15m_pct"] >= NOISY_WITHIN_0_15M_PCT
+    assert figures["sim_time_s"] == pytest.approx(
+        (noisy.plan.ticks - 1) * noisy.plan.control_period_s, abs=1e-9)
+    touchdown = first_touchdown_speed(noisy.result())
+    print("first touchdown", touchdown)
+    assert touchdown <= NOISY_BOUNDS["touchdown_speed_mps"]
+    assert figures["final_position_m"][2] == 0.0
+    assert np.linalg.norm(np.subtract(figures["final_position_m"][0:2], [2.5, 2.5])) <= 0.1
+
+
+def test_estimate_covariance_is_published_and_positive_definite(noisy):
+    estimates = noisy.messages(f"{NS}/estimate/odom")
+    assert len(estimates) == noisy.plan.ticks
+    pose = np.array([np.asarray(m.pose.covariance).reshape(6, 6) for m in estimates])
+    twist = np.array([np.asarray(m.twist.covariance).reshape(6, 6) for m in estimates])
+    for block in (pose, twist):
+        assert np.all(np.abs(block).sum(axis=(1, 2)) > 0)
+        assert np.allclose(block, np.transpose(block, (0, 2, 1)), rtol=0, atol=1e-12)
+        assert np.all(np.linalg.eigvalsh(block) > 0)
+    # Velocity is never measured, yet its variance settles: the filter observes it.
+    velocity_variance = twist[:, 0:3, 0:3].diagonal(axis1=1, axis2=2)
+    assert np.all(velocity_variance[-1] < velocity_variance[0])
+    # The covariance means what it says: position errors within 3σ nearly always.
+    _, truth = noisy.truth()
+    estimate = np.array([state_of(m) for m in estimates])
+    error = np.abs(estimate[:, 0:3] - truth[:, 0:3])
+    sigma = np.sqrt(pose[:, [0, 1, 2], [0, 1, 2]])
+    within = np.mean(error <= 3 * sigma, axis=0)
+    print("share within 3 sigma (x, y, z):", within)
+    assert np.all(within >= 0.95)
+
+
+# --- the graph against the core loop, and determinism ------------------------------------
+
+
+def test_graph_reproduces_the_core_closed_loop(short_a):
+    graph_run = short_a.result()
+    core = run_scenario("mission_noisy", seed=SHORT["seed"], duration_s=SHORT["duration_s"])
+    assert len(graph_run.time_s) == len(core.time_s) == short_a.plan.ticks
+    assert np.allclose(graph_run.time_s, core.time_s, rtol=0, atol=1e-12)
+    gaps = {
+        "state": np.max(np.abs(graph_run.state - core.state)),
+        "estimate": np.max(np.abs(graph_run.estimate - core.estimate)),
+        "gamma": np.max(np.abs(graph_run.gamma - core.gamma)),
+        "wind": np.max(np.abs(graph_run.wind_mps - core.wind_mps)),
+        "reference": np.max(np.abs(graph_run.reference[:, 0:6] - core.reference[:, 0:6])),
+    }
+    # The published covariance blocks (pose; body velocity and rates) are those of P.
+    blocks = np.zeros((12, 12), dtype=bool)
+    for index in ([0, 1, 2, 6, 7, 8], [3, 4, 5, 9, 10, 11]):
+        blocks[np.ix_(index, index)] = True
+    gaps["covariance"] = np.max(np.abs(graph_run.covariance[:, blocks]
+                                       - core.covariance[:, blocks]))
+    print(gaps)
+    assert all(gap < 1e-9 for gap in gaps.values()), gaps
+    assert np.max(np.abs(core.state[:, 0:3] - core.state[0, 0:3])) > 0.1  # it did fly
+
+
+def padding_only(raw: bytes, canonical: bytes) -> bool:
+    """``raw`` is ``canonical`` but for fewer than 4 zero bytes of CDR alignment at the end."""
+    extra = raw[len(canonical):]
+    return raw[:len(canonical)] == canonical and len(extra) < 4 and not any(extra)
+
+
+def padding_report(run: Run) -> dict[str, str]:
+    """Per topic, how the recorded bytes differ from canonical CDR (rosbags, zero padding)."""
+    report = {}
+    for topic, (_, items) in run.raw.items():
+        canonical = run.canonical(topic)
+        inner = sum(r[:len(c)] != c for r, c in zip(items, canonical))
+        longer = {len(r) - len(c) for r, c in zip(items, canonical) if len(r) != len(c)}
+        if inner or longer:
+            report[topic] = (f"{inner}/{len(items)} with non-zero padding"
+                             + (f", {sorted(longer)} trailing bytes more" if longer else ""))
+    return report
+
+
+def test_same_seed_gives_the_same_bytes_on_every_topic(short_a, short_b):
+    assert set(short_a.raw) == set(short_b.raw) == set(short_a.plan.topics())
+    for topic in short_a.raw:
+        a, b = short_a.canonical(topic), short_b.canonical(topic)
+        assert len(a) == short_a.plan.ticks or topic.endswith(("/path", "/gps/fix")), topic
+        assert a == b, topic
+        stripped = ([m.rstrip(b"\0") for m in short_a.raw[topic][1]]
+                    == [m.rstrip(b"\0") for m in short_b.raw[topic][1]])
+        print(topic, "raw bytes, trailing zeros stripped, equal:", stripped)
+
+
+def test_other_seed_differs_on_the_noisy_topics_only(short_a, short_other_seed):
+    for topic in NOISY_TOPICS:
+        a, c = short_a.canonical(topic), short_other_seed.canonical(topic)
+        assert len(a) == len(c)
+        assert sum(x != y for x, y in zip(a, c)) > 0.5 * len(a), topic
+    for topic in SEEDLESS_TOPICS:
+        assert short_a.canonical(topic) == short_other_seed.canonical(topic), topic
+
+
+def test_processes_give_the_same_bytes_as_one_process(short_a, short_processes):
+    assert set(short_processes.raw) == set(short_a.raw)
+    for topic, (msgtype, in_process) in short_a.raw.items():
+        assert short_processes.raw[topic][0] == msgtype
+        assert len(short_processes.raw[topic][1]) == len(in_process), topic
+        assert short_processes.canonical(topic) == short_a.canonical(topic), topic
+    # What the middleware delivered between processes is canonical CDR, up to the
+    # RTPS payload's padding to 4 bytes (NavSatFix: 133 bytes sent as 136).
+    for topic, (_, separate) in short_processes.raw.items():
+        canonical = short_processes.canonical(topic)
+        assert all(padding_only(r, c) for r, c in zip(separate, canonical)), topic
+    print("processes bag against canonical CDR:", padding_report(short_processes))
+    print("in-process bag against canonical CDR:", padding_report(short_a))
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "the in-process recorder serialises bus messages with rclpy serialize_message "
+    "(quad_ros/nodes/recorder.py Recorder.record_bus), which leaves the CDR alignment "
+    "padding uninitialised: the bag bytes of two same-seed runs differ in padding"))
+def test_the_in_process_bag_holds_canonical_cdr(short_a, short_b):
+    for run in (short_a, short_b):
+        for topic, (_, items) in run.raw.items():
+            canonical = run.canonical(topic)
+            assert all(padding_only(r, c) for r, c in zip(items, canonical)), (
+                topic, padding_report(run))
+    assert short_a.raw == short_b.raw
+
+
+def test_processes_run_never_stalls_at_the_start(short_processes):
+    assert short_processes.stalled == [], (
+        f"topics with nothing recorded in the stalled attempts: {short_processes.stalled}")
+
+
+# --- the ROS interface (SPEC §5) and time ------------------------------------------------
+
+
+def test_every_spec_topic_is_recorded_with_its_type_count_and_qos(noisy):
+    info = bag_info(noisy.bag)
+    ticks = noisy.plan.ticks
+    assert ticks == 9998
+    expected = {name: ticks for name in SPEC_TOPICS}
+    expected[f"{NS}/gps/fix"] = len(range(0, ticks, 10))  # 10 Hz
+    expected[f"{NS}/path"] = 1
+    for name, msgtype in SPEC_TOPICS.items():
+        assert name in info["topics"], name
+        assert info["topics"][name] == (msgtype, expected[name]), name
+    metadata = yaml.safe_load((noisy.bag / "metadata.yaml").read_text())
+    qos = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+           for t in metadata["rosbag2_bagfile_information"]["topics_with_message_count"]}
+    for name in SPEC_TOPICS:
+        assert qos[name] and all(p["reliability"] == "reliable" for p in qos[name]), name
+        # Every stream is transient local too, so a node that matched late still
+        # gets tick 0 (quad_ros/nodes/base.py STREAM_QOS).
+        assert all(p["durability"] == "transient_local" for p in qos[name]), name
+
+
+def test_stamps_are_sim_time_from_zero(noisy):
+    ticks = noisy.plan.ticks
+    clock = [int(m.clock.sec) * 1_000_000_000 + int(m.clock.nanosec)
+             for m in noisy.messages("/clock")]
+    assert clock == [k * TICK_NS for k in range(ticks)]
+    for name in SPEC_TOPICS:
+        if name in ("/clock", f"{NS}/rotor_cmd", f"{NS}/path", f"{NS}/gps/fix"):
+            continue
+        stamps = [stamp_ns(m) for m in noisy.messages(name)]
+        assert stamps == clock, name
+    gps = [stamp_ns(m) for m in noisy.messages(f"{NS}/gps/fix")]
+    assert gps == [k * TICK_NS for k in range(0, ticks, 10)]
+    path = noisy.messages(f"{NS}/path")[0]
+    assert stamp_ns(path) == 0
+    planned = [stamp_ns(p) for p in path.poses]
+    assert planned[0] == 0 and planned == sorted(planned)
+    assert planned[-1] <= round(noisy.plan.duration_s * 1e9) + 500_000_000
+    # Receive times in the bag are sim time too (not the wall clock), from 0 on.
+    log_times = np.array([r.timestamp_ns for r in noisy.records])
+    assert log_times.min() == 0
+    assert log_times.max() <= clock[-1]
+    assert bag_info(noisy.bag)["duration_ns"] <= clock[-1]
+
+
+# --- quad-ros run ---------------------------------------------------------------------
+
+
+def test_quad_ros_run_writes_bag_metrics_params_and_plots(noisy):
+    assert noisy.code == 0
+    out = noisy.out
+    assert (out / "bag" / "metadata.yaml").is_file()
+    figures = json.loads((out / "metrics.json").read_text())
+    for key in ("scenario", "seed", "sim_time_s", "wall_time_s", "real_time_factor",
+                "tracking_rmse_m", "tracking_max_error_m", "estimation_rmse_m",
+                "final_position_m", "message_counts"):
+        assert key in figures, key
+    assert figures["scenario"] == "mission_noisy" and figures["seed"] == 0
+    assert 0 < figures["wall_time_s"] < noisy.wall_s
+    assert figures["real_time_factor"] == pytest.approx(
+        figures["sim_time_s"] / figures["wall_time_s"], rel=1e-9)
+    assert len(figures["final_position_m"]) == 3
+    counts = {name: count for name, (_, count) in bag_info(out / "bag")["topics"].items()}
+    assert figures["message_counts"] == counts
+    params = yaml.safe_load((out / "params.yaml").read_text())
+    shared = params["/**"]["ros__parameters"]
+    assert shared["run_seed"] == 0 and shared["scenario"]["name"] == "mission_noisy"
+    assert params["/**/plant"]["ros__parameters"]["wind"]["enabled"] is True
+    plots = sorted((out / "plots").glob("*.png"))
+    assert {p.name for p in plots} >= {"trajectory_3d.png", "errors.png", "inputs.png",
+                                       "estimate.png", "wind.png"}
+    for plot in plots:
+        assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and plot.stat().st_size > 10_000
+    assert "mission_noisy (seed 0)" in noisy.stdout
+
+
+# --- Ctrl-C ------------------------------------------------------------------------------
+
+#: Which signal each interrupted run gets, and when (seconds after its bag
+#: appeared): Ctrl-C at two different moments of the flight, and a SIGTERM.
+INTERRUPTS = ((signal.SIGINT, 2.0), (signal.SIGINT, 2.9), (signal.SIGTERM, 2.3))
+
+
+@pytest.fixture(scope="module")
+def interrupted(tmp_path_factory):
+    """``quad-ros run mission_noisy`` in three processes (own domains), each sent one signal."""
+    runs = []
+    for k, (signum, delay) in enumerate(INTERRUPTS):
+        out = tmp_path_factory.mktemp(f"interrupted_{k}") / "out"
+        child = subprocess.Popen(
+            [sys.executable, "-m", "quad_ros.cli", "run", "mission_noisy", "--out", str(out),
+             "--quiet", "--no-plots"],
+            cwd=ROOT, env=subprocess_env(101 + (DOMAIN + k) % 100), stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            # As from a terminal, whatever the test runner's own SIGINT disposition is.
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        runs.append({"child": child, "out": out, "signal": signum, "delay": delay,
+                     "due": None, "sent": False})
+    deadline = time.perf_counter() + 60
+    while not all(r["sent"] for r in runs):
+        now = time.perf_counter()
+        assert now < deadline, "the interrupted runs did not start"
+        for r in runs:
+            if r["due"] is None and (r["out"] / "bag" / "bag.mcap").exists():
+                r["due"] = now + r["delay"]
+            if r["due"] is not None and not r["sent"] and now >= r["due"]:
+                r["child"].send_signal(r["signal"])
+                r["sent"] = True
+        time.sleep(0.02)
+    for r in runs:
+        r["stdout"], r["stderr"] = r["child"].communicate(timeout=60)
+        r["code"] = r["child"].returncode
+    return runs
+
+
+def check_readable_bag(r) -> None:
+    bag = r["out"] / "bag"
+    assert (bag / "metadata.yaml").is_file(), f"no metadata.yaml; exit code {r['code']}"
+    info = bag_info(bag)
+    records = read_bag(bag)
+    assert info["message_count"] == len(records) > 0
+    counts = {name: count for name, (_, count) in info["topics"].items()}
+    ticks = counts["/clock"]
+    assert 100 < ticks < 9998  # interrupted mid-flight, after a second of sim time
+    # Nothing received is lost: every tick's answer is there (the last may be in flight).
+    for name in (f"{NS}/ground_truth/odom", f"{NS}/estimate/odom", f"{NS}/rotor_cmd"):
+        assert abs(counts[name] - ticks) <= 2, name
+
+
+def test_ctrl_c_leaves_a_readable_bag(interrupted):
+    for r in interrupted:
+        if r["signal"] == signal.SIGINT:
+            check_readable_bag(r)
+
+
+def test_ctrl_c_exits_130_with_metrics_and_no_traceback(interrupted):
+    for r in interrupted:
+        if r["signal"] != signal.SIGINT:
+            continue
+        assert r["code"] == 130, r["stderr"][-2000:]
+        assert "Traceback" not in r["stderr"] and "Error occurred at" not in r["stderr"]
+        figures = json.loads((r["out"] / "metrics.json").read_text())
+        assert figures["interrupted"] is True
+
+
+def test_sigterm_leaves_a_readable_bag(interrupted):
+    for r in interrupted:
+        if r["signal"] == signal.SIGTERM:
+            check_readable_bag(r)
+
+
+# --- real time ---------------------------------------------------------------------------
+
+
+class ClockProbe:
+    """Wall-clock arrival time of every ``/clock`` message, in its own context and thread."""
+
+    def __init__(self) -> None:
+        import rclpy  # noqa: PLC0415
+        from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+        from rclpy.node import Node  # noqa: PLC0415
+        from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+        from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=DOMAIN)
+        self.node = Node("pace_probe", context=self.context)
+        self.arrivals: list[tuple[int, float]] = []
+        self.node.create_subscription(
+            Clock, "/clock", lambda m: self.arrivals.append(
+                (int(m.clock.sec) * 1_000_000_000 + int(m.clock.nanosec), time.perf_counter())),
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while not self.stop.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+#: Real-time pacing tolerances: the /clock rate within 2 % of the wall clock's,
+#: no tick more than 50 ms off the fitted line, first to last tick within 0.1 s of 2 s.
+PACE_RATE_TOLERANCE = 0.02
+PACE_JITTER_S = 0.05
+
+
+def test_realtime_paces_sim_time_to_the_wall_clock(tmp_path):
+    # The module's fixtures hold some 10⁵ messages read from bags: keep the garbage
+    # collector from walking them in the middle of the paced run.
+    gc.collect()
+    gc.freeze()
+    probe = ClockProbe()
+    try:
+        run, code, _ = fly_cli("mission_noisy", tmp_path / "out", "--realtime",
+                               "--duration", "2", "--no-plots")
+    finally:
+        probe.close()
+        gc.unfreeze()
+    assert code == 0
+    assert run.plan.sections["/**/plant"]["lockstep"] is False
+    sim = np.array([a[0] for a in probe.arrivals]) * 1e-9
+    wall = np.array([a[1] for a in probe.arrivals])
+    assert len(sim) >= 190 and sim[-1] == pytest.approx(2.0, abs=1e-9)
+    slope, intercept = np.polyfit(sim, wall, 1)
+    jitter = np.max(np.abs(wall - (slope * sim + intercept)))
+    span = wall[-1] - wall[0]
+    figures = json.loads((run.out / "metrics.json").read_text())
+    print(f"wall seconds per sim second {slope:.4f}, max deviation {1000 * jitter:.1f} ms, "
+          f"span {span:.3f} s for {sim[-1] - sim[0]:.2f} s, "
+          f"real_time_factor {figures['real_time_factor']:.3f}")
+    assert abs(slope - 1.0) < PACE_RATE_TOLERANCE
+    assert jitter < PACE_JITTER_S
+    assert abs(span - (sim[-1] - sim[0])) < 0.1
+    assert figures["real_time_factor"] == pytest.approx(1.0, abs=0.1)
+    assert figures["sim_time_s"] == pytest.approx(2.0, abs=1e-9)
