@@ -57,6 +57,7 @@ NODES = {
     "estimator": "quad_ros.nodes.estimator:main",
     "controller": "quad_ros.nodes.controller:main",
     "reference": "quad_ros.nodes.reference:main",
+    "clock": "quad_ros.nodes.clock:main",
     "recorder": "quad_ros.nodes.recorder:main",
 }
 

@@ -58,6 +58,7 @@ NODES = {
     "estimator": "quad_ros.nodes.estimator:main",
     "controller": "quad_ros.nodes.controller:main",
     "reference": "quad_ros.nodes.reference:main",
+    "clock": "quad_ros.nodes.clock:main",
     "recorder": "quad_ros.nodes.recorder:main",
 }
 
@@ -184,6 +185,12 @@ def test_wheel_declares_a_console_script_per_node(wheel: zipfile.ZipFile) -> Non
     scripts = dict(parser["console_scripts"])
     assert scripts.pop("quad-ros") == "quad_ros.cli:main"
     assert scripts == NODES
+
+
+def test_every_node_the_bringup_starts_has_an_executable() -> None:
+    from quad_ros.graph import NODES as BRINGUP_NODES
+    for role, (module, _, function) in BRINGUP_NODES.items():
+        assert NODES[role] == f"{module}:{function}", role
 
 
 # --- the project venv -----------------------------------------------------------------
