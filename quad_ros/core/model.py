@@ -153,8 +153,9 @@ class Quadcopter:
         self.steps = 0
         self.dynamics: Derivative = dynamics or (
             lambda x, u, w: derivative(x, u, params, w))
-        self.acceleration_mps2: tuple[float, float, float] = ZERO3
         self.resting = False
+        self._acceleration: tuple[float, float, float] | None = ZERO3
+        self._last_inputs: tuple[Sequence[float], Sequence[float] | None] = ((0.0,) * 4, None)
 
     def step(self, gamma: Sequence[float], dt: float,
              wind_mps: Sequence[float] | None = None) -> list[float]:
@@ -182,9 +183,17 @@ class Quadcopter:
         self.steps += 1
         # Integer step count times dt keeps time exact over long runs.
         self.time_s = self.steps * dt
-        if self.resting:
-            self.acceleration_mps2 = ZERO3
-        else:
-            d = self.dynamics(x, gamma, wind_mps)
-            self.acceleration_mps2 = (d[3], d[4], d[5])
+        # The acceleration is wanted only at sensor ticks, not at every step.
+        self._acceleration = ZERO3 if self.resting else None
+        self._last_inputs = (gamma, wind_mps)
         return x
+
+    @property
+    def acceleration_mps2(self) -> tuple[float, float, float]:
+        """World acceleration p̈ at the current state under the last step's inputs,
+        m/s² (zero when resting on the ground)."""
+        if self._acceleration is None:
+            gamma, wind = self._last_inputs
+            d = self.dynamics(self.state, gamma, wind)
+            self._acceleration = (d[3], d[4], d[5])
+        return self._acceleration
