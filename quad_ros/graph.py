@@ -27,6 +27,7 @@ graph is matched, so that no node misses tick 0.
 
 from __future__ import annotations
 
+import gc
 import signal
 import subprocess
 import sys
@@ -321,6 +322,10 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
             executor.spin_once(timeout_sec=0.01)
             if time.perf_counter() > deadline:
                 raise RuntimeError("the graph did not connect within 30 s")
+        # Everything built so far lives as long as the run: keep the garbage
+        # collector from walking it again and again (about a third of the run).
+        gc.collect()
+        gc.freeze()
         started = time.perf_counter()
         for vehicle in [*([twin] if twin else []), *plants]:
             vehicle.start()

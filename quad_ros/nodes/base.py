@@ -25,6 +25,7 @@ rejected with its one-line reason if it fails.
 
 from __future__ import annotations
 
+import gc
 import sys
 from typing import Any, Callable
 
@@ -218,6 +219,10 @@ def run_node(factory: Callable[[], Node], role: str, args: list[str] | None = No
         print(f"{role}: error: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    # The node lives as long as the process: spare the garbage collector from
+    # walking it (and rclpy, numpy, scipy) at every collection.
+    gc.collect()
+    gc.freeze()
     try:
         spin_until_shutdown(node)
     finally:
