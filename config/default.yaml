@@ -90,13 +90,20 @@
     # standard deviation of the random walk each drives in one second (unit/sqrt(Hz)).
     # Q per period is the exact integral through the hover dynamics (Van Loan).
     process_sigma:
-      position_mps: 0.05             # unmodelled velocity, m/s/sqrt(Hz)
+      # Unmodelled velocity, m/s/sqrt(Hz). p' = v is exact; this is the slack that lets
+      # the GPS pull the position back when the velocity is biased: the wind force reaches
+      # the accelerometer too and reads as drag, about 0.02 m/s of velocity error at the
+      # peak gust. Smaller averages the GPS longer (better landing), larger follows the
+      # gust's bias sooner (better tracking in the wind): 0.02 balances the two.
+      position_mps: 0.02
       velocity_mps2: 0.1             # unmodelled acceleration (wind, linearisation), m/s^2/sqrt(Hz)
       attitude_radps: 0.01           # unmodelled Euler rate, rad/s/sqrt(Hz)
       rate_radps2: 0.02              # unmodelled angular acceleration, rad/s^2/sqrt(Hz)
     # Standard deviations of the initial state, per group.
     initial_sigma:
-      position_m: 0.5
+      # The vehicle starts on the ground at the known initial_state: a wide prior lets
+      # the first GPS fixes move the estimate by decimetres while it still stands there.
+      position_m: 0.02
       velocity_mps: 0.5
       attitude_rad: 0.1
       rate_radps: 0.1
@@ -109,8 +116,14 @@
     open_loop_hover_scale: 1.0
     open_loop_offset: [0.0, 0.0, 0.0, 0.0]
     use_feed_forward: true           # thrust and attitude from the setpoint's acceleration
-    # LQR weights, diagonal of Q (12, state) and R (4, input).
-    q_diag: [10.0, 10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.1, 0.1, 0.1]
+    # LQR weights, diagonal of Q (12, state) and R (4, input). The height weight is
+    # lower than the horizontal ones: the landing presses the height reference 5 cm
+    # below the ground, and when the estimate reaches the ground before the vehicle
+    # does, that press is pure downward push (z gain x 5 cm): 1.0 m/s^2 with a weight
+    # of 10, 0.3 m/s^2 with 1, so a vehicle still 5 cm up meets the ground at about
+    # 0.18 m/s instead of 0.32 m/s. In flight the height error comes from the estimate,
+    # not from this gain (on ground truth the mission's rmse stays 0.024 m).
+    q_diag: [10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.1, 0.1, 0.1]
     r_diag: [1.0, 1.0, 1.0, 1.0]
     # Closed-loop poles (12) for method: place, discrete z-plane.
     poles: [0.90, 0.905, 0.91, 0.915, 0.92, 0.925, 0.93, 0.935, 0.94, 0.945, 0.95, 0.955]

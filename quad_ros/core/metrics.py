@@ -23,9 +23,96 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from scipy.stats import chi2
 
 #: The tracking band of the quality targets, m.
 TRACKING_BAND_M = 0.15
+
+#: Degrees of freedom of the full-state NEES (the 12-state vector).
+STATE_DOF = 12
+
+#: Confidence of the NEES bands of the quality targets.
+NEES_CONFIDENCE = 0.95
+
+#: A landing starts when the vehicle was last this high, m: contacts after it
+#: belong to the final landing, hops of a resting vehicle included.
+LANDING_CLEARANCE_M = 0.1
+
+
+def nees_band(dof: int, confidence: float = NEES_CONFIDENCE, samples: int = 1
+              ) -> tuple[float, float]:
+    """Two-sided χ² band of the mean of ``samples`` independent NEES values.
+
+    For a consistent filter each NEES value is χ²-distributed with ``dof``
+    degrees of freedom, so the sum of ``samples`` independent ones is χ² with
+    ``dof·samples``, and their mean lies in the returned band with probability
+    ``confidence``, equal tails.
+
+    Parameters
+    ----------
+    dof : int
+        Degrees of freedom of one NEES value (12 for the full state), ≥ 1.
+    confidence : float
+        In (0, 1).
+    samples : int
+        Number of independent values averaged, ≥ 1.
+
+    Returns
+    -------
+    (low, high) : tuple of float
+        ``χ²⁻¹(tail; dof·samples)/samples`` and ``χ²⁻¹(1 − tail; dof·samples)/samples``
+        with ``tail = (1 − confidence)/2``: (4.404, 23.337) for 12 dof at 95 %.
+
+    Notes
+    -----
+    **Which band the quality target uses.** The target "mean NEES inside its
+    95 % χ² band" of one run is checked against ``nees_band(12, 0.95,
+    samples=1)`` = [4.404, 23.337]: the run's time average is treated as one
+    draw. The samples of one run are not independent draws: the estimation
+    error keeps its sign for seconds while the filter runs at 100 Hz, so the
+    time average of a consistent filter's NEES spreads nearly as widely as a
+    single value, and the band of the mean of all N samples ([11.90, 12.10]
+    for the 10 000 samples of a mission) would reject
+    consistent filters. Independent runs (different seeds) are independent
+    draws: the mean over M runs goes with ``samples=M`` ([8.10, 16.66] for
+    5 runs). ``nees_inside_pct`` of :func:`estimation_metrics` counts the
+    samples inside the one-sample band; it is near 95 % for a consistent filter.
+    """
+    if isinstance(dof, bool) or int(dof) != dof or dof < 1:
+        raise ValueError(f"dof must be a whole number >= 1, got {dof!r}")
+    if isinstance(samples, bool) or int(samples) != samples or samples < 1:
+        raise ValueError(f"samples must be a whole number >= 1, got {samples!r}")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must lie in (0, 1), got {confidence!r}")
+    tail = 0.5 * (1.0 - confidence)
+    total = int(dof) * int(samples)
+    return (float(chi2.ppf(tail, total)) / samples, float(chi2.ppf(1.0 - tail, total)) / samples)
+
+
+def nees_series(state: np.ndarray, estimate: np.ndarray, covariance: np.ndarray) -> np.ndarray:
+    """NEES ``eᵀP⁻¹e`` of every sample, ``e = x̂ − x`` with the yaw error wrapped, shape (N,).
+
+    Parameters
+    ----------
+    state, estimate : (N, 12) arrays
+    covariance : (N, 12, 12) array
+    """
+    error = np.asarray(estimate, dtype=float) - np.asarray(state, dtype=float)
+    error[:, 8] = (error[:, 8] + np.pi) % (2 * np.pi) - np.pi
+    solved = np.linalg.solve(np.asarray(covariance, dtype=float), error[:, :, None])[:, :, 0]
+    return np.einsum("ni,ni->n", error, solved)
+
+
+def nees_inside_pct(nees: np.ndarray, dof: int = STATE_DOF,
+                    confidence: float = NEES_CONFIDENCE) -> float:
+    """Share of NEES values inside the one-sample band ``nees_band(dof, confidence)``, in %.
+
+    About ``100·confidence`` for a consistent filter; below it when the
+    covariance is too large (values under the band) or too small (over it).
+    """
+    low, high = nees_band(dof, confidence)
+    nees = np.asarray(nees, dtype=float)
+    return float(100.0 * np.mean((nees >= low) & (nees <= high)))
 
 
 def tracking_metrics(position_m: np.ndarray, reference_m: np.ndarray) -> dict[str, float]:
@@ -46,7 +133,13 @@ def tracking_metrics(position_m: np.ndarray, reference_m: np.ndarray) -> dict[st
 
 def estimation_metrics(state: np.ndarray, estimate: np.ndarray | None,
                        covariance: np.ndarray | None) -> dict[str, Any]:
-    """Position-estimate RMSE and mean NEES of the full state (``None`` without estimator).
+    """Position and velocity estimate RMSE, and the full-state NEES (``None`` without estimator).
+
+    ``estimation_nees_mean`` is the time average of the 12-dof NEES: the quality
+    target wants it inside ``nees_band(12)`` = [4.404, 23.337] (see
+    :func:`nees_band` for why one run counts as one draw). ``nees_inside_pct``
+    is the share of samples inside that same one-sample band, about 95 % for a
+    consistent filter.
 
     Parameters
     ----------
@@ -55,38 +148,54 @@ def estimation_metrics(state: np.ndarray, estimate: np.ndarray | None,
     """
     if estimate is None:
         return {"estimation_rmse_m": None, "velocity_estimation_rmse_mps": None,
-                "estimation_nees_mean": None}
+                "estimation_nees_mean": None, "nees_inside_pct": None}
     error = np.asarray(estimate) - np.asarray(state)
     error[:, 8] = (error[:, 8] + np.pi) % (2 * np.pi) - np.pi
     result: dict[str, Any] = {
         "estimation_rmse_m": float(np.sqrt(np.mean(np.sum(error[:, 0:3] ** 2, axis=1)))),
         "velocity_estimation_rmse_mps": float(np.sqrt(np.mean(np.sum(error[:, 3:6] ** 2, axis=1)))),
         "estimation_nees_mean": None,
+        "nees_inside_pct": None,
     }
     if covariance is not None:
-        nees = np.einsum("ni,ni->n", error, np.linalg.solve(covariance, error[:, :, None])[:, :, 0])
+        nees = nees_series(state, estimate, covariance)
         result["estimation_nees_mean"] = float(np.mean(nees))
+        result["nees_inside_pct"] = nees_inside_pct(nees, STATE_DOF)
     return result
 
 
 def landing_metrics(time_s: np.ndarray, state: np.ndarray, target_m: np.ndarray
                     ) -> dict[str, float | None]:
-    """Landing error from the target and the vertical speed at the last touchdown.
+    """Landing error from the target, and the speed at touchdown.
 
-    The touchdown is the last sample where the vehicle goes from z > 0 to
-    z = 0; its speed is that of the sample before contact. ``None`` when the
-    vehicle never lands.
+    ``touchdown_speed_mps``: the last sample where the vehicle goes from z > 0
+    to z = 0; its speed is that of the sample before contact. ``None`` when
+    the vehicle does not end on the ground. A vehicle resting under a
+    fluctuating thrust lifts off by fractions of a millimetre and sets down
+    again, so the last contact is often one of those hops and not the landing.
+
+    ``first_touchdown_speed_mps``: the speed before the first contact after
+    the vehicle was last higher than :data:`LANDING_CLEARANCE_M` (0.1 m): the
+    impact of the final landing, hops after it ignored. ``None`` when there is
+    no such contact.
     """
     z = state[:, 2]
     on_ground = z <= 1e-9
     result: dict[str, float | None] = {
         "landing_error_m": float(np.linalg.norm(state[-1, 0:3] - np.asarray(target_m))),
         "touchdown_speed_mps": None,
+        "first_touchdown_speed_mps": None,
     }
     contacts = np.flatnonzero(on_ground[1:] & ~on_ground[:-1]) + 1
     if contacts.size and on_ground[-1]:
         before = contacts[-1] - 1
         result["touchdown_speed_mps"] = float(np.linalg.norm(state[before, 3:6]))
+    high = np.flatnonzero(z > LANDING_CLEARANCE_M)
+    if high.size:
+        landing = contacts[contacts > high[-1]]
+        if landing.size:
+            result["first_touchdown_speed_mps"] = float(
+                np.linalg.norm(state[landing[0] - 1, 3:6]))
     return result
 
 

@@ -1,0 +1,256 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Quality targets of the four studies, on the core closed loop, for seeds 0-4.
+
+The core loop reproduces the node graph's numbers, so these are the graph's
+figures too. Targets:
+
+- ``mission`` (Q3, feedback on ground truth), default profile: at least 99 %
+  of the samples within 0.15 m of the reference, tracking rmse at most 0.05 m.
+- ``mission_noisy`` (Q4, control on the estimate, wind on), default profile:
+  tracking rmse at most 0.15 m, 95th percentile at most 0.30 m, position
+  estimate rmse at most 0.15 m, mean NEES inside its 95 % χ² band
+  (``metrics.nees_band(12)``, one run counted as one draw), landing within
+  0.15 m of (2.5, 2.5, 0) at no more than 0.15 m/s.
+- ``seed`` profile (control at 10 Hz, unit-variance noise on every channel):
+  both missions fly to the end and land.
+
+Each run is shared by the tests of one module-scoped fixture: ten default and
+six seed-profile missions, about 35 s in all.
+"""
+
+import numpy as np
+import pytest
+
+from quad_ros.core import metrics
+from quad_ros.core.estimation import nees as nees_of_one
+from quad_ros.core.params import load_run_parameters, node_parameters
+from quad_ros.core.simulation import run_scenario
+from quad_ros.core.trajectory import trajectory_from_params
+
+SEEDS = range(5)
+LANDING_TARGET_M = np.array([2.5, 2.5, 0.0])
+
+#: Odometry carries the pose (x, y, z, roll, pitch, yaw) and the twist (linear,
+#: angular) covariances only: the graph's NEES sees P without the blocks between.
+POSE = np.array([0, 1, 2, 6, 7, 8])
+TWIST = np.array([3, 4, 5, 9, 10, 11])
+
+
+def mission_duration_s(scenario, profile):
+    sections = load_run_parameters(scenario, profile)
+    return trajectory_from_params(node_parameters(sections, "reference")).duration_s
+
+
+def runs(scenario, profile, seeds):
+    return {seed: run_scenario(scenario, seed=seed, profile=profile) for seed in seeds}
+
+
+@pytest.fixture(scope="module")
+def missions():
+    # No random input reaches the Q3 loop (no wind, no sensor in the loop): every
+    # seed flies the same numbers. All five are run all the same, as the target says.
+    return runs("mission", "default", SEEDS)
+
+
+@pytest.fixture(scope="module")
+def noisy_missions():
+    return runs("mission_noisy", "default", SEEDS)
+
+
+@pytest.fixture(scope="module")
+def seed_profile_noisy():
+    return runs("mission_noisy", "seed", SEEDS)
+
+
+@pytest.fixture(scope="module")
+def seed_profile_mission():
+    return run_scenario("mission", seed=0, profile="seed")
+
+
+def graph_covariance(P):
+    """P (N, 12, 12) with only the pose and twist blocks an Odometry message keeps."""
+    kept = np.zeros_like(P)
+    for block in (POSE, TWIST):
+        kept[:, block[:, None], block[None, :]] = P[:, block[:, None], block[None, :]]
+    return kept
+
+
+def assert_completes_and_lands(result, scenario, profile):
+    duration = mission_duration_s(scenario, profile)
+    assert result.time_s[-1] == pytest.approx(duration, abs=0.11)
+    assert result.state[-1, 2] == 0.0, "not on the ground at the end"
+    figures = result.metrics()
+    assert figures["first_touchdown_speed_mps"] is not None
+    return figures
+
+
+# --- the NEES band ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("dof, confidence, low, high", [
+    # Two-sided quantiles from the χ² tables.
+    (12, 0.95, 4.404, 23.337),
+    (3, 0.95, 0.216, 9.348),
+    (2, 0.95, 0.0506, 7.378),
+    (1, 0.95, 0.000982, 5.024),
+    (12, 0.99, 3.074, 28.300),
+])
+def test_nees_band_is_the_chi_square_quantiles(dof, confidence, low, high):
+    band = metrics.nees_band(dof, confidence)
+    assert band == pytest.approx((low, high), rel=2e-3)  # the tables' rounding
+
+
+def test_nees_band_of_a_mean_narrows_around_the_dof():
+    # The mean of 40 runs of 12 dof: χ²(480)/40.
+    assert metrics.nees_band(12, 0.95, samples=40) == pytest.approx((10.530, 13.565), abs=1e-3)
+    assert metrics.nees_band(12, samples=5) == pytest.approx((8.096, 16.660), abs=1e-3)
+    widths = [np.subtract(*metrics.nees_band(12, samples=n)[::-1]) for n in (1, 10, 100, 1000)]
+    assert all(a > b for a, b in zip(widths, widths[1:]))
+    low, high = metrics.nees_band(12, samples=10_000)
+    assert low < 12.0 < high and high - low < 0.2
+
+
+@pytest.mark.parametrize("kwargs", [{"dof": 0}, {"dof": 2.5}, {"dof": 12, "samples": 0},
+                                    {"dof": 12, "confidence": 1.0},
+                                    {"dof": 12, "confidence": 0.0}])
+def test_nees_band_rejects_bad_arguments(kwargs):
+    with pytest.raises(ValueError):
+        metrics.nees_band(**kwargs)
+
+
+def test_nees_series_is_the_estimators_nees_with_the_yaw_wrapped():
+    rng = np.random.default_rng(3)
+    root = rng.normal(size=(6, 12, 12))
+    P = root @ np.transpose(root, (0, 2, 1)) / 12 + 0.05 * np.eye(12)
+    state = rng.normal(size=(6, 12))
+    estimate = state + rng.normal(scale=0.2, size=(6, 12))
+    state[0, 8], estimate[0, 8] = np.pi - 0.01, -np.pi + 0.01  # a 0.02 rad yaw error
+    series = metrics.nees_series(state, estimate, P)
+    expected = [nees_of_one(state[k], estimate[k], P[k]) for k in range(6)]
+    np.testing.assert_allclose(series, expected, rtol=1e-12)
+
+
+def test_nees_inside_pct_is_the_confidence_for_a_consistent_filter():
+    rng = np.random.default_rng(7)
+    root = rng.normal(size=(12, 12))
+    P = 0.01 * (root @ root.T / 12 + 0.1 * np.eye(12))  # small: no yaw error to wrap
+    errors = rng.standard_normal((40_000, 12)) @ np.linalg.cholesky(P).T
+    covariance = np.broadcast_to(P, (len(errors), 12, 12))
+    state = np.zeros((len(errors), 12))
+    consistent = metrics.nees_series(state, errors, covariance)
+    assert metrics.nees_inside_pct(consistent) == pytest.approx(95.0, abs=0.5)
+    # A filter that claims twice the variance puts its NEES under the band,
+    # one that claims half of it over the band.
+    assert metrics.nees_inside_pct(consistent / 2) < 80.0
+    assert metrics.nees_inside_pct(consistent * 2) < 80.0
+
+
+def test_first_touchdown_is_the_landing_impact_not_a_later_hop():
+    z = np.r_[0.0, 0.0, np.linspace(0.0, 2.0, 20)[1:], np.linspace(2.0, 0.02, 20), 0.0,
+              0.0, 3e-4, 0.0, 0.0]
+    state = np.zeros((len(z), 12))
+    state[:, 2] = z
+    state[:, 5] = -0.01  # hops are slow
+    impact = len(z) - 5  # the first sample at z = 0 after the descent
+    state[impact - 1, 5] = -0.12
+    figures = metrics.landing_metrics(np.arange(len(z)) * 0.1, state, np.zeros(3))
+    assert figures["first_touchdown_speed_mps"] == pytest.approx(0.12)
+    assert figures["touchdown_speed_mps"] == pytest.approx(0.01)  # the last contact: the hop
+
+
+# --- Q3: the mission on ground truth, default profile --------------------------------------
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_mission_on_ground_truth_meets_the_targets(missions, seed):
+    figures = assert_completes_and_lands(missions[seed], "mission", "default")
+    print({k: figures[k] for k in ("tracking_rmse_m", "within_0_15m_pct", "landing_error_m",
+                                   "first_touchdown_speed_mps")})
+    assert figures["within_0_15m_pct"] >= 99.0
+    assert figures["tracking_rmse_m"] <= 0.05
+    assert figures["landing_error_m"] <= 0.05
+    assert figures["first_touchdown_speed_mps"] <= 0.15
+
+
+# --- Q4: the mission on the estimate, default profile --------------------------------------
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_noisy_mission_tracks_and_estimates_within_the_targets(noisy_missions, seed):
+    figures = assert_completes_and_lands(noisy_missions[seed], "mission_noisy", "default")
+    print({k: figures[k] for k in ("tracking_rmse_m", "tracking_p95_m", "within_0_15m_pct",
+                                   "estimation_rmse_m", "estimation_nees_mean",
+                                   "nees_inside_pct", "input_saturation_pct")})
+    assert figures["tracking_rmse_m"] <= 0.15
+    assert figures["tracking_p95_m"] <= 0.30
+    assert figures["estimation_rmse_m"] <= 0.15
+    # The velocity is never measured, yet the filter recovers it.
+    assert figures["velocity_estimation_rmse_mps"] <= 0.1
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_noisy_mission_nees_is_inside_its_band(noisy_missions, seed):
+    result = noisy_missions[seed]
+    figures = result.metrics()
+    low, high = metrics.nees_band(metrics.STATE_DOF)
+    assert low <= figures["estimation_nees_mean"] <= high
+    # The graph's figure, from Odometry covariances without the cross blocks.
+    graph = metrics.nees_series(result.state, result.estimate, graph_covariance(result.covariance))
+    print("NEES mean, full P", figures["estimation_nees_mean"], "graph P", graph.mean())
+    assert low <= graph.mean() <= high
+    assert graph.mean() == pytest.approx(figures["estimation_nees_mean"], rel=0.05)
+    # Most samples lie inside the one-sample band; the misses are under it (the
+    # process noise that covers the gust makes the filter cautious the rest of the time).
+    assert figures["nees_inside_pct"] >= 70.0
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_noisy_mission_lands_on_target_gently(noisy_missions, seed):
+    figures = assert_completes_and_lands(noisy_missions[seed], "mission_noisy", "default")
+    print({k: figures[k] for k in ("landing_error_m", "first_touchdown_speed_mps",
+                                   "touchdown_speed_mps")})
+    assert np.linalg.norm(np.subtract(figures["final_position_m"], LANDING_TARGET_M)) <= 0.15
+    assert figures["landing_error_m"] <= 0.15
+    assert figures["first_touchdown_speed_mps"] <= 0.15
+    assert figures["touchdown_speed_mps"] is not None and figures["touchdown_speed_mps"] <= 0.15
+
+
+# --- the seed profile: 10 Hz, unit-variance noise ------------------------------------------
+
+
+def test_seed_profile_mission_on_ground_truth_flies_and_lands(seed_profile_mission):
+    figures = assert_completes_and_lands(seed_profile_mission, "mission", "seed")
+    print({k: figures[k] for k in ("tracking_rmse_m", "within_0_15m_pct", "landing_error_m")})
+    assert figures["within_0_15m_pct"] >= 99.0
+    assert figures["tracking_rmse_m"] <= 0.05
+    assert figures["landing_error_m"] <= 0.05
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_seed_profile_noisy_mission_flies_and_lands(seed_profile_noisy, seed):
+    # 1 m GPS, 1 rad attitude, 1 m/s^2 specific force, 1 rad/s rates, all at 10 Hz.
+    # Bounds about 1.4 times the worst of seeds 0-4 (rmse 0.29 m, estimate 0.26 m,
+    # largest error 0.77 m, landing 0.44 m, first touchdown 0.19 m/s).
+    figures = assert_completes_and_lands(seed_profile_noisy[seed], "mission_noisy", "seed")
+    print({k: figures[k] for k in ("tracking_rmse_m", "tracking_max_error_m",
+                                   "estimation_rmse_m", "landing_error_m",
+                                   "first_touchdown_speed_mps", "input_saturation_pct")})
+    assert figures["tracking_rmse_m"] <= 0.4
+    assert figures["tracking_max_error_m"] <= 1.1
+    assert figures["estimation_rmse_m"] <= 0.35
+    assert figures["landing_error_m"] <= 0.6
+    assert figures["first_touchdown_speed_mps"] <= 0.3
+    assert figures["input_saturation_pct"] <= 1.0
