@@ -426,8 +426,6 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
         start_pubs = [supervisor.create_publisher(Empty, topic, STREAM_QOS)
                       for topic in start_topics]
 
-        tick_wall: list[float] = []
-
         def on_clock(msg: Clock) -> None:
             latest["t"] = msg.clock.sec + msg.clock.nanosec * 1e-9
             latest["ticks"] += 1
