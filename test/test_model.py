@@ -24,7 +24,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from quad_ros.core.frames import rotation_matrix
-from quad_ros.core.model import Quadcopter, clamp_inputs, derivative, rk4_step
+from quad_ros.core.model import (Quadcopter, clamp_inputs, derivative, nonlinear_rk4,
+                                 rk4_step)
 from quad_ros.core.params import VehicleParams, load_profile
 
 DT = 1e-3  # physics step of the default profile, s
@@ -292,3 +293,71 @@ def test_landed_vehicle_rests_and_takes_off(linear_drag_only):
     kd_m = 0.2 / 0.3
     z = net / 0.2 * t - net / 0.2 / kd_m * (1.0 - math.exp(-kd_m * t))
     assert x[2] == pytest.approx(z, abs=1e-6)
+
+
+def random_states(rng: np.random.Generator, count: int) -> list[list[float]]:
+    """States over the flight envelope and well beyond it (|θ| < 1.2 rad keeps W invertible)."""
+    scale = np.array([5, 5, 5, 3, 3, 3, 1.0, 1.2, 3.0, 4, 4, 4])
+    return [list(rng.uniform(-1.0, 1.0, 12) * scale) for _ in range(count)]
+
+
+@pytest.mark.parametrize("wind", [None, (0.0, 0.0, 0.0), (1.3, -0.4, 0.2)])
+def test_fast_rk4_is_the_reference_step_bit_for_bit(params, wind):
+    # nonlinear_rk4 is rk4_step(derivative) with the constants hoisted: same
+    # operations in the same order, so not close but equal.
+    rng = np.random.default_rng(11)
+    fast = nonlinear_rk4(params)
+    f = lambda x, u, w: derivative(x, u, params, w)  # noqa: E731
+    for x in random_states(rng, 200):
+        gamma = list(rng.uniform(0.0, 1.5, 4))
+        dt = float(rng.choice([1e-3, 1e-2, 0.1]))
+        assert fast(x, gamma, dt, wind) == rk4_step(f, x, gamma, dt, wind)
+
+
+def test_fast_rk4_follows_other_vehicle_constants(params):
+    other = dataclasses.replace(params, mass_kg=0.7, inertia_kgm2=(0.3, 0.5, 0.9),
+                                arm_length_m=0.4, linear_drag_nspm=0.05, drag_coefficient=1.1)
+    x = random_states(np.random.default_rng(5), 1)[0]
+    f = lambda s, u, w: derivative(s, u, other, w)  # noqa: E731
+    wind = (0.5, 0.1, -0.2)
+    assert nonlinear_rk4(other)(x, [0.9, 0.3, 1.2, 0.6], DT, wind) == \
+        rk4_step(f, x, [0.9, 0.3, 1.2, 0.6], DT, wind)
+
+
+def test_advance_is_a_loop_of_steps(params):
+    # Through a climb, a dive onto the ground and a rest, with a wind that
+    # changes with time: advance() gives what step() gives, state and all.
+    def wind(t):
+        return (0.3 * math.sin(3.0 * t), 0.2, -0.1 * t)
+
+    stepped = Quadcopter(params, at_height(0.005, vz=-1.0, roll=0.1))
+    advanced = Quadcopter(params, at_height(0.005, vz=-1.0, roll=0.1))
+    rested = []
+    for gamma in ([0.1, 0.2, 0.0, 0.3], [0.5] * 4, [0.9] * 4, [9.0, 0.0, 1.0, 0.7]):
+        for _ in range(10):
+            stepped.step(gamma, DT, wind(stepped.time_s))
+        x = advanced.advance(gamma, DT, 10, wind)
+        assert x == stepped.state == advanced.state
+        assert (advanced.time_s, advanced.steps, advanced.resting) == \
+            (stepped.time_s, stepped.steps, stepped.resting)
+        assert advanced.acceleration_mps2 == stepped.acceleration_mps2
+        rested.append(advanced.resting)
+    assert rested == [True, True, False, False]  # lands, rests, takes off
+    # No wind function: no air model, as step(..., None).
+    stepped.step([0.8] * 4, DT)
+    advanced.advance([0.8] * 4, DT, 1)
+    assert advanced.state == stepped.state
+
+
+def test_assigning_params_takes_effect(params):
+    heavy = dataclasses.replace(params, mass_kg=0.6)
+    retuned = Quadcopter(params, at_height(5.0))
+    reference = Quadcopter(heavy, at_height(5.0))
+    retuned.params = heavy
+    for _ in range(50):
+        retuned.step([params.hover_gamma] * 4, DT)
+        reference.step([params.hover_gamma] * 4, DT)
+    assert retuned.params is heavy
+    assert retuned.state == reference.state
+    assert retuned.acceleration_mps2 == reference.acceleration_mps2
+    assert retuned.state[5] < -0.1  # half the thrust it needs: it sinks

@@ -20,12 +20,16 @@ Input ``γ = [γ1, γ2, γ3, γ4]``: squared rotor speeds, thrust ``k·γ_i`` ea
 
 The derivative is written with Python floats and :mod:`math` on purpose: for a
 12-state system that is about 30 times faster than small numpy arrays, and the
-physics runs at 1 kHz.
+physics runs at 1 kHz. :func:`derivative` and :func:`rk4_step` are the readable
+reference; :func:`nonlinear_rk4` is the same step with the constants taken once
+and the four stages written out, which the plant runs (bit for bit the same
+numbers, about half the time).
 """
 
 from __future__ import annotations
 
 import math
+from math import cos, sin, sqrt
 from typing import Callable, Sequence
 
 from .params import VehicleParams
@@ -37,6 +41,12 @@ INPUT_SIZE = 4
 STATE_NAMES = ("px", "py", "pz", "vx", "vy", "vz", "roll", "pitch", "yaw", "wx", "wy", "wz")
 
 Derivative = Callable[[Sequence[float], Sequence[float], Sequence[float] | None], list]
+
+#: ``step(x, γ, dt, wind) -> x_next``: one integration step, inputs held over it.
+Stepper = Callable[[Sequence[float], Sequence[float], float, Sequence[float] | None], list]
+
+#: ``wind(t_s) -> v_wind`` (m/s, world) or ``None`` (no air model), for :meth:`Quadcopter.advance`.
+WindFunction = Callable[[float], Sequence[float] | None]
 
 ZERO3 = (0.0, 0.0, 0.0)
 
@@ -124,6 +134,94 @@ def rk4_step(f: Derivative, x: Sequence[float], gamma: Sequence[float], dt: floa
     return [x[i] + s * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in range(n)]
 
 
+def nonlinear_rk4(params: VehicleParams) -> Stepper:
+    """:func:`rk4_step` of :func:`derivative` for fixed ``params``, as one fast function.
+
+    Returns ``step(x, γ, dt, wind_mps=None) -> list of 12 floats``, the same
+    floating-point operations in the same order as the reference (so the same
+    numbers, bit for bit) without its overheads: the constants of ``params`` are
+    read once here, the terms that depend only on ``γ`` and the wind (thrust,
+    torques) once per step instead of once per stage, and the stages are written
+    out on named floats instead of lists. A position's derivative is the
+    velocity, so each stage evaluates only the other 9.
+    """
+    m = params.mass_kg
+    k = params.thrust_coefficient
+    drag = params.linear_drag_nspm / m
+    air = params.wind_drag_factor
+    gravity = params.gravity_mps2
+    ixx, iyy, izz = params.inertia_kgm2
+    jx, jy, jz = iyy - izz, izz - ixx, ixx - iyy
+    lk = params.arm_length_m * k
+    b = params.yaw_torque_coefficient
+
+    def step(x: Sequence[float], gamma: Sequence[float], dt: float,
+             wind_mps: Sequence[float] | None = None) -> list[float]:
+        g1, g2, g3, g4 = gamma
+        thrust = k * (g1 + g2 + g3 + g4) / m
+        tau_x = lk * (g1 - g3)
+        tau_y = lk * (g2 - g4)
+        tau_z = b * (g1 - g2 + g3 - g4)
+        still = wind_mps is None
+        ux, uy, uz = ZERO3 if still else wind_mps
+
+        def f(vx, vy, vz, phi, theta, psi, wx, wy, wz):
+            # derivative()'s arithmetic term for term, rows 3..11.
+            cf, sf = cos(phi), sin(phi)
+            ct, st = cos(theta), sin(theta)
+            cp, sp = cos(psi), sin(psi)
+            if still:
+                rx = ry = rz = wind = 0.0
+            else:
+                rx = ux - vx
+                ry = uy - vy
+                rz = uz - vz
+                wind = air * sqrt(rx * rx + ry * ry + rz * rz) / m
+            tt = st / ct
+            return ((cp * st * cf + sp * sf) * thrust - drag * vx + wind * rx,
+                    (sp * st * cf - cp * sf) * thrust - drag * vy + wind * ry,
+                    ct * cf * thrust - gravity - drag * vz + wind * rz,
+                    wx + sf * tt * wy + cf * tt * wz,
+                    cf * wy - sf * wz,
+                    (sf * wy + cf * wz) / ct,
+                    (tau_x + jx * wy * wz) / ixx,
+                    (tau_y + jy * wz * wx) / iyy,
+                    (tau_z + jz * wx * wy) / izz)
+
+        h = 0.5 * dt
+        px, py, pz, vx, vy, vz, phi, th, ps, wx, wy, wz = x
+        # Stage i: accelerations a*, Euler rates e*, angular accelerations d*;
+        # the position derivatives are the stage velocities v*.
+        ax1, ay1, az1, ef1, et1, ep1, dx1, dy1, dz1 = f(vx, vy, vz, phi, th, ps, wx, wy, wz)
+        vx2, vy2, vz2 = vx + h * ax1, vy + h * ay1, vz + h * az1
+        ax2, ay2, az2, ef2, et2, ep2, dx2, dy2, dz2 = f(
+            vx2, vy2, vz2, phi + h * ef1, th + h * et1, ps + h * ep1,
+            wx + h * dx1, wy + h * dy1, wz + h * dz1)
+        vx3, vy3, vz3 = vx + h * ax2, vy + h * ay2, vz + h * az2
+        ax3, ay3, az3, ef3, et3, ep3, dx3, dy3, dz3 = f(
+            vx3, vy3, vz3, phi + h * ef2, th + h * et2, ps + h * ep2,
+            wx + h * dx2, wy + h * dy2, wz + h * dz2)
+        vx4, vy4, vz4 = vx + dt * ax3, vy + dt * ay3, vz + dt * az3
+        ax4, ay4, az4, ef4, et4, ep4, dx4, dy4, dz4 = f(
+            vx4, vy4, vz4, phi + dt * ef3, th + dt * et3, ps + dt * ep3,
+            wx + dt * dx3, wy + dt * dy3, wz + dt * dz3)
+        s = dt / 6.0
+        return [px + s * (vx + 2.0 * (vx2 + vx3) + vx4),
+                py + s * (vy + 2.0 * (vy2 + vy3) + vy4),
+                pz + s * (vz + 2.0 * (vz2 + vz3) + vz4),
+                vx + s * (ax1 + 2.0 * (ax2 + ax3) + ax4),
+                vy + s * (ay1 + 2.0 * (ay2 + ay3) + ay4),
+                vz + s * (az1 + 2.0 * (az2 + az3) + az4),
+                phi + s * (ef1 + 2.0 * (ef2 + ef3) + ef4),
+                th + s * (et1 + 2.0 * (et2 + et3) + et4),
+                ps + s * (ep1 + 2.0 * (ep2 + ep3) + ep4),
+                wx + s * (dx1 + 2.0 * (dx2 + dx3) + dx4),
+                wy + s * (dy1 + 2.0 * (dy2 + dy3) + dy4),
+                wz + s * (dz1 + 2.0 * (dz2 + dz3) + dz4)]
+
+    return step
+
+
 def clamp_inputs(gamma: Sequence[float], params: VehicleParams) -> list[float]:
     """γ clamped to ``[gamma_min, gamma_max]`` (a squared speed is never negative)."""
     lo, hi = params.gamma_min, params.gamma_max
@@ -136,26 +234,45 @@ class Quadcopter:
     Parameters
     ----------
     params : VehicleParams
+        Assigning :attr:`params` later takes effect from the next step on (the
+        plant node retunes the vehicle at run time).
     state : sequence of 12 floats, optional
         Initial state; defaults to at rest at the origin.
     dynamics : callable ``f(x, γ, wind) -> ẋ``, optional
-        The model; defaults to the nonlinear :func:`derivative`. The linear model
-        of :mod:`quad_ros.core.linearize` plugs in here.
+        The model; defaults to the nonlinear :func:`derivative`, integrated by
+        :func:`nonlinear_rk4`. The linear model of :mod:`quad_ros.core.linearize`
+        plugs in here and is integrated by :func:`rk4_step`.
     """
 
     def __init__(self, params: VehicleParams, state: Sequence[float] | None = None,
                  dynamics: Derivative | None = None) -> None:
+        self._custom_dynamics = dynamics
         self.params = params
         self.state: list[float] = [0.0] * STATE_SIZE if state is None else [float(v) for v in state]
         if len(self.state) != STATE_SIZE:
             raise ValueError(f"state must have {STATE_SIZE} elements, got {len(self.state)}")
         self.time_s = 0.0
         self.steps = 0
-        self.dynamics: Derivative = dynamics or (
-            lambda x, u, w: derivative(x, u, params, w))
         self.resting = False
         self._acceleration: tuple[float, float, float] | None = ZERO3
         self._last_inputs: tuple[Sequence[float], Sequence[float] | None] = ((0.0,) * 4, None)
+
+    @property
+    def params(self) -> VehicleParams:
+        """The vehicle constants in effect."""
+        return self._params
+
+    @params.setter
+    def params(self, params: VehicleParams) -> None:
+        # The integrator holds constants derived from the parameters: rebuild it.
+        self._params = params
+        custom = self._custom_dynamics
+        if custom is None:
+            self.dynamics: Derivative = lambda x, u, w: derivative(x, u, params, w)
+            self._stepper: Stepper = nonlinear_rk4(params)
+        else:
+            self.dynamics = custom
+            self._stepper = lambda x, u, dt, w: rk4_step(custom, x, u, dt, w)
 
     def step(self, gamma: Sequence[float], dt: float,
              wind_mps: Sequence[float] | None = None) -> list[float]:
@@ -165,20 +282,9 @@ class Quadcopter:
         The ground is a plane at z = 0: the vehicle never goes below it, and when
         the thrust cannot lift it the vehicle rests there, level, with no velocity.
         """
-        gamma = clamp_inputs(gamma, self.params)
-        x = rk4_step(self.dynamics, self.state, gamma, dt, wind_mps)
-        self.resting = False
-        if x[2] <= 0.0:
-            x[2] = 0.0
-            if x[5] < 0.0:
-                x[5] = 0.0
-            p = self.params
-            lift = p.thrust_coefficient * sum(gamma) * math.cos(x[6]) * math.cos(x[7])
-            if lift <= p.mass_kg * p.gravity_mps2:
-                x[3] = x[4] = x[5] = 0.0
-                x[6] = x[7] = 0.0
-                x[9] = x[10] = x[11] = 0.0
-                self.resting = True
+        gamma = clamp_inputs(gamma, self._params)
+        x = self._stepper(self.state, gamma, dt, wind_mps)
+        self.resting = x[2] <= 0.0 and self._ground(x, gamma)
         self.state = x
         self.steps += 1
         # Integer step count times dt keeps time exact over long runs.
@@ -187,6 +293,51 @@ class Quadcopter:
         self._acceleration = ZERO3 if self.resting else None
         self._last_inputs = (gamma, wind_mps)
         return x
+
+    def advance(self, gamma: Sequence[float], dt: float, steps: int,
+                wind: WindFunction | None = None) -> list[float]:
+        """``steps`` calls of :meth:`step` with the same ``γ``, each with the wind
+        ``wind(time_s)`` at its start (``wind`` None: no air model), in one call.
+
+        The same numbers as the loop of :meth:`step`, with the clamp and the
+        look-ups done once: the plant runs a whole control period this way.
+        """
+        gamma = clamp_inputs(gamma, self._params)
+        stepper = self._stepper
+        x = self.state
+        t = self.time_s
+        wind_mps = None
+        resting = self.resting
+        count = self.steps
+        for _ in range(steps):
+            if wind is not None:
+                wind_mps = wind(t)
+            x = stepper(x, gamma, dt, wind_mps)
+            resting = x[2] <= 0.0 and self._ground(x, gamma)
+            count += 1
+            t = count * dt
+        self.state = x
+        self.steps = count
+        self.time_s = t
+        self.resting = resting
+        if steps > 0:
+            self._acceleration = ZERO3 if resting else None
+            self._last_inputs = (gamma, wind_mps)
+        return x
+
+    def _ground(self, x: list[float], gamma: Sequence[float]) -> bool:
+        """Put a state at or below z = 0 on the ground (in place); whether it rests there."""
+        x[2] = 0.0
+        if x[5] < 0.0:
+            x[5] = 0.0
+        p = self._params
+        lift = p.thrust_coefficient * sum(gamma) * math.cos(x[6]) * math.cos(x[7])
+        if lift > p.mass_kg * p.gravity_mps2:
+            return False
+        x[3] = x[4] = x[5] = 0.0
+        x[6] = x[7] = 0.0
+        x[9] = x[10] = x[11] = 0.0
+        return True
 
     @property
     def acceleration_mps2(self) -> tuple[float, float, float]:
