@@ -312,7 +312,8 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
         latched = {name: kind for name, kind in topics.items() if name.endswith("/path")}
         recorder = Recorder(str(bag_path), list(latched.items()), context=context)
         recorder.record_bus(bus, {n: k for n, k in topics.items() if n not in latched})
-        attach_clock_to_bus(recorder, bus)
+        for node in [*nodes, recorder]:
+            attach_clock_to_bus(node, bus)
         executor = EventsExecutor(context=context)
         for node in [*nodes, recorder]:
             executor.add_node(node)

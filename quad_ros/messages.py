@@ -12,11 +12,14 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Conversions between the core's plain numbers and the standard ROS messages (SPEC §5).
+"""Conversions between the core's plain numbers and the graph's messages (SPEC §5).
 
-Frames follow REP-103/105: positions and the world velocity in ``map`` (ENU),
-the Odometry twist in ``base_link`` (FLU), as ``nav_msgs/Odometry`` defines it.
-Fields a sensor does not measure get covariance element 0 set to −1 (REP-145).
+The messages are the records of :mod:`quad_ros.wire`: the fields of the
+standard ROS types, encoded as their CDR on the wire. Frames follow
+REP-103/105: positions and the world velocity in ``map`` (ENU), the Odometry
+twist in ``base_link`` (FLU), as ``nav_msgs/Odometry`` defines it. Fields a
+sensor does not measure get covariance element 0 set to −1 (REP-145). Stamps
+are integer nanoseconds of sim time.
 """
 
 from __future__ import annotations
@@ -25,15 +28,8 @@ import math
 from typing import Sequence
 
 import numpy as np
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import (AccelStamped, PoseStamped, Transform, Twist, Vector3,
-                               Vector3Stamped)
-from nav_msgs.msg import Odometry, Path
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from . import wire
 from .core.frames import (body_to_world, euler_to_quaternion, quaternion_to_euler,
                           rotation_matrix, world_to_body)
 from .core.sensors import UNKNOWN_COVARIANCE
@@ -41,17 +37,28 @@ from .core.sensors import UNKNOWN_COVARIANCE
 MAP_FRAME = "map"
 BODY_FRAME = "base_link"
 
+#: sensor_msgs/NavSatStatus and NavSatFix constants.
+STATUS_FIX = 0
+SERVICE_GPS = 1
+COVARIANCE_TYPE_DIAGONAL_KNOWN = 2
+
+_ZERO3 = (0.0, 0.0, 0.0)
+_ZERO36 = (0.0,) * 36
+_IDENTITY_QUATERNION = (0.0, 0.0, 0.0, 1.0)
+
 
 # --- time ---------------------------------------------------------------------------
 
 
-def stamp_from_ns(nanoseconds: int) -> Time:
-    """A ``builtin_interfaces/Time`` from integer nanoseconds."""
+def stamp_from_ns(nanoseconds: int):
+    """A ``builtin_interfaces/Time`` from integer nanoseconds (for rclpy messages)."""
+    from builtin_interfaces.msg import Time  # noqa: PLC0415
+
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
-def stamp_to_ns(stamp: Time) -> int:
-    """Integer nanoseconds of a stamp (exact: the lockstep compares stamps)."""
+def stamp_to_ns(stamp) -> int:
+    """Integer nanoseconds of a ``builtin_interfaces/Time`` (exact)."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
@@ -60,50 +67,47 @@ def seconds_to_ns(seconds: float) -> int:
     return int(round(seconds * 1e9))
 
 
-def clock_message(nanoseconds: int) -> Clock:
+def clock_message(nanoseconds: int) -> wire.ClockRecord:
     """``/clock`` at the given sim time."""
-    return Clock(clock=stamp_from_ns(nanoseconds))
+    return wire.ClockRecord(nanoseconds)
 
 
 # --- state --------------------------------------------------------------------------
 
 
-def odometry_from_state(state: Sequence[float], stamp: Time,
-                        covariance: np.ndarray | None = None) -> Odometry:
+def odometry_from_state(state: Sequence[float], stamp_ns: int,
+                        covariance: np.ndarray | None = None) -> wire.OdometryRecord:
     """``nav_msgs/Odometry`` of a 12-state vector; twist in the body frame.
 
     ``covariance`` (12×12, state order) fills the pose covariance (x, y, z,
     roll, pitch, yaw) and the twist covariance (body velocity rotated from the
     world velocity block, body rates); ``None`` leaves them zero (ground truth).
     """
-    msg = Odometry()
-    msg.header.stamp = stamp
-    msg.header.frame_id = MAP_FRAME
-    msg.child_frame_id = BODY_FRAME
-    pose = msg.pose.pose
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in state[0:3])
-    q = euler_to_quaternion(state[6], state[7], state[8])
-    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = q
-    rotation = rotation_matrix(state[6], state[7], state[8])
+    roll, pitch, yaw = float(state[6]), float(state[7]), float(state[8])
+    rotation = rotation_matrix(roll, pitch, yaw)
     vb = world_to_body(rotation, state[3:6])
-    twist = msg.twist.twist
-    twist.linear.x, twist.linear.y, twist.linear.z = vb
-    twist.angular.x, twist.angular.y, twist.angular.z = (float(v) for v in state[9:12])
+    pose_covariance = twist_covariance = _ZERO36
     if covariance is not None:
         P = np.asarray(covariance, dtype=float)
-        msg.pose.covariance = _pose_covariance(P)
-        msg.twist.covariance = _twist_covariance(P, rotation)
-    return msg
+        pose_covariance = _pose_covariance(P)
+        twist_covariance = _twist_covariance(P, rotation)
+    return wire.OdometryRecord(
+        stamp_ns, MAP_FRAME, BODY_FRAME,
+        (float(state[0]), float(state[1]), float(state[2])),
+        tuple(euler_to_quaternion(roll, pitch, yaw)), pose_covariance,
+        tuple(float(v) for v in vb), (float(state[9]), float(state[10]), float(state[11])),
+        twist_covariance)
 
 
 _POSE_INDEX = np.array([0, 1, 2, 6, 7, 8])
+_POSE_BLOCK = np.ix_(_POSE_INDEX, _POSE_INDEX)
 
 
-def _pose_covariance(P: np.ndarray) -> list[float]:
-    return P[np.ix_(_POSE_INDEX, _POSE_INDEX)].ravel().tolist()
+def _pose_covariance(P: np.ndarray) -> tuple:
+    return tuple(P[_POSE_BLOCK].ravel().tolist())
 
 
-def _twist_covariance(P: np.ndarray, rotation) -> list[float]:
+def _twist_covariance(P: np.ndarray, rotation) -> tuple:
     # Body velocity v_b = Rᵀ v_w, so its covariance is Rᵀ Σ_w R; rates are body already.
     R = np.asarray(rotation)
     out = np.empty((6, 6))
@@ -111,84 +115,53 @@ def _twist_covariance(P: np.ndarray, rotation) -> list[float]:
     out[0:3, 3:6] = R.T @ P[3:6, 9:12]
     out[3:6, 0:3] = out[0:3, 3:6].T
     out[3:6, 3:6] = P[9:12, 9:12]
-    return out.ravel().tolist()
+    return tuple(out.ravel().tolist())
 
 
-def state_from_odometry(msg: Odometry) -> list[float]:
-    """The 12-state vector of an Odometry message (inverse of :func:`odometry_from_state`)."""
-    pose = msg.pose.pose
-    o = pose.orientation
-    roll, pitch, yaw = quaternion_to_euler(o.x, o.y, o.z, o.w)
-    rotation = rotation_matrix(roll, pitch, yaw)
-    t = msg.twist.twist
-    vw = body_to_world(rotation, (t.linear.x, t.linear.y, t.linear.z))
-    return [pose.position.x, pose.position.y, pose.position.z, *vw, roll, pitch, yaw,
-            t.angular.x, t.angular.y, t.angular.z]
+def state_from_odometry(msg: wire.OdometryRecord) -> list[float]:
+    """The 12-state vector of an Odometry record (inverse of :func:`odometry_from_state`)."""
+    roll, pitch, yaw = quaternion_to_euler(*msg.orientation)
+    vw = body_to_world(rotation_matrix(roll, pitch, yaw), msg.linear)
+    return [*msg.position, *vw, roll, pitch, yaw, *msg.angular]
 
 
-def vector3_stamped(vector: Sequence[float], stamp: Time, frame: str = MAP_FRAME) -> Vector3Stamped:
+def vector3_stamped(vector: Sequence[float], stamp_ns: int,
+                    frame: str = MAP_FRAME) -> wire.Vector3Record:
     """A ``geometry_msgs/Vector3Stamped``."""
-    msg = Vector3Stamped()
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame
-    msg.vector.x, msg.vector.y, msg.vector.z = (float(v) for v in vector)
-    return msg
+    return wire.Vector3Record(stamp_ns, frame, tuple(float(v) for v in vector))
 
 
-def accel_stamped(acceleration: Sequence[float], stamp: Time) -> AccelStamped:
+def accel_stamped(acceleration: Sequence[float], stamp_ns: int) -> wire.AccelRecord:
     """World-frame linear acceleration ``p̈`` as ``geometry_msgs/AccelStamped``."""
-    msg = AccelStamped()
-    msg.header.stamp = stamp
-    msg.header.frame_id = MAP_FRAME
-    msg.accel.linear.x, msg.accel.linear.y, msg.accel.linear.z = (float(v) for v in acceleration)
-    return msg
+    return wire.AccelRecord(stamp_ns, MAP_FRAME, tuple(float(v) for v in acceleration), _ZERO3)
 
 
 # --- sensors ------------------------------------------------------------------------
 
 
-def navsatfix(fix, stamp: Time) -> NavSatFix:
+def navsatfix(fix, stamp_ns: int) -> wire.NavSatFixRecord:
     """``sensor_msgs/NavSatFix`` of a :class:`quad_ros.core.sensors.GpsFix` (covariance ENU, m²)."""
-    msg = NavSatFix()
-    msg.header.stamp = stamp
-    msg.header.frame_id = BODY_FRAME
-    msg.status.status = NavSatStatus.STATUS_FIX
-    msg.status.service = NavSatStatus.SERVICE_GPS
-    msg.latitude = float(fix.latitude_deg)
-    msg.longitude = float(fix.longitude_deg)
-    msg.altitude = float(fix.altitude_m)
-    msg.position_covariance = [float(v) for v in fix.covariance_enu_m2]
-    msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN
-    return msg
+    return wire.NavSatFixRecord(
+        stamp_ns, BODY_FRAME, STATUS_FIX, SERVICE_GPS, float(fix.latitude_deg),
+        float(fix.longitude_deg), float(fix.altitude_m),
+        tuple(float(v) for v in fix.covariance_enu_m2), COVARIANCE_TYPE_DIAGONAL_KNOWN)
 
 
-def imu_message(sample, stamp: Time) -> Imu:
+def imu_message(sample, stamp_ns: int) -> wire.ImuRecord:
     """``sensor_msgs/Imu`` of an IMU sample: orientation and specific force, no rates."""
-    msg = Imu()
-    msg.header.stamp = stamp
-    msg.header.frame_id = BODY_FRAME
-    q = sample.orientation_xyzw
-    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = (float(v) for v in q)
-    msg.orientation_covariance = [float(v) for v in sample.orientation_covariance]
-    msg.angular_velocity_covariance = list(UNKNOWN_COVARIANCE)
-    a = sample.specific_force_body_mps2
-    msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = (
-        float(v) for v in a)
-    msg.linear_acceleration_covariance = [float(v) for v in sample.specific_force_covariance]
-    return msg
+    return wire.ImuRecord(
+        stamp_ns, BODY_FRAME, tuple(float(v) for v in sample.orientation_xyzw),
+        tuple(float(v) for v in sample.orientation_covariance), _ZERO3, UNKNOWN_COVARIANCE,
+        tuple(float(v) for v in sample.specific_force_body_mps2),
+        tuple(float(v) for v in sample.specific_force_covariance))
 
 
-def gyro_message(sample, stamp: Time) -> Imu:
+def gyro_message(sample, stamp_ns: int) -> wire.ImuRecord:
     """``sensor_msgs/Imu`` holding only body rates (orientation and acceleration unknown)."""
-    msg = Imu()
-    msg.header.stamp = stamp
-    msg.header.frame_id = BODY_FRAME
-    msg.orientation_covariance = list(UNKNOWN_COVARIANCE)
-    w = sample.rates_body_radps
-    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (float(v) for v in w)
-    msg.angular_velocity_covariance = [float(v) for v in sample.covariance]
-    msg.linear_acceleration_covariance = list(UNKNOWN_COVARIANCE)
-    return msg
+    return wire.ImuRecord(
+        stamp_ns, BODY_FRAME, _IDENTITY_QUATERNION, UNKNOWN_COVARIANCE,
+        tuple(float(v) for v in sample.rates_body_radps),
+        tuple(float(v) for v in sample.covariance), _ZERO3, UNKNOWN_COVARIANCE)
 
 
 def matrix3(values: Sequence[float]) -> list[list[float]]:
@@ -199,48 +172,30 @@ def matrix3(values: Sequence[float]) -> list[list[float]]:
 # --- reference and commands ---------------------------------------------------------
 
 
-def reference_message(setpoint, stamp: Time) -> MultiDOFJointTrajectory:
+def reference_message(setpoint, stamp_ns: int) -> wire.ReferenceRecord:
     """One-point ``trajectory_msgs/MultiDOFJointTrajectory``: pose, velocity, acceleration (world)."""
-    msg = MultiDOFJointTrajectory()
-    msg.header.stamp = stamp
-    msg.header.frame_id = MAP_FRAME
-    msg.joint_names = [BODY_FRAME]
-    point = MultiDOFJointTrajectoryPoint()
-    transform = Transform()
-    p = setpoint.position_m
-    transform.translation.x, transform.translation.y, transform.translation.z = (float(v) for v in p)
-    q = euler_to_quaternion(0.0, 0.0, setpoint.yaw_rad)
-    transform.rotation.x, transform.rotation.y, transform.rotation.z, transform.rotation.w = q
-    velocity = Twist()
-    velocity.linear = Vector3(x=float(setpoint.velocity_mps[0]), y=float(setpoint.velocity_mps[1]),
-                              z=float(setpoint.velocity_mps[2]))
-    acceleration = Twist()
-    acceleration.linear = Vector3(x=float(setpoint.acceleration_mps2[0]),
-                                  y=float(setpoint.acceleration_mps2[1]),
-                                  z=float(setpoint.acceleration_mps2[2]))
-    point.transforms = [transform]
-    point.velocities = [velocity]
-    point.accelerations = [acceleration]
-    msg.points = [point]
-    return msg
+    return wire.ReferenceRecord(
+        stamp_ns, MAP_FRAME, (BODY_FRAME,), tuple(float(v) for v in setpoint.position_m),
+        tuple(euler_to_quaternion(0.0, 0.0, setpoint.yaw_rad)),
+        (*(float(v) for v in setpoint.velocity_mps), 0.0, 0.0, 0.0),
+        (*(float(v) for v in setpoint.acceleration_mps2), 0.0, 0.0, 0.0), 0)
 
 
-def setpoint_from_reference(msg: MultiDOFJointTrajectory):
-    """``(position, velocity, acceleration, yaw)`` of a one-point reference message."""
-    point = msg.points[0]
-    t = point.transforms[0]
-    q = t.rotation
-    yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
-    v = point.velocities[0].linear
-    a = point.accelerations[0].linear
-    return ((t.translation.x, t.translation.y, t.translation.z), (v.x, v.y, v.z),
-            (a.x, a.y, a.z), yaw)
+def setpoint_from_reference(msg: wire.ReferenceRecord):
+    """``(position, velocity, acceleration, yaw)`` of a one-point reference record."""
+    x, y, z, w = msg.rotation
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return msg.translation, msg.velocity[0:3], msg.acceleration[0:3], yaw
 
 
-def path_message(points, stamp: Time) -> Path:
-    """``nav_msgs/Path`` of ``[(t_s, (x, y, z)), …]``, each pose stamped with its planned time."""
+def path_message(points, stamp_ns: int):
+    """``nav_msgs/Path`` (an rclpy message: published once, latched) of
+    ``[(t_s, (x, y, z)), …]``, each pose stamped with its planned time."""
+    from geometry_msgs.msg import PoseStamped  # noqa: PLC0415
+    from nav_msgs.msg import Path  # noqa: PLC0415
+
     msg = Path()
-    msg.header.stamp = stamp
+    msg.header.stamp = stamp_from_ns(stamp_ns)
     msg.header.frame_id = MAP_FRAME
     for t_s, position in points:
         pose = PoseStamped()
@@ -252,15 +207,15 @@ def path_message(points, stamp: Time) -> Path:
     return msg
 
 
-def rotor_command(gamma: Sequence[float]) -> Float64MultiArray:
+_GAMMA_LAYOUT = (("gamma", 4, 4),)
+
+
+def rotor_command(gamma: Sequence[float]) -> wire.ArrayRecord:
     """``std_msgs/Float64MultiArray`` of γ1..γ4."""
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label="gamma", size=4, stride=4)]
-    msg.data = [float(g) for g in gamma]
-    return msg
+    return wire.ArrayRecord(_GAMMA_LAYOUT, 0, tuple(float(g) for g in gamma))
 
 
-def parse_rotor_command(msg: Float64MultiArray) -> list[float]:
+def parse_rotor_command(msg: wire.ArrayRecord) -> list[float]:
     """γ1..γ4 of a rotor command; ``ValueError`` (one line) for a wrong length or a non-finite value."""
     data = list(msg.data)
     if len(data) != 4:

@@ -254,7 +254,8 @@ class _Reader:
         return text
 
     def doubles(self, count: int) -> tuple:
-        return self._unpack(_doubles(count), 8)
+        # Fast CDR aligns even an empty sequence's elements; other writers may not.
+        return self._unpack(_doubles(count), 8) if count else ()
 
     def scalar(self, code: str, size: int) -> Any:
         return self._unpack(_scalar(code), size)[0]

@@ -522,10 +522,6 @@ def test_processes_give_the_same_bytes_as_one_process(short_a, short_processes):
     print("in-process bag against canonical CDR:", padding_report(short_a))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the in-process recorder serialises bus messages with rclpy serialize_message "
-    "(quad_ros/nodes/recorder.py Recorder.record_bus), which leaves the CDR alignment "
-    "padding uninitialised: the bag bytes of two same-seed runs differ in padding"))
 def test_the_in_process_bag_holds_canonical_cdr(short_a, short_b):
     for run in (short_a, short_b):
         for topic, (_, items) in run.raw.items():

@@ -138,7 +138,7 @@ def make_array(frame: str, child: str):
     labels = [label for label in (frame, child) if label]
     dims = tuple((label, int(RNG.integers(0, 99)), int(RNG.integers(0, 99)))
                  for label in labels)
-    data = _values(int(RNG.integers(0, 9)))
+    data = _values(len(frame) % 5)  # none (no alignment either) to four
     msg = Float64MultiArray(data=data)
     msg.layout.dim = [MultiArrayDimension(label=l, size=s, stride=st) for l, s, st in dims]
     msg.layout.data_offset = 3
@@ -187,9 +187,15 @@ def test_encoded_bytes_are_rosbags_canonical_cdr_and_rclpy_reads_them(case):
     data = codec.encode(record)
     assert isinstance(data, bytes)
     store = typestore()
-    canonical = bytes(store.serialize_cdr(
-        store.deserialize_cdr(serialize_message(msg), codec.type_name), codec.type_name))
-    assert data == canonical
+    rclpy_bytes = serialize_message(msg)
+    if codec is wire.FLOAT64_ARRAY and not record.data:
+        # An empty float64 sequence: Fast CDR (rclpy, the middleware) still aligns
+        # its elements to 8, rosbags does not; we write what the middleware writes.
+        assert len(data) == len(rclpy_bytes)
+    else:
+        canonical = bytes(store.serialize_cdr(
+            store.deserialize_cdr(rclpy_bytes, codec.type_name), codec.type_name))
+        assert data == canonical
     assert deserialize_message(data, type(msg)) == msg
     assert codec.decode(data) == record
 
@@ -208,6 +214,13 @@ def test_non_finite_values_travel_unchanged():
     record = record._replace(data=(math.nan, math.inf, -math.inf, 1.0))
     decoded = wire.FLOAT64_ARRAY.decode(wire.FLOAT64_ARRAY.encode(record))
     assert math.isnan(decoded.data[0]) and decoded.data[1:] == (math.inf, -math.inf, 1.0)
+
+
+def test_an_empty_array_decodes_with_or_without_the_alignment_of_its_elements():
+    padded = wire.FLOAT64_ARRAY.encode(wire.ArrayRecord((), 0, ()))
+    assert len(padded) == 4 + 16
+    for data in (padded, padded[:-4]):
+        assert wire.FLOAT64_ARRAY.decode(data) == wire.ArrayRecord((), 0, ())
 
 
 @pytest.mark.parametrize("codec", list(MAKERS), ids=lambda c: c.type_name.rsplit("/", 1)[-1])

@@ -35,9 +35,13 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.clock import ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
 
+from .. import wire
 from ..core.params import ParameterError, config_path, load_parameter_file, node_parameters
+from ..wire import ClockRecord, Codec
 
 RCLError = _rclpy.RCLError
 from .intra import BusPublisher, LocalBus
@@ -109,23 +113,52 @@ class QuadNode(Node):
         self.config = self.build(self.values)
         self.add_on_set_parameters_callback(self._validate_change)
         self.add_post_set_parameters_callback(self._apply_change)
-        if bus is not None:
-            attach_clock_to_bus(self, bus)
+        self._clock_listened = False
 
     # --- topics: through the local bus in one process, else the middleware --------
 
-    def advertise(self, msg_type: Any, topic: str, qos: QoSProfile = STREAM_QOS) -> BusPublisher:
-        """A publisher (see :class:`quad_ros.nodes.intra.BusPublisher`)."""
-        return BusPublisher(self.create_publisher(msg_type, topic, qos), self.bus)
+    def advertise(self, codec: Codec, topic: str, qos: QoSProfile = STREAM_QOS) -> BusPublisher:
+        """A publisher of ``codec``'s records (see :class:`quad_ros.nodes.intra.BusPublisher`)."""
+        return BusPublisher(self.create_publisher(codec.msg_class(), topic, qos), codec,
+                            self.bus)
 
-    def listen(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
+    def listen(self, codec: Codec, topic: str, callback: Callable[[Any], None],
                qos: QoSProfile = STREAM_QOS) -> Any:
-        """Subscribe: on the local bus if there is one (returns ``None``), else through
-        the middleware (returns the subscription)."""
-        if self.bus is None:
-            return self.create_subscription(msg_type, topic, callback, qos)
-        self.bus.subscribe(self.resolve_topic_name(topic), callback)
-        return None
+        """Call ``callback`` with each record on ``topic``: from the local bus if there is
+        one (returns ``None``), else decoded from the middleware's raw bytes (returns the
+        subscription). A message that does not decode gets one rate-limited error line
+        and is dropped."""
+        if self.bus is not None:
+            self.bus.subscribe(self.resolve_topic_name(topic), callback)
+            return None
+        decode = codec.decode
+        logger = self.get_logger()
+        name = self.resolve_topic_name(topic)
+
+        def on_bytes(data: bytes) -> None:
+            try:
+                record = decode(data)
+            except ValueError as error:
+                logger.error(f"{name}: dropped a malformed {codec.type_name}: {error}",
+                             throttle_duration_sec=1.0)
+                return
+            callback(record)
+
+        return self.create_subscription(codec.msg_class(), topic, on_bytes, qos, raw=True)
+
+    def listen_clock(self, callback: Callable[[ClockRecord], None]) -> None:
+        """Call ``callback`` with every ``/clock`` tick, and drive the node's sim time
+        from the same delivery (the time source's own ``/clock`` subscription would be
+        a second one per tick)."""
+        set_time = sim_time_setter(self)
+
+        def on_clock(record: ClockRecord) -> None:
+            set_time(record.stamp_ns)
+            callback(record)
+
+        drop_clock_subscription(self)
+        self.listen(wire.CLOCK, "/clock", on_clock, STREAM_QOS)
+        self._clock_listened = True
 
     # --- to implement -------------------------------------------------------------
 
@@ -160,16 +193,38 @@ class QuadNode(Node):
         self.apply(config)
 
 
+def drop_clock_subscription(node: Node) -> None:
+    """Remove the time source's own ``/clock`` subscription (whoever calls this feeds
+    the time through :func:`sim_time_setter`)."""
+    source = getattr(node, "_time_source", None)
+    subscription = getattr(source, "_clock_sub", None)
+    if subscription is not None:
+        node.destroy_subscription(subscription)
+        source._clock_sub = None
+
+
+def sim_time_setter(node: Node) -> Callable[[int], None]:
+    """A function setting the node's sim time (ns), as its time source does for a
+    ``/clock`` message (rclpy has no public call for it)."""
+    source = node._time_source
+
+    def set_time(stamp_ns: int) -> None:
+        time_point = Time(nanoseconds=stamp_ns, clock_type=ClockType.ROS_TIME)
+        source._last_time_set = time_point
+        for clock in source._associated_clocks:
+            clock.set_ros_time_override(time_point)
+
+    return set_time
+
+
 def attach_clock_to_bus(node: Node, bus: LocalBus) -> None:
     """Feed the node's sim-time source from the bus instead of its own ``/clock``
     subscription (one middleware delivery a tick less per node)."""
-    source = getattr(node, "_time_source", None)
-    subscription = getattr(source, "_clock_sub", None)
-    if source is None or subscription is None:
+    if getattr(node, "_time_source", None) is None or getattr(node, "_clock_listened", False):
         return
-    node.destroy_subscription(subscription)
-    source._clock_sub = None
-    bus.subscribe("/clock", source.clock_callback)
+    drop_clock_subscription(node)
+    set_time = sim_time_setter(node)
+    bus.subscribe("/clock", lambda record: set_time(record.stamp_ns))
 
 
 def spin_until_shutdown(node: Node) -> None:

@@ -24,13 +24,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Empty, Float64MultiArray
+from std_msgs.msg import Empty
 
-from .. import messages
+from .. import messages, wire
 from ..core.params import ParameterError, get_float, get_positive
 from ..core.simulation import control_ratio
-from .base import STREAM_QOS, QuadNode, run_node
+from .base import STREAM_QOS, QuadNode, drop_clock_subscription, run_node, sim_time_setter
 
 
 class ClockNode(QuadNode):
@@ -48,9 +47,13 @@ class ClockNode(QuadNode):
         self.tick = 0
         self.started = False
         self.finished = False
-        self.publisher = self.advertise(Clock, "/clock", STREAM_QOS)
+        self.publisher = self.advertise(wire.CLOCK, "/clock", STREAM_QOS)
+        self._set_time = None
+        if self.bus is None:
+            drop_clock_subscription(self)  # the authority sets its own time
+            self._set_time = sim_time_setter(self)
         for ns in self.vehicles:
-            self.listen(Float64MultiArray, f"{ns}/rotor_cmd",
+            self.listen(wire.FLOAT64_ARRAY, f"{ns}/rotor_cmd",
                         lambda _msg, ns=ns: self._on_answer(ns), STREAM_QOS)
         self.create_subscription(Empty, "~/start", lambda _msg: self.start(), STREAM_QOS)
 
@@ -67,14 +70,19 @@ class ClockNode(QuadNode):
         """Publish tick 0."""
         if not self.started:
             self.started = True
-            self.publisher.publish(messages.clock_message(0))
+            self._publish(0)
+
+    def _publish(self, stamp_ns: int) -> None:
+        if self._set_time is not None:
+            self._set_time(stamp_ns)
+        self.publisher.publish(messages.clock_message(stamp_ns))
 
     def _on_answer(self, namespace: str) -> None:
         self.answers[namespace] += 1
         if self.finished or min(self.answers.values()) <= self.tick:
             return
         self.tick += 1
-        self.publisher.publish(messages.clock_message(self.time_ns()))
+        self._publish(self.time_ns())
         period, duration = self.config
         if duration > 0.0 and self.tick * period >= duration - 0.5e-9:
             self.finished = True

@@ -28,12 +28,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from nav_msgs.msg import Odometry
-from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64MultiArray
-from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from .. import messages
+from .. import messages, wire
 from ..core.controller import TrackingController
 from ..core.design import ControllerDesign, design_from_params
 from ..core.params import VehicleParams, get_bool, get_float, get_str
@@ -62,13 +58,13 @@ class ControllerNode(QuadNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.inbox = TickInbox(("reference", "estimate", "ground_truth"))
-        self.publisher = self.advertise(Float64MultiArray, "rotor_cmd", STREAM_QOS)
-        self.listen(Clock, "/clock", self._on_clock, STREAM_QOS)
-        self.listen(MultiDOFJointTrajectory, "reference",
-                                 lambda m: self._on_input("reference", m), STREAM_QOS)
+        self.publisher = self.advertise(wire.FLOAT64_ARRAY, "rotor_cmd", STREAM_QOS)
+        self.listen_clock(self._on_clock)
+        self.listen(wire.REFERENCE, "reference", lambda m: self._on_input("reference", m),
+                    STREAM_QOS)
         for channel, topic in FEEDBACK_TOPICS.items():
-            self.listen(Odometry, topic,
-                                     lambda m, c=channel: self._on_input(c, m), STREAM_QOS)
+            self.listen(wire.ODOMETRY, topic, lambda m, c=channel: self._on_input(c, m),
+                        STREAM_QOS)
         self._log_design()
 
     def build(self, values: dict[str, Any]) -> ControllerConfig:
@@ -95,12 +91,12 @@ class ControllerNode(QuadNode):
             f"feedback {self.config.feedback}; {d.summary()}; closed-loop |eigenvalues| "
             f"{np.array2string(moduli, precision=4, max_line_width=400)}")
 
-    def _on_clock(self, msg: Clock) -> None:
-        self.inbox.add_tick(messages.stamp_to_ns(msg.clock))
+    def _on_clock(self, msg: wire.ClockRecord) -> None:
+        self.inbox.add_tick(msg.stamp_ns)
         self._process()
 
     def _on_input(self, channel: str, msg: Any) -> None:
-        self.inbox.put(channel, messages.stamp_to_ns(msg.header.stamp), msg)
+        self.inbox.put(channel, msg.stamp_ns, msg)
         self._process()
 
     def _process(self) -> None:

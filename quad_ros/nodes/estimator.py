@@ -28,13 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-from rosgraph_msgs.msg import Clock
-from nav_msgs.msg import Odometry
-from sensor_msgs.msg import Imu, NavSatFix
-from std_msgs.msg import Float64MultiArray
-
-from .. import messages
+from .. import messages, wire
 from ..core.estimation import estimator_from_params
 from ..core.frames import quaternion_to_euler
 from ..core.params import VehicleParams, get_float, get_positive, get_vector
@@ -74,14 +68,12 @@ class EstimatorNode(QuadNode):
         self.ticks_done = 0
         self.expected: dict[int, tuple[str, ...]] = {}
 
-        self.publisher = self.advertise(Odometry, "estimate/odom", STREAM_QOS)
-        self.listen(Clock, "/clock", self._on_clock, STREAM_QOS)
-        self.listen(NavSatFix, "gps/fix", lambda m: self._on_input("gps", m),
-                                 STREAM_QOS)
-        self.listen(Imu, "imu/data", lambda m: self._on_input("imu", m), STREAM_QOS)
-        self.listen(Imu, "gyro/data", lambda m: self._on_input("gyro", m),
-                                 STREAM_QOS)
-        self.listen(Float64MultiArray, "rotor_cmd", self._on_command, STREAM_QOS)
+        self.publisher = self.advertise(wire.ODOMETRY, "estimate/odom", STREAM_QOS)
+        self.listen_clock(self._on_clock)
+        self.listen(wire.NAVSATFIX, "gps/fix", lambda m: self._on_input("gps", m), STREAM_QOS)
+        self.listen(wire.IMU, "imu/data", lambda m: self._on_input("imu", m), STREAM_QOS)
+        self.listen(wire.IMU, "gyro/data", lambda m: self._on_input("gyro", m), STREAM_QOS)
+        self.listen(wire.FLOAT64_ARRAY, "rotor_cmd", self._on_command, STREAM_QOS)
         self.get_logger().info(
             f"{self.values['filter']} filter at {1.0 / c.dt_s:g} Hz, specific force "
             f"{'used' if self.filter.use_specific_force else 'not used'}")
@@ -111,8 +103,8 @@ class EstimatorNode(QuadNode):
 
     # --- inputs ------------------------------------------------------------------
 
-    def _on_clock(self, msg: Clock) -> None:
-        stamp_ns = messages.stamp_to_ns(msg.clock)
+    def _on_clock(self, msg: wire.ClockRecord) -> None:
+        stamp_ns = msg.stamp_ns
         if stamp_ns > self.inbox.last_tick_ns:
             t = stamp_ns * 1e-9
             self.expected[stamp_ns] = tuple(n for n in SENSORS if self.schedules[n].due(t))
@@ -120,10 +112,10 @@ class EstimatorNode(QuadNode):
         self._process()
 
     def _on_input(self, sensor: str, msg: Any) -> None:
-        self.inbox.put(sensor, messages.stamp_to_ns(msg.header.stamp), msg)
+        self.inbox.put(sensor, msg.stamp_ns, msg)
         self._process()
 
-    def _on_command(self, msg: Float64MultiArray) -> None:
+    def _on_command(self, msg: wire.ArrayRecord) -> None:
         # The plant applies the last valid command; so does the filter's prediction.
         try:
             self.last_valid_gamma = messages.parse_rotor_command(msg)
@@ -157,19 +149,14 @@ class EstimatorNode(QuadNode):
             f.update_position(enu, fix.position_covariance)
         if "imu" in expected:
             imu = self.inbox.take("imu", stamp_ns)
-            q = imu.orientation
-            f.update_attitude(quaternion_to_euler(q.x, q.y, q.z, q.w),
-                              imu.orientation_covariance)
+            f.update_attitude(quaternion_to_euler(*imu.orientation), imu.orientation_covariance)
             if f.use_specific_force and gamma is not None:
-                a = imu.linear_acceleration
-                f.update_specific_force((a.x, a.y, a.z), gamma,
+                f.update_specific_force(imu.linear_acceleration, gamma,
                                         imu.linear_acceleration_covariance)
         if "gyro" in expected:
             gyro = self.inbox.take("gyro", stamp_ns)
-            w = gyro.angular_velocity
-            f.update_rates((w.x, w.y, w.z), gyro.angular_velocity_covariance)
-        self.publisher.publish(messages.odometry_from_state(
-            f.x.tolist(), messages.stamp_from_ns(stamp_ns), f.P))
+            f.update_rates(gyro.angular_velocity, gyro.angular_velocity_covariance)
+        self.publisher.publish(messages.odometry_from_state(f.x.tolist(), stamp_ns, f.P))
 
 
 def main(args: list[str] | None = None) -> int:

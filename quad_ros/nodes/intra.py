@@ -18,7 +18,7 @@ rclpy has no intra-process path: a message between two nodes of one process
 goes through serialisation, the middleware and the executor, about 70 µs a
 hop, and a lockstep tick of this graph has some thirty of them. When the
 bringup puts every node in one process it gives them a :class:`LocalBus`:
-publishing then hands the message object to the local subscribers' callbacks
+publishing then hands the message record to the local subscribers' callbacks
 (in a FIFO queue, so delivery order is fixed and recursion cannot build up),
 and the middleware carries it only to subscribers outside the process (a
 ``ros2 topic echo``, RViz), when there are any. Nodes without a bus, as in one
@@ -62,22 +62,24 @@ class LocalBus:
 
 
 class BusPublisher:
-    """A publisher that delivers locally through the bus and, when someone outside
-    listens, through the middleware too."""
+    """A publisher of records (:mod:`quad_ros.wire`): it hands them to the local
+    subscribers through the bus and, when someone outside listens (or when there
+    is no bus), sends their CDR bytes through the middleware."""
 
-    def __init__(self, publisher: Any, bus: LocalBus | None) -> None:
+    def __init__(self, publisher: Any, codec: Any, bus: LocalBus | None) -> None:
         self.publisher = publisher
+        self.codec = codec
         self.bus = bus
         self.topic_name = publisher.topic_name
 
-    def publish(self, message: Any) -> None:
-        """Publish ``message`` (see class docstring)."""
+    def publish(self, record: Any) -> None:
+        """Publish ``record`` (see class docstring)."""
         if self.bus is None:
-            self.publisher.publish(message)
+            self.publisher.publish(self.codec.encode(record))
             return
-        self.bus.publish(self.topic_name, message)
+        self.bus.publish(self.topic_name, record)
         if self.publisher.get_subscription_count() > 0:
-            self.publisher.publish(message)
+            self.publisher.publish(self.codec.encode(record))
 
     def get_subscription_count(self) -> int:
         """Matched middleware subscriptions (local ones are not counted)."""

@@ -36,19 +36,17 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from rclpy.clock import Clock, ClockType
-from rosgraph_msgs.msg import Clock as ClockMsg
-from geometry_msgs.msg import AccelStamped, Vector3Stamped
-from nav_msgs.msg import Odometry
-from std_msgs.msg import Empty, Float64MultiArray
+from std_msgs.msg import Empty
 
-from .. import messages
+from .. import messages, wire
 from ..core.linearize import hover_trim, linear_dynamics
 from ..core.model import Quadcopter
 from ..core.params import VehicleParams, get_bool, get_float, get_int, get_str, get_vector
 from ..core.rng import make_rng
 from ..core.simulation import control_ratio
 from ..core.wind import WindModel, WindParams
-from .base import COMMAND_QOS, STREAM_QOS, QuadNode, run_node
+from .base import (COMMAND_QOS, STREAM_QOS, QuadNode, drop_clock_subscription, run_node,
+                   sim_time_setter)
 
 
 @dataclass
@@ -91,17 +89,23 @@ class PlantNode(QuadNode):
         self.on_finished: Callable[[], None] | None = None
         self.rejected_commands = 0
 
-        self.clock_pub = self.advertise(ClockMsg, "/clock", STREAM_QOS)
-        self.odom_pub = self.advertise(Odometry, "ground_truth/odom", STREAM_QOS)
-        self.accel_pub = self.advertise(AccelStamped, "ground_truth/accel", STREAM_QOS)
-        self.wind_pub = self.advertise(Vector3Stamped, "wind", STREAM_QOS)
-        self.command_sub = self.listen(Float64MultiArray, "rotor_cmd", self._on_command,
+        self.clock_pub = self.advertise(wire.CLOCK, "/clock", STREAM_QOS)
+        self.odom_pub = self.advertise(wire.ODOMETRY, "ground_truth/odom", STREAM_QOS)
+        self.accel_pub = self.advertise(wire.ACCEL, "ground_truth/accel", STREAM_QOS)
+        self.wind_pub = self.advertise(wire.VECTOR3, "wind", STREAM_QOS)
+        self.command_sub = self.listen(wire.FLOAT64_ARRAY, "rotor_cmd", self._on_command,
                                        COMMAND_QOS)
         self.create_subscription(Empty, "~/start", lambda _msg: self.start(), STREAM_QOS)
+        self._set_time = None
         if not c.own_clock:
             # Several vehicles: a shared clock node publishes /clock once every
             # vehicle has answered; this plant publishes its tick when it comes.
-            self.listen(ClockMsg, "/clock", self._on_shared_clock, STREAM_QOS)
+            self.listen_clock(self._on_shared_clock)
+        elif self.bus is None:
+            # The sim-time authority sets its own time rather than hearing its
+            # /clock back through the middleware.
+            drop_clock_subscription(self)
+            self._set_time = sim_time_setter(self)
 
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None
@@ -200,9 +204,9 @@ class PlantNode(QuadNode):
         c = self.config
         return messages.seconds_to_ns(self.tick * c.steps_per_tick * c.physics_dt_s)
 
-    def _on_shared_clock(self, msg: ClockMsg) -> None:
+    def _on_shared_clock(self, msg: wire.ClockRecord) -> None:
         # The shared tick and this plant's own step may arrive in either order.
-        self._shared_clock_ns = messages.stamp_to_ns(msg.clock)
+        self._shared_clock_ns = msg.stamp_ns
         self._publish_if_ticked()
 
     def _publish_if_ticked(self) -> None:
@@ -213,10 +217,12 @@ class PlantNode(QuadNode):
     def _publish_tick(self) -> None:
         self._published_tick = self.tick
         self.tick_wall_s.append(time.perf_counter())
-        stamp = messages.stamp_from_ns(self.time_ns())
+        stamp = self.time_ns()
         t = self.plant.time_s
         if self.config.own_clock:
-            self.clock_pub.publish(messages.clock_message(self.time_ns()))
+            if self._set_time is not None:
+                self._set_time(stamp)
+            self.clock_pub.publish(messages.clock_message(stamp))
         self.wind_pub.publish(messages.vector3_stamped(self._wind_at(t) or (0.0, 0.0, 0.0), stamp))
         self.accel_pub.publish(messages.accel_stamped(self.plant.acceleration_mps2, stamp))
         self.odom_pub.publish(messages.odometry_from_state(self.plant.state, stamp))
@@ -225,7 +231,7 @@ class PlantNode(QuadNode):
         # Without wind the plant has no air model (the course template, Q1–Q3).
         return self.wind.velocity(t_s) if self.config.wind.enabled else None
 
-    def _on_command(self, msg: Float64MultiArray) -> None:
+    def _on_command(self, msg: wire.ArrayRecord) -> None:
         self.commands_received += 1
         try:
             self.gamma = messages.parse_rotor_command(msg)

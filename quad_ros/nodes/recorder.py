@@ -162,19 +162,18 @@ class Recorder(Node):
         """Record these topics (absolute name -> type) from a local bus instead of
         the middleware (see :mod:`quad_ros.nodes.intra`).
 
-        Each message is serialised here with rclpy's CDR serialiser, the bytes a
-        middleware subscription would have handed over, and stamped with the sim
+        Each record is encoded here into the CDR bytes a middleware subscription
+        would have handed over (:mod:`quad_ros.wire`), and stamped with the sim
         time of the last ``/clock`` on the bus: in lockstep that is the tick the
         message belongs to, so the bag's timestamps are deterministic too.
         """
-        from rclpy.serialization import serialize_message  # noqa: PLC0415
-
+        from .. import wire  # noqa: PLC0415
         from ..nodes.base import STREAM_QOS  # noqa: PLC0415
 
-        now = {"ns": 0}
+        now = [0]
 
-        def on_clock(msg: Any) -> None:
-            now["ns"] = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        def on_clock(record: Any) -> None:
+            now[0] = record.stamp_ns
 
         bus.subscribe("/clock", on_clock)
         write = self._bag.write
@@ -183,10 +182,11 @@ class Recorder(Node):
             self._bag.add_topic(name, msgtype, [STREAM_QOS])
             self._skipped.add(name)  # not subscribed through the middleware
             received[name] = 0
+            encode = wire.CODECS[msgtype].encode
 
-            def on_message(msg: Any, name: str = name) -> None:
+            def on_message(record: Any, name: str = name, encode=encode) -> None:
                 if not self._closed:
-                    write(name, now["ns"], serialize_message(msg))
+                    write(name, now[0], encode(record))
                     received[name] += 1
 
             bus.subscribe(name, on_message)

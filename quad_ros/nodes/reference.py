@@ -24,10 +24,8 @@ from __future__ import annotations
 from typing import Any
 
 from nav_msgs.msg import Path
-from rosgraph_msgs.msg import Clock
-from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from .. import messages
+from .. import messages, wire
 from ..core.trajectory import Trajectory, trajectory_from_params
 from .base import LATCHED_QOS, STREAM_QOS, QuadNode, run_node
 
@@ -42,9 +40,9 @@ class ReferenceNode(QuadNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.publisher = self.advertise(MultiDOFJointTrajectory, "reference", STREAM_QOS)
+        self.publisher = self.advertise(wire.REFERENCE, "reference", STREAM_QOS)
         self.path_publisher = self.create_publisher(Path, "path", LATCHED_QOS)
-        self.listen(Clock, "/clock", self._on_clock, STREAM_QOS)
+        self.listen_clock(self._on_clock)
         self._last_ns = -1
         self._publish_path()
         trajectory = self.config
@@ -60,16 +58,15 @@ class ReferenceNode(QuadNode):
         self._publish_path()
 
     def _publish_path(self) -> None:
-        self.path_publisher.publish(messages.path_message(self.config.path(PATH_STEP_S),
-                                                          messages.stamp_from_ns(0)))
+        self.path_publisher.publish(messages.path_message(self.config.path(PATH_STEP_S), 0))
 
-    def _on_clock(self, msg: Clock) -> None:
-        stamp_ns = messages.stamp_to_ns(msg.clock)
+    def _on_clock(self, msg: wire.ClockRecord) -> None:
+        stamp_ns = msg.stamp_ns
         if stamp_ns <= self._last_ns:
             return
         self._last_ns = stamp_ns
         setpoint = self.config.sample(stamp_ns * 1e-9)
-        self.publisher.publish(messages.reference_message(setpoint, msg.clock))
+        self.publisher.publish(messages.reference_message(setpoint, stamp_ns))
 
 
 def main(args: list[str] | None = None) -> int:

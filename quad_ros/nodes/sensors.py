@@ -23,11 +23,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from geometry_msgs.msg import AccelStamped
-from nav_msgs.msg import Odometry
-from sensor_msgs.msg import Imu, NavSatFix
-
-from .. import messages
+from .. import messages, wire
 from ..core.params import VehicleParams, get_int
 from ..core.rng import make_rng
 from ..core.sensors import GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams, ImuSensor
@@ -70,16 +66,15 @@ class GpsNode(_SensorNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.publisher = self.advertise(NavSatFix, "gps/fix", STREAM_QOS)
-        self.listen(Odometry, "ground_truth/odom", self._on_truth, STREAM_QOS)
+        self.publisher = self.advertise(wire.NAVSATFIX, "gps/fix", STREAM_QOS)
+        self.listen(wire.ODOMETRY, "ground_truth/odom", self._on_truth, STREAM_QOS)
 
-    def _on_truth(self, msg: Odometry) -> None:
-        t = messages.stamp_to_ns(msg.header.stamp) * 1e-9
+    def _on_truth(self, msg: wire.OdometryRecord) -> None:
+        t = msg.stamp_ns * 1e-9
         self._last_time_s = t
         if self.sensor.due(t):
-            p = msg.pose.pose.position
-            self.publisher.publish(messages.navsatfix(self.sensor.measure((p.x, p.y, p.z)),
-                                                      msg.header.stamp))
+            self.publisher.publish(messages.navsatfix(self.sensor.measure(msg.position),
+                                                      msg.stamp_ns))
 
 
 class ImuNode(_SensorNode):
@@ -93,25 +88,25 @@ class ImuNode(_SensorNode):
         super().__init__(**kwargs)
         self.gravity_mps2 = VehicleParams.from_params(self.values).gravity_mps2
         self.inbox = TickInbox(("odom", "accel"))
-        self.publisher = self.advertise(Imu, "imu/data", STREAM_QOS)
-        self.listen(Odometry, "ground_truth/odom",
-                                 lambda m: self._on_input("odom", m), STREAM_QOS)
-        self.listen(AccelStamped, "ground_truth/accel",
-                                 lambda m: self._on_input("accel", m), STREAM_QOS)
+        self.publisher = self.advertise(wire.IMU, "imu/data", STREAM_QOS)
+        self.listen(wire.ODOMETRY, "ground_truth/odom", lambda m: self._on_input("odom", m),
+                    STREAM_QOS)
+        self.listen(wire.ACCEL, "ground_truth/accel", lambda m: self._on_input("accel", m),
+                    STREAM_QOS)
 
     def _on_input(self, channel: str, msg: Any) -> None:
-        stamp_ns = messages.stamp_to_ns(msg.header.stamp)
+        stamp_ns = msg.stamp_ns
         self.inbox.put(channel, stamp_ns, msg)
         # Truth and acceleration of one tick arrive in either order.
         if self.inbox.has("odom", stamp_ns) and self.inbox.has("accel", stamp_ns):
             odom = self.inbox.take("odom", stamp_ns)
-            accel = self.inbox.take("accel", stamp_ns).accel.linear
+            accel = self.inbox.take("accel", stamp_ns).linear
             t = stamp_ns * 1e-9
             self._last_time_s = t
             if self.sensor.due(t):
-                sample = self.sensor.measure(messages.state_from_odometry(odom),
-                                             (accel.x, accel.y, accel.z), self.gravity_mps2)
-                self.publisher.publish(messages.imu_message(sample, odom.header.stamp))
+                sample = self.sensor.measure(messages.state_from_odometry(odom), accel,
+                                             self.gravity_mps2)
+                self.publisher.publish(messages.imu_message(sample, stamp_ns))
 
 
 class GyroNode(_SensorNode):
@@ -123,17 +118,16 @@ class GyroNode(_SensorNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.publisher = self.advertise(Imu, "gyro/data", STREAM_QOS)
-        self.listen(Odometry, "ground_truth/odom", self._on_truth, STREAM_QOS)
+        self.publisher = self.advertise(wire.IMU, "gyro/data", STREAM_QOS)
+        self.listen(wire.ODOMETRY, "ground_truth/odom", self._on_truth, STREAM_QOS)
 
-    def _on_truth(self, msg: Odometry) -> None:
-        t = messages.stamp_to_ns(msg.header.stamp) * 1e-9
+    def _on_truth(self, msg: wire.OdometryRecord) -> None:
+        t = msg.stamp_ns * 1e-9
         self._last_time_s = t
         if self.sensor.due(t):
-            w = msg.twist.twist.angular
-            state = [0.0] * 9 + [w.x, w.y, w.z]
+            state = [0.0] * 9 + list(msg.angular)
             self.publisher.publish(messages.gyro_message(self.sensor.measure(state),
-                                                         msg.header.stamp))
+                                                         msg.stamp_ns))
 
 
 def gps_main(args: list[str] | None = None) -> int:
