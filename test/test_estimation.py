@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 import pytest
+from filterpy.kalman import KalmanFilter
 from scipy.integrate import quad_vec
 from scipy.linalg import expm
 from scipy.stats import chi2
@@ -264,6 +265,95 @@ def test_specific_force_update_is_the_hand_written_update():
     kf.update_specific_force(f, gamma, R_FORCE)
     np.testing.assert_allclose(kf.x, expected_x, atol=1e-10)
     np.testing.assert_allclose(kf.P, expected_P, atol=1e-10)
+
+
+def filterpy_reference(x, P):
+    """filterpy's KalmanFilter on the hover model: the independent reference."""
+    ref = KalmanFilter(dim_x=12, dim_z=9, dim_u=4)
+    ref.F, ref.B, ref.Q = AD.copy(), BD.copy(), Q.copy()
+    ref.x, ref.P = np.array(x, dtype=float)[:, None], np.array(P, dtype=float)
+    return ref
+
+
+def assert_same_estimate(kf, ref):
+    scale = np.abs(ref.P).max()
+    np.testing.assert_allclose(kf.x, ref.x[:, 0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(kf.P, ref.P, rtol=1e-9, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_filter_is_filterpy_on_a_random_sequence(seed):
+    # Predicts and every kind of update in random order, with full (correlated)
+    # measurement covariances, the yaw near ±π and inputs beyond the limits.
+    rng = np.random.default_rng(100 + seed)
+    x, P = random_prior(seed)
+    x[8] = math.pi - 0.05
+    kf = est.HoverKalmanFilter(AD, BD, U0, Q, P, x, vehicle=VEHICLE)
+    ref = filterpy_reference(x, P)
+    C_f, D_f, f_hover = est.hover_specific_force_model(VEHICLE)
+    for _ in range(300):
+        kind = rng.integers(6)
+        R = random_covariance(rng, 3, float(rng.choice([0.25, 1e-4, 2.5e-5, 1.0])))
+        if kind == 0:
+            gamma = rng.uniform(-0.2, 1.8, 4)
+            kf.predict(gamma)
+            ref.predict(u=(np.clip(gamma, 0.0, 1.5) - U0)[:, None])
+        elif kind in (1, 2):
+            rows, block = ((est.POSITION_ROWS, slice(0, 3)), (est.RATE_ROWS, slice(9, 12)))[kind - 1]
+            z = ref.x[block, 0] + rng.normal(scale=0.3, size=3)
+            (kf.update_position if kind == 1 else kf.update_rates)(z, R.reshape(9))
+            ref.update(z[:, None], R=R, H=rows)
+        elif kind == 3:
+            # Reported in [−π, π) as an AHRS does; the innovation is the wrapped difference.
+            innovation = rng.normal(scale=0.05, size=3)
+            z = est.wrap_angles(ref.x[6:9, 0] + innovation)
+            kf.update_attitude(z, R)
+            ref.update((ref.x[6:9, 0] + est.wrap_angles(z - ref.x[6:9, 0]))[:, None], R=R,
+                       H=est.ATTITUDE_ROWS)
+        elif kind == 4:
+            gamma = rng.uniform(0.5, 1.0, 4)
+            f = f_hover + rng.normal(scale=0.2, size=3)
+            kf.update_specific_force(f, gamma, R)
+            ref.update((f - D_f @ (gamma - U0) - f_hover)[:, None], R=R, H=C_f)
+        else:
+            R9 = random_covariance(rng, 9, 0.01)
+            z = est.MEASUREMENT_MATRIX @ ref.x[:, 0] + rng.normal(scale=0.1, size=9)
+            kf.update(z, est.MEASUREMENT_MATRIX, R9)
+            ref.update(z[:, None], R=R9, H=est.MEASUREMENT_MATRIX)
+        assert_same_estimate(kf, ref)
+        if kind:
+            assert kf.last_nis == pytest.approx((ref.y.T @ ref.SI @ ref.y).item(), rel=1e-9)
+    assert abs(kf.x[8]) > 2.0  # the yaw stayed near ±π: the wrap was exercised
+
+
+def test_ekf_updates_are_filterpy_updates():
+    # The EKF shares the measurement updates; its specific force uses the
+    # nonlinear h with its Jacobian at the estimate: z = y + H x⁻ for filterpy.
+    rng = np.random.default_rng(7)
+    x, P = random_prior(6)
+    x[3:6] = [1.0, -0.5, 0.3]
+    ekf = est.ExtendedKalmanFilter(VEHICLE, DT, Q, P, x, use_specific_force=True)
+    ref = filterpy_reference(x, P)
+    for step in range(60):
+        gamma = U0 + rng.uniform(-0.1, 0.1, 4)
+        prior = ref.x[:, 0].copy()
+        H = est.specific_force_jacobian(prior, gamma, VEHICLE)
+        f = est.specific_force(prior, gamma, VEHICLE) + rng.normal(scale=0.05, size=3)
+        ekf.update_specific_force(f, gamma, R_FORCE)
+        ref.update((f - est.specific_force(prior, gamma, VEHICLE) + H @ prior)[:, None],
+                   R=R_FORCE, H=H)
+        z = ref.x[0:3, 0] + rng.normal(scale=0.5, size=3)
+        ekf.update_position(z, R_POSITION)
+        ref.update(z[:, None], R=R_POSITION, H=est.POSITION_ROWS)
+        assert_same_estimate(ekf, ref)
+
+
+def test_singular_innovation_covariance_raises():
+    x, P = random_prior(8)
+    P[0:3, :] = P[:, 0:3] = 0.0  # position known exactly, and no measurement noise
+    kf = est.HoverKalmanFilter(AD, BD, U0, Q, P, x)
+    with pytest.raises(np.linalg.LinAlgError):
+        kf.update_position(x[0:3], np.zeros((3, 3)))
 
 
 def test_bad_measurements_raise_and_leave_the_state_alone():

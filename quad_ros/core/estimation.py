@@ -30,6 +30,13 @@ velocity (``σ_f·m/k_d`` ≈ 0.075 m/s per sample with the defaults).
 
 Measurement covariances are arguments of each update, because in the running
 system they arrive with every message.
+
+The filter equations are filterpy's ``KalmanFilter`` (``predict``, and ``update``
+with the Joseph form), written out here on plain arrays without its per-call
+bookkeeping: at 100 Hz with three or four updates per period that bookkeeping
+was most of the estimator's time. Each sensor's rows of ``C`` select state
+entries, so ``P Cᵀ`` and ``C P Cᵀ`` are slices of ``P``. The tests keep filterpy
+as the independent reference.
 """
 
 from __future__ import annotations
@@ -38,11 +45,10 @@ import math
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 from scipy.linalg import expm
 
 from .frames import rotation_matrix, world_to_body
-from .model import INPUT_SIZE, STATE_SIZE, derivative, rk4_step
+from .model import INPUT_SIZE, STATE_SIZE, derivative, nonlinear_rk4
 from .params import ParameterError, VehicleParams, get_bool, get_float, get_str
 
 #: Values of the ``filter`` parameter.
@@ -82,6 +88,30 @@ MEASUREMENT_MATRIX.flags.writeable = False
 def wrap_angles(angles: np.ndarray) -> np.ndarray:
     """Angles in rad wrapped to [−π, π), elementwise; same shape as ``angles``."""
     return (angles + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _wrap(angle_rad: float) -> float:
+    """:func:`wrap_angles` of one float (Python's float ``%`` is numpy's)."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _inverse(S: np.ndarray) -> np.ndarray:
+    """``S⁻¹`` of an innovation covariance (m, m).
+
+    3×3, the size of every sensor's update, by cofactors on floats: a third of
+    ``numpy.linalg.inv``'s call overhead, and as accurate for a well-conditioned
+    positive definite ``S``. Anything else, including a singular ``S``, goes to
+    ``numpy.linalg.inv`` (which raises ``LinAlgError`` for the latter).
+    """
+    if S.shape == (3, 3):
+        (a, b, c), (d, e, f), (g, h, i) = S.tolist()
+        c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g
+        det = a * c00 + b * c01 + c * c02
+        if det > 0.0 and math.isfinite(det):
+            return np.array([[c00, c * h - b * i, b * f - c * e],
+                             [c01, a * i - c * g, c * d - a * f],
+                             [c02, b * g - a * h, a * e - b * d]]) / det
+    return np.linalg.inv(S)
 
 
 def nees(x_true: Sequence[float], x_est: Sequence[float], P: Any) -> float:
@@ -276,7 +306,7 @@ def hover_specific_force_model(params: VehicleParams) -> tuple[np.ndarray, np.nd
 
 def _vector(value: Any, length: int, name: str) -> np.ndarray:
     array = np.asarray(value, dtype=float).reshape(-1)
-    if array.shape != (length,) or not np.all(np.isfinite(array)):
+    if array.shape != (length,) or not np.isfinite(array).all():
         raise ValueError(f"{name} must be {length} finite numbers, got {np.shape(value)}")
     return array
 
@@ -287,10 +317,10 @@ def _covariance(value: Any, size: int, name: str = "R") -> np.ndarray:
     if array.size != size * size:
         raise ValueError(f"{name} must be {size}x{size}, got shape {array.shape}")
     array = array.reshape(size, size)
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise ValueError(f"{name} must be finite")
     # A negative diagonal is REP-145's "unknown" mark (element 0 = −1), not a covariance.
-    if np.any(np.diag(array) < 0.0):
+    if array.diagonal().min() < 0.0:
         raise ValueError(f"{name} has a negative variance: the field is marked unknown")
     return array
 
@@ -299,18 +329,21 @@ def _covariance(value: Any, size: int, name: str = "R") -> np.ndarray:
 
 
 class _KalmanEstimator:
-    """Measurement updates shared by the two filters, on a filterpy KalmanFilter.
+    """Measurement updates shared by the two filters.
 
-    The state lives in ``self._kf.x`` (12, 1) and ``self._kf.P`` (12, 12).
-    Subclasses provide :meth:`predict` and :meth:`update_specific_force`.
+    The state is ``self._x`` (12, 1), a column as filterpy keeps it, and its
+    covariance ``self._P`` (12, 12); every step makes new arrays, so what
+    :meth:`reset` was given and what :attr:`x` and :attr:`P` returned are never
+    written to. Subclasses provide :meth:`predict` and :meth:`update_specific_force`.
     """
 
     def __init__(self, Q: Any, P0: Any, x0: Any, vehicle: VehicleParams | None,
                  use_specific_force: bool, clamp_to_ground: bool) -> None:
-        self._kf = KalmanFilter(dim_x=STATE_SIZE, dim_z=MEASUREMENT_MATRIX.shape[0],
-                                dim_u=INPUT_SIZE)
-        self._kf.H = np.array(MEASUREMENT_MATRIX)
-        self._kf.Q = _covariance(Q, STATE_SIZE, "Q")
+        self._Q = _covariance(Q, STATE_SIZE, "Q").copy()
+        self._I = np.eye(STATE_SIZE)
+        # Innovation and inverse innovation covariance of the last update (none yet).
+        self._y = np.zeros((MEASUREMENT_MATRIX.shape[0], 1))
+        self._SI = np.zeros((MEASUREMENT_MATRIX.shape[0],) * 2)
         self.reset(x0, P0)
         self.vehicle = vehicle
         #: Whether the IMU's specific force should be fed to :meth:`update_specific_force`.
@@ -320,52 +353,72 @@ class _KalmanEstimator:
 
     def reset(self, x0: Any, P0: Any) -> None:
         """Restart from state ``x0`` (12,) with covariance ``P0`` (12, 12)."""
-        self._kf.x = _vector(x0, STATE_SIZE, "x0")[:, None]
-        self._kf.P = _covariance(P0, STATE_SIZE, "P0").copy()
+        self._x = _vector(x0, STATE_SIZE, "x0")[:, None].copy()
+        self._P = _covariance(P0, STATE_SIZE, "P0").copy()
 
     @property
     def x(self) -> np.ndarray:
         """State estimate, shape (12,) (a copy)."""
-        return self._kf.x[:, 0].copy()
+        return self._x[:, 0].copy()
 
     @property
     def P(self) -> np.ndarray:
         """Covariance of the estimate, shape (12, 12) (a copy)."""
-        return self._kf.P.copy()
+        return self._P.copy()
 
     @property
     def Q(self) -> np.ndarray:
         """Discrete process noise added per predict, shape (12, 12) (a copy)."""
-        return self._kf.Q.copy()
+        return self._Q.copy()
 
     @property
     def last_nis(self) -> float:
         """Normalised innovation squared ``yᵀS⁻¹y`` of the last update (χ², m dof)."""
-        y = self._kf.y
-        return float((y.T @ self._kf.SI @ y).item())
+        y = self._y
+        return float((y.T @ self._SI @ y).item())
 
     def _gamma(self, gamma: Any) -> np.ndarray:
         """γ as the plant applies it: clamped to the vehicle's limits."""
         gamma = _vector(gamma, INPUT_SIZE, "gamma")
         if self.vehicle is not None:
-            gamma = np.clip(gamma, self.vehicle.gamma_min, self.vehicle.gamma_max)
+            # np.minimum/np.maximum: np.clip's result, in a third of the time.
+            gamma = np.minimum(np.maximum(gamma, self.vehicle.gamma_min), self.vehicle.gamma_max)
         return gamma
 
-    def _correct(self, innovation: np.ndarray, H: np.ndarray, R: np.ndarray) -> None:
+    def _correct(self, innovation: np.ndarray, H: np.ndarray, R: np.ndarray,
+                 rows: slice | None = None) -> None:
         """Kalman update with innovation ``y`` (m,), Jacobian ``H`` (m, 12) and ``R`` (m, m).
 
-        filterpy forms ``y = z − H x⁻``; handing it ``z = y + H x⁻`` lets the
-        innovation be a wrapped angle or come from a nonlinear ``h``. filterpy
-        updates P in Joseph form, which stays symmetric and positive.
+        The innovation is given, so it can be a wrapped angle or come from a
+        nonlinear ``h``. ``rows``: the state entries ``H`` selects, when it is
+        such a selection (then ``P Hᵀ`` and ``H P Hᵀ`` are slices of ``P``, the
+        same numbers as the products). The covariance update is the Joseph form
+        ``(I − KH) P (I − KH)ᵀ + K R Kᵀ``, as filterpy's, which stays symmetric
+        and positive.
         """
-        self._kf.update(innovation[:, None] + H @ self._kf.x, R=R, H=H)
+        P = self._P
+        if rows is None:
+            PHT = P @ H.T
+            S = H @ PHT + R
+        else:
+            PHT = P[:, rows]
+            S = P[rows, rows] + R
+        SI = _inverse(S)
+        K = PHT @ SI
+        y = innovation[:, None]
+        self._x = self._x + K @ y
+        I_KH = self._I - K @ H
+        self._P = I_KH @ P @ I_KH.T + K @ R @ K.T
+        self._y = y
+        self._SI = SI
         self._project_on_ground()
 
     def _project_on_ground(self) -> None:
         # The vehicle cannot be below the ground, nor move into it when there.
-        if self.clamp_to_ground and self._kf.x[2, 0] < 0.0:
-            self._kf.x[2, 0] = 0.0
-            self._kf.x[5, 0] = max(self._kf.x[5, 0], 0.0)
+        x = self._x
+        if self.clamp_to_ground and x[2, 0] < 0.0:
+            x[2, 0] = 0.0
+            x[5, 0] = max(x[5, 0], 0.0)
 
     def update(self, z: Any, C_rows: Any, R: Any) -> None:
         """Generic linear update ``y = C_rows x + v``, ``v ~ N(0, R)``.
@@ -383,11 +436,16 @@ class _KalmanEstimator:
         if H.ndim != 2 or H.shape[1] != STATE_SIZE:
             raise ValueError(f"C_rows must be m x {STATE_SIZE}, got shape {H.shape}")
         z = _vector(z, H.shape[0], "z")
-        self._correct(z - H @ self._kf.x[:, 0], H, _covariance(R, H.shape[0]))
+        self._correct(z - H @ self._x[:, 0], H, _covariance(R, H.shape[0]))
+
+    def _update_block(self, z: Any, block: slice, H: np.ndarray, R: Any, name: str) -> None:
+        """:meth:`update` for the rows ``H`` of ``C`` that measure the state entries ``block``."""
+        z = _vector(z, 3, name)
+        self._correct(z - self._x[block, 0], H, _covariance(R, 3), block)
 
     def update_position(self, p_enu_m: Any, R: Any) -> None:
         """GPS update: position (3,) in m, world ENU; ``R`` (3, 3) in m²."""
-        self.update(p_enu_m, POSITION_ROWS, R)
+        self._update_block(p_enu_m, POSITION, POSITION_ROWS, R, "p_enu_m")
 
     def update_attitude(self, euler_rad: Any, R: Any) -> None:
         """AHRS update: ZYX Euler angles (3,) in rad; ``R`` (3, 3) in rad².
@@ -400,17 +458,18 @@ class _KalmanEstimator:
         large noise (the ``seed`` profile's 1 rad) may be the far one from the
         estimate. The innovation uses whichever is nearer.
         """
-        euler = _vector(euler_rad, 3, "euler_rad")
-        prior = self._kf.x[ATTITUDE, 0]
-        innovation = wrap_angles(euler - prior)
-        other = wrap_angles(euler + np.array([np.pi, np.pi - 2.0 * euler[1], np.pi]) - prior)
-        if other @ other < innovation @ innovation:
-            innovation = other
-        self._correct(innovation, np.asarray(ATTITUDE_ROWS), _covariance(R, 3))
+        roll, pitch, yaw = _vector(euler_rad, 3, "euler_rad").tolist()
+        roll0, pitch0, yaw0 = self._x[ATTITUDE, 0].tolist()
+        # On three floats: numpy's per-call cost would be most of the time here.
+        near = (_wrap(roll - roll0), _wrap(pitch - pitch0), _wrap(yaw - yaw0))
+        far = (_wrap(roll + math.pi - roll0), _wrap(pitch + (math.pi - 2.0 * pitch) - pitch0),
+               _wrap(yaw + math.pi - yaw0))
+        nearer = far if sum(v * v for v in far) < sum(v * v for v in near) else near
+        self._correct(np.array(nearer), ATTITUDE_ROWS, _covariance(R, 3), ATTITUDE)
 
     def update_rates(self, rates_radps: Any, R: Any) -> None:
         """Gyro update: body rates (3,) in rad/s; ``R`` (3, 3) in (rad/s)²."""
-        self.update(rates_radps, RATE_ROWS, R)
+        self._update_block(rates_radps, RATES, RATE_ROWS, R, "rates_radps")
 
     def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> None:
         """Accelerometer update: specific force (3,) in m/s², body frame, at inputs γ (4,).
@@ -465,16 +524,18 @@ class HoverKalmanFilter(_KalmanEstimator):
         Bd = np.asarray(Bd, dtype=float)
         if Ad.shape != (STATE_SIZE, STATE_SIZE) or Bd.shape != (STATE_SIZE, INPUT_SIZE):
             raise ValueError(f"Ad must be 12x12 and Bd 12x4, got {Ad.shape} and {Bd.shape}")
-        self._kf.F = Ad.copy()
-        self._kf.B = Bd.copy()
+        self._F = Ad.copy()
+        self._B = Bd.copy()
         self.u0 = _vector(u0, INPUT_SIZE, "u0")
         if vehicle is not None:
             self._force_model = hover_specific_force_model(vehicle)
 
     def predict(self, gamma: Any) -> None:
         """Propagate one period with the inputs ``γ`` (4,) applied over it."""
-        # filterpy multiplies B by u as given: a 1-D u would broadcast to a matrix.
-        self._kf.predict(u=(self._gamma(gamma) - self.u0)[:, None])
+        u = (self._gamma(gamma) - self.u0)[:, None]
+        F = self._F
+        self._x = F @ self._x + self._B @ u
+        self._P = F @ self._P @ F.T + self._Q
         self._project_on_ground()
 
     def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> None:
@@ -486,7 +547,7 @@ class HoverKalmanFilter(_KalmanEstimator):
         self._require_vehicle()
         f = _vector(f_body_mps2, 3, "f_body_mps2")
         C_f, D_f, f_hover = self._force_model
-        predicted = C_f @ self._kf.x[:, 0] + D_f @ (self._gamma(gamma) - self.u0) + f_hover
+        predicted = C_f @ self._x[:, 0] + D_f @ (self._gamma(gamma) - self.u0) + f_hover
         self._correct(f - predicted, C_f, _covariance(R, 3))
 
 
@@ -533,22 +594,18 @@ class ExtendedKalmanFilter(_KalmanEstimator):
             raise ValueError(f"dt_s must be a finite number > 0, got {dt_s}")
         self.dt_s = float(dt_s)
         self._jacobian = jacobian or _model_jacobians
-        self._dynamics = lambda x, u, w: derivative(x, u, vehicle, w)
+        self._rk4 = nonlinear_rk4(vehicle)
 
     def predict(self, gamma: Any) -> None:
         """Propagate one period with the inputs ``γ`` (4,) applied over it."""
         gamma = self._gamma(gamma)
-        x = self._kf.x[:, 0]
+        x = self._x[:, 0]
         A, _ = self._jacobian(self.vehicle, x, gamma)
         F = expm(np.asarray(A) * self.dt_s)
-        x_next = rk4_step(self._dynamics, x.tolist(), gamma.tolist(), self.dt_s, STILL_AIR)
-        kf = self._kf
-        kf.F = F
-        kf.x = np.array(x_next)[:, None]
-        kf.P = F @ kf.P @ F.T + kf.Q
+        x_next = self._rk4(x.tolist(), gamma.tolist(), self.dt_s, STILL_AIR)
+        self._x = np.array(x_next)[:, None]
+        self._P = F @ self._P @ F.T + self._Q
         self._project_on_ground()
-        kf.x_prior = kf.x.copy()
-        kf.P_prior = kf.P.copy()
 
     def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> None:
         """Accelerometer update on the nonlinear ``f = Rᵀ(p̈ + g ẑ)`` (:func:`specific_force`).
@@ -559,7 +616,7 @@ class ExtendedKalmanFilter(_KalmanEstimator):
         vehicle = self._require_vehicle()
         f = _vector(f_body_mps2, 3, "f_body_mps2")
         gamma = self._gamma(gamma)
-        x = self._kf.x[:, 0]
+        x = self._x[:, 0]
         H = specific_force_jacobian(x, gamma, vehicle)
         self._correct(f - specific_force(x, gamma, vehicle), H, _covariance(R, 3))
 
