@@ -162,6 +162,21 @@ def test_wind_does_not_depend_on_call_rate_or_order():
             assert v == at_1khz[(j // 7) * 1000]
 
 
+def test_velocity_is_the_sum_of_its_parts():
+    # velocity() writes the parts out for speed: it must be their sum, bit for bit,
+    # through the gust, on period boundaries and before t = 0.
+    params = WindParams(enabled=True, **GUST)
+    whole = WindModel.seeded(params, 8)
+    parts = WindModel.seeded(params, 8)
+    times = [-0.05, 0.0, 0.1, 0.3, 0.30000000000000004] + [0.00731 * k for k in range(7000)]
+    for t_s in times:
+        c = params.constant_mps
+        g = parts.gradient_part(t_s)
+        r = parts.random_part(t_s)
+        assert whole.velocity(t_s) == (c[0] + g[0] + r[0], c[1] + g[1] + r[1],
+                                       c[2] + g[2] + r[2])
+
+
 def test_profile_parameters_load():
     params = WindParams.from_params(load_profile("default", "plant"))
     assert (params.gradient_t0_s, params.gradient_t1_s, params.gradient_t2_s) == (20.0, 30.0, 40.0)

@@ -202,10 +202,21 @@ class WindModel:
         return (f * mx, f * my, f * mz)
 
     def velocity(self, t_s: float) -> Vector3:
-        """The wind velocity at sim time ``t_s`` (s), world ENU, m/s; zeros when disabled."""
-        if not self.params.enabled:
+        """The wind velocity at sim time ``t_s`` (s), world ENU, m/s; zeros when disabled.
+
+        ``v_const + gradient_part(t) + random_part(t)``, written out: the plant
+        asks at every physics step, and the three calls were half the time.
+        """
+        p = self.params
+        if not p.enabled:
             return (0.0, 0.0, 0.0)
-        cx, cy, cz = self.params.constant_mps
-        gx, gy, gz = self.gradient_part(t_s)
-        rx, ry, rz = self.random_part(t_s)
-        return (cx + gx + rx, cy + gy + ry, cz + gz + rz)
+        index = math.floor(t_s / p.random_period_s + _INDEX_TOLERANCE)
+        ox, oy, oz = self._offsets(index if index > 0 else 0)
+        angle = 2.0 * math.pi * t_s
+        fx, fy, fz = self.phases_rad
+        f = gradient_fraction(t_s, p.gradient_t0_s, p.gradient_t1_s, p.gradient_t2_s)
+        mx, my, mz = p.gradient_max_mps
+        cx, cy, cz = p.constant_mps
+        return (cx + f * mx + ox * math.sin(angle + fx),
+                cy + f * my + oy * math.sin(angle + fy),
+                cz + f * mz + oz * math.sin(angle + fz))
