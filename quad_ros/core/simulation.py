@@ -188,6 +188,7 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
     covariances = np.empty((ticks, 12, 12)) if estimator else None
 
     gamma = fixed_gamma
+    wind_at = wind.velocity if wind_on else None
     started = time.perf_counter()
     for k in range(ticks):
         t = k * control_dt
@@ -217,9 +218,8 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
             estimates[k] = estimator.x
             covariances[k] = estimator.P
 
-        for _ in range(ratio):
-            # Without wind the plant has no air model (the course template, Q1–Q3).
-            plant.step(gamma, dt, wind.velocity(plant.time_s) if wind_on else None)
+        # Without wind the plant has no air model (the course template, Q1–Q3).
+        plant.advance(gamma, dt, ratio, wind_at)
     wall = time.perf_counter() - started
 
     return SimulationResult(
