@@ -48,7 +48,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from .frames import rotation_matrix, world_to_body
-from .model import INPUT_SIZE, STATE_SIZE, derivative, nonlinear_rk4
+from .model import INPUT_SIZE, STATE_SIZE, clamp_inputs, derivative, nonlinear_rk4
 from .params import ParameterError, VehicleParams, get_bool, get_float, get_str
 
 #: Values of the ``filter`` parameter.
@@ -304,9 +304,19 @@ def hover_specific_force_model(params: VehicleParams) -> tuple[np.ndarray, np.nd
 # --- argument checks -----------------------------------------------------------------
 
 
+# Every update checks its arguments; on 3 to 12 numbers numpy's per-call cost is
+# most of that, so the checks run on the elements as floats.
+
+
+def _all_finite(elements: list[float]) -> bool:
+    """Whether every float is finite. Their sum is finite only if each one is; only
+    a sum that overflowed needs the element-wise look."""
+    return math.isfinite(sum(elements)) or all(map(math.isfinite, elements))
+
+
 def _vector(value: Any, length: int, name: str) -> np.ndarray:
     array = np.asarray(value, dtype=float).reshape(-1)
-    if array.shape != (length,) or not np.isfinite(array).all():
+    if array.shape != (length,) or not _all_finite(array.tolist()):
         raise ValueError(f"{name} must be {length} finite numbers, got {np.shape(value)}")
     return array
 
@@ -316,13 +326,13 @@ def _covariance(value: Any, size: int, name: str = "R") -> np.ndarray:
     array = np.asarray(value, dtype=float)
     if array.size != size * size:
         raise ValueError(f"{name} must be {size}x{size}, got shape {array.shape}")
-    array = array.reshape(size, size)
-    if not np.isfinite(array).all():
+    elements = array.reshape(-1).tolist()
+    if not _all_finite(elements):
         raise ValueError(f"{name} must be finite")
     # A negative diagonal is REP-145's "unknown" mark (element 0 = −1), not a covariance.
-    if array.diagonal().min() < 0.0:
+    if min(elements[::size + 1]) < 0.0:
         raise ValueError(f"{name} has a negative variance: the field is marked unknown")
-    return array
+    return array.reshape(size, size)
 
 
 # --- the filters ---------------------------------------------------------------------
@@ -381,8 +391,7 @@ class _KalmanEstimator:
         """γ as the plant applies it: clamped to the vehicle's limits."""
         gamma = _vector(gamma, INPUT_SIZE, "gamma")
         if self.vehicle is not None:
-            # np.minimum/np.maximum: np.clip's result, in a third of the time.
-            gamma = np.minimum(np.maximum(gamma, self.vehicle.gamma_min), self.vehicle.gamma_max)
+            gamma = np.array(clamp_inputs(gamma.tolist(), self.vehicle))
         return gamma
 
     def _correct(self, innovation: np.ndarray, H: np.ndarray, R: np.ndarray,
@@ -396,19 +405,20 @@ class _KalmanEstimator:
         ``(I − KH) P (I − KH)ᵀ + K R Kᵀ``, as filterpy's, which stays symmetric
         and positive.
         """
+        # ndarray.dot, not @: the same BLAS products (filterpy's), with half the call cost.
         P = self._P
         if rows is None:
-            PHT = P @ H.T
-            S = H @ PHT + R
+            PHT = P.dot(H.T)
+            S = H.dot(PHT) + R
         else:
             PHT = P[:, rows]
             S = P[rows, rows] + R
         SI = _inverse(S)
-        K = PHT @ SI
+        K = PHT.dot(SI)
         y = innovation[:, None]
-        self._x = self._x + K @ y
-        I_KH = self._I - K @ H
-        self._P = I_KH @ P @ I_KH.T + K @ R @ K.T
+        self._x = self._x + K.dot(y)
+        I_KH = self._I - K.dot(H)
+        self._P = I_KH.dot(P).dot(I_KH.T) + K.dot(R).dot(K.T)
         self._y = y
         self._SI = SI
         self._project_on_ground()
@@ -534,8 +544,8 @@ class HoverKalmanFilter(_KalmanEstimator):
         """Propagate one period with the inputs ``γ`` (4,) applied over it."""
         u = (self._gamma(gamma) - self.u0)[:, None]
         F = self._F
-        self._x = F @ self._x + self._B @ u
-        self._P = F @ self._P @ F.T + self._Q
+        self._x = F.dot(self._x) + self._B.dot(u)
+        self._P = F.dot(self._P).dot(F.T) + self._Q
         self._project_on_ground()
 
     def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> None:
@@ -547,7 +557,7 @@ class HoverKalmanFilter(_KalmanEstimator):
         self._require_vehicle()
         f = _vector(f_body_mps2, 3, "f_body_mps2")
         C_f, D_f, f_hover = self._force_model
-        predicted = C_f @ self._x[:, 0] + D_f @ (self._gamma(gamma) - self.u0) + f_hover
+        predicted = C_f.dot(self._x[:, 0]) + D_f.dot(self._gamma(gamma) - self.u0) + f_hover
         self._correct(f - predicted, C_f, _covariance(R, 3))
 
 
@@ -604,7 +614,7 @@ class ExtendedKalmanFilter(_KalmanEstimator):
         F = expm(np.asarray(A) * self.dt_s)
         x_next = self._rk4(x.tolist(), gamma.tolist(), self.dt_s, STILL_AIR)
         self._x = np.array(x_next)[:, None]
-        self._P = F @ self._P @ F.T + self._Q
+        self._P = F.dot(self._P).dot(F.T) + self._Q
         self._project_on_ground()
 
     def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> None:
