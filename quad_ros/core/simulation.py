@@ -179,13 +179,9 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         imu = ImuSensor(imu_params, make_rng(seed, imu_params.seed))
         gyro = GyroSensor(gyro_params, make_rng(seed, gyro_params.seed))
 
-    time_s = np.empty(ticks)
-    states = np.empty((ticks, 12))
-    references = np.empty((ticks, 12))
-    gammas = np.empty((ticks, 4))
-    winds = np.empty((ticks, 3))
-    estimates = np.empty((ticks, 12)) if estimator else None
-    covariances = np.empty((ticks, 12, 12)) if estimator else None
+    # Rows collected as Python lists and made arrays once at the end: a row
+    # assignment into a numpy array costs about a microsecond each.
+    states, references, gammas, winds, estimates, covariances = [], [], [], [], [], []
 
     gamma = fixed_gamma
     wind_at = wind.velocity if wind_on else None
@@ -202,34 +198,37 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         setpoint = reference.sample(t)
         r, gamma_ff = controller.reference(setpoint.position_m, setpoint.velocity_mps,
                                            setpoint.acceleration_mps2, setpoint.yaw_rad)
+        # As floats: the controller's arithmetic on numpy scalars costs several times more.
+        estimate = estimator.x.tolist() if estimator is not None else None
         if feedback == "open_loop":
             gamma = fixed_gamma
         else:
-            feedback_state = estimator.x if feedback == "estimate" else x
-            gamma = controller.command(feedback_state, r, gamma_ff)
+            gamma = controller.command(estimate if feedback == "estimate" else x, r, gamma_ff)
 
-        time_s[k] = t
-        states[k] = x
-        references[k] = r
-        references[k, 0:3] = setpoint.position_m  # the setpoint, not the landing press
-        gammas[k] = gamma
-        winds[k] = wind.velocity(t)
+        states.append(x)
+        references.append([*setpoint.position_m, *r[3:]])  # the setpoint, not the landing press
+        gammas.append(gamma)
+        winds.append(wind.velocity(t))
         if estimator is not None:
-            estimates[k] = estimator.x
-            covariances[k] = estimator.P
+            estimates.append(estimate)
+            covariances.append(estimator.P)
 
         # Without wind the plant has no air model (the course template, Q1–Q3).
         plant.advance(gamma, dt, ratio, wind_at)
-    wall = time.perf_counter() - started
-
-    return SimulationResult(
-        scenario=scenario, seed=seed, time_s=time_s, state=states, reference=references,
-        gamma=gammas, wind_mps=winds, estimate=estimates, covariance=covariances,
+    result = SimulationResult(
+        scenario=scenario, seed=seed, time_s=np.arange(ticks) * control_dt,
+        state=np.array(states, dtype=float).reshape(ticks, 12),
+        reference=np.array(references, dtype=float).reshape(ticks, 12),
+        gamma=np.array(gammas, dtype=float).reshape(ticks, 4),
+        wind_mps=np.array(winds, dtype=float).reshape(ticks, 3),
+        estimate=np.array(estimates, dtype=float) if estimator else None,
+        covariance=np.array(covariances, dtype=float) if estimator else None,
         vehicle=vehicle, landing_target_m=np.asarray(reference.sample(reference.duration_s).position_m),
-        wall_time_s=wall,
         extra={"reachability_rank": design.rank,
                "spectral_radius": float(design.spectral_radius)},
     )
+    result.wall_time_s = time.perf_counter() - started
+    return result
 
 
 def get_positive_rate(values: Mapping[str, Any], key: str) -> float:
