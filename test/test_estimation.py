@@ -299,9 +299,10 @@ def test_filter_is_filterpy_on_a_random_sequence(seed):
             kf.predict(gamma)
             ref.predict(u=(np.clip(gamma, 0.0, 1.5) - U0)[:, None])
         elif kind in (1, 2):
-            rows, block = ((est.POSITION_ROWS, slice(0, 3)), (est.RATE_ROWS, slice(9, 12)))[kind - 1]
-            z = ref.x[block, 0] + rng.normal(scale=0.3, size=3)
-            (kf.update_position if kind == 1 else kf.update_rates)(z, R.reshape(9))
+            update, rows = ((kf.update_position, est.POSITION_ROWS),
+                            (kf.update_rates, est.RATE_ROWS))[kind - 1]
+            z = rows @ ref.x[:, 0] + rng.normal(scale=0.3, size=3)
+            update(z, R.reshape(9))  # a ROS covariance field
             ref.update(z[:, None], R=R, H=rows)
         elif kind == 3:
             # Reported in [−π, π) as an AHRS does; the innovation is the wrapped difference.
@@ -369,6 +370,18 @@ def test_bad_measurements_raise_and_leave_the_state_alone():
         kf.predict([0.7, 0.7, math.inf, 0.7])
     np.testing.assert_array_equal(kf.x, x)
     np.testing.assert_array_equal(kf.P, P)
+
+
+def test_argument_checks_reject_exactly_the_non_finite():
+    # The checks sum the elements first; a sum that overflows is not an error.
+    huge = [1e308, 1e308, 1.0]
+    np.testing.assert_array_equal(est._vector(huge, 3, "z"), huge)
+    assert est._covariance(np.diag(huge), 3).shape == (3, 3)
+    for bad in ([1e308, 1e308, math.inf], [math.inf, -math.inf, 0.0], [0.0, math.nan, 0.0]):
+        with pytest.raises(ValueError, match="finite"):
+            est._vector(bad, 3, "z")
+        with pytest.raises(ValueError, match="finite"):
+            est._covariance(np.diag(bad), 3)
 
 
 def test_estimate_stays_above_the_ground():
