@@ -98,8 +98,8 @@ def _wrap(angle_rad: float) -> float:
 def _inverse(S: np.ndarray) -> np.ndarray:
     """``S⁻¹`` of an innovation covariance (m, m).
 
-    3×3, the size of every sensor's update, by cofactors on floats: a third of
-    ``numpy.linalg.inv``'s call overhead, and as accurate for a well-conditioned
+    3×3, the size of every sensor's update, by cofactors on floats: half the
+    time of ``numpy.linalg.inv``, and as accurate for a well-conditioned
     positive definite ``S``. Anything else, including a singular ``S``, goes to
     ``numpy.linalg.inv`` (which raises ``LinAlgError`` for the latter).
     """
