@@ -393,8 +393,9 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
     from rclpy.experimental import EventsExecutor  # noqa: PLC0415
     from rclpy.node import Node  # noqa: PLC0415
-    from rosgraph_msgs.msg import Clock  # noqa: PLC0415
     from std_msgs.msg import Empty  # noqa: PLC0415
+
+    from . import wire  # noqa: PLC0415
 
     from .nodes.base import STREAM_QOS  # noqa: PLC0415
     from .nodes.recorder import Recorder  # noqa: PLC0415
@@ -427,13 +428,13 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
         start_pubs = [supervisor.create_publisher(Empty, topic, STREAM_QOS)
                       for topic in start_topics]
 
-        def on_clock(msg: Clock) -> None:
-            latest["t"] = msg.clock.sec + msg.clock.nanosec * 1e-9
+        def on_clock(data: bytes) -> None:
+            latest["t"] = wire.CLOCK.decode(data).stamp_ns * 1e-9
             latest["ticks"] += 1
             tick_wall.append(time.perf_counter())
 
-        supervisor.create_subscription(Clock, "/clock", on_clock, STREAM_QOS)
         recorder = Recorder(str(bag_path), list(plan.topics().items()), context=context)
+        recorder.watch("/clock", on_clock)
         executor = EventsExecutor(context=context)
         executor.add_node(supervisor)
         executor.add_node(recorder)
@@ -484,15 +485,17 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
 def _expected_endpoints(plan: RunPlan) -> dict[str, tuple[int, int]]:
     """Topic -> (publishers, subscribers) the node processes bring, at least."""
     est = "estimator" in plan.roles
+    # The controller subscribes to the one feedback topic it uses (none open loop).
+    feedback = get_str(node_parameters(plan.sections, "controller"), "feedback")
     table: dict[str, tuple[int, int]] = {}
     for ns in plan.namespaces:
-        table[f"{ns}/ground_truth/odom"] = (1, 1 + (3 if est else 0))
+        table[f"{ns}/ground_truth/odom"] = (1, (3 if est else 0) + int(feedback == "ground_truth"))
         table[f"{ns}/rotor_cmd"] = (1, 1 + int(est) + int(plan.linear_twin)
                                     + int(plan.shared_clock))
         table[f"{ns}/reference"] = (1, 1)
         if est:
-            for topic in ("estimate/odom", "imu/data", "gyro/data", "gps/fix",
-                          "ground_truth/accel"):
+            table[f"{ns}/estimate/odom"] = (1, int(feedback == "estimate"))
+            for topic in ("imu/data", "gyro/data", "gps/fix", "ground_truth/accel"):
                 table[f"{ns}/{topic}"] = (1, 1)
     # /clock: the reference's and controller's own (and the estimator's) per vehicle.
     table["/clock"] = (1, len(plan.namespaces) * (2 + int(est)))

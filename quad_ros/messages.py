@@ -99,23 +99,26 @@ def odometry_from_state(state: Sequence[float], stamp_ns: int,
         twist_covariance)
 
 
-_POSE_INDEX = np.array([0, 1, 2, 6, 7, 8])
-_POSE_BLOCK = np.ix_(_POSE_INDEX, _POSE_INDEX)
+_POSE_INDEX = (0, 1, 2, 6, 7, 8)
+#: Flat indices of the pose block in a 12×12 row-major P (``take`` is faster than ``ix_``).
+_POSE_FLAT = np.array([12 * i + j for i in _POSE_INDEX for j in _POSE_INDEX])
 
 
 def _pose_covariance(P: np.ndarray) -> tuple:
-    return tuple(P[_POSE_BLOCK].ravel().tolist())
+    return tuple(P.take(_POSE_FLAT).tolist())
+
+
+_TWIST_INDEX = (3, 4, 5, 9, 10, 11)
+_TWIST_FLAT = np.array([12 * i + j for i in _TWIST_INDEX for j in _TWIST_INDEX])
 
 
 def _twist_covariance(P: np.ndarray, rotation) -> tuple:
-    # Body velocity v_b = Rᵀ v_w, so its covariance is Rᵀ Σ_w R; rates are body already.
-    R = np.asarray(rotation)
-    out = np.empty((6, 6))
-    out[0:3, 0:3] = R.T @ P[3:6, 3:6] @ R
-    out[0:3, 3:6] = R.T @ P[3:6, 9:12]
-    out[3:6, 0:3] = out[0:3, 3:6].T
-    out[3:6, 3:6] = P[9:12, 9:12]
-    return tuple(out.ravel().tolist())
+    # Body velocity v_b = Rᵀ v_w and body rates ω: the twist is T·(v_w, ω) with
+    # T = diag(Rᵀ, I), so its covariance is T Σ Tᵀ (one 6×6 product, not four 3×3).
+    T = np.eye(6)
+    T[0:3, 0:3] = np.asarray(rotation).T
+    S = P.take(_TWIST_FLAT).reshape(6, 6)
+    return tuple((T @ S @ T.T).ravel().tolist())
 
 
 def state_from_odometry(msg: wire.OdometryRecord) -> list[float]:

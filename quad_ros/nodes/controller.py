@@ -62,9 +62,8 @@ class ControllerNode(QuadNode):
         self.listen_clock(self._on_clock)
         self.listen(wire.REFERENCE, "reference", lambda m: self._on_input("reference", m),
                     STREAM_QOS)
-        for channel, topic in FEEDBACK_TOPICS.items():
-            self.listen(wire.ODOMETRY, topic, lambda m, c=channel: self._on_input(c, m),
-                        STREAM_QOS)
+        self._feedback_listeners: dict[str, Any] = {}
+        self._listen_to_feedback()
         self._log_design()
 
     def build(self, values: dict[str, Any]) -> ControllerConfig:
@@ -82,7 +81,22 @@ class ControllerNode(QuadNode):
 
     def apply(self, config: ControllerConfig) -> None:
         self.config = config
+        self._listen_to_feedback()
         self._log_design()
+
+    def _listen_to_feedback(self) -> None:
+        """Subscribe to the feedback topic in use only: over the middleware every
+        subscription is a delivery per tick (and one more reader for the publisher)."""
+        channel = self.config.feedback
+        if channel not in FEEDBACK_TOPICS or channel in self._feedback_listeners:
+            return
+        for old, subscription in list(self._feedback_listeners.items()):
+            if subscription is not None:  # on the local bus a listener costs nothing
+                self.destroy_subscription(subscription)
+                del self._feedback_listeners[old]
+        self._feedback_listeners[channel] = self.listen(
+            wire.ODOMETRY, FEEDBACK_TOPICS[channel],
+            lambda m, c=channel: self._on_input(c, m), STREAM_QOS)
 
     def _log_design(self) -> None:
         d = self.config.design

@@ -66,6 +66,7 @@ class EstimatorNode(QuadNode):
         self.commands: list[list[float]] = []
         self.last_valid_gamma = [0.0] * 4
         self.ticks_done = 0
+        self._predicted = False  # the prediction to tick ``ticks_done`` is done
         self.expected: dict[int, tuple[str, ...]] = {}
 
         self.publisher = self.advertise(wire.ODOMETRY, "estimate/odom", STREAM_QOS)
@@ -127,22 +128,35 @@ class EstimatorNode(QuadNode):
     # --- one tick ------------------------------------------------------------------
 
     def _process(self) -> None:
-        while (stamp_ns := self.inbox.head()) is not None:
+        while True:
+            self._predict_early()
+            stamp_ns = self.inbox.head()
+            if stamp_ns is None:
+                return
             expected = self.expected[stamp_ns]
             if not all(self.inbox.has(name, stamp_ns) for name in expected):
                 return
-            if self.ticks_done > 0 and len(self.commands) < self.ticks_done:
+            if self.ticks_done > 0 and not self._predicted:
                 return
             gamma = self.commands[self.ticks_done - 1] if self.ticks_done > 0 else None
-            self._step(stamp_ns, expected, gamma)
+            self._update(stamp_ns, expected, gamma)
             self.inbox.finish_head()
             del self.expected[stamp_ns]
             self.ticks_done += 1
+            self._predicted = False
 
-    def _step(self, stamp_ns: int, expected: tuple[str, ...], gamma: list[float] | None) -> None:
+    def _predict_early(self) -> None:
+        # The prediction to the next tick needs only the command applied since this
+        # one, so it runs as soon as that arrives, while the plant integrates and the
+        # sensors sample: off the lockstep round's critical path. Same operations in
+        # the same order as predicting when the measurements come.
+        if (not self._predicted and self.ticks_done > 0
+                and len(self.commands) >= self.ticks_done):
+            self.filter.predict(self.commands[self.ticks_done - 1])
+            self._predicted = True
+
+    def _update(self, stamp_ns: int, expected: tuple[str, ...], gamma: list[float] | None) -> None:
         f = self.filter
-        if gamma is not None:
-            f.predict(gamma)
         if "gps" in expected:
             fix = self.inbox.take("gps", stamp_ns)
             enu = fix_to_enu(fix.latitude, fix.longitude, fix.altitude, self.config.datum)

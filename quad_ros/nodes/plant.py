@@ -219,13 +219,16 @@ class PlantNode(QuadNode):
         self.tick_wall_s.append(time.perf_counter())
         stamp = self.time_ns()
         t = self.plant.time_s
+        # The truth first: the sensors, and after them the estimator and the
+        # controller, are the lockstep round's critical path; the /clock tick's
+        # readers (reference, the nodes' sim time, the recorder) can come after.
+        self.odom_pub.publish(messages.odometry_from_state(self.plant.state, stamp))
+        self.accel_pub.publish(messages.accel_stamped(self.plant.acceleration_mps2, stamp))
         if self.config.own_clock:
             if self._set_time is not None:
                 self._set_time(stamp)
             self.clock_pub.publish(messages.clock_message(stamp))
         self.wind_pub.publish(messages.vector3_stamped(self._wind_at(t) or (0.0, 0.0, 0.0), stamp))
-        self.accel_pub.publish(messages.accel_stamped(self.plant.acceleration_mps2, stamp))
-        self.odom_pub.publish(messages.odometry_from_state(self.plant.state, stamp))
 
     def _wind_at(self, t_s: float):
         # Without wind the plant has no air model (the course template, Q1–Q3).
@@ -247,8 +250,8 @@ class PlantNode(QuadNode):
         if self.finished:
             return
         c = self.config
-        for _ in range(c.steps_per_tick):
-            self.plant.step(self.gamma, c.physics_dt_s, self._wind_at(self.plant.time_s))
+        self.plant.advance(self.gamma, c.physics_dt_s, c.steps_per_tick,
+                           self.wind.velocity if c.wind.enabled else None)
         self.tick += 1
         if c.own_clock:
             self._publish_tick()

@@ -110,6 +110,7 @@ class Recorder(Node):
         self._recorded: dict[str, Any] = {}
         self._received: dict[str, int] = {}
         self._skipped: set[str] = set()
+        self._watchers: dict[str, list[Any]] = {}
         self._closed = False
 
         self.get_logger().info(
@@ -140,6 +141,11 @@ class Recorder(Node):
         """Messages written so far, by topic (final once :meth:`close` returned)."""
         return self._bag.message_counts
 
+    def watch(self, name: str, callback: Any) -> None:
+        """Also hand the bytes of every message recorded on ``name`` to ``callback``
+        (a bringup following the run needs no subscription of its own)."""
+        self._watchers.setdefault(self.resolve_topic_name(name), []).append(callback)
+
     def close(self) -> None:
         """Stop recording and finalise the bag (MCAP summary and ``metadata.yaml``).
 
@@ -163,9 +169,10 @@ class Recorder(Node):
         the middleware (see :mod:`quad_ros.nodes.intra`).
 
         Each record is encoded here into the CDR bytes a middleware subscription
-        would have handed over (:mod:`quad_ros.wire`), and stamped with the sim
-        time of the last ``/clock`` on the bus: in lockstep that is the tick the
-        message belongs to, so the bag's timestamps are deterministic too.
+        would have handed over (:mod:`quad_ros.wire`), and stamped with the tick
+        it belongs to: its header stamp, or for a message without a header the
+        sim time of the last ``/clock`` on the bus. So the bag's timestamps are
+        deterministic too.
         """
         from .. import wire  # noqa: PLC0415
         from ..nodes.base import STREAM_QOS  # noqa: PLC0415
@@ -184,9 +191,12 @@ class Recorder(Node):
             received[name] = 0
             encode = wire.CODECS[msgtype].encode
 
-            def on_message(record: Any, name: str = name, encode=encode) -> None:
+            stamped = "stamp_ns" in wire.CODECS[msgtype].record._fields
+
+            def on_message(record: Any, name: str = name, encode=encode,
+                           stamped: bool = stamped) -> None:
                 if not self._closed:
-                    write(name, now[0], encode(record))
+                    write(name, record.stamp_ns if stamped else now[0], encode(record))
                     received[name] += 1
 
             bus.subscribe(name, on_message)
@@ -222,11 +232,14 @@ class Recorder(Node):
         clock = self.get_clock()
         received = self._received
         received[name] = 0
+        watchers = self._watchers.setdefault(name, [])
 
         def on_message(data: bytes) -> None:
             if not self._closed:
                 write(name, clock.now().nanoseconds, data)
                 received[name] += 1
+                for watcher in watchers:
+                    watcher(data)
 
         self._recorded[name] = self.create_subscription(
             msg_class, name, on_message, compatible_qos(publishers, self._depth), raw=True)
