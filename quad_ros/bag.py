@@ -30,9 +30,9 @@ clean-up unless someone handles it: rclpy does after ``rclpy.init()``, and
 from __future__ import annotations
 
 import atexit
-import queue
 import signal
 import threading
+from collections import deque
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -142,6 +142,11 @@ def offered_qos(qos: Any = None) -> list[Qos]:
 _CLOSE = object()
 _open_writers: set[BagWriter] = set()
 
+#: Queued messages that wake the storage thread. It sleeps in between: a thread
+#: woken for every message would take the GIL each time the node code releases
+#: it (numpy's BLAS calls do), which made the filter's small products 3–4× slower.
+WRITE_BATCH = 512
+
 
 @atexit.register
 def _close_open_writers() -> None:
@@ -183,7 +188,8 @@ class BagWriter:
         self._writer.open()
         self._connections: dict[str, Any] = {}
         self._counts: dict[str, int] = {}
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._queue: deque = deque()  # appends and pops are atomic: no lock needed
+        self._wake = threading.Event()
         self._error: BaseException | None = None
         self._closed = False
         self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
@@ -235,7 +241,8 @@ class BagWriter:
         # Topics are added from the caller's thread while the storage thread
         # may be writing: the connection is made by that thread, in order.
         done = threading.Event()
-        self._queue.put((self._add_connection, (name, msgtype, offered_qos(qos), done)))
+        self._queue.append((self._add_connection, (name, msgtype, offered_qos(qos), done)))
+        self._wake.set()
         done.wait()
         self._raise_error()
 
@@ -263,7 +270,9 @@ class BagWriter:
             raise ValueError(f"negative timestamp {timestamp_ns} on {topic}")
         if not isinstance(data, bytes):
             data = bytes(data)
-        self._queue.put((connection, timestamp_ns, data))
+        self._queue.append((connection, timestamp_ns, data))
+        if len(self._queue) >= WRITE_BATCH:
+            self._wake.set()
 
     def close(self) -> None:
         """Write what was queued, the MCAP summary and ``metadata.yaml``.
@@ -275,7 +284,8 @@ class BagWriter:
             return
         self._closed = True
         _open_writers.discard(self)
-        self._queue.put(_CLOSE)
+        self._queue.append(_CLOSE)
+        self._wake.set()
         while self._thread.is_alive():
             try:
                 self._thread.join()
@@ -293,24 +303,28 @@ class BagWriter:
             done.set()
 
     def _drain(self) -> None:
-        """Storage thread: write queued items until :meth:`close` asks to stop."""
+        """Storage thread: write what is queued, a batch per wake-up, until :meth:`close`."""
+        pending = self._queue
         while True:
-            item = self._queue.get()
-            if item is _CLOSE:
-                break
-            try:
-                if callable(item[0]):
-                    item[0](*item[1])
-                else:
-                    connection, timestamp, data = item
-                    self._writer.write(connection, timestamp, data)
-                    self._counts[connection.topic] += 1
-            except Exception as error:  # the first one is reported on the next call
-                self._error = self._error or error
-        try:
-            self._writer.close()
-        except Exception as error:
-            self._error = self._error or error
+            self._wake.wait()
+            self._wake.clear()
+            while pending:
+                item = pending.popleft()
+                if item is _CLOSE:
+                    try:
+                        self._writer.close()
+                    except Exception as error:
+                        self._error = self._error or error
+                    return
+                try:
+                    if callable(item[0]):
+                        item[0](*item[1])
+                    else:
+                        connection, timestamp, data = item
+                        self._writer.write(connection, timestamp, data)
+                        self._counts[connection.topic] += 1
+                except Exception as error:  # the first one is reported on the next call
+                    self._error = self._error or error
 
     def _raise_error(self) -> None:
         if self._error is not None:

@@ -456,11 +456,20 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
             pub.publish(Empty())
         progress = progress or Progress(plan, enabled=False)
         end = time.perf_counter() + timeout_s
-        while not _recorded_all(recorder, plan):
+        next_check = 0.0
+        while True:
             executor.spin_once(timeout_sec=0.1)
+            # The recorder's deliveries come one per spin: look at the children and
+            # the end condition at 50 Hz, not after every message.
+            now = time.perf_counter()
+            if now < next_check:
+                continue
+            next_check = now + 0.02
+            if _recorded_all(recorder, plan):
+                break
             progress.update(latest["t"])
             _check_children(children)
-            if time.perf_counter() > end:
+            if now > end:
                 raise RuntimeError(f"the run did not finish within {timeout_s:.0f} s")
         progress.update(latest["t"], force=True)
         progress.done()
