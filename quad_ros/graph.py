@@ -40,6 +40,7 @@ import yaml
 
 from .core.params import (ParameterError, get_bool, get_float, get_str, get_vector,
                           load_run_parameters, node_parameters)
+from .core.sensors import every_tick_measured
 from .core.trajectory import trajectory_from_params
 
 #: Every topic of one vehicle, relative to its namespace, with its type (SPEC §5).
@@ -506,8 +507,14 @@ def _expected_endpoints(plan: RunPlan) -> dict[str, tuple[int, int]]:
             table[f"{ns}/estimate/odom"] = (1, int(feedback == "estimate"))
             for topic in ("imu/data", "gyro/data", "gps/fix", "ground_truth/accel"):
                 table[f"{ns}/{topic}"] = (1, 1)
-    # /clock: the reference's and controller's own (and the estimator's) per vehicle.
-    table["/clock"] = (1, len(plan.namespaces) * (2 + int(est)))
+    # /clock: each vehicle's reference; the estimator when a tick can come without
+    # a measurement; the controller open loop; the plants on a shared clock.
+    estimator = node_parameters(plan.sections, "estimator")
+    rates = [get_float(estimator, f"{name}_rate_hz") for name in ("gps", "imu", "gyro")]
+    tick_rate = 1.0 / plan.control_period_s
+    per_vehicle = (1 + int(est and not every_tick_measured(rates, tick_rate))
+                   + int(feedback == "open_loop") + int(plan.shared_clock))
+    table["/clock"] = (1, len(plan.namespaces) * per_vehicle)
     return table
 
 

@@ -160,6 +160,26 @@ class QuadNode(Node):
         self.listen(wire.CLOCK, "/clock", on_clock, STREAM_QOS)
         self._clock_listened = True
 
+    def time_from_inputs(self) -> Callable[[int], None]:
+        """For a node whose every input is stamped with the tick it belongs to: a
+        function to call with those stamps (ns), which keeps the node's sim time at
+        the latest tick seen. Over the middleware this replaces the time source's
+        ``/clock`` subscription, a delivery per tick that would wake the process
+        for nothing else; on the local bus ``/clock`` costs nothing and drives it."""
+        if self.bus is not None:
+            return lambda _stamp_ns: None
+        drop_clock_subscription(self)
+        self._clock_listened = True
+        set_time = sim_time_setter(self)
+        latest = [-1]
+
+        def follow(stamp_ns: int) -> None:
+            if stamp_ns > latest[0]:
+                latest[0] = stamp_ns
+                set_time(stamp_ns)
+
+        return follow
+
     # --- to implement -------------------------------------------------------------
 
     def build(self, values: dict[str, Any]) -> Any:

@@ -14,9 +14,10 @@
 
 """The controller: ``γ = γ_ff − K(x − r)`` on the estimate or the ground truth.
 
-Subscribes to ``/clock``, ``reference`` and the feedback (``estimate/odom`` or
-``ground_truth/odom``, chosen by ``feedback``); publishes one ``rotor_cmd`` per
-tick once the tick's reference and feedback have both arrived. With
+Subscribes to ``reference`` and the feedback (``estimate/odom`` or
+``ground_truth/odom``, chosen by ``feedback``; ``/clock`` open loop); publishes
+one ``rotor_cmd`` per tick once the tick's reference and feedback have both
+arrived. With
 ``feedback: open_loop`` it plays fixed inputs (Q1, Q2). ``K`` comes from
 ``control.dlqr`` (or ``control.place``) on the ZOH hover model; the
 reachability rank and the closed-loop eigenvalues are logged at start-up.
@@ -59,7 +60,11 @@ class ControllerNode(QuadNode):
         super().__init__(**kwargs)
         self.inbox = TickInbox(("reference", "estimate", "ground_truth"))
         self.publisher = self.advertise(wire.FLOAT64_ARRAY, "rotor_cmd", STREAM_QOS)
-        self.listen_clock(self._on_clock)
+        # Closed loop, the reference and the feedback carry the tick's stamp and
+        # show the ticks; open loop nothing does but /clock.
+        self._clock_subscribed = False
+        self.follow_time = self.time_from_inputs()
+        self._listen_to_clock_if_open_loop()
         self.listen(wire.REFERENCE, "reference", lambda m: self._on_input("reference", m),
                     STREAM_QOS)
         self._feedback_listeners: dict[str, Any] = {}
@@ -82,7 +87,13 @@ class ControllerNode(QuadNode):
     def apply(self, config: ControllerConfig) -> None:
         self.config = config
         self._listen_to_feedback()
+        self._listen_to_clock_if_open_loop()
         self._log_design()
+
+    def _listen_to_clock_if_open_loop(self) -> None:
+        if self.config.feedback == "open_loop" and not self._clock_subscribed:
+            self._clock_subscribed = True
+            self.listen_clock(self._on_clock)
 
     def _listen_to_feedback(self) -> None:
         """Subscribe to the feedback topic in use only: over the middleware every
@@ -110,6 +121,8 @@ class ControllerNode(QuadNode):
         self._process()
 
     def _on_input(self, channel: str, msg: Any) -> None:
+        self.follow_time(msg.stamp_ns)
+        self.inbox.add_tick(msg.stamp_ns)  # each input stream is in tick order
         self.inbox.put(channel, msg.stamp_ns, msg)
         self._process()
 

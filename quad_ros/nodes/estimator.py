@@ -14,9 +14,10 @@
 
 """The estimator: a Kalman filter on GPS, IMU and gyro; velocity is never measured.
 
-Subscribes to ``/clock``, ``gps/fix``, ``imu/data``, ``gyro/data`` and
-``rotor_cmd``; publishes ``estimate/odom`` (``nav_msgs/Odometry`` with the
-pose and twist covariance) once per tick. For tick ``t_k`` it waits for the
+Subscribes to ``gps/fix``, ``imu/data``, ``gyro/data`` and ``rotor_cmd`` (and
+``/clock`` when some tick can come without a measurement); publishes
+``estimate/odom`` (``nav_msgs/Odometry`` with the pose and twist covariance)
+once per tick. For tick ``t_k`` it waits for the
 measurements due at ``t_k`` (it knows the shared sensor rates) and, after tick
 0, for the command applied since ``t_{k−1}``; then it predicts, updates in a
 fixed order (GPS, IMU orientation, IMU specific force, gyro) and publishes.
@@ -32,7 +33,7 @@ from .. import messages, wire
 from ..core.estimation import estimator_from_params
 from ..core.frames import quaternion_to_euler
 from ..core.params import VehicleParams, get_float, get_positive, get_vector
-from ..core.sensors import GeodeticDatum, RateSchedule, fix_to_enu
+from ..core.sensors import GeodeticDatum, RateSchedule, every_tick_measured, fix_to_enu
 from ..core.simulation import control_ratio
 from .base import STREAM_QOS, QuadNode, run_node
 from .lockstep import TickInbox
@@ -46,6 +47,8 @@ class EstimatorConfig:
 
     vehicle: VehicleParams
     dt_s: float
+    steps_per_tick: int
+    physics_dt_s: float
     values: dict
     initial_state: tuple[float, ...]
     rates_hz: dict
@@ -68,9 +71,16 @@ class EstimatorNode(QuadNode):
         self.ticks_done = 0
         self._predicted = False  # the prediction to tick ``ticks_done`` is done
         self.expected: dict[int, tuple[str, ...]] = {}
+        self._ticks_known = 0  # ticks 0 … _ticks_known − 1 are in the inbox or done
 
         self.publisher = self.advertise(wire.ODOMETRY, "estimate/odom", STREAM_QOS)
-        self.listen_clock(self._on_clock)
+        if every_tick_measured(c.rates_hz.values(), 1.0 / c.dt_s):
+            # Some sensor is due at every tick: the measurements show the ticks,
+            # and /clock would be one more delivery a tick.
+            self.follow_time = self.time_from_inputs()
+        else:
+            self.follow_time = lambda _stamp_ns: None
+            self.listen_clock(self._on_clock)
         self.listen(wire.NAVSATFIX, "gps/fix", lambda m: self._on_input("gps", m), STREAM_QOS)
         self.listen(wire.IMU, "imu/data", lambda m: self._on_input("imu", m), STREAM_QOS)
         self.listen(wire.IMU, "gyro/data", lambda m: self._on_input("gyro", m), STREAM_QOS)
@@ -83,11 +93,13 @@ class EstimatorNode(QuadNode):
         vehicle = VehicleParams.from_params(values)
         physics_rate = get_positive(values, "physics_rate_hz")
         control_rate = get_positive(values, "control_rate_hz")
-        dt = control_ratio(physics_rate, control_rate) / physics_rate
+        steps = control_ratio(physics_rate, control_rate)
+        dt = steps / physics_rate
         initial_state = get_vector(values, "initial_state", 12)
         estimator_from_params(vehicle, values, dt, initial_state)  # validates the filter keys
         return EstimatorConfig(
-            vehicle=vehicle, dt_s=dt, values=dict(values), initial_state=initial_state,
+            vehicle=vehicle, dt_s=dt, steps_per_tick=steps, physics_dt_s=1.0 / physics_rate,
+            values=dict(values), initial_state=initial_state,
             rates_hz={name: get_positive(values, f"{name}_rate_hz") for name in SENSORS},
             datum=GeodeticDatum(
                 latitude_deg=get_float(values, "map_datum.latitude_deg", minimum=-90, maximum=90),
@@ -104,15 +116,31 @@ class EstimatorNode(QuadNode):
 
     # --- inputs ------------------------------------------------------------------
 
+    def tick_stamp_ns(self, tick: int) -> int:
+        """Sim time of tick ``tick``, ns, as the plant stamps it."""
+        c = self.config
+        return messages.seconds_to_ns(tick * c.steps_per_tick * c.physics_dt_s)
+
+    def _discover(self, stamp_ns: int) -> None:
+        """Every tick up to ``stamp_ns`` exists: wait for what each one brings."""
+        c = self.config
+        tick = round(stamp_ns * 1e-9 / (c.steps_per_tick * c.physics_dt_s))
+        if self.tick_stamp_ns(tick) != stamp_ns or tick - self._ticks_known > 100_000:
+            return  # not a tick of this graph
+        while self._ticks_known <= tick:
+            t_ns = self.tick_stamp_ns(self._ticks_known)
+            t = t_ns * 1e-9
+            self.expected[t_ns] = tuple(n for n in SENSORS if self.schedules[n].due(t))
+            self.inbox.add_tick(t_ns)
+            self._ticks_known += 1
+
     def _on_clock(self, msg: wire.ClockRecord) -> None:
-        stamp_ns = msg.stamp_ns
-        if stamp_ns > self.inbox.last_tick_ns:
-            t = stamp_ns * 1e-9
-            self.expected[stamp_ns] = tuple(n for n in SENSORS if self.schedules[n].due(t))
-        self.inbox.add_tick(stamp_ns)
+        self._discover(msg.stamp_ns)
         self._process()
 
     def _on_input(self, sensor: str, msg: Any) -> None:
+        self.follow_time(msg.stamp_ns)
+        self._discover(msg.stamp_ns)
         self.inbox.put(sensor, msg.stamp_ns, msg)
         self._process()
 

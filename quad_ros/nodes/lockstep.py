@@ -37,7 +37,8 @@ class TickInbox:
         self.last_tick_ns = -1
 
     def add_tick(self, stamp_ns: int) -> None:
-        """A new tick from ``/clock`` (repeated or older stamps are ignored)."""
+        """A new tick, from ``/clock`` or an input's stamp (repeated or older stamps
+        are ignored)."""
         if stamp_ns > self.last_tick_ns:
             self.last_tick_ns = stamp_ns
             self.ticks.append(stamp_ns)

@@ -42,6 +42,8 @@ class _SensorNode(QuadNode):
         params = self.config
         self.sensor = self.SENSOR(params, make_rng(get_int(self.values, "run_seed", minimum=0),
                                                    params.seed))
+        # The truth is stamped with its tick: the sim time follows it (no /clock).
+        self.follow_time = self.time_from_inputs()
         self.get_logger().info(f"{params}")
 
     def build(self, values: dict[str, Any]) -> Any:
@@ -70,6 +72,7 @@ class GpsNode(_SensorNode):
         self.listen(wire.ODOMETRY, "ground_truth/odom", self._on_truth, STREAM_QOS)
 
     def _on_truth(self, msg: wire.OdometryRecord) -> None:
+        self.follow_time(msg.stamp_ns)
         t = msg.stamp_ns * 1e-9
         self._last_time_s = t
         if self.sensor.due(t):
@@ -96,6 +99,7 @@ class ImuNode(_SensorNode):
 
     def _on_input(self, channel: str, msg: Any) -> None:
         stamp_ns = msg.stamp_ns
+        self.follow_time(stamp_ns)
         self.inbox.put(channel, stamp_ns, msg)
         # Truth and acceleration of one tick arrive in either order.
         if self.inbox.has("odom", stamp_ns) and self.inbox.has("accel", stamp_ns):
@@ -122,6 +126,7 @@ class GyroNode(_SensorNode):
         self.listen(wire.ODOMETRY, "ground_truth/odom", self._on_truth, STREAM_QOS)
 
     def _on_truth(self, msg: wire.OdometryRecord) -> None:
+        self.follow_time(msg.stamp_ns)
         t = msg.stamp_ns * 1e-9
         self._last_time_s = t
         if self.sensor.due(t):
