@@ -273,7 +273,7 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
     from rclpy.experimental import EventsExecutor  # noqa: PLC0415
 
-    from .nodes.base import attach_clock_to_bus  # noqa: PLC0415
+    from .nodes.base import attach_clocks_to_bus  # noqa: PLC0415
     from .nodes.intra import LocalBus  # noqa: PLC0415
     from .nodes.recorder import Recorder  # noqa: PLC0415
 
@@ -313,8 +313,7 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
         latched = {name: kind for name, kind in topics.items() if name.endswith("/path")}
         recorder = Recorder(str(bag_path), list(latched.items()), context=context)
         recorder.record_bus(bus, {n: k for n, k in topics.items() if n not in latched})
-        for node in [*nodes, recorder]:
-            attach_clock_to_bus(node, bus)
+        attach_clocks_to_bus([*nodes, recorder], bus)
         executor = EventsExecutor(context=context)
         for node in [*nodes, recorder]:
             executor.add_node(node)

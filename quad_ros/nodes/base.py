@@ -237,14 +237,27 @@ def sim_time_setter(node: Node) -> Callable[[int], None]:
     return set_time
 
 
-def attach_clock_to_bus(node: Node, bus: LocalBus) -> None:
-    """Feed the node's sim-time source from the bus instead of its own ``/clock``
-    subscription (one middleware delivery a tick less per node)."""
-    if getattr(node, "_time_source", None) is None or getattr(node, "_clock_listened", False):
+def attach_clocks_to_bus(nodes: list[Node], bus: LocalBus) -> None:
+    """Feed the sim time of these nodes from the bus instead of their own ``/clock``
+    subscriptions: one delivery a tick for all of them, one time point made per
+    tick (nodes that listen to ``/clock`` themselves already follow it)."""
+    sources = []
+    for node in nodes:
+        if getattr(node, "_time_source", None) is None or getattr(node, "_clock_listened", False):
+            continue
+        drop_clock_subscription(node)
+        sources.append(node._time_source)
+    if not sources:
         return
-    drop_clock_subscription(node)
-    set_time = sim_time_setter(node)
-    bus.subscribe("/clock", lambda record: set_time(record.stamp_ns))
+
+    def set_all(record: ClockRecord) -> None:
+        time_point = Time(nanoseconds=record.stamp_ns, clock_type=ClockType.ROS_TIME)
+        for source in sources:
+            source._last_time_set = time_point
+            for clock in source._associated_clocks:
+                clock.set_ros_time_override(time_point)
+
+    bus.subscribe("/clock", set_all)
 
 
 def spin_until_shutdown(node: Node) -> None:
