@@ -43,7 +43,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
-from quad_ros import cli, graph  # noqa: E402
+from quad_ros import cli, graph, messages, wire  # noqa: E402
 from quad_ros.core.params import VehicleParams  # noqa: E402
 from quad_ros.nodes.controller import ControllerNode  # noqa: E402
 from quad_ros.nodes.plant import PlantNode  # noqa: E402
@@ -167,6 +167,26 @@ def test_bad_commands_in_a_row_keep_the_command_before_them(rig, capfd):
     # Rate-limited: a burst of bad commands gives one line, not one per message.
     errors = [line for line in capfd.readouterr().err.splitlines() if "[ERROR]" in line]
     assert len(errors) == 1
+
+
+def test_bytes_that_are_no_float64_array_are_dropped_with_one_line(rig, capfd):
+    # The plant decodes the CDR itself (quad_ros.wire): a truncated message, or
+    # one that is not little-endian CDR, is not a command and answers no tick.
+    rig.plant.start()
+    rig.spin_until(lambda: len(rig.truth) == 1)
+    rig.command([HOVER] * 4)
+    capfd.readouterr()
+    good = wire.FLOAT64_ARRAY.encode(messages.rotor_command([HOVER] * 4))
+    for data in (good[:-9], good[:6], b"\x00\x00\x00\x00" + good[4:]):
+        rig.publisher.publish(data)
+    rig.command([HOVER] * 4)  # the graph goes on
+    err = capfd.readouterr().err
+    errors = [line for line in err.splitlines() if "[ERROR]" in line]
+    assert len(errors) == 1, err  # rate-limited: one line for the burst
+    assert "dropped a malformed std_msgs/msg/Float64MultiArray" in errors[0]
+    assert "Traceback" not in err
+    assert rig.plant.commands_received == 2 and rig.plant.tick == 2
+    assert rig.plant.gamma == [HOVER] * 4
 
 
 # --- run-time parameter changes ------------------------------------------------------------

@@ -531,6 +531,29 @@ def test_the_in_process_bag_holds_canonical_cdr(short_a, short_b):
     assert short_a.raw == short_b.raw
 
 
+def test_slow_sensors_make_the_estimator_follow_clock_in_one_process_or_many(tmp_path):
+    # IMU and gyro at half the control rate: every other tick has no measurement,
+    # so the estimator needs /clock to see it (at the default rates the
+    # measurements show every tick). Both ways give the same estimates.
+    def slow_plan():
+        plan = graph.plan_run("mission_noisy", seed=3, duration_s=0.5)
+        plan.sections["/**"].update({"imu_rate_hz": 50.0, "gyro_rate_hz": 50.0})
+        return plan
+
+    runs = []
+    for processes in (False, True):
+        plan, out = slow_plan(), tmp_path / f"p{int(processes)}"
+        params_file = graph.write_parameter_file(plan, out / "params.yaml")
+        runner = graph.run_processes if processes else graph.run_in_process
+        runner(plan, params_file, out / "bag", timeout_s=30.0)
+        runs.append(Run(plan, out))
+    one, many = runs
+    topic = f"{NS}/estimate/odom"
+    assert len(one.canonical(topic)) == one.plan.ticks == 51
+    assert many.canonical(topic) == one.canonical(topic)
+    assert len(one.raw[f"{NS}/imu/data"][1]) == 26  # t = 0, 0.02, …, 0.5
+
+
 def test_processes_run_never_stalls_at_the_start(short_processes):
     assert short_processes.stalled == [], (
         f"topics with nothing recorded in the stalled attempts: {short_processes.stalled}")
