@@ -26,11 +26,12 @@
   <!-- Python packages from pip (pinned in requirements.txt). These two keys
        are in rosdep's python.yaml and resolve to pip installs. control and
        rosbags (the recorder's bag writer) have no rosdep key: they are
-       installed with pip, see the README. -->
-  <exec_depend>python3-filterpy-pip</exec_depend>
+       installed with pip, see the README. filterpy is the tests' independent
+       reference for the Kalman filter, whose equations the estimator runs. -->
   <exec_depend>pymap3d-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-filterpy-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

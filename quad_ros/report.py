@@ -872,10 +872,11 @@ def _q4(doc: _Document, noisy: Flight, seed_sections: dict, data: dict) -> str:
     r = noisy.result
     wind = node_parameters(noisy.plan.sections, "plant")
     doc.add("## Q4: noisy partial measurements, wind, Kalman filter", "",
-            "The controller now reads `estimate/odom`: a linear Kalman filter (filterpy) on the "
-            "ZOH hover model, with the 9×12 C of the source (position, attitude, rates) and the "
-            "IMU's specific force as a fourth, optional update. Each sensor is its own node "
-            "with its own rate, noise and seed. Sensors of the `default` profile (this "
+            "The controller now reads `estimate/odom`: a linear Kalman filter (filterpy's "
+            "equations, with filterpy as the tests' reference) on the ZOH hover model, with "
+            "the 9×12 C of the source (position, attitude, rates) and the IMU's specific "
+            "force as a fourth, optional update. Each sensor is its own node with its own "
+            "rate, noise and seed. Sensors of the `default` profile (this "
             "section's runs) and of the `seed` profile, from the YAML files:", "")
     doc.add(*_sensor_table(noisy.plan.sections, seed_sections))
     doc.add("### Wind", "",
