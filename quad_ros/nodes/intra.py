@@ -27,6 +27,7 @@ process per node or ``ros2 run``, use plain rclpy publishers and subscriptions.
 
 from __future__ import annotations
 
+import time
 from collections import defaultdict, deque
 from typing import Any, Callable
 
@@ -66,11 +67,18 @@ class BusPublisher:
     subscribers through the bus and, when someone outside listens (or when there
     is no bus), sends their CDR bytes through the middleware."""
 
+    #: Wall seconds between two looks for subscribers outside the process: a
+    #: ``ros2 topic echo`` starts getting messages at most this long after it
+    #: matched, and a tick's publishes do not each ask the middleware.
+    RECHECK_S = 0.1
+
     def __init__(self, publisher: Any, codec: Any, bus: LocalBus | None) -> None:
         self.publisher = publisher
         self.codec = codec
         self.bus = bus
         self.topic_name = publisher.topic_name
+        self._outside = False
+        self._next_check = 0.0
 
     def publish(self, record: Any) -> None:
         """Publish ``record`` (see class docstring)."""
@@ -78,7 +86,11 @@ class BusPublisher:
             self.publisher.publish(self.codec.encode(record))
             return
         self.bus.publish(self.topic_name, record)
-        if self.publisher.get_subscription_count() > 0:
+        now = time.monotonic()
+        if now >= self._next_check:
+            self._next_check = now + self.RECHECK_S
+            self._outside = self.publisher.get_subscription_count() > 0
+        if self._outside:
             self.publisher.publish(self.codec.encode(record))
 
     def get_subscription_count(self) -> int:
