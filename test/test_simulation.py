@@ -60,7 +60,7 @@ def test_mission_lands_gently_at_the_target(mission):
 
 def test_descent_is_at_0_1_mps(mission):
     # During the constant-speed part of the descent the vehicle sinks at ~0.1 m/s.
-    t, z, x = mission.time_s, mission.state[:, 2], mission.state[:, 0]
+    z, x = mission.state[:, 2], mission.state[:, 0]
     descending = (x > 2.4) & (z < 2.3) & (z > 0.2)
     vz = mission.state[descending, 5]
     assert descending.sum() > 1000
