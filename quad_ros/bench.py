@@ -71,26 +71,32 @@ def run_bench(runs: int = 3, duration_s: float = 20.0, quick: bool = False) -> d
         "machine": {"python": platform.python_version(), "processor": platform.processor(),
                     "machine": platform.machine(), "cpus": _cpus()},
     }
-    report["rtf_core"] = _median([_core_rtf(duration_s) for _ in range(runs)])
+    every: dict[str, list[float]] = {}  # each run's figure, beside the medians
+    every["rtf_core"] = [_core_rtf(duration_s) for _ in range(runs)]
+    report["rtf_core"] = _median(every["rtf_core"])
     in_process = [_graph_run(duration_s) for _ in range(runs)]
-    report["rtf_in_process"] = _median([r["rtf"] for r in in_process])
+    every["rtf_in_process"] = [r["rtf"] for r in in_process]
+    report["rtf_in_process"] = _median(every["rtf_in_process"])
     rounds = np.concatenate([r["round_ms"] for r in in_process])
     report["round_latency_ms"] = {"p50": float(np.percentile(rounds, 50)),
                                   "p99": float(np.percentile(rounds, 99))}
     report["graph_overhead"] = report["rtf_core"] / report["rtf_in_process"]
     if not quick:
         processes = [_graph_run(duration_s, processes=True) for _ in range(runs)]
-        report["rtf_processes"] = _median([r["rtf"] for r in processes])
+        every["rtf_processes"] = [r["rtf"] for r in processes]
+        report["rtf_processes"] = _median(every["rtf_processes"])
         rounds = np.concatenate([r["round_ms"] for r in processes])
         report["round_latency_processes_ms"] = {"p50": float(np.percentile(rounds, 50)),
                                                 "p99": float(np.percentile(rounds, 99))}
-        report["rtf_10_vehicles"] = _median([_graph_run(duration_s, vehicles=10)["rtf"]
-                                             for _ in range(runs)])
+        every["rtf_10_vehicles"] = [_graph_run(duration_s, vehicles=10)["rtf"]
+                                    for _ in range(runs)]
+        report["rtf_10_vehicles"] = _median(every["rtf_10_vehicles"])
         report["sweep_control_rate_hz"] = {
             str(rate): _graph_run(duration_s, control_rate_hz=rate)["rtf"]
             for rate in (50, 100, 200)}
         report["sweep_vehicles"] = {
             str(n): _graph_run(duration_s, vehicles=n)["rtf"] for n in (1, 2, 4, 10)}
+    report["every_run"] = every
     report["bench_wall_time_s"] = time.perf_counter() - started
     return report
 
@@ -103,12 +109,12 @@ def _cpus() -> int:
 def format_table(report: dict[str, Any]) -> str:
     """The report as a plain-text table."""
     lines = [f"quad-ros bench: {report['scenario']}, {report['sim_duration_s']:g} s sim, "
-             f"median of {report['runs_per_figure']} runs, {report['machine']['cpus']} CPUs",
-             f"  {'rtf_core':24s} {report['rtf_core']:8.1f}",
-             f"  {'rtf_in_process':24s} {report['rtf_in_process']:8.1f}"]
-    for key in ("rtf_processes", "rtf_10_vehicles"):
+             f"median of {report['runs_per_figure']} runs, {report['machine']['cpus']} CPUs"]
+    every = report.get("every_run", {})
+    for key in ("rtf_core", "rtf_in_process", "rtf_processes", "rtf_10_vehicles"):
         if key in report:
-            lines.append(f"  {key:24s} {report[key]:8.1f}")
+            runs = ", ".join(f"{v:.1f}" for v in every.get(key, []))
+            lines.append(f"  {key:24s} {report[key]:8.1f}" + (f"   (runs: {runs})" if runs else ""))
     lines.append(f"  {'graph_overhead':24s} {report['graph_overhead']:8.2f}")
     lat = report["round_latency_ms"]
     lines.append(f"  {'round p50 / p99 (ms)':24s} {lat['p50']:8.3f} / {lat['p99']:.3f}")

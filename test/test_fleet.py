@@ -84,3 +84,7 @@ def test_bench_quick_writes_the_figures(tmp_path):
     assert report["rtf_core"] > 0 and report["rtf_in_process"] > 0
     assert report["graph_overhead"] == pytest.approx(report["rtf_core"] / report["rtf_in_process"])
     assert report["round_latency_ms"]["p99"] >= report["round_latency_ms"]["p50"] > 0
+    # Each median is of the runs listed beside it.
+    for key in ("rtf_core", "rtf_in_process"):
+        assert len(report["every_run"][key]) == report["runs_per_figure"] == 1
+        assert report[key] == report["every_run"][key][0]
