@@ -57,11 +57,6 @@ def stamp_from_ns(nanoseconds: int):
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
-def stamp_to_ns(stamp) -> int:
-    """Integer nanoseconds of a ``builtin_interfaces/Time`` (exact)."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
 def seconds_to_ns(seconds: float) -> int:
     """Sim seconds rounded to whole nanoseconds."""
     return int(round(seconds * 1e9))
@@ -165,11 +160,6 @@ def gyro_message(sample, stamp_ns: int) -> wire.ImuRecord:
         stamp_ns, BODY_FRAME, _IDENTITY_QUATERNION, UNKNOWN_COVARIANCE,
         tuple(float(v) for v in sample.rates_body_radps),
         tuple(float(v) for v in sample.covariance), _ZERO3, UNKNOWN_COVARIANCE)
-
-
-def matrix3(values: Sequence[float]) -> list[list[float]]:
-    """A row-major 9-element covariance as a 3×3 nested list."""
-    return [list(values[0:3]), list(values[3:6]), list(values[6:9])]
 
 
 # --- reference and commands ---------------------------------------------------------
