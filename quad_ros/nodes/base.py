@@ -33,9 +33,9 @@ import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.clock import ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 
@@ -223,16 +223,21 @@ def drop_clock_subscription(node: Node) -> None:
         source._clock_sub = None
 
 
+def _set_source_time(source: Any, time_point: Time) -> None:
+    # What TimeSource.clock_callback does with a /clock message (rclpy has no
+    # public call for it): remember the time, and set it on the node's clocks.
+    source._last_time_set = time_point
+    for clock in source._associated_clocks:
+        clock.set_ros_time_override(time_point)
+
+
 def sim_time_setter(node: Node) -> Callable[[int], None]:
     """A function setting the node's sim time (ns), as its time source does for a
-    ``/clock`` message (rclpy has no public call for it)."""
+    ``/clock`` message."""
     source = node._time_source
 
     def set_time(stamp_ns: int) -> None:
-        time_point = Time(nanoseconds=stamp_ns, clock_type=ClockType.ROS_TIME)
-        source._last_time_set = time_point
-        for clock in source._associated_clocks:
-            clock.set_ros_time_override(time_point)
+        _set_source_time(source, Time(nanoseconds=stamp_ns, clock_type=ClockType.ROS_TIME))
 
     return set_time
 
@@ -253,9 +258,7 @@ def attach_clocks_to_bus(nodes: list[Node], bus: LocalBus) -> None:
     def set_all(record: ClockRecord) -> None:
         time_point = Time(nanoseconds=record.stamp_ns, clock_type=ClockType.ROS_TIME)
         for source in sources:
-            source._last_time_set = time_point
-            for clock in source._associated_clocks:
-                clock.set_ros_time_override(time_point)
+            _set_source_time(source, time_point)
 
     bus.subscribe("/clock", set_all)
 
