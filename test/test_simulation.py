@@ -165,3 +165,13 @@ def test_a_bad_parameter_in_a_run_names_the_key():
     sections["/**"]["vehicle.mass_kg"] = math.nan
     with pytest.raises(ParameterError, match="vehicle.mass_kg"):
         simulate(sections)
+
+
+def test_tick_stamps_are_whole_control_periods_in_exact_nanoseconds():
+    # 100 s of 10 ms ticks at 1 kHz physics, and 0.1 s ticks at 100 Hz (the seed
+    # profile): every stamp is exactly tick × period, never off by a nanosecond.
+    from quad_ros.core.simulation import tick_stamp_ns
+
+    for steps, dt, period_ns in ((10, 1.0 / 1000.0, 10_000_000), (10, 1.0 / 100.0, 100_000_000)):
+        stamps = [tick_stamp_ns(k, steps, dt) for k in range(100 * 10**9 // period_ns + 1)]
+        assert stamps == [k * period_ns for k in range(len(stamps))]

@@ -62,6 +62,14 @@ def control_ratio(physics_rate_hz: float, control_rate_hz: float) -> int:
     return int(round(ratio))
 
 
+def tick_stamp_ns(tick: int, steps_per_tick: int, physics_dt_s: float) -> int:
+    """Sim time of lockstep tick ``tick`` in whole nanoseconds: ``tick`` control
+    periods of ``steps_per_tick`` physics steps of ``physics_dt_s``. The plant
+    stamps its ticks with it and the nodes that expect ticks compute them with it,
+    so the integers agree exactly."""
+    return int(round(tick * steps_per_tick * physics_dt_s * 1e9))
+
+
 def open_loop_inputs(vehicle: VehicleParams, values: Mapping[str, Any]) -> list[float]:
     """Fixed inputs ``γ_i = scale·mg/(4k) + offset_i`` of the open-loop scenarios (Q1, Q2)."""
     scale = get_float(values, "open_loop_hover_scale", minimum=0.0)

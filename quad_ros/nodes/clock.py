@@ -28,7 +28,7 @@ from std_msgs.msg import Empty
 
 from .. import messages, wire
 from ..core.params import ParameterError, get_float, get_positive
-from ..core.simulation import control_ratio
+from ..core.simulation import control_ratio, tick_stamp_ns
 from .base import STREAM_QOS, QuadNode, drop_clock_subscription, run_node, sim_time_setter
 
 
@@ -57,14 +57,16 @@ class ClockNode(QuadNode):
                         lambda _msg, ns=ns: self._on_answer(ns), STREAM_QOS)
         self.create_subscription(Empty, "~/start", lambda _msg: self.start(), STREAM_QOS)
 
-    def build(self, values: dict[str, Any]) -> tuple[float, float]:
+    def build(self, values: dict[str, Any]) -> tuple[int, float, float]:
+        """(physics steps per tick, physics step in s, duration in s)."""
         physics = get_positive(values, "physics_rate_hz")
-        period = control_ratio(physics, get_positive(values, "control_rate_hz")) / physics
-        return period, get_float(values, "scenario.duration_s", minimum=0.0)
+        steps = control_ratio(physics, get_positive(values, "control_rate_hz"))
+        return steps, 1.0 / physics, get_float(values, "scenario.duration_s", minimum=0.0)
 
     def time_ns(self) -> int:
         """Sim time of the current tick, ns."""
-        return messages.seconds_to_ns(self.tick * self.config[0])
+        steps, dt, _ = self.config
+        return tick_stamp_ns(self.tick, steps, dt)
 
     def start(self) -> None:
         """Publish tick 0."""
@@ -83,8 +85,8 @@ class ClockNode(QuadNode):
             return
         self.tick += 1
         self._publish(self.time_ns())
-        period, duration = self.config
-        if duration > 0.0 and self.tick * period >= duration - 0.5e-9:
+        steps, dt, duration = self.config
+        if duration > 0.0 and self.tick * steps * dt >= duration - 0.5e-9:
             self.finished = True
 
 

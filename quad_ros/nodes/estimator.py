@@ -34,7 +34,7 @@ from ..core.estimation import estimator_from_params
 from ..core.frames import quaternion_to_euler
 from ..core.params import VehicleParams, get_float, get_positive, get_vector
 from ..core.sensors import GeodeticDatum, RateSchedule, every_tick_measured, fix_to_enu
-from ..core.simulation import control_ratio
+from ..core.simulation import control_ratio, tick_stamp_ns
 from .base import STREAM_QOS, QuadNode, run_node
 from .lockstep import TickInbox
 
@@ -119,7 +119,7 @@ class EstimatorNode(QuadNode):
     def tick_stamp_ns(self, tick: int) -> int:
         """Sim time of tick ``tick``, ns, as the plant stamps it."""
         c = self.config
-        return messages.seconds_to_ns(tick * c.steps_per_tick * c.physics_dt_s)
+        return tick_stamp_ns(tick, c.steps_per_tick, c.physics_dt_s)
 
     def _discover(self, stamp_ns: int) -> None:
         """Every tick up to ``stamp_ns`` exists: wait for what each one brings."""

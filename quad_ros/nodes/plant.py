@@ -43,7 +43,7 @@ from ..core.linearize import hover_trim, linear_dynamics
 from ..core.model import Quadcopter
 from ..core.params import VehicleParams, get_bool, get_float, get_int, get_str, get_vector
 from ..core.rng import make_rng
-from ..core.simulation import control_ratio
+from ..core.simulation import control_ratio, tick_stamp_ns
 from ..core.wind import WindModel, WindParams
 from .base import (COMMAND_QOS, STREAM_QOS, QuadNode, drop_clock_subscription, run_node,
                    sim_time_setter)
@@ -202,7 +202,7 @@ class PlantNode(QuadNode):
     def time_ns(self) -> int:
         """Sim time of the current tick, integer nanoseconds."""
         c = self.config
-        return messages.seconds_to_ns(self.tick * c.steps_per_tick * c.physics_dt_s)
+        return tick_stamp_ns(self.tick, c.steps_per_tick, c.physics_dt_s)
 
     def _on_shared_clock(self, msg: wire.ClockRecord) -> None:
         # The shared tick and this plant's own step may arrive in either order.
