@@ -350,18 +350,31 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
         interrupted = True
     finally:
         wall = time.perf_counter() - started
-        if recorder is not None:
-            recorder.close()
-        if executor is not None:
-            executor.shutdown()
-        for node in [*nodes, *([recorder] if recorder else [])]:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        _shut_down(recorder, executor, [*nodes, recorder], context)
     return RunOutcome(sim_time_s=plant.plant.time_s if plant else 0.0, wall_time_s=wall,
                       interrupted=interrupted,
                       message_counts=recorder.message_counts if recorder else {},
                       rejected_commands=sum(p.rejected_commands for p in plants),
                       tick_wall_s=list(plant.tick_wall_s) if plant else [])
+
+
+def _shut_down(recorder: Any, executor: Any, nodes: list[Any], context: Any,
+               after_bag: Callable[[], None] | None = None) -> None:
+    """End a run, whatever stopped it: the bag is closed first, so nothing recorded
+    is lost, then ``after_bag`` (the node processes), the executor and the nodes
+    (``None`` entries are what was never made)."""
+    import rclpy  # noqa: PLC0415
+
+    if recorder is not None:
+        recorder.close()
+    if after_bag is not None:
+        after_bag()
+    if executor is not None:
+        executor.shutdown()
+    for node in nodes:
+        if node is not None:
+            node.destroy_node()
+    rclpy.try_shutdown(context=context)
 
 
 def _drained(plants, recorder, plan: RunPlan) -> bool:
@@ -477,15 +490,8 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
         interrupted = True
     finally:
         wall = time.perf_counter() - started
-        if recorder is not None:
-            recorder.close()
-        _stop_children(children)
-        if executor is not None:
-            executor.shutdown()
-        for node in (supervisor, recorder):
-            if node is not None:
-                node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        _shut_down(recorder, executor, [supervisor, recorder], context,
+                   after_bag=lambda: _stop_children(children))
     return RunOutcome(sim_time_s=latest["t"], wall_time_s=wall, interrupted=interrupted,
                       message_counts=recorder.message_counts if recorder else {},
                       tick_wall_s=tick_wall)
