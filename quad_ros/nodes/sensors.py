@@ -58,6 +58,14 @@ class _SensorNode(QuadNode):
 
     _last_time_s = 0.0
 
+    def _due(self, stamp_ns: int) -> bool:
+        """Truth of the tick at ``stamp_ns`` arrived: follow its time, and say whether
+        this sensor samples it."""
+        self.follow_time(stamp_ns)
+        t = stamp_ns * 1e-9
+        self._last_time_s = t
+        return self.sensor.due(t)
+
 
 class GpsNode(_SensorNode):
     """``gps/fix``: ``sensor_msgs/NavSatFix`` around the map datum (WGS84)."""
@@ -72,10 +80,7 @@ class GpsNode(_SensorNode):
         self.listen(wire.ODOMETRY, "ground_truth/odom", self._on_truth, STREAM_QOS)
 
     def _on_truth(self, msg: wire.OdometryRecord) -> None:
-        self.follow_time(msg.stamp_ns)
-        t = msg.stamp_ns * 1e-9
-        self._last_time_s = t
-        if self.sensor.due(t):
+        if self._due(msg.stamp_ns):
             self.publisher.publish(messages.navsatfix(self.sensor.measure(msg.position),
                                                       msg.stamp_ns))
 
@@ -99,15 +104,12 @@ class ImuNode(_SensorNode):
 
     def _on_input(self, channel: str, msg: Any) -> None:
         stamp_ns = msg.stamp_ns
-        self.follow_time(stamp_ns)
         self.inbox.put(channel, stamp_ns, msg)
         # Truth and acceleration of one tick arrive in either order.
         if self.inbox.has("odom", stamp_ns) and self.inbox.has("accel", stamp_ns):
             odom = self.inbox.take("odom", stamp_ns)
             accel = self.inbox.take("accel", stamp_ns).linear
-            t = stamp_ns * 1e-9
-            self._last_time_s = t
-            if self.sensor.due(t):
+            if self._due(stamp_ns):
                 sample = self.sensor.measure(messages.state_from_odometry(odom), accel,
                                              self.gravity_mps2)
                 self.publisher.publish(messages.imu_message(sample, stamp_ns))
@@ -126,10 +128,7 @@ class GyroNode(_SensorNode):
         self.listen(wire.ODOMETRY, "ground_truth/odom", self._on_truth, STREAM_QOS)
 
     def _on_truth(self, msg: wire.OdometryRecord) -> None:
-        self.follow_time(msg.stamp_ns)
-        t = msg.stamp_ns * 1e-9
-        self._last_time_s = t
-        if self.sensor.due(t):
+        if self._due(msg.stamp_ns):
             state = [0.0] * 9 + list(msg.angular)
             self.publisher.publish(messages.gyro_message(self.sensor.measure(state),
                                                          msg.stamp_ns))
