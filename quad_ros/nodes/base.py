@@ -34,6 +34,7 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.clock import ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -119,8 +120,13 @@ class QuadNode(Node):
 
     def advertise(self, codec: Codec, topic: str, qos: QoSProfile = STREAM_QOS) -> BusPublisher:
         """A publisher of ``codec``'s records (see :class:`quad_ros.nodes.intra.BusPublisher`)."""
-        return BusPublisher(self.create_publisher(codec.msg_class(), topic, qos), codec,
-                            self.bus)
+        matched: list[BusPublisher] = []
+        events = PublisherEventCallbacks(matched=lambda info: matched[0].on_matched(info))
+        publisher = BusPublisher(
+            self.create_publisher(codec.msg_class(), topic, qos, event_callbacks=events),
+            codec, self.bus)
+        matched.append(publisher)
+        return publisher
 
     def listen(self, codec: Codec, topic: str, callback: Callable[[Any], None],
                qos: QoSProfile = STREAM_QOS) -> Any:

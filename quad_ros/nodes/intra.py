@@ -27,7 +27,6 @@ process per node or ``ros2 run``, use plain rclpy publishers and subscriptions.
 
 from __future__ import annotations
 
-import time
 from collections import defaultdict, deque
 from typing import Any, Callable
 
@@ -67,18 +66,18 @@ class BusPublisher:
     subscribers through the bus and, when someone outside listens (or when there
     is no bus), sends their CDR bytes through the middleware."""
 
-    #: Wall seconds between two looks for subscribers outside the process: a
-    #: ``ros2 topic echo`` starts getting messages at most this long after it
-    #: matched, and a tick's publishes do not each ask the middleware.
-    RECHECK_S = 0.1
-
     def __init__(self, publisher: Any, codec: Any, bus: LocalBus | None) -> None:
         self.publisher = publisher
         self.codec = codec
         self.bus = bus
         self.topic_name = publisher.topic_name
-        self._outside = False
-        self._next_check = 0.0
+        # Kept up to date by on_matched (the publisher's matched event), so a
+        # publish does not ask the middleware each time.
+        self._outside = publisher.get_subscription_count() > 0
+
+    def on_matched(self, info: Any) -> None:
+        """Publisher matched-event callback: a subscriber outside came or went."""
+        self._outside = info.current_count > 0
 
     def publish(self, record: Any) -> None:
         """Publish ``record`` (see class docstring)."""
@@ -86,10 +85,6 @@ class BusPublisher:
             self.publisher.publish(self.codec.encode(record))
             return
         self.bus.publish(self.topic_name, record)
-        now = time.monotonic()
-        if now >= self._next_check:
-            self._next_check = now + self.RECHECK_S
-            self._outside = self.publisher.get_subscription_count() > 0
         if self._outside:
             self.publisher.publish(self.codec.encode(record))
 
