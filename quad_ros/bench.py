@@ -58,12 +58,30 @@ def _graph_run(duration_s: float, *, processes: bool = False, vehicles: int = 1,
             "round_ms": ticks * 1e3}
 
 
+def profile_in_process(duration_s: float) -> dict[str, float]:
+    """One in-process run with every bus callback timed: µs per tick by callback
+    (nested deliveries are queued, not nested, so the figures do not overlap)."""
+    from .graph import plan_run, run_in_process, write_parameter_file  # noqa: PLC0415
+
+    plan = plan_run(SCENARIO, duration_s=duration_s)
+    with tempfile.TemporaryDirectory(prefix="quad_ros_profile_") as folder:
+        params_file = write_parameter_file(plan, Path(folder) / "params.yaml")
+        outcome = run_in_process(plan, params_file, Path(folder) / "bag", timed_bus=True)
+    ticks = outcome.sim_time_s / plan.control_period_s
+    per_tick = {key: 1e6 * seconds / ticks for key, seconds in outcome.callback_time_s.items()}
+    per_tick = dict(sorted(per_tick.items(), key=lambda item: -item[1]))
+    per_tick["(wall time of a tick)"] = 1e6 * outcome.wall_time_s / ticks
+    return per_tick
+
+
 def _median(values: list[float]) -> float:
     return float(statistics.median(values))
 
 
-def run_bench(runs: int = 3, duration_s: float = 20.0, quick: bool = False) -> dict[str, Any]:
-    """Measure every figure; ``quick`` skips the processes and the sweeps (for tests)."""
+def run_bench(runs: int = 3, duration_s: float = 20.0, quick: bool = False,
+              profile: bool = False) -> dict[str, Any]:
+    """Measure every figure; ``quick`` skips the processes and the sweeps (for tests);
+    ``profile`` adds where an in-process tick's time goes (``profile_us_per_tick``)."""
     started = time.perf_counter()
     report: dict[str, Any] = {
         "scenario": SCENARIO, "profile": "default", "sim_duration_s": duration_s,
@@ -96,6 +114,8 @@ def run_bench(runs: int = 3, duration_s: float = 20.0, quick: bool = False) -> d
             for rate in (50, 100, 200)}
         report["sweep_vehicles"] = {
             str(n): _graph_run(duration_s, vehicles=n)["rtf"] for n in (1, 2, 4, 10)}
+    if profile:
+        report["profile_us_per_tick"] = profile_in_process(duration_s)
     report["every_run"] = every
     report["bench_wall_time_s"] = time.perf_counter() - started
     return report
@@ -125,12 +145,17 @@ def format_table(report: dict[str, Any]) -> str:
         if key in report:
             cells = ", ".join(f"{k}: {v:.1f}" for k, v in report[key].items())
             lines.append(f"  {key:24s} {cells}")
+    if "profile_us_per_tick" in report:
+        lines.append("  in-process tick, µs by bus callback (one timed run):")
+        for name, us in report["profile_us_per_tick"].items():
+            lines.append(f"    {us:8.1f}  {name}")
     return "\n".join(lines)
 
 
 def cli_bench(args: argparse.Namespace) -> int:
     """``quad-ros bench [--json FILE] [--runs N] [--duration S]``."""
-    report = run_bench(runs=args.runs, duration_s=args.duration, quick=args.quick)
+    report = run_bench(runs=args.runs, duration_s=args.duration, quick=args.quick,
+                       profile=args.profile)
     print(format_table(report))
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
@@ -145,4 +170,6 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("--duration", type=float, default=20.0, help="sim seconds per run")
     parser.add_argument("--quick", action="store_true",
                         help="core and in-process only (no processes, no sweeps)")
+    parser.add_argument("--profile", action="store_true",
+                        help="also time every bus callback of one in-process run")
     return parser

@@ -219,6 +219,8 @@ class RunOutcome:
     rejected_commands: int = 0
     #: Wall time (perf_counter, s) at which each tick went out: the lockstep rounds.
     tick_wall_s: list[float] = field(default_factory=list)
+    #: In one process with ``timed_bus``: wall seconds in each bus callback.
+    callback_time_s: dict[str, float] = field(default_factory=dict)
 
 
 def _node_class(role: str):
@@ -265,7 +267,8 @@ class Progress:
 
 
 def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
-                   progress: Progress | None = None, timeout_s: float = 3600.0) -> RunOutcome:
+                   progress: Progress | None = None, timeout_s: float = 3600.0,
+                   timed_bus: bool = False) -> RunOutcome:
     """Every node in this process, delivering to each other through a local bus
     (:mod:`quad_ros.nodes.intra`); the middleware carries the topics to anyone
     outside. Runs until the scenario ends or Ctrl-C."""
@@ -279,7 +282,7 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
 
     context = rclpy.Context()
     rclpy.init(args=["quad-ros", "--ros-args", "--params-file", str(params_file)], context=context)
-    bus = LocalBus()
+    bus = LocalBus(timed=timed_bus)
     nodes: list[Any] = []
     recorder = None
     executor = None
@@ -355,7 +358,8 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
                       interrupted=interrupted,
                       message_counts=recorder.message_counts if recorder else {},
                       rejected_commands=sum(p.rejected_commands for p in plants),
-                      tick_wall_s=list(plant.tick_wall_s) if plant else [])
+                      tick_wall_s=list(plant.tick_wall_s) if plant else [],
+                      callback_time_s=dict(bus.callback_time_s or {}))
 
 
 def _shut_down(recorder: Any, executor: Any, nodes: list[Any], context: Any,

@@ -77,7 +77,8 @@ def test_zero_vehicles_is_refused():
 
 def test_bench_quick_writes_the_figures(tmp_path):
     out = tmp_path / "bench.json"
-    assert cli.main(["bench", "--quick", "--runs", "1", "--duration", "1", "--json", str(out)]) == 0
+    assert cli.main(["bench", "--quick", "--profile", "--runs", "1", "--duration", "1",
+                     "--json", str(out)]) == 0
     report = json.loads(out.read_text())
     for key in ("rtf_core", "rtf_in_process", "graph_overhead", "round_latency_ms"):
         assert key in report
@@ -88,3 +89,9 @@ def test_bench_quick_writes_the_figures(tmp_path):
     for key in ("rtf_core", "rtf_in_process"):
         assert len(report["every_run"][key]) == report["runs_per_figure"] == 1
         assert report[key] == report["every_run"][key][0]
+    # The profile times the roles' callbacks; together they fit in a tick's wall time.
+    profile = dict(report["profile_us_per_tick"])
+    tick_us = profile.pop("(wall time of a tick)")
+    for role in ("PlantNode", "EstimatorNode", "ControllerNode", "GyroNode", "Recorder"):
+        assert any(name.startswith(role) for name in profile), role
+    assert 0 < sum(profile.values()) < tick_us

@@ -27,6 +27,7 @@ process per node or ``ros2 run``, use plain rclpy publishers and subscriptions.
 
 from __future__ import annotations
 
+import time
 from collections import defaultdict, deque
 from typing import Any, Callable
 
@@ -34,10 +35,13 @@ from typing import Any, Callable
 class LocalBus:
     """Topic name -> local callbacks, and the queue of pending deliveries."""
 
-    def __init__(self) -> None:
+    def __init__(self, timed: bool = False) -> None:
         self.callbacks: dict[str, list[Callable[[Any], None]]] = defaultdict(list)
         self.queue: deque[tuple[Callable[[Any], None], Any]] = deque()
         self.delivered = 0
+        #: With ``timed``: wall seconds spent in each callback (by its name and the
+        #: record type it got), what ``quad-ros bench --profile`` reports.
+        self.callback_time_s: dict[str, float] | None = {} if timed else None
 
     def subscribe(self, topic: str, callback: Callable[[Any], None]) -> None:
         """Deliver every message published on ``topic`` (absolute name) to ``callback``."""
@@ -53,9 +57,16 @@ class LocalBus:
         of them; return how many ran."""
         count = 0
         queue = self.queue
+        timings = self.callback_time_s
         while queue and (limit is None or count < limit):
             callback, message = queue.popleft()
-            callback(message)
+            if timings is None:
+                callback(message)
+            else:
+                started = time.perf_counter()
+                callback(message)
+                key = f"{getattr(callback, '__qualname__', callback)} <{type(message).__name__}>"
+                timings[key] = timings.get(key, 0.0) + time.perf_counter() - started
             count += 1
         self.delivered += count
         return count
