@@ -63,13 +63,17 @@ class LocalBus:
             if timings is None:
                 callback(message)
             else:
-                started = time.perf_counter()
-                callback(message)
-                key = f"{getattr(callback, '__qualname__', callback)} <{type(message).__name__}>"
-                timings[key] = timings.get(key, 0.0) + time.perf_counter() - started
+                self._timed(timings, callback, message)
             count += 1
         self.delivered += count
         return count
+
+    @staticmethod
+    def _timed(timings: dict[str, float], callback: Callable[[Any], None], message: Any) -> None:
+        started = time.perf_counter()
+        callback(message)
+        key = f"{getattr(callback, '__qualname__', callback)} <{type(message).__name__}>"
+        timings[key] = timings.get(key, 0.0) + time.perf_counter() - started
 
 
 class BusPublisher:
