@@ -30,6 +30,7 @@ clean-up unless someone handles it: rclpy does after ``rclpy.init()``, and
 from __future__ import annotations
 
 import atexit
+import queue
 import signal
 import threading
 from collections import deque
@@ -147,6 +148,13 @@ _open_writers: set[BagWriter] = set()
 #: it (numpy's BLAS calls do), which made the filter's small products 3–4× slower.
 WRITE_BATCH = 512
 
+# The main thread wakes the storage thread through a queue.SimpleQueue, never
+# through threading.Event or Condition: those take a Python-level lock, and a
+# signal handler raising KeyboardInterrupt just after the lock is acquired
+# leaves it held for good, so close() then waits on it forever. SimpleQueue's
+# put() is one C call that holds no lock when it returns.
+_RING = None
+
 
 @atexit.register
 def _close_open_writers() -> None:
@@ -189,7 +197,7 @@ class BagWriter:
         self._connections: dict[str, Any] = {}
         self._counts: dict[str, int] = {}
         self._queue: deque = deque()  # appends and pops are atomic: no lock needed
-        self._wake = threading.Event()
+        self._doorbell: queue.SimpleQueue = queue.SimpleQueue()
         self._error: BaseException | None = None
         self._closed = False
         self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
@@ -240,10 +248,10 @@ class BagWriter:
             raise ValueError(f"{msgtype} is not a ROS 2 Jazzy message type known to rosbags")
         # Topics are added from the caller's thread while the storage thread
         # may be writing: the connection is made by that thread, in order.
-        done = threading.Event()
+        done: queue.SimpleQueue = queue.SimpleQueue()
         self._queue.append((self._add_connection, (name, msgtype, offered_qos(qos), done)))
-        self._wake.set()
-        done.wait()
+        self._doorbell.put(_RING)
+        done.get()
         self._raise_error()
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
@@ -271,8 +279,10 @@ class BagWriter:
         if not isinstance(data, bytes):
             data = bytes(data)
         self._queue.append((connection, timestamp_ns, data))
-        if len(self._queue) >= WRITE_BATCH:
-            self._wake.set()
+        # The thread sleeps only once the queue is empty, so the length passes
+        # WRITE_BATCH exactly; ringing once there keeps the doorbell short.
+        if len(self._queue) == WRITE_BATCH:
+            self._doorbell.put(_RING)
 
     def close(self) -> None:
         """Write what was queued, the MCAP summary and ``metadata.yaml``.
@@ -285,7 +295,7 @@ class BagWriter:
         self._closed = True
         _open_writers.discard(self)
         self._queue.append(_CLOSE)
-        self._wake.set()
+        self._doorbell.put(_RING)
         while self._thread.is_alive():
             try:
                 self._thread.join()
@@ -294,20 +304,19 @@ class BagWriter:
         self._raise_error()
 
     def _add_connection(self, name: str, msgtype: str, qos: list[Qos],
-                        done: threading.Event) -> None:
+                        done: queue.SimpleQueue) -> None:
         try:
             self._connections[name] = self._writer.add_connection(
                 name, msgtype, typestore=typestore(), offered_qos_profiles=qos)
             self._counts[name] = 0
         finally:
-            done.set()
+            done.put(None)
 
     def _drain(self) -> None:
         """Storage thread: write what is queued, a batch per wake-up, until :meth:`close`."""
         pending = self._queue
         while True:
-            self._wake.wait()
-            self._wake.clear()
+            self._doorbell.get()  # extra rings only cost an empty pass
             while pending:
                 item = pending.popleft()
                 if item is _CLOSE:

@@ -282,3 +282,43 @@ def test_a_signal_leaves_every_message_written_before_it_readable(tmp_path, sign
     assert [m.message.clock.nanosec for m in messages[-3:]] == [
         len(messages) - 3, len(messages) - 2, len(messages) - 1]
     assert bag_info(path)["message_count"] == len(messages)
+
+
+# Forty bags, each ended by a KeyboardInterrupt from a timer at a random
+# moment of the write loop. A signal handler that raises just after the main
+# thread took a lock leaves that lock held; if waking the storage thread took
+# one, close() would wait on it forever and the child would time out.
+INTERRUPT_AT_RANDOM = textwrap.dedent("""
+    import random, signal, sys
+    from pathlib import Path
+    from quad_ros.bag import BagWriter, bag_info
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGALRM, interrupt)
+    rng = random.Random(0)
+    for round_ in range(40):
+        path = Path(sys.argv[1]) / f"bag{round_}"
+        written = 0
+        with BagWriter(path) as bag:
+            bag.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+            signal.setitimer(signal.ITIMER_REAL, rng.uniform(0.002, 0.02))
+            try:
+                while True:
+                    bag.write("/clock", written, bytes(8))
+                    written += 1
+            except KeyboardInterrupt:
+                pass
+        stored = bag_info(path)["message_count"]
+        assert stored in (written, written + 1), (round_, stored, written)
+    print("rounds", round_ + 1)
+""")
+
+
+def test_bags_interrupted_at_random_moments_all_close(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-c", INTERRUPT_AT_RANDOM, str(tmp_path)],
+                          capture_output=True, text=True, env=env, timeout=60)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["rounds", "40"]
