@@ -641,7 +641,9 @@ def test_quad_ros_run_writes_bag_metrics_params_and_plots(noisy):
 
 #: Which signal each interrupted run gets, and when (seconds after its bag
 #: appeared): Ctrl-C at two different moments of the flight, and a SIGTERM.
-INTERRUPTS = ((signal.SIGINT, 2.0), (signal.SIGINT, 2.9), (signal.SIGTERM, 2.3))
+#: The three runs share the machine; here they reach about 16 s of sim time
+#: a second, so the 100 s mission is still in flight on a machine 4× faster.
+INTERRUPTS = ((signal.SIGINT, 1.0), (signal.SIGINT, 1.5), (signal.SIGTERM, 1.2))
 
 
 @pytest.fixture(scope="module")
@@ -774,7 +776,9 @@ def test_realtime_paces_sim_time_to_the_wall_clock(tmp_path):
     assert run.plan.sections["/**/plant"]["lockstep"] is False
     sim = np.array([a[0] for a in probe.arrivals]) * 1e-9
     wall = np.array([a[1] for a in probe.arrivals])
-    assert len(sim) >= 190 and sim[-1] == pytest.approx(2.0, abs=1e-9)
+    # The probe is discovered while the graph starts, on a loaded machine up to
+    # some tenths of a second into the flight; the fit needs a second of ticks.
+    assert len(sim) >= 100 and sim[-1] == pytest.approx(2.0, abs=1e-9)
     slope, intercept = np.polyfit(sim, wall, 1)
     jitter = np.max(np.abs(wall - (slope * sim + intercept)))
     span = wall[-1] - wall[0]
