@@ -12,7 +12,50 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Test set-up: import quad_ros first, so its single-threaded BLAS setting applies
-before any test module loads numpy."""
+"""Test set-up shared by every module.
+
+* quad_ros is imported first, so its single-threaded BLAS setting applies
+  before any test module loads numpy.
+* Each test module runs on a ROS domain of its own, reserved for as long as
+  the module runs with ``domain_coordinator`` (as ``launch_testing`` does), so
+  test runs side by side on one machine never hear each other. A domain set
+  by the caller (``ROS_DOMAIN_ID=7 make test``) is kept as it is.
+* Discovery stays on this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``)
+  unless the caller chose a range.
+
+rclpy reads both variables when a context is initialised, and node processes
+inherit them, so a test needs nothing more than ``os.environ``.
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
 
 import quad_ros  # noqa: F401
+
+#: The domain the caller chose, if any: it wins over the reserved ones.
+CALLER_DOMAIN = os.environ.get("ROS_DOMAIN_ID")
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def ros_domain_id() -> int:
+    """The ROS domain of the test module running now."""
+    return int(os.environ["ROS_DOMAIN_ID"])
+
+
+@pytest.fixture(scope="module", autouse=True)
+def ros_domain():
+    """Reserve an unused ROS domain for this module and put it in ``ROS_DOMAIN_ID``."""
+    if CALLER_DOMAIN:
+        yield int(CALLER_DOMAIN)
+        return
+    from domain_coordinator import domain_id  # noqa: PLC0415
+
+    with domain_id() as domain:
+        os.environ["ROS_DOMAIN_ID"] = str(domain)
+        try:
+            yield domain
+        finally:
+            os.environ.pop("ROS_DOMAIN_ID", None)

@@ -23,31 +23,26 @@ bad parameter file; ``quad-ros run`` with an unknown scenario or a bad option.
 from __future__ import annotations
 
 import os
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
 
-#: A ROS domain of this test process alone (set before rclpy is imported).
-DOMAIN = 1 + (os.getpid() + 67) % 100
-os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
+import pytest
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
 
-import math  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import pytest  # noqa: E402
-import rclpy  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-
-from quad_ros import cli, graph, messages, wire  # noqa: E402
-from quad_ros.core.params import VehicleParams  # noqa: E402
-from quad_ros.nodes.controller import ControllerNode  # noqa: E402
-from quad_ros.nodes.plant import PlantNode  # noqa: E402
-from quad_ros.nodes.sensors import GpsNode  # noqa: E402
+from quad_ros import cli, graph, messages, wire
+from quad_ros.core.params import VehicleParams
+from quad_ros.nodes.controller import ControllerNode
+from quad_ros.nodes.plant import PlantNode
+from quad_ros.nodes.sensors import GpsNode
 
 ROOT = Path(__file__).resolve().parents[1]
 HOVER = VehicleParams().hover_gamma
@@ -55,7 +50,7 @@ QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def subprocess_env() -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DOMAIN_ID": str(DOMAIN)}
+    return {**os.environ, "PYTHONPATH": str(ROOT)}
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +64,7 @@ def params_file(tmp_path_factory) -> Path:
 def context(params_file):
     ctx = rclpy.Context()
     rclpy.init(args=["test_bad_input", "--ros-args", "--params-file", str(params_file)],
-               context=ctx, domain_id=DOMAIN)
+               context=ctx)
     yield ctx
     rclpy.try_shutdown(context=ctx)
 

@@ -16,20 +16,15 @@
 
 from __future__ import annotations
 
-import os
+import json
 
-#: A ROS domain of this test process alone, set before rclpy is imported.
-os.environ["ROS_DOMAIN_ID"] = str(1 + (os.getpid() + 57) % 100)
+import numpy as np
+import pytest
 
-import json  # noqa: E402
-
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-from quad_ros import cli  # noqa: E402
-from quad_ros.core.params import ParameterError  # noqa: E402
-from quad_ros.core.simulation import run_scenario  # noqa: E402
-from quad_ros.graph import plan_run  # noqa: E402
+from quad_ros import cli
+from quad_ros.core.params import ParameterError
+from quad_ros.core.simulation import run_scenario
+from quad_ros.graph import plan_run
 
 DURATION_S = 4.0
 

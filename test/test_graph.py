@@ -28,35 +28,30 @@ from __future__ import annotations
 
 import os
 
-#: A ROS domain of this test process alone, set before rclpy is imported, so
-#: that parallel test runs do not hear each other (node processes inherit it).
-DOMAIN = 1 + (os.getpid() + 13) % 100
-os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
+import contextlib
+import gc
+import io
+import json
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
 
-import contextlib  # noqa: E402
-import gc  # noqa: E402
-import io  # noqa: E402
-import json  # noqa: E402
-import signal  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import threading  # noqa: E402
-import time  # noqa: E402
-from dataclasses import dataclass, field  # noqa: E402
-from pathlib import Path  # noqa: E402
+import numpy as np
+import pytest
+import yaml
+from rosbags.rosbag2 import Reader
+from scipy.linalg import expm
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-import yaml  # noqa: E402
-from rosbags.rosbag2 import Reader  # noqa: E402
-from scipy.linalg import expm  # noqa: E402
-
-from quad_ros import cli, graph  # noqa: E402
-from quad_ros.bag import bag_info, read_bag, typestore  # noqa: E402
-from quad_ros.core.linearize import hover_trim, linear_dynamics  # noqa: E402
-from quad_ros.core.params import VehicleParams, node_parameters  # noqa: E402
-from quad_ros.core.simulation import run_scenario  # noqa: E402
-from quad_ros.run_metrics import result_from_bag, state_of  # noqa: E402
+from quad_ros import cli, graph
+from quad_ros.bag import bag_info, read_bag, typestore
+from quad_ros.core.linearize import hover_trim, linear_dynamics
+from quad_ros.core.params import VehicleParams, node_parameters
+from quad_ros.core.simulation import run_scenario
+from quad_ros.run_metrics import result_from_bag, state_of
 
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE = VehicleParams()
@@ -88,8 +83,13 @@ def stamp_ns(msg) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def subprocess_env(domain: int = DOMAIN) -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DOMAIN_ID": str(domain)}
+def subprocess_env(domain: int | None = None) -> dict[str, str]:
+    """The environment of a child process: this tree first, this module's ROS domain
+    (or ``domain``)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    if domain is not None:
+        env["ROS_DOMAIN_ID"] = str(domain)
+    return env
 
 
 # --- runs -------------------------------------------------------------------------------
@@ -175,16 +175,6 @@ def fly_cli(scenario: str, folder: Path, *options: str) -> tuple[Run, int, str]:
     plan = graph.plan_run(scenario, seed=seed, duration_s=duration,
                           realtime="--realtime" in options)
     return Run(plan, folder), code, stdout.getvalue()
-
-
-@pytest.fixture(scope="module", autouse=True)
-def own_domain():
-    """Other test modules of the same pytest process may pick another domain."""
-    previous = os.environ.get("ROS_DOMAIN_ID")
-    os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
-    yield
-    if previous is not None:
-        os.environ["ROS_DOMAIN_ID"] = previous
 
 
 @pytest.fixture(scope="module")
@@ -649,13 +639,17 @@ INTERRUPTS = ((signal.SIGINT, 1.0), (signal.SIGINT, 1.5), (signal.SIGTERM, 1.2))
 @pytest.fixture(scope="module")
 def interrupted(tmp_path_factory):
     """``quad-ros run mission_noisy`` in three processes (own domains), each sent one signal."""
+    from domain_coordinator import domain_id
+
     runs = []
+    domains = contextlib.ExitStack()
     for k, (signum, delay) in enumerate(INTERRUPTS):
+        domain = domains.enter_context(domain_id())
         out = tmp_path_factory.mktemp(f"interrupted_{k}") / "out"
         child = subprocess.Popen(
             [sys.executable, "-m", "quad_ros.cli", "run", "mission_noisy", "--out", str(out),
              "--quiet", "--no-plots"],
-            cwd=ROOT, env=subprocess_env(101 + (DOMAIN + k) % 100), stdin=subprocess.DEVNULL,
+            cwd=ROOT, env=subprocess_env(domain), stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
             # As from a terminal, whatever the test runner's own SIGINT disposition is.
             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
@@ -675,6 +669,7 @@ def interrupted(tmp_path_factory):
     for r in runs:
         r["stdout"], r["stderr"] = r["child"].communicate(timeout=60)
         r["code"] = r["child"].returncode
+    domains.close()
     return runs
 
 
@@ -729,7 +724,7 @@ class ClockProbe:
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=DOMAIN)
+        rclpy.init(context=self.context)
         self.node = Node("pace_probe", context=self.context)
         self.arrivals: list[tuple[int, float]] = []
         self.node.create_subscription(

@@ -46,15 +46,13 @@ from quad_ros.graph_tools import (compatible_qos, echo, import_message_type, lis
 from quad_ros.nodes.recorder import Recorder
 
 ROOT = Path(__file__).resolve().parents[1]
-#: A ROS domain of this test process alone (other runs have other pids).
-DOMAIN = 1 + (os.getpid() + 41) % 100
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 @pytest.fixture(scope="module")
 def context():
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+    rclpy.init(context=ctx)
     yield ctx
     rclpy.try_shutdown(context=ctx)
 
@@ -89,7 +87,7 @@ class Repeater:
 
 
 def child_env() -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": str(ROOT), "ROS_DOMAIN_ID": str(DOMAIN)}
+    return {**os.environ, "PYTHONPATH": str(ROOT)}
 
 
 def test_import_message_type():

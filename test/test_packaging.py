@@ -103,8 +103,7 @@ def node_env(tmp: Path, **extra: str) -> dict[str, str]:
     """Environment for starting a node: own log folder, own domain, local discovery only."""
     env = {key: value for key, value in os.environ.items()
            if key not in ("PYTHONPATH", "AMENT_PREFIX_PATH")}
-    env.update(ROS_LOG_DIR=str(tmp / "ros_log"), ROS_DOMAIN_ID="87",
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.update(ROS_LOG_DIR=str(tmp / "ros_log"))
     env.update(extra)
     return env
 

@@ -16,20 +16,15 @@
 
 from __future__ import annotations
 
-import os
+import argparse
+import json
+import re
 
-#: A ROS domain of this test process alone, set before rclpy is imported.
-os.environ["ROS_DOMAIN_ID"] = str(1 + (os.getpid() + 71) % 100)
+import numpy as np
+import pytest
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import re  # noqa: E402
-
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-from quad_ros import report  # noqa: E402
-from quad_ros.core.params import ParameterError, VehicleParams, scenario_names  # noqa: E402
+from quad_ros import report
+from quad_ros.core.params import ParameterError, VehicleParams, scenario_names
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 IMAGE_LINK = re.compile(r"!\[[^\]]*\]\(([^)\s]+)\)")
