@@ -48,23 +48,25 @@ from setuptools import find_packages, setup
 
 PACKAGE = "quad_ros"
 
-#: One executable per node: ``ros2 run quad_ros <name>`` (the node's role).
-NODES = {
-    "plant": "quad_ros.nodes.plant:main",
-    "gps": "quad_ros.nodes.sensors:gps_main",
-    "imu": "quad_ros.nodes.sensors:imu_main",
-    "gyro": "quad_ros.nodes.sensors:gyro_main",
-    "estimator": "quad_ros.nodes.estimator:main",
-    "controller": "quad_ros.nodes.controller:main",
-    "reference": "quad_ros.nodes.reference:main",
-    "clock": "quad_ros.nodes.clock:main",
-    "recorder": "quad_ros.nodes.recorder:main",
-}
+def _registry():
+    """quad_ros/registry.py, read by path: it imports nothing, and nothing of the
+    package is installed yet when this script runs."""
+    import importlib.util  # noqa: PLC0415
 
-# Console scripts: the bringup command and one executable per node.
-CONSOLE_SCRIPTS = ["quad-ros = quad_ros.cli:main"] + [
-    f"{name} = {target}" for name, target in NODES.items()
-]
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), PACKAGE, "registry.py")
+    spec = importlib.util.spec_from_file_location("quad_ros_registry", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+REGISTRY = _registry()
+#: One executable per node (``ros2 run quad_ros <name>``), from the node registry.
+NODES = {entry.executable: entry.entry_point for entry in REGISTRY.NODES.values()}
+
+# Console scripts: the bringup and one executable per node.
+CONSOLE_SCRIPTS = REGISTRY.console_scripts()
 
 #: Setuptools commands that build a wheel; only a wheel needs the launchers.
 WHEEL_COMMANDS = ("bdist_wheel", "editable_wheel")

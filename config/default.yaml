@@ -48,8 +48,8 @@
     lockstep: true                   # advance only when the graph answered the last tick
     realtime_factor: 1.0             # wall-clock pacing when lockstep is false
     clock: own                       # own: publish /clock | follow: a shared clock node does
-    autostart: true                  # start by itself after start_delay_s (wall time)
-    start_delay_s: 1.0               # lets the other nodes connect first
+    autostart: true                  # start by itself once a command publisher and a truth reader are connected
+    tick_timeout_s: 0.5              # wall s without the tick's command before the tick is offered again
     wind:
       enabled: false
       constant_mps: [0.02, 0.02, 0.0]

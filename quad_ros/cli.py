@@ -29,7 +29,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .core.params import ParameterError, node_parameters, scenario_names
+# Imports here cost every command, --help included: each command imports what it
+# runs (rclpy, numpy, matplotlib take seconds), so only the standard library is here.
 
 
 def _default_out(scenario: str) -> Path:
@@ -37,28 +38,31 @@ def _default_out(scenario: str) -> Path:
 
 
 def _metrics(result, outcome=None, extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    figures = result.metrics()
+    figures = result.metrics() if result is not None else {}
     if outcome is not None:
         figures["sim_time_s"] = outcome.sim_time_s
         figures["wall_time_s"] = outcome.wall_time_s
         figures["real_time_factor"] = (outcome.sim_time_s / outcome.wall_time_s
                                        if outcome.wall_time_s > 0 else None)
         figures["interrupted"] = outcome.interrupted
+        figures["ended"] = outcome.ended
         figures["rejected_commands"] = outcome.rejected_commands
+        figures["node_counts"] = outcome.node_counts
     figures.update(extra or {})
     return figures
 
 
 def _write_outputs(out: Path, figures: dict[str, Any], result, plots: bool) -> None:
     (out / "metrics.json").write_text(json.dumps(figures, indent=2) + "\n")
-    if plots and len(result.time_s) > 1:
+    if plots and result is not None and len(result.time_s) > 1:
         from .plots import write_plots  # noqa: PLC0415  (matplotlib is slow to import)
         write_plots(result, out / "plots")
 
 
 def _summary(figures: dict[str, Any], out: Path) -> None:
     rtf = figures.get("real_time_factor")
-    print(f"{figures['scenario']} (seed {figures['seed']}): {figures['sim_time_s']:.1f} s sim in "
+    print(f"{figures.get('scenario')} (seed {figures.get('seed')}): "
+          f"{figures['sim_time_s']:.1f} s sim in "
           f"{figures['wall_time_s']:.2f} s wall, real-time factor "
           f"{'-' if rtf is None else f'{rtf:.1f}'}")
     for key in ("tracking_rmse_m", "within_0_15m_pct", "tracking_p95_m", "estimation_rmse_m",
@@ -70,11 +74,12 @@ def _summary(figures: dict[str, Any], out: Path) -> None:
 
 def command_run(args: argparse.Namespace) -> int:
     """Fly one scenario through the node graph (or the core loop with ``--core``)."""
-    from .core.params import VehicleParams  # noqa: PLC0415
+    from .core.params import VehicleParams, node_parameters  # noqa: PLC0415
     from .graph import plan_run, run, write_parameter_file  # noqa: PLC0415
 
     plan = plan_run(args.scenario, seed=args.seed, profile=args.profile,
-                    duration_s=args.duration, realtime=args.realtime, vehicles=args.vehicles)
+                    duration_s=args.duration, realtime=args.realtime, vehicles=args.vehicles,
+                    without=tuple(args.without))
     out = Path(args.out) if args.out else _default_out(args.scenario)
     if args.core:
         from .core.simulation import simulate  # noqa: PLC0415
@@ -85,27 +90,35 @@ def command_run(args: argparse.Namespace) -> int:
         _write_outputs(out, figures, result, not args.no_plots)
         _summary(figures, out)
         return 0
-    from .bag import sigterm_as_keyboard_interrupt  # noqa: PLC0415
     from .run_metrics import result_from_bag  # noqa: PLC0415
 
-    # rclpy handles signals only for its default context; the run has its own.
-    sigterm_as_keyboard_interrupt()
-    outcome = run(plan, out, processes=args.processes, progress=not args.quiet)
+    outcome = run(plan, out, processes=args.processes, progress=not args.quiet,
+                  transport=args.transport, watchdog_s=args.watchdog)
     vehicle = VehicleParams.from_params(node_parameters(plan.sections, "plant"))
-    results = {ns: result_from_bag(out / "bag", scenario=plan.scenario, seed=plan.seed,
-                                   vehicle=vehicle, namespace=ns,
-                                   wall_time_s=outcome.wall_time_s)
-               for ns in plan.namespaces}
-    result = results[plan.namespace]
-    mode = "processes" if args.processes else "in_process"
+    results = {}
+    for ns in plan.namespaces:
+        try:
+            results[ns] = result_from_bag(out / "bag", scenario=plan.scenario, seed=plan.seed,
+                                          vehicle=vehicle, namespace=ns,
+                                          wall_time_s=outcome.wall_time_s)
+        except (ValueError, OSError) as error:  # nothing flown before the end
+            print(f"quad-ros: no figures for {ns}: {error}", file=sys.stderr)
+    result = results.get(plan.namespace)
+    mode = "processes" if args.processes else f"in_process ({args.transport})"
     figures = _metrics(result, outcome, {
+        "scenario": plan.scenario, "seed": plan.seed,
         "profile": args.profile, "mode": mode, "lockstep": not args.realtime,
-        "message_counts": result.extra["message_counts"]})
+        "without": list(plan.without),
+        "message_counts": result.extra["message_counts"] if result else outcome.message_counts})
     if len(results) > 1:
         figures["vehicles"] = {ns: _metrics(r, outcome) for ns, r in results.items()}
     _write_outputs(out, figures, result, not args.no_plots)
+    if outcome.ended:
+        print(f"quad-ros: run ended early: {outcome.ended}", file=sys.stderr)
     _summary(figures, out)
-    return 130 if outcome.interrupted else 0
+    if outcome.interrupted:
+        return 128 + int(outcome.signal or 2)
+    return 1 if outcome.ended else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -113,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="quad-ros", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="fly a scenario through the node graph")
-    run.add_argument("scenario", help=f"one of: {', '.join(scenario_names())}")
+    run.add_argument("scenario", help="a scenario of config/scenarios/ (mission_noisy, ...)")
     run.add_argument("--out", help="output folder (default: runs/<time>-<scenario>)")
     run.add_argument("--seed", type=int, default=None, help="run seed (default: the YAML's, 0)")
     run.add_argument("--profile", default="default", help="parameter profile: default or seed")
@@ -126,36 +139,91 @@ def build_parser() -> argparse.ArgumentParser:
                      help="run the no-ROS closed loop of the core instead of the graph")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress line")
+    run.add_argument("--without", action="append", default=[], metavar="NODE",
+                     help="leave a built-in node out (controller, estimator, gps, imu, gyro, "
+                          "reference): your own node on the same topics takes its place; "
+                          "may be repeated")
+    run.add_argument("--transport", choices=("bus", "rclpy"), default="bus",
+                     help="in one process: the local bus (default) or plain rclpy "
+                          "through the middleware")
+    run.add_argument("--watchdog", type=float, default=30.0, metavar="S",
+                     help="end the run when no tick completes for S wall seconds (default 30)")
     run.set_defaults(func=command_run)
-    from . import report  # noqa: PLC0415
-    report.add_report_arguments(sub.add_parser(
-        "report", help="reproduce the four studies (Q1-Q4) as report.md with figures")
-    ).set_defaults(func=report.cli_report)
-    from . import bench  # noqa: PLC0415
-    bench.add_bench_arguments(sub.add_parser("bench", help="measure real-time factors")
-                              ).set_defaults(func=bench.cli_bench)
-    from . import graph_tools  # noqa: PLC0415  (what ros2 topic and ros2 bag do, without them)
-    for name, helptext, add, func in (
-            ("topics", "list the graph's topics and types", graph_tools.add_topics_arguments,
-             graph_tools.cli_topics),
-            ("echo", "print a topic's messages", graph_tools.add_echo_arguments,
-             graph_tools.cli_echo),
-            ("record", "record topics into a rosbag2 (MCAP) bag",
-             graph_tools.add_record_arguments, graph_tools.cli_record)):
-        add(sub.add_parser(name, help=helptext)).set_defaults(func=func)
+    for name, helptext, module in (
+            ("report", "reproduce the four studies (Q1-Q4) as report.md with figures", "report"),
+            ("bench", "measure real-time factors", "bench"),
+            # What ros2 topic and ros2 bag do, where there is no ros2 command.
+            ("topics", "list the graph's topics and types", "graph_tools"),
+            ("echo", "print a topic's messages", "graph_tools"),
+            ("record", "record topics into a rosbag2 (MCAP) bag", "graph_tools")):
+        command = sub.add_parser(name, help=helptext, add_help=False)
+        command.set_defaults(func=_lazy(module, name))
     return parser
 
 
+#: The functions behind the commands whose options live in their own module:
+#: (adds the options, runs the command), by command.
+_COMMANDS = {"report": ("add_report_arguments", "cli_report"),
+             "bench": ("add_bench_arguments", "cli_bench"),
+             "topics": ("add_topics_arguments", "cli_topics"),
+             "echo": ("add_echo_arguments", "cli_echo"),
+             "record": ("add_record_arguments", "cli_record")}
+
+
+def _lazy(module: str, command: str):
+    """The command ``command`` of ``quad_ros.<module>``, imported when it runs: its
+    options are parsed then, from the rest of the command line."""
+    def run(args: argparse.Namespace) -> int:
+        import importlib  # noqa: PLC0415
+
+        target = importlib.import_module(f"quad_ros.{module}")
+        add, func = (getattr(target, name) for name in _COMMANDS[command])
+        parser = add(argparse.ArgumentParser(prog=f"quad-ros {command}"))
+        return func(parser.parse_args(args.rest))
+
+    return run
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; bad input gives one line on stderr and exit code 2, never a traceback."""
-    args = build_parser().parse_args(argv)
+    """Entry point; bad input gives one line on stderr and exit code 2, never a
+    traceback; Ctrl-C and SIGTERM, at any moment, exit 130 and 143."""
+    import signal  # noqa: PLC0415
+
+    def interrupted(signum: int, _frame: Any) -> None:
+        raise _Signal(signum)
+
+    if threading_is_main():
+        signal.signal(signal.SIGINT, interrupted)
+        signal.signal(signal.SIGTERM, interrupted)
     try:
-        return args.func(args)
-    except (ParameterError, FileExistsError) as error:
-        print(f"quad-ros: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
+        args, rest = build_parser().parse_known_args(argv)
+        args.rest = rest
+        if rest and args.command == "run":
+            build_parser().parse_args(argv)  # the usual error for an unknown option
+        from .core.params import ParameterError  # noqa: PLC0415
+
+        try:
+            return args.func(args)
+        except (ParameterError, FileExistsError) as error:
+            print(f"quad-ros: error: {error}", file=sys.stderr)
+            return 2
+    except KeyboardInterrupt as error:
+        return 128 + getattr(error, "signum", signal.SIGINT)
+
+
+class _Signal(KeyboardInterrupt):
+    """SIGINT or SIGTERM, raised where the program is, so every ``finally`` runs."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"signal {signum}")
+        self.signum = signum
+
+
+def threading_is_main() -> bool:
+    """Signal handlers can be set from the main thread only (tests call ``main`` too)."""
+    import threading  # noqa: PLC0415
+
+    return threading.current_thread() is threading.main_thread()
 
 
 if __name__ == "__main__":

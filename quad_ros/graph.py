@@ -15,14 +15,25 @@
 """Bringup: start every node of a scenario, run it to the end, shut down cleanly.
 
 Launch is not available from PyPI, so this is plain Python. One process holds
-every node by default (one events executor); with ``processes=True`` each node
-is its own OS process started with ``--ros-args --params-file``, and this
-process keeps a supervisor and the recorder. Either way every node reads the
-run's ``params.yaml``, written first: the profile, the scenario overlay, the
-seed and the resolved duration, in one file.
+every node by default; with ``processes=True`` each node is its own OS process
+started with ``--ros-args --params-file``, and this process keeps the recorder
+and watches the run. Either way every node reads the run's ``params.yaml``,
+written first: the profile, the scenario overlay, the seed and the resolved
+duration, in one file.
 
-The plant waits to be started (``~/start``) until every subscription of the
-graph is matched, so that no node misses tick 0.
+In one process the nodes deliver to each other through a local bus
+(``transport="bus"``, :mod:`quad_ros.nodes.intra`), or through the middleware
+like any rclpy nodes on one executor (``transport="rclpy"``, as ros2/demos'
+``composed`` example does); both give the same bag.
+
+What a run starts and records is derived from :mod:`quad_ros.registry`. Roles
+left out (``without``) are expected from outside: a user's own node on the
+same topics takes the place of a built-in one.
+
+The plant is started once the graph is connected (every node's subscriptions
+see their publishers); the plant's tick timeout covers any message still lost
+after that. A watchdog ends a run that makes no progress for ``watchdog_s``
+with the name of the node that did not answer.
 """
 
 from __future__ import annotations
@@ -38,38 +49,10 @@ from typing import Any, Callable
 
 import yaml
 
+from . import registry
 from .core.params import (ParameterError, get_bool, get_float, get_str, get_vector,
                           load_run_parameters, node_parameters)
-from .core.sensors import every_tick_measured
 from .core.trajectory import trajectory_from_params
-
-#: Every topic of one vehicle, relative to its namespace, with its type (SPEC §5).
-TOPICS = {
-    "/clock": "rosgraph_msgs/msg/Clock",
-    "ground_truth/odom": "nav_msgs/msg/Odometry",
-    "ground_truth/accel": "geometry_msgs/msg/AccelStamped",
-    "wind": "geometry_msgs/msg/Vector3Stamped",
-    "gps/fix": "sensor_msgs/msg/NavSatFix",
-    "imu/data": "sensor_msgs/msg/Imu",
-    "gyro/data": "sensor_msgs/msg/Imu",
-    "estimate/odom": "nav_msgs/msg/Odometry",
-    "reference": "trajectory_msgs/msg/MultiDOFJointTrajectory",
-    "path": "nav_msgs/msg/Path",
-    "rotor_cmd": "std_msgs/msg/Float64MultiArray",
-}
-
-#: Node role -> (module, class, entry function).
-NODES = {
-    "plant": ("quad_ros.nodes.plant", "PlantNode", "main"),
-    "gps": ("quad_ros.nodes.sensors", "GpsNode", "gps_main"),
-    "imu": ("quad_ros.nodes.sensors", "ImuNode", "imu_main"),
-    "gyro": ("quad_ros.nodes.sensors", "GyroNode", "gyro_main"),
-    "estimator": ("quad_ros.nodes.estimator", "EstimatorNode", "main"),
-    "controller": ("quad_ros.nodes.controller", "ControllerNode", "main"),
-    "reference": ("quad_ros.nodes.reference", "ReferenceNode", "main"),
-    "clock": ("quad_ros.nodes.clock", "ClockNode", "main"),
-}
-ESTIMATION_ROLES = ("gps", "imu", "gyro", "estimator")
 
 #: The folder holding this ``quad_ros`` package: node processes import the same code.
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
@@ -78,6 +61,20 @@ PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 LINEAR_PLANT = "plant_linear"
 LINEAR_REMAPS = ("/clock:=linear/clock", "ground_truth/odom:=linear/ground_truth/odom",
                  "ground_truth/accel:=linear/ground_truth/accel", "wind:=linear/wind")
+
+#: Wall seconds without a new tick after which a run is ended (``--watchdog``).
+WATCHDOG_S = 30.0
+#: Bus deliveries between two turns of the executor (a lockstep tick is ~25).
+DRAIN_LIMIT = 1000
+#: Executor events served at each turn.
+SPINS_PER_DRAIN = 10
+#: The in-process transports.
+TRANSPORTS = ("bus", "rclpy")
+
+#: The per-tick topics in the order a lockstep round produces them: the first one
+#: missing the stalled tick names the node that did not answer.
+ROUND_ORDER = ("ground_truth/odom", "imu/data", "gyro/data", "/clock", "reference",
+               "estimate/odom", "rotor_cmd")
 
 
 @dataclass
@@ -92,6 +89,8 @@ class RunPlan:
     control_period_s: float
     namespaces: list[str] = field(default_factory=lambda: ["/quad"])
     linear_twin: bool = False
+    #: Roles of the vehicle graph left to the user's own nodes.
+    without: tuple[str, ...] = ()
 
     @property
     def namespace(self) -> str:
@@ -108,34 +107,79 @@ class RunPlan:
         """Number of ticks published, tick 0 and the final one included."""
         return int(round(self.duration_s / self.control_period_s)) + 1
 
+    @property
+    def final_stamp_ns(self) -> int:
+        """Stamp of the final tick, ns."""
+        return int(round((self.ticks - 1) * self.control_period_s * 1e9))
+
+    @property
+    def graph_roles(self) -> list[str]:
+        """Every role of a vehicle's graph: the ones started and the ones left out."""
+        return [*self.roles, *self.without]
+
+    def values(self, role: str) -> dict[str, Any]:
+        """The parameters of ``role`` (for the registry's ``when`` conditions)."""
+        return node_parameters(self.sections, role)
+
     def vehicle_topics(self, namespace: str) -> dict[str, str]:
-        """Absolute topic name -> type of one vehicle (no ``/clock``)."""
-        wanted = {name: kind for name, kind in TOPICS.items() if not name.startswith("/")}
-        if "estimator" not in self.roles:
-            for name in ("gps/fix", "imu/data", "gyro/data", "estimate/odom"):
-                wanted.pop(name)
+        """Absolute topic name -> type of what one vehicle's graph publishes (no ``/clock``)."""
+        topics = {}
+        for role in self.graph_roles:
+            for endpoint in registry.NODES[role].publications(self.values(role)):
+                if not endpoint.topic.startswith("/"):
+                    topics[endpoint.resolve(namespace)] = endpoint.type_name
         if self.linear_twin:
-            wanted["linear/ground_truth/odom"] = TOPICS["ground_truth/odom"]
-        return {f"{namespace}/{name}": kind for name, kind in wanted.items()}
+            topics[f"{namespace}/linear/ground_truth/odom"] = registry.ODOMETRY
+        return topics
 
     def topics(self) -> dict[str, str]:
         """Absolute topic name -> type of everything this run publishes."""
-        wanted = {"/clock": TOPICS["/clock"]}
+        wanted = {"/clock": registry.CLOCK}
         for namespace in self.namespaces:
             wanted.update(self.vehicle_topics(namespace))
         return wanted
 
+    def per_tick_topics(self) -> list[str]:
+        """The topics that carry every tick: when each has the final one, the run is over."""
+        names = ["/clock"]
+        for namespace in self.namespaces:
+            for role in self.graph_roles:
+                for endpoint in registry.NODES[role].publications(self.values(role)):
+                    if endpoint.per_tick and not endpoint.topic.startswith("/"):
+                        names.append(endpoint.resolve(namespace))
+        return names
+
+    def silent_node(self, latest_ns: dict[str, int], stamp_ns: int) -> str:
+        """The node that has not answered the tick at ``stamp_ns``, from the newest
+        stamp received on each topic."""
+        for namespace in self.namespaces:
+            for topic in ROUND_ORDER:
+                name = topic if topic.startswith("/") else f"{namespace}/{topic}"
+                if name in self.topics() and latest_ns.get(name, -1) < stamp_ns:
+                    role = registry.publisher_of(name, self.graph_roles, self.values,
+                                                 namespace) or "clock"
+                    left_out = " (left out: --without)" if role in self.without else ""
+                    return f"{namespace}/{role}{left_out}"
+        return "none (every topic has the tick)"
+
 
 def plan_run(scenario: str, *, seed: int | None = None, profile: str = "default",
              duration_s: float | None = None, realtime: bool = False,
-             realtime_factor: float | None = None, vehicles: int = 1) -> RunPlan:
+             realtime_factor: float | None = None, vehicles: int = 1,
+             without: tuple[str, ...] = ()) -> RunPlan:
     """Resolve a scenario into parameters and nodes; raise ParameterError for bad input.
 
     With ``vehicles`` > 1 the vehicles are ``/quad1`` … ``/quadN``, each with its
     own nodes, starting ``vehicle_spacing_m`` apart along x and flying the path
     moved by as much, each with its own noise (run seed + 1000·(i − 1)), all on
-    one shared clock.
+    one shared clock. ``without`` leaves roles of the vehicle graph to the
+    user's own nodes.
     """
+    for role in without:
+        if role not in registry.VEHICLE_ROLES or role == "plant":
+            choices = ", ".join(r for r in registry.VEHICLE_ROLES if r != "plant")
+            raise ParameterError(f"--without {role}: not a node that can be left out "
+                                 f"(one of {choices})")
     if vehicles < 1:
         raise ParameterError(f"--vehicles must be at least 1, got {vehicles}")
     sections = load_run_parameters(scenario, profile)
@@ -156,9 +200,10 @@ def plan_run(scenario: str, *, seed: int | None = None, profile: str = "default"
         if realtime_factor is not None:
             plant_section["realtime_factor"] = float(realtime_factor)
     feedback = get_str(node_parameters(sections, "controller"), "feedback")
-    roles = ["plant", "controller", "reference"]
-    if get_bool(plant, "scenario.estimator") or feedback == "estimate":
-        roles[1:1] = list(ESTIMATION_ROLES)
+    estimation = get_bool(plant, "scenario.estimator") or feedback == "estimate"
+    graph_roles = [role for role in registry.VEHICLE_ROLES
+                   if estimation or not registry.NODES[role].estimation]
+    roles = [role for role in graph_roles if role not in without]
     physics = get_float(plant, "physics_rate_hz", minimum=0.0, exclusive_minimum=True)
     control = get_float(plant, "control_rate_hz", minimum=0.0, exclusive_minimum=True)
     period = round(physics / control) / physics
@@ -180,7 +225,9 @@ def plan_run(scenario: str, *, seed: int | None = None, profile: str = "default"
                 "offset_m": [offset[0] + i * spacing, offset[1], offset[2]]}
     return RunPlan(scenario=scenario, seed=run_seed, sections=sections, roles=roles,
                    duration_s=float(duration_s), control_period_s=period,
-                   namespaces=namespaces, linear_twin=scenario == "linear_vs_nonlinear")
+                   namespaces=namespaces, linear_twin=scenario == "linear_vs_nonlinear",
+                   without=tuple(r for r in graph_roles if r in without))
+
 
 
 def unflatten(flat: dict[str, Any]) -> dict[str, Any]:
@@ -205,7 +252,7 @@ def write_parameter_file(plan: RunPlan, path: Path) -> Path:
     return path
 
 
-# --- one process ----------------------------------------------------------------------
+# --- running ----------------------------------------------------------------------------
 
 
 @dataclass
@@ -215,30 +262,29 @@ class RunOutcome:
     sim_time_s: float
     wall_time_s: float
     interrupted: bool = False
+    #: Why the run ended before the scenario did (a watchdog, a node that died), or None.
+    ended: str | None = None
+    #: The signal that interrupted it (SIGINT or SIGTERM), if one did.
+    signal: int | None = None
     message_counts: dict[str, int] = field(default_factory=dict)
-    rejected_commands: int = 0
+    #: Each node's counts (``/diagnostics``), by fully qualified node name.
+    node_counts: dict[str, dict[str, int]] = field(default_factory=dict)
     #: Wall time (perf_counter, s) at which each tick went out: the lockstep rounds.
     tick_wall_s: list[float] = field(default_factory=list)
     #: In one process with ``timed_bus``: wall seconds in each bus callback.
     callback_time_s: dict[str, float] = field(default_factory=dict)
 
+    @property
+    def rejected_commands(self) -> int:
+        """Commands the plants dropped or refused: invalid, for another tick, repeated."""
+        return sum(counts.get(key, 0) for name, counts in self.node_counts.items()
+                   if name.endswith(("/plant", f"/{LINEAR_PLANT}"))
+                   for key in ("commands_invalid", "commands_stale", "commands_duplicate"))
+
 
 def _node_class(role: str):
-    module, cls, _ = NODES[role]
-    return getattr(__import__(module, fromlist=[cls]), cls)
-
-
-def _all_matched(nodes) -> bool:
-    """Every publisher of ours reaches every subscription of ours on its topic."""
-    wanted: dict[str, int] = {}
-    for node in nodes:
-        for sub in node.subscriptions:
-            wanted[sub.topic_name] = wanted.get(sub.topic_name, 0) + 1
-    for node in nodes:
-        for pub in node.publishers:
-            if pub.get_subscription_count() < wanted.get(pub.topic_name, 0):
-                return False
-    return True
+    entry = registry.NODES[role]
+    return getattr(__import__(entry.module, fromlist=[entry.cls]), entry.cls)
 
 
 class Progress:
@@ -266,30 +312,79 @@ class Progress:
             self.stream.flush()
 
 
+def expected_endpoints(plan: RunPlan) -> dict[str, tuple[int, int]]:
+    """Topic -> (publishers, subscriptions) the started nodes bring, from the registry
+    (the recorder's are not counted)."""
+    table: dict[str, list[int]] = {}
+    for namespace in plan.namespaces:
+        for role in plan.roles:
+            values = plan.values(role)
+            entry = registry.NODES[role]
+            for endpoint in entry.publications(values):
+                table.setdefault(endpoint.resolve(namespace), [0, 0])[0] += 1
+            for endpoint in entry.subscriptions(values):
+                table.setdefault(endpoint.resolve(namespace), [0, 0])[1] += 1
+    if plan.shared_clock:
+        table.setdefault("/clock", [0, 0])[0] += 1
+        for namespace in plan.namespaces:
+            table.setdefault(f"{namespace}/rotor_cmd", [0, 0])[1] += 1
+    if plan.linear_twin:
+        table[f"{plan.namespace}/rotor_cmd"][1] += 1
+    # /clock from several plants of one vehicle is one publisher per vehicle.
+    if "/clock" in table and not plan.shared_clock:
+        table["/clock"][0] = 1
+    return {topic: (pubs, subs) for topic, (pubs, subs) in table.items()}
+
+
+def graph_connected(node: Any, plan: RunPlan) -> list[str]:
+    """What is still missing before the plant may start, as seen by ``node``: every
+    endpoint the started nodes bring, and a publisher for every topic a left-out
+    node is to publish (empty when connected)."""
+    missing = []
+    for topic, (pubs, subs) in expected_endpoints(plan).items():
+        if node.count_publishers(topic) < max(pubs, 1 if subs else 0):
+            missing.append(f"a publisher of {topic}")
+        elif node.count_subscribers(topic) < subs:
+            missing.append(f"{subs} subscriptions of {topic}")
+    return missing
+
+
+def recorder_connected(recorder: Any, plan: RunPlan) -> bool:
+    """The recorder subscribes to every topic and each subscription has its publisher."""
+    wanted = plan.topics()
+    return set(recorder.recorded_topics) >= set(wanted) and all(
+        sub.get_publisher_count() > 0 for name, sub in recorder.subscriptions_by_topic.items()
+        if name in wanted)
+
+
 def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
                    progress: Progress | None = None, timeout_s: float = 3600.0,
-                   timed_bus: bool = False) -> RunOutcome:
-    """Every node in this process, delivering to each other through a local bus
-    (:mod:`quad_ros.nodes.intra`); the middleware carries the topics to anyone
-    outside. Runs until the scenario ends or Ctrl-C."""
+                   timed_bus: bool = False, transport: str = "bus",
+                   watchdog_s: float = WATCHDOG_S) -> RunOutcome:
+    """Every node in this process, on one executor: through a local bus
+    (``transport="bus"``) or the middleware (``"rclpy"``). Runs until the scenario
+    ends, the watchdog fires, or a signal."""
     import rclpy  # noqa: PLC0415
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
-    from rclpy.experimental import EventsExecutor  # noqa: PLC0415
+    from rclpy.parameter import Parameter  # noqa: PLC0415
 
-    from .nodes.base import attach_clocks_to_bus  # noqa: PLC0415
+    from .graph_tools import make_executor  # noqa: PLC0415
+    from .nodes.base import release_time_source_clock  # noqa: PLC0415
     from .nodes.intra import LocalBus  # noqa: PLC0415
     from .nodes.recorder import Recorder  # noqa: PLC0415
 
+    if transport not in TRANSPORTS:
+        raise ParameterError(f"transport must be one of {', '.join(TRANSPORTS)}, got {transport}")
     context = rclpy.Context()
-    rclpy.init(args=["quad-ros", "--ros-args", "--params-file", str(params_file)], context=context)
-    bus = LocalBus(timed=timed_bus)
+    rclpy.init(args=["quad-ros", "--ros-args", "--params-file", str(params_file)], context=context,
+               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    bus = LocalBus(timed=timed_bus) if transport == "bus" else None
     nodes: list[Any] = []
-    recorder = None
-    executor = None
-    interrupted = False
-    started = time.perf_counter()
-    plant = None
+    recorder = executor = plant = None
     plants: list[Any] = []
+    named: dict[str, Any] = {}
+    outcome = RunOutcome(0.0, 0.0)
+    started = time.perf_counter()
     try:
         for ns in plan.namespaces:
             for role in plan.roles:
@@ -297,35 +392,39 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
                 if role == "plant":
                     plants.append(nodes[-1])
         plant = plants[0]
-        twin = None
-        clock = None
+        twin = clock = None
         if plan.shared_clock:
-            from .nodes.clock import ClockNode  # noqa: PLC0415
-            clock = ClockNode(context=context, bus=bus)
+            clock = _node_class("clock")(context=context, bus=bus)
             nodes.append(clock)
-        ns = plan.namespace
         if plan.linear_twin:
-            from rclpy.parameter import Parameter  # noqa: PLC0415
             twin = _node_class("plant")(
-                context=context, namespace=ns, node_name=LINEAR_PLANT, bus=bus,
+                context=context, namespace=plan.namespace, node_name=LINEAR_PLANT, bus=bus,
                 cli_args=["--ros-args", *[a for r in LINEAR_REMAPS for a in ("-r", r)]],
                 parameter_overrides=[Parameter("model", value="linear"),
                                      Parameter("autostart", value=False)])
             nodes.append(twin)
+        named = {node.get_fully_qualified_name(): node for node in nodes}
         topics = plan.topics()
         latched = {name: kind for name, kind in topics.items() if name.endswith("/path")}
-        recorder = Recorder(str(bag_path), list(latched.items()), context=context)
-        recorder.record_bus(bus, {n: k for n, k in topics.items() if n not in latched})
-        attach_clocks_to_bus([*nodes, recorder], bus)
-        executor = EventsExecutor(context=context)
+        if bus is not None:
+            recorder = Recorder(str(bag_path), list(latched.items()), context=context)
+            release_time_source_clock(recorder)  # every recorded stream carries its stamp
+            recorder.record_bus(bus, {n: k for n, k in topics.items() if n not in latched})
+        else:
+            recorder = Recorder(str(bag_path), list(topics.items()), context=context)
+        executor = make_executor(context)
         for node in [*nodes, recorder]:
             executor.add_node(node)
-        deadline = time.perf_counter() + 30.0
-        while not (set(recorder.recorded_topics) >= set(topics)
-                   and _all_matched([*nodes, recorder])):
+        probe = recorder
+        deadline = time.perf_counter() + watchdog_s
+        while not (recorder_connected(recorder, plan)
+                   and (bus is not None or not graph_connected(probe, plan))):
             executor.spin_once(timeout_sec=0.01)
             if time.perf_counter() > deadline:
-                raise RuntimeError("the graph did not connect within 30 s")
+                missing = graph_connected(probe, plan)
+                outcome.ended = f"the graph did not connect within {watchdog_s:g} s: " \
+                                f"missing {', '.join(missing) or 'recorder subscriptions'}"
+                return outcome
         # Everything built so far lives as long as the run: keep the garbage
         # collector from walking it again and again (about a third of the run).
         gc.collect()
@@ -337,57 +436,74 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
             clock.start()
         progress = progress or Progress(plan, enabled=False)
         end = time.perf_counter() + timeout_s
-        while not _drained(plants, recorder, plan):
-            # Lockstep runs inside drain(); the executor serves timers (real time),
-            # parameter services and the middleware in between.
-            delivered = bus.drain(limit=5000)
-            executor.spin_once(timeout_sec=0.0 if delivered else 0.002)
-            if not rclpy.ok(context=context):
+        final_ns = plan.final_stamp_ns
+        per_tick = plan.per_tick_topics()
+        latest = recorder.latest_stamps_ns
+        last_tick, last_progress = -1, time.perf_counter()
+        while not all(latest.get(name, -1) >= final_ns for name in per_tick):
+            # Lockstep runs inside drain(); the executor serves timers (real time,
+            # tick timeouts), parameter services and the middleware in between.
+            if bus is not None:
+                delivered = bus.drain(limit=DRAIN_LIMIT)
+                # One spin serves one event (a timer, a service, a matched event, an
+                # outside message): serve several, or they pile up behind the bus.
+                for _ in range(SPINS_PER_DRAIN):
+                    executor.spin_once(timeout_sec=0.0 if delivered or bus.queue else 0.002)
+            else:
+                executor.spin_once(timeout_sec=0.002)
+            if not context.ok():
                 raise ExternalShutdownException()
-            progress.update(plant.plant.time_s)
-            if time.perf_counter() > end:
-                raise RuntimeError(f"the run did not finish within {timeout_s:.0f} s")
+            now = time.perf_counter()
+            if plant.tick != last_tick:
+                last_tick, last_progress = plant.tick, now
+                progress.update(plant.plant.time_s)
+            elif now - last_progress > watchdog_s:
+                outcome.ended = (f"no progress for {watchdog_s:g} s at t = "
+                                 f"{plant.time_ns() * 1e-9:.3f} s: node "
+                                 f"{plan.silent_node(latest, plant.time_ns())} did not answer")
+                break
+            if now > end:
+                outcome.ended = f"the run did not finish within {timeout_s:.0f} s"
+                break
         progress.update(plant.plant.time_s, force=True)
         progress.done()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        interrupted = True
+    except (KeyboardInterrupt, ExternalShutdownException) as error:
+        outcome.interrupted = True
+        outcome.signal = getattr(error, "signum", signal.SIGINT)
     finally:
-        wall = time.perf_counter() - started
+        outcome.wall_time_s = time.perf_counter() - started
         _shut_down(recorder, executor, [*nodes, recorder], context)
-    return RunOutcome(sim_time_s=plant.plant.time_s if plant else 0.0, wall_time_s=wall,
-                      interrupted=interrupted,
-                      message_counts=recorder.message_counts if recorder else {},
-                      rejected_commands=sum(p.rejected_commands for p in plants),
-                      tick_wall_s=list(plant.tick_wall_s) if plant else [],
-                      callback_time_s=dict(bus.callback_time_s or {}))
+    outcome.sim_time_s = plant.plant.time_s if plant else 0.0
+    outcome.message_counts = recorder.message_counts if recorder else {}
+    outcome.node_counts = {name: dict(node.counts) for name, node in named.items()}
+    outcome.tick_wall_s = list(plant.tick_wall_s) if plant else []
+    outcome.callback_time_s = dict(bus.callback_time_s or {}) if bus is not None else {}
+    return outcome
 
 
 def _shut_down(recorder: Any, executor: Any, nodes: list[Any], context: Any,
                after_bag: Callable[[], None] | None = None) -> None:
     """End a run, whatever stopped it: the bag is closed first, so nothing recorded
     is lost, then ``after_bag`` (the node processes), the executor and the nodes
-    (``None`` entries are what was never made)."""
+    (``None`` entries are what was never made). A second signal meanwhile is
+    ignored: the bag must be left readable."""
     import rclpy  # noqa: PLC0415
 
-    if recorder is not None:
-        recorder.close()
-    if after_bag is not None:
-        after_bag()
-    if executor is not None:
-        executor.shutdown()
-    for node in nodes:
-        if node is not None:
-            node.destroy_node()
-    rclpy.try_shutdown(context=context)
-
-
-def _drained(plants, recorder, plan: RunPlan) -> bool:
-    """The plants finished and the recorder holds the whole final tick (the answers too)."""
-    if not all(plant.finished for plant in plants):
-        return False
-    counts = recorder.received_counts
-    return all(counts.get(name, 0) >= plan.ticks for name in plan.topics() if name.endswith(
-        ("/clock", "odom", "rotor_cmd", "reference")))
+    previous = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        if recorder is not None:
+            recorder.close()
+        if after_bag is not None:
+            after_bag()
+        if executor is not None:
+            executor.shutdown(timeout_sec=0)
+        for node in nodes:
+            if node is not None:
+                node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 # --- one process per node --------------------------------------------------------------
@@ -396,84 +512,112 @@ def _drained(plants, recorder, plan: RunPlan) -> bool:
 def node_command(role: str, params_file: Path, namespace: str,
                  extra: tuple[str, ...] = ()) -> list[str]:
     """The command line of one node process (the same entry as ``ros2 run quad_ros <role>``)."""
-    module, _, function = NODES["plant" if role == LINEAR_PLANT else role]
+    entry = registry.NODES["plant" if role == LINEAR_PLANT else role]
     code = (f"import sys; sys.path.insert(0, {str(PACKAGE_ROOT)!r}); "
-            f"from {module} import {function}; sys.exit({function}())")
+            f"from {entry.module} import {entry.function}; sys.exit({entry.function}())")
     return [sys.executable, "-c", code, "--ros-args", "--params-file", str(params_file),
             "-r", f"__ns:={namespace}", *extra]
 
 
+def _die_with_parent() -> None:
+    """In a node process, before it runs: SIGTERM when the bringup dies, whatever
+    kills it (``PR_SET_PDEATHSIG``); its own session, so a Ctrl-C in the terminal
+    reaches the bringup alone, which stops the nodes in order."""
+    import ctypes  # noqa: PLC0415
+    import os  # noqa: PLC0415
+
+    os.setsid()
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
 def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
-                  progress: Progress | None = None, timeout_s: float = 3600.0) -> RunOutcome:
-    """Each node its own OS process; this process supervises and records."""
+                  progress: Progress | None = None, timeout_s: float = 3600.0,
+                  watchdog_s: float = WATCHDOG_S) -> RunOutcome:
+    """Each node its own OS process; this process records and watches."""
     import rclpy  # noqa: PLC0415
+    from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
-    from rclpy.experimental import EventsExecutor  # noqa: PLC0415
     from rclpy.node import Node  # noqa: PLC0415
-    from std_msgs.msg import Empty  # noqa: PLC0415
+    from std_srvs.srv import Trigger  # noqa: PLC0415
 
-    from . import wire  # noqa: PLC0415
-
-    from .nodes.base import STREAM_QOS  # noqa: PLC0415
+    from .graph_tools import make_executor  # noqa: PLC0415
     from .nodes.recorder import Recorder  # noqa: PLC0415
 
     commands = {f"{ns}/{role}": node_command(role, params_file, ns)
                 for ns in plan.namespaces for role in plan.roles}
-    start_topics = [f"{ns}/plant/start" for ns in plan.namespaces]
+    start_services = [f"{ns}/plant/start" for ns in plan.namespaces]
     if plan.shared_clock:
         commands["/clock"] = node_command("clock", params_file, "/")
-        start_topics.append("/clock/start")
+        start_services.append("/clock/start")
     if plan.linear_twin:
-        start_topics.append(f"{plan.namespace}/{LINEAR_PLANT}/start")
+        start_services.append(f"{plan.namespace}/{LINEAR_PLANT}/start")
         remaps = [a for r in LINEAR_REMAPS for a in ("-r", r)]
-        commands[LINEAR_PLANT] = node_command(
+        commands[f"{plan.namespace}/{LINEAR_PLANT}"] = node_command(
             LINEAR_PLANT, params_file, plan.namespace,
             ("-r", f"__node:={LINEAR_PLANT}", *remaps, "-p", "model:=linear",
              "-p", "autostart:=false"))
     children: dict[str, subprocess.Popen] = {}
     context = rclpy.Context()
-    rclpy.init(args=["quad-ros"], context=context)
-    supervisor = recorder = executor = None
-    interrupted = False
+    rclpy.init(args=["quad-ros"], context=context,
+               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    watcher = recorder = executor = None
+    outcome = RunOutcome(0.0, 0.0)
     started = time.perf_counter()
-    latest = {"t": 0.0, "ticks": 0}
+    latest: dict[str, int] = {}
     tick_wall: list[float] = []
+    node_counts: dict[str, dict[str, int]] = {}
     try:
-        for role, command in commands.items():
-            children[role] = subprocess.Popen(command, stdin=subprocess.DEVNULL)
-        supervisor = Node("bringup", context=context)
-        start_pubs = [supervisor.create_publisher(Empty, topic, STREAM_QOS)
-                      for topic in start_topics]
+        for name, command in commands.items():
+            children[name] = subprocess.Popen(command, stdin=subprocess.DEVNULL,
+                                              preexec_fn=_die_with_parent)
+        watcher = Node("bringup", context=context)
 
-        def on_clock(data: bytes) -> None:
-            latest["t"] = wire.CLOCK.decode(data).stamp_ns * 1e-9
-            latest["ticks"] += 1
-            tick_wall.append(time.perf_counter())
+        def on_diagnostics(msg: Any) -> None:
+            for status in msg.status:
+                counts = {}
+                for item in status.values:
+                    try:
+                        counts[item.key] = int(item.value)
+                    except ValueError:
+                        pass
+                node_counts[status.name] = counts
 
+        watcher.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 100)
+        clients = [watcher.create_client(Trigger, name) for name in start_services]
         recorder = Recorder(str(bag_path), list(plan.topics().items()), context=context)
-        recorder.watch("/clock", on_clock)
-        executor = EventsExecutor(context=context)
-        executor.add_node(supervisor)
+        recorder.watch("/clock", lambda _data: tick_wall.append(time.perf_counter()))
+        latest = recorder.latest_stamps_ns
+        executor = make_executor(context)
+        executor.add_node(watcher)
         executor.add_node(recorder)
-        wanted = set(plan.topics())
-        deadline = time.perf_counter() + 60.0
-        while not (set(recorder.recorded_topics) >= wanted
-                   and _graph_connected(supervisor, plan)
-                   and all(p.get_subscription_count() >= 1 for p in start_pubs)):
+        deadline = time.perf_counter() + watchdog_s
+        while True:
+            missing = graph_connected(watcher, plan)
+            ready = (not missing and recorder_connected(recorder, plan)
+                     and all(client.service_is_ready() for client in clients))
+            if ready:
+                break
             executor.spin_once(timeout_sec=0.05)
-            _check_children(children)
+            outcome.ended = _dead_child(children)
+            if outcome.ended:
+                return outcome
             if time.perf_counter() > deadline:
-                raise RuntimeError("the node processes did not connect within 60 s")
-        # Endpoints are discovered; give the pairwise matching a moment to settle.
-        settle = time.perf_counter() + 1.0
-        while time.perf_counter() < settle:
-            executor.spin_once(timeout_sec=0.05)
+                outcome.ended = (f"the graph did not connect within {watchdog_s:g} s: missing "
+                                 f"{', '.join(missing) or 'the recorder subscriptions'}")
+                return outcome
         started = time.perf_counter()
-        for pub in start_pubs:
-            pub.publish(Empty())
+        for client in clients:
+            client.call_async(Trigger.Request())
         progress = progress or Progress(plan, enabled=False)
         end = time.perf_counter() + timeout_s
-        next_check = 0.0
+        final_ns = plan.final_stamp_ns
+        per_tick = plan.per_tick_topics()
+        truth = f"{plan.namespace}/ground_truth/odom"
+        plant_name = f"{plan.namespace}/plant"
+        next_check, last_stamp, last_progress = 0.0, -1, time.perf_counter()
         while True:
             executor.spin_once(timeout_sec=0.1)
             # The recorder's deliveries come one per spin: look at the children and
@@ -482,71 +626,56 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
             if now < next_check:
                 continue
             next_check = now + 0.02
-            if _recorded_all(recorder, plan):
+            if all(latest.get(name, -1) >= final_ns for name in per_tick):
                 break
-            progress.update(latest["t"])
-            _check_children(children)
+            stamp = latest.get(truth, -1)
+            progress.update(max(stamp, 0) * 1e-9)
+            if stamp != last_stamp:
+                last_stamp, last_progress = stamp, now
+            elif now - last_progress > watchdog_s:
+                outcome.ended = (f"no progress for {watchdog_s:g} s at t = {stamp * 1e-9:.3f} s: "
+                                 f"node {plan.silent_node(latest, stamp)} did not answer")
+                break
+            outcome.ended = _dead_child(children, finished={plant_name} if stamp >= 0 else set())
+            if outcome.ended:
+                break
             if now > end:
-                raise RuntimeError(f"the run did not finish within {timeout_s:.0f} s")
-        progress.update(latest["t"], force=True)
+                outcome.ended = f"the run did not finish within {timeout_s:.0f} s"
+                break
+        progress.update(max(latest.get(truth, 0), 0) * 1e-9, force=True)
         progress.done()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        interrupted = True
+        _wait_for_final_counts(executor, node_counts, plan)
+    except (KeyboardInterrupt, ExternalShutdownException) as error:
+        outcome.interrupted = True
+        outcome.signal = getattr(error, "signum", signal.SIGINT)
     finally:
-        wall = time.perf_counter() - started
-        _shut_down(recorder, executor, [supervisor, recorder], context,
+        outcome.wall_time_s = time.perf_counter() - started
+        _shut_down(recorder, executor, [watcher, recorder], context,
                    after_bag=lambda: _stop_children(children))
-    return RunOutcome(sim_time_s=latest["t"], wall_time_s=wall, interrupted=interrupted,
-                      message_counts=recorder.message_counts if recorder else {},
-                      tick_wall_s=tick_wall)
+    outcome.sim_time_s = max(latest.get(f"{plan.namespace}/ground_truth/odom", 0), 0) * 1e-9
+    outcome.message_counts = recorder.message_counts if recorder else {}
+    outcome.node_counts = node_counts
+    outcome.tick_wall_s = tick_wall
+    return outcome
 
 
-def _expected_endpoints(plan: RunPlan) -> dict[str, tuple[int, int]]:
-    """Topic -> (publishers, subscribers) the node processes bring, at least."""
-    est = "estimator" in plan.roles
-    # The controller subscribes to the one feedback topic it uses (none open loop).
-    feedback = get_str(node_parameters(plan.sections, "controller"), "feedback")
-    table: dict[str, tuple[int, int]] = {}
-    for ns in plan.namespaces:
-        table[f"{ns}/ground_truth/odom"] = (1, (3 if est else 0) + int(feedback == "ground_truth"))
-        table[f"{ns}/rotor_cmd"] = (1, 1 + int(est) + int(plan.linear_twin)
-                                    + int(plan.shared_clock))
-        table[f"{ns}/reference"] = (1, 1)
-        if est:
-            table[f"{ns}/estimate/odom"] = (1, int(feedback == "estimate"))
-            for topic in ("imu/data", "gyro/data", "gps/fix", "ground_truth/accel"):
-                table[f"{ns}/{topic}"] = (1, 1)
-    # /clock: each vehicle's reference; the estimator when a tick can come without
-    # a measurement; the controller open loop; the plants on a shared clock.
-    estimator = node_parameters(plan.sections, "estimator")
-    rates = [get_float(estimator, f"{name}_rate_hz") for name in ("gps", "imu", "gyro")]
-    tick_rate = 1.0 / plan.control_period_s
-    per_vehicle = (1 + int(est and not every_tick_measured(rates, tick_rate))
-                   + int(feedback == "open_loop") + int(plan.shared_clock))
-    table["/clock"] = (1, len(plan.namespaces) * per_vehicle)
-    return table
+def _wait_for_final_counts(executor: Any, node_counts: dict[str, dict[str, int]],
+                           plan: RunPlan, timeout_s: float = 5.0) -> None:
+    """Each plant reports its counts when the scenario completes: wait for those."""
+    plants = [f"{ns}/plant" for ns in plan.namespaces]
+    deadline = time.perf_counter() + timeout_s
+    while not all(name in node_counts for name in plants) and time.perf_counter() < deadline:
+        executor.spin_once(timeout_sec=0.05)
 
 
-def _graph_connected(node, plan: RunPlan) -> bool:
-    """Every endpoint the node processes bring is discovered (the recorder's too)."""
-    for topic, (pubs, subs) in _expected_endpoints(plan).items():
-        if node.count_publishers(topic) < pubs or node.count_subscribers(topic) < subs + 1:
-            return False
-    return True
-
-
-def _recorded_all(recorder, plan: RunPlan) -> bool:
-    """The recorder holds every vehicle's whole final tick, its answer included."""
-    counts = recorder.received_counts
-    names = [n for n in plan.topics() if n.endswith(("/clock", "odom", "rotor_cmd", "reference"))]
-    return all(counts.get(name, 0) >= plan.ticks for name in names)
-
-
-def _check_children(children: dict[str, subprocess.Popen]) -> None:
-    for role, child in children.items():
+def _dead_child(children: dict[str, subprocess.Popen], finished: set[str] = frozenset()) -> str | None:
+    """Why the run must end because a node process exited, or ``None``. A plant that
+    completed its scenario exits with 0 on its own."""
+    for name, child in children.items():
         code = child.poll()
-        if code is not None:
-            raise RuntimeError(f"node '{role}' exited with code {code}")
+        if code is not None and not (code == 0 and name.endswith("plant") and finished):
+            return f"node {name} exited with code {code}"
+    return None
 
 
 def _stop_children(children: dict[str, subprocess.Popen], timeout_s: float = 10.0) -> None:
@@ -563,15 +692,16 @@ def _stop_children(children: dict[str, subprocess.Popen], timeout_s: float = 10.
             child.wait()
 
 
-def run(plan: RunPlan, out: Path, *, processes: bool = False,
-        progress: bool = True) -> RunOutcome:
+def run(plan: RunPlan, out: Path, *, processes: bool = False, progress: bool = True,
+        transport: str = "bus", watchdog_s: float = WATCHDOG_S) -> RunOutcome:
     """Write ``params.yaml``, run the graph, and leave the bag in ``out/bag``."""
+    bag_path = out / "bag"
+    if bag_path.exists() or (out / "metrics.json").exists():
+        raise FileExistsError(f"{out} holds a run already: choose another --out")
     out.mkdir(parents=True, exist_ok=True)
     params_file = write_parameter_file(plan, out / "params.yaml")
-    bag_path = out / "bag"
-    if bag_path.exists():
-        raise FileExistsError(f"{bag_path} exists already: choose another --out")
-    runner: Callable[..., RunOutcome] = run_processes if processes else run_in_process
-    return runner(plan, params_file, bag_path, Progress(plan, enabled=progress))
-
-
+    shown = Progress(plan, enabled=progress)
+    if processes:
+        return run_processes(plan, params_file, bag_path, shown, watchdog_s=watchdog_s)
+    return run_in_process(plan, params_file, bag_path, shown, transport=transport,
+                          watchdog_s=watchdog_s)

@@ -32,6 +32,7 @@ import numpy as np
 from . import wire
 from .core.frames import (body_to_world, euler_to_quaternion, quaternion_to_euler,
                           rotation_matrix, world_to_body)
+from .core.model import gamma_from_rotor_speeds, rotor_speeds_radps
 from .core.sensors import UNKNOWN_COVARIANCE
 
 MAP_FRAME = "map"
@@ -200,20 +201,28 @@ def path_message(points, stamp_ns: int):
     return msg
 
 
-_GAMMA_LAYOUT = (("gamma", 4, 4),)
+#: ``rotor_cmd``'s joint names, rotor i first (SPEC §5).
+ROTOR_NAMES = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")
 
 
-def rotor_command(gamma: Sequence[float]) -> wire.ArrayRecord:
-    """``std_msgs/Float64MultiArray`` of γ1..γ4."""
-    return wire.ArrayRecord(_GAMMA_LAYOUT, 0, tuple(float(g) for g in gamma))
+def rotor_command(gamma: Sequence[float], stamp_ns: int) -> wire.JointStateRecord:
+    """``sensor_msgs/JointState`` answering the tick at ``stamp_ns``: rotor speeds
+    ω_i = √γ_i in ``velocity``, rad/s."""
+    return wire.JointStateRecord(stamp_ns, BODY_FRAME, ROTOR_NAMES, (),
+                                 tuple(rotor_speeds_radps(gamma)), ())
 
 
-def parse_rotor_command(msg: wire.ArrayRecord) -> list[float]:
-    """γ1..γ4 of a rotor command; ``ValueError`` (one line) for a wrong length or a non-finite value."""
-    data = list(msg.data)
-    if len(data) != 4:
-        raise ValueError(f"rotor_cmd must hold 4 values (gamma1..gamma4), got {len(data)}")
-    for index, value in enumerate(data):
-        if not math.isfinite(value):
-            raise ValueError(f"rotor_cmd gamma{index + 1} is {value}: not a finite number")
-    return data
+def parse_rotor_command(msg: wire.JointStateRecord) -> list[float]:
+    """γ1..γ4 (ω_i²) of a rotor command; ``ValueError`` (one line) for names other
+    than ``rotor_1``..``rotor_4`` in that order, another number of speeds, or a
+    speed that is not a finite number ≥ 0."""
+    if tuple(msg.name) != ROTOR_NAMES:
+        raise ValueError(f"rotor_cmd must name {', '.join(ROTOR_NAMES)} in that order, "
+                         f"got {list(msg.name)}")
+    speeds = msg.velocity
+    if len(speeds) != 4:
+        raise ValueError(f"rotor_cmd must hold 4 rotor speeds in velocity, got {len(speeds)}")
+    for name, value in zip(ROTOR_NAMES, speeds):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError(f"rotor_cmd {name} speed is {value}: not a finite number >= 0")
+    return gamma_from_rotor_speeds(speeds)

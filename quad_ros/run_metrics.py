@@ -16,8 +16,9 @@
 
 The bag is read back (deserialised by rosbags, independently of rclpy) into
 the same time series the core closed loop produces, so one set of metric and
-plot functions serves both. Ticks are matched by header stamp; the ``k``-th
-``rotor_cmd`` answers tick ``k`` (lockstep sends one per tick).
+plot functions serves both. Ticks are matched by header stamp, the command's
+too (``rotor_cmd`` is stamped with the tick it answers); where a tick was
+offered again, the first message of each stamp counts.
 """
 
 from __future__ import annotations
@@ -71,6 +72,10 @@ def result_from_bag(bag_path: str | Path, *, scenario: str, seed: int, vehicle: 
     by_topic: dict[str, list[Any]] = {}
     for record in messages:
         by_topic.setdefault(record.topic, []).append(record.message)
+    counts = {topic: len(items) for topic, items in by_topic.items()}
+    for topic, items in by_topic.items():
+        if items and hasattr(items[0], "header"):
+            by_topic[topic] = list(_first_per_stamp(items))
 
     truth = by_topic.get(f"{namespace}/ground_truth/odom", [])
     if not truth:
@@ -88,9 +93,11 @@ def result_from_bag(bag_path: str | Path, *, scenario: str, seed: int, vehicle: 
             t, v = point.transforms[0].translation, point.velocities[0].linear
             reference[k, 0:6] = [t.x, t.y, t.z, v.x, v.y, v.z]
     gamma = np.full((n, 4), np.nan)
-    commands = by_topic.get(f"{namespace}/rotor_cmd", [])
-    for k, msg in enumerate(commands[:n]):
-        gamma[k] = np.asarray(msg.data, dtype=float)
+    commands = {_stamp_ns(m): m for m in by_topic.get(f"{namespace}/rotor_cmd", [])}
+    for k, stamp in enumerate(stamps):
+        msg = commands.get(stamp)
+        if msg is not None and len(msg.velocity) == 4:
+            gamma[k] = np.asarray(msg.velocity, dtype=float) ** 2
     wind = np.zeros((n, 3))
     wind_by_stamp = {_stamp_ns(m): m for m in by_topic.get(f"{namespace}/wind", [])}
     for k, stamp in enumerate(stamps):
@@ -120,4 +127,14 @@ def result_from_bag(bag_path: str | Path, *, scenario: str, seed: int, vehicle: 
         reference=reference[keep], gamma=gamma[keep], wind_mps=wind[keep],
         estimate=pick(estimate), covariance=pick(covariance), vehicle=vehicle,
         landing_target_m=np.asarray(landing), wall_time_s=wall_time_s,
-        extra={"message_counts": {topic: len(items) for topic, items in by_topic.items()}})
+        extra={"message_counts": counts})
+
+
+def _first_per_stamp(messages: list[Any]):
+    """The messages of a topic, each stamp once (the first), in order."""
+    seen: set[int] = set()
+    for msg in messages:
+        stamp = _stamp_ns(msg)
+        if stamp not in seen:
+            seen.add(stamp)
+            yield msg

@@ -125,12 +125,15 @@ class ReferenceRecord(NamedTuple):
     time_from_start_ns: int
 
 
-class ArrayRecord(NamedTuple):
-    """``std_msgs/Float64MultiArray``: ``dims`` as (label, size, stride)."""
+class JointStateRecord(NamedTuple):
+    """``sensor_msgs/JointState``: one entry per joint name in each non-empty array."""
 
-    dims: tuple
-    data_offset: int
-    data: tuple
+    stamp_ns: int
+    frame_id: str
+    name: tuple
+    position: tuple
+    velocity: tuple
+    effort: tuple
 
 
 # --- writing ----------------------------------------------------------------------
@@ -418,30 +421,37 @@ def _decode_reference(data: bytes) -> ReferenceRecord:
 
 
 @lru_cache(maxsize=16)
-def _array_layout(labels: tuple, size: int) -> struct.Struct:
+def _joint_state_layout(frame_id: str, names: tuple, sizes: tuple) -> struct.Struct:
     layout = _Layout()
-    layout.u32()
-    for label in labels:
-        layout.string(label)
-        layout.u32(2)
-    layout.u32(2)  # data_offset, data length
-    layout.doubles(size)
+    layout.time()
+    layout.string(frame_id)
+    layout.u32()  # name
+    for name in names:
+        layout.string(name)
+    for size in sizes:  # position, velocity, effort
+        layout.u32()
+        if size:
+            layout.doubles(size)
     return layout.build()
 
 
-def _encode_array(r: ArrayRecord) -> bytes:
-    dims = [arg for label, size, stride in r.dims
-            for arg in (*_string_args(label), size, stride)]
-    fmt = _array_layout(tuple(d[0] for d in r.dims), len(r.data))
-    return ENCAPSULATION + fmt.pack(len(r.dims), *dims, r.data_offset, len(r.data), *r.data)
+def _encode_joint_state(r: JointStateRecord) -> bytes:
+    names = [arg for name in r.name for arg in _string_args(name)]
+    sizes = (len(r.position), len(r.velocity), len(r.effort))
+    fmt = _joint_state_layout(r.frame_id, tuple(r.name), sizes)
+    return ENCAPSULATION + fmt.pack(
+        *_split_ns(r.stamp_ns), *_string_args(r.frame_id), len(r.name), *names,
+        sizes[0], *r.position, sizes[1], *r.velocity, sizes[2], *r.effort)
 
 
-def _decode_array(data: bytes) -> ArrayRecord:
+def _decode_joint_state(data: bytes) -> JointStateRecord:
     reader = _Reader(data)
-    dims = tuple((reader.string(), reader.u32(), reader.u32()) for _ in range(reader.count(12)))
-    offset = reader.u32()
-    values = reader.doubles(reader.count(8))
-    return ArrayRecord(dims, offset, values)
+    stamp, frame = reader.time_ns(), reader.string()
+    names = tuple(reader.string() for _ in range(reader.count(5)))
+    position = reader.doubles(reader.count(8))
+    velocity = reader.doubles(reader.count(8))
+    effort = reader.doubles(reader.count(8))
+    return JointStateRecord(stamp, frame, names, position, velocity, effort)
 
 
 CLOCK = Codec("rosgraph_msgs/msg/Clock", ClockRecord, _encode_clock, _decode_clock)
@@ -454,9 +464,19 @@ NAVSATFIX = Codec("sensor_msgs/msg/NavSatFix", NavSatFixRecord, _encode_navsatfi
                   _decode_navsatfix)
 REFERENCE = Codec("trajectory_msgs/msg/MultiDOFJointTrajectory", ReferenceRecord,
                   _encode_reference, _decode_reference)
-FLOAT64_ARRAY = Codec("std_msgs/msg/Float64MultiArray", ArrayRecord, _encode_array,
-                      _decode_array)
+JOINT_STATE = Codec("sensor_msgs/msg/JointState", JointStateRecord, _encode_joint_state,
+                    _decode_joint_state)
 
 #: Codec by ROS type name.
 CODECS = {codec.type_name: codec for codec in (
-    CLOCK, ODOMETRY, ACCEL, VECTOR3, IMU, NAVSATFIX, REFERENCE, FLOAT64_ARRAY)}
+    CLOCK, ODOMETRY, ACCEL, VECTOR3, IMU, NAVSATFIX, REFERENCE, JOINT_STATE)}
+
+
+def header_stamp_ns(data: bytes) -> int | None:
+    """The stamp a message's bytes begin with, ns: the ``header.stamp`` of a type whose
+    first field is a ``std_msgs/Header``, or the time of a ``rosgraph_msgs/Clock``
+    (both start with a ``builtin_interfaces/Time``); ``None`` if too short."""
+    if len(data) < _HEADER_SIZE + _TIME.size or data[1] != 1:
+        return None
+    sec, nanosec = _TIME.unpack_from(data, _HEADER_SIZE)
+    return sec * _NS_PER_S + nanosec

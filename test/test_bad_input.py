@@ -36,7 +36,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Float64MultiArray
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
 from quad_ros import cli, graph, messages, wire
 from quad_ros.core.params import VehicleParams
@@ -69,13 +70,18 @@ def context(params_file):
     rclpy.try_shutdown(context=ctx)
 
 
+def stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
 class Rig:
-    """A plant, and a node that commands it and counts the ground truth it publishes."""
+    """A plant, and a node that commands it as ``ros2 topic pub`` would (default QoS:
+    reliable, volatile, depth 10) and keeps the ground truth it publishes."""
 
     def __init__(self, context) -> None:
         self.plant = PlantNode(context=context)
         self.node = Node("commander", namespace="quad", context=context)
-        self.publisher = self.node.create_publisher(Float64MultiArray, "rotor_cmd", QOS)
+        self.publisher = self.node.create_publisher(JointState, "rotor_cmd", 10)
         self.truth: list[Odometry] = []
         self.node.create_subscription(Odometry, "ground_truth/odom", self.truth.append, QOS)
         self.executor = SingleThreadedExecutor(context=context)
@@ -90,13 +96,21 @@ class Rig:
             assert time.perf_counter() < deadline, "timed out"
             self.executor.spin_once(timeout_sec=0.01)
 
-    def command(self, data) -> None:
-        """Send one command and wait for the tick it answers (the lockstep advance)."""
-        ticks = len(self.truth)
-        msg = Float64MultiArray()
-        msg.data = [float(v) for v in data]
+    def send(self, speeds, names=messages.ROTOR_NAMES, stamp: int | None = None) -> None:
+        """Publish one command, stamped with the newest tick unless told otherwise."""
+        msg = JointState(name=list(names), velocity=[float(v) for v in speeds])
+        stamp = stamp_ns(self.truth[-1]) if stamp is None else stamp
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
         self.publisher.publish(msg)
+
+    def command(self, speeds, names=messages.ROTOR_NAMES) -> None:
+        """Send one command for the newest tick and wait for the tick it lets out."""
+        ticks = len(self.truth)
+        self.send(speeds, names)
         self.spin_until(lambda: len(self.truth) == ticks + 1)
+
+    def counts_reach(self, name: str, value: int) -> None:
+        self.spin_until(lambda: self.plant.counts[name] >= value)
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -111,35 +125,37 @@ def rig(context):
     r.close()
 
 
+HOVER_SPEED = math.sqrt(HOVER)
 BAD_COMMANDS = {
-    "nan": ([math.nan, HOVER, HOVER, HOVER], "gamma1 is nan"),
-    "inf": ([HOVER, HOVER, math.inf, HOVER], "gamma3 is inf"),
-    "-inf": ([HOVER, -math.inf, HOVER, HOVER], "gamma2 is -inf"),
-    "three values": ([HOVER, HOVER, HOVER], "got 3"),
-    "five values": ([HOVER] * 5, "got 5"),
-    "empty": ([], "got 0"),
+    "nan": ([math.nan, HOVER_SPEED, HOVER_SPEED, HOVER_SPEED], None, "rotor_1 speed is nan"),
+    "inf": ([HOVER_SPEED, HOVER_SPEED, math.inf, HOVER_SPEED], None, "rotor_3 speed is inf"),
+    "negative": ([HOVER_SPEED, -1.0, HOVER_SPEED, HOVER_SPEED], None, "rotor_2 speed is -1.0"),
+    "three values": ([HOVER_SPEED] * 3, ("rotor_1", "rotor_2", "rotor_3"), "must name"),
+    "five speeds": ([HOVER_SPEED] * 5, None, "got 5"),
+    "empty": ([], None, "got 0"),
+    "wrong names": ([HOVER_SPEED] * 4, ("a", "b", "c", "d"), "must name rotor_1"),
 }
 
 
 @pytest.mark.parametrize("case", list(BAD_COMMANDS))
 def test_a_bad_rotor_command_is_refused_and_the_last_valid_one_kept(rig, capfd, case):
-    data, reason = BAD_COMMANDS[case]
+    speeds, names, reason = BAD_COMMANDS[case]
     rig.plant.start()
     rig.spin_until(lambda: len(rig.truth) == 1)  # tick 0
-    rig.command([HOVER] * 4)                     # tick 1: a valid hover command
+    rig.command([HOVER_SPEED] * 4)               # tick 1: a valid hover command
     capfd.readouterr()
-    rig.command(data)                            # tick 2: the bad one still answers tick 1
-    rig.command([HOVER] * 4)                     # tick 3: and the graph goes on
+    rig.command(speeds, names or messages.ROTOR_NAMES)  # the bad one still answers its tick
+    rig.command([HOVER_SPEED] * 4)               # and the graph goes on
     err = capfd.readouterr().err
     errors = [line for line in err.splitlines() if "[ERROR]" in line]
     assert len(errors) == 1, err
     assert "[quad.plant]" in errors[0] and "rotor_cmd" in errors[0]
     assert reason in errors[0] and "keeping the last valid command" in errors[0]
     assert "Traceback" not in err
-    assert rig.plant.rejected_commands == 1
-    assert rig.plant.commands_received == 3
+    assert rig.plant.counts["commands_invalid"] == 1
+    assert rig.plant.counts["commands_accepted"] == 2
     assert rig.plant.tick == 3 and len(rig.truth) == 4
-    assert rig.plant.gamma == [HOVER] * 4
+    assert rig.plant.gamma == pytest.approx([HOVER] * 4, abs=1e-15)
     # The plant flew the hover command through the bad tick: still at rest at 5 m.
     for msg in rig.truth:
         p = msg.pose.pose.position
@@ -150,12 +166,12 @@ def test_a_bad_rotor_command_is_refused_and_the_last_valid_one_kept(rig, capfd, 
 def test_bad_commands_in_a_row_keep_the_command_before_them(rig, capfd):
     rig.plant.start()
     rig.spin_until(lambda: len(rig.truth) == 1)
-    climb = [HOVER + 0.1] * 4
+    climb = [math.sqrt(HOVER + 0.1)] * 4
     rig.command(climb)
-    for data, _ in BAD_COMMANDS.values():
-        rig.command(data)
-    assert rig.plant.rejected_commands == len(BAD_COMMANDS)
-    assert rig.plant.gamma == climb
+    for speeds, names, _ in BAD_COMMANDS.values():
+        rig.command(speeds, names or messages.ROTOR_NAMES)
+    assert rig.plant.counts["commands_invalid"] == len(BAD_COMMANDS)
+    assert rig.plant.gamma == pytest.approx([HOVER + 0.1] * 4, abs=1e-15)
     # Every tick applied the climb command: z(t) rises as with constant thrust (> 5 m).
     heights = [m.pose.pose.position.z for m in rig.truth]
     assert heights == sorted(heights) and heights[-1] > 5.0 + 1e-4
@@ -164,24 +180,70 @@ def test_bad_commands_in_a_row_keep_the_command_before_them(rig, capfd):
     assert len(errors) == 1
 
 
-def test_bytes_that_are_no_float64_array_are_dropped_with_one_line(rig, capfd):
+def test_a_command_for_another_tick_or_a_second_one_is_dropped_and_counted(rig, capfd):
+    rig.plant.start()
+    rig.spin_until(lambda: len(rig.truth) == 1)
+    rig.command([HOVER_SPEED] * 4)  # answers tick 0: the plant is at tick 1
+    capfd.readouterr()
+    rig.send([2.0] * 4, stamp=0)  # tick 0 again: a second command for it
+    rig.counts_reach("commands_duplicate", 1)
+    rig.send([2.0] * 4, stamp=123)  # not a tick of this graph
+    rig.send([2.0] * 4, stamp=stamp_ns(rig.truth[-1]) + 10_000_000)  # a tick not yet there
+    rig.counts_reach("commands_stale", 2)
+    assert rig.plant.tick == 1 and len(rig.truth) == 2  # nothing stepped the plant
+    rig.command([HOVER_SPEED] * 4)
+    assert rig.plant.tick == 2 and rig.plant.gamma == pytest.approx([HOVER] * 4, abs=1e-15)
+    err = capfd.readouterr().err
+    warnings = [line for line in err.splitlines() if "[WARN]" in line and "dropped" in line]
+    assert 1 <= len(warnings) <= 2, err  # rate-limited
+    assert "a second command for that tick" in warnings[0]
+
+
+def test_bytes_that_are_no_joint_state_are_dropped_with_one_line(rig, capfd):
     # The plant decodes the CDR itself (quad_ros.wire): a truncated message, or
     # one that is not little-endian CDR, is not a command and answers no tick.
     rig.plant.start()
     rig.spin_until(lambda: len(rig.truth) == 1)
-    rig.command([HOVER] * 4)
+    rig.command([HOVER_SPEED] * 4)
     capfd.readouterr()
-    good = wire.FLOAT64_ARRAY.encode(messages.rotor_command([HOVER] * 4))
+    raw = rig.node.create_publisher(JointState, "rotor_cmd", 10)
+    rig.spin_until(lambda: raw.get_subscription_count() >= 1)
+    good = wire.JOINT_STATE.encode(messages.rotor_command([HOVER] * 4, stamp_ns(rig.truth[-1])))
     for data in (good[:-9], good[:6], b"\x00\x00\x00\x00" + good[4:]):
-        rig.publisher.publish(data)
-    rig.command([HOVER] * 4)  # the graph goes on
+        raw.publish(data)
+    rig.spin_until(lambda: rig.plant.counts.get("malformed_messages", 0) == 3)
+    rig.command([HOVER_SPEED] * 4)  # the graph goes on
     err = capfd.readouterr().err
     errors = [line for line in err.splitlines() if "[ERROR]" in line]
     assert len(errors) == 1, err  # rate-limited: one line for the burst
-    assert "dropped a malformed std_msgs/msg/Float64MultiArray" in errors[0]
+    assert "dropped a malformed sensor_msgs/msg/JointState" in errors[0]
     assert "Traceback" not in err
-    assert rig.plant.commands_received == 2 and rig.plant.tick == 2
-    assert rig.plant.gamma == [HOVER] * 4
+    assert rig.plant.counts["commands_accepted"] == 2 and rig.plant.tick == 2
+    assert rig.plant.gamma == pytest.approx([HOVER] * 4, abs=1e-15)
+
+
+def test_a_tick_whose_command_does_not_come_is_offered_again(rig):
+    rig.plant.start()
+    rig.spin_until(lambda: len(rig.truth) == 1)
+    # No command: after tick_timeout_s the same tick goes out again, unchanged.
+    rig.spin_until(lambda: len(rig.truth) == 2, timeout_s=30.0)
+    assert stamp_ns(rig.truth[1]) == stamp_ns(rig.truth[0]) == 0
+    assert rig.truth[1].pose == rig.truth[0].pose
+    assert rig.plant.counts["ticks_offered_again"] >= 1 and rig.plant.tick == 0
+    rig.command([HOVER_SPEED] * 4)
+    assert rig.plant.tick == 1
+
+
+def test_the_start_service_starts_the_plant_for_a_default_client(rig):
+    client = rig.node.create_client(Trigger, "plant/start")
+    rig.spin_until(client.service_is_ready)
+    future = client.call_async(Trigger.Request())
+    rig.spin_until(future.done)
+    assert future.result().success and rig.plant.started
+    rig.spin_until(lambda: len(rig.truth) == 1)
+    again = client.call_async(Trigger.Request())
+    rig.spin_until(again.done)
+    assert not again.result().success and again.result().message == "already started"
 
 
 # --- run-time parameter changes ------------------------------------------------------------

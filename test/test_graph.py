@@ -46,7 +46,7 @@ import yaml
 from rosbags.rosbag2 import Reader
 from scipy.linalg import expm
 
-from quad_ros import cli, graph
+from quad_ros import cli, graph, wire
 from quad_ros.bag import bag_info, read_bag, typestore
 from quad_ros.core.linearize import hover_trim, linear_dynamics
 from quad_ros.core.params import VehicleParams, node_parameters
@@ -69,7 +69,7 @@ SPEC_TOPICS = {
     f"{NS}/estimate/odom": "nav_msgs/msg/Odometry",
     f"{NS}/reference": "trajectory_msgs/msg/MultiDOFJointTrajectory",
     f"{NS}/path": "nav_msgs/msg/Path",
-    f"{NS}/rotor_cmd": "std_msgs/msg/Float64MultiArray",
+    f"{NS}/rotor_cmd": "sensor_msgs/msg/JointState",
 }
 #: Topics whose content depends on the run seed (sensor noise, random wind) ...
 NOISY_TOPICS = (f"{NS}/gps/fix", f"{NS}/imu/data", f"{NS}/gyro/data", f"{NS}/estimate/odom",
@@ -126,16 +126,23 @@ class Run:
                 np.array([state_of(m) for m in msgs]))
 
     def commands(self) -> np.ndarray:
-        return np.array([np.asarray(m.data, dtype=float)
+        """γ of every recorded command: the squares of the rotor speeds."""
+        return np.array([np.asarray(m.velocity, dtype=float) ** 2
                          for m in self.messages(f"{NS}/rotor_cmd")])
 
     @property
     def raw(self) -> dict[str, tuple[str, list[bytes]]]:
-        """Topic -> (type, CDR bytes as recorded, in order)."""
+        """Topic -> (type, CDR bytes as recorded, in order), each tick once: a tick
+        offered again (when its command was late) repeats its messages unchanged."""
         if self._raw is None:
             raw: dict[str, tuple[str, list[bytes]]] = {}
+            seen: set[tuple[str, int]] = set()
             with Reader(self.bag) as reader:
                 for connection, _, data in reader.messages():
+                    key = (connection.topic, wire.header_stamp_ns(bytes(data)))
+                    if key in seen:
+                        continue
+                    seen.add(key)
                     raw.setdefault(connection.topic, (connection.msgtype, []))[1].append(
                         bytes(data))
             self._raw = raw
@@ -236,38 +243,14 @@ def short_other_seed(tmp_path_factory):
                **{**SHORT, "seed": SHORT["seed"] + 1})
 
 
-#: A --processes run of SHORT takes 6 to 10 s, 1.2 to 2 s of it after the start.
-#: One that lost a message of tick 0 never advances: it is given up after this
-#: long and tried again, up to PROCESSES_ATTEMPTS times.
-PROCESSES_TIMEOUT_S = 6.0
-PROCESSES_ATTEMPTS = 3
-
-
 @pytest.fixture(scope="module")
 def short_processes(tmp_path_factory):
-    """A ``--processes`` run of SHORT, as ``graph.run(plan, out, processes=True)`` does it
-    but with a timeout; ``run.stalled`` lists the silent topics of attempts that stalled."""
+    """A ``--processes`` run of SHORT, as ``graph.run(plan, out, processes=True)`` does it."""
     plan = graph.plan_run("mission_noisy", **SHORT)
-    stalled = []
-    for attempt in range(PROCESSES_ATTEMPTS):
-        out = tmp_path_factory.mktemp(f"short_p{attempt}")
-        params_file = graph.write_parameter_file(plan, out / "params.yaml")
-        try:
-            outcome = graph.run_processes(plan, params_file, out / "bag",
-                                          timeout_s=PROCESSES_TIMEOUT_S)
-        except RuntimeError as error:
-            if "did not finish" not in str(error):
-                raise
-            counts = {name: count for name, (_, count) in bag_info(out / "bag")["topics"].items()}
-            silent = sorted(name for name, count in counts.items() if count == 0)
-            assert silent, f"a --processes run was too slow (not stalled): {counts}"
-            stalled.append(silent)
-            continue
-        run = Run(plan, out, outcome)
-        run.stalled = stalled
-        return run
-    pytest.xfail(f"all {PROCESSES_ATTEMPTS} --processes runs stalled at tick 0 (see "
-                 f"test_processes_run_never_stalls_at_the_start); silent topics: {stalled}")
+    out = tmp_path_factory.mktemp("short_p")
+    outcome = graph.run(plan, out, processes=True, progress=False)
+    assert outcome.ended is None and not outcome.interrupted
+    return Run(plan, out, outcome)
 
 
 # --- Q1: the open-loop scenarios against their analytic solutions -----------------------
@@ -522,9 +505,9 @@ def test_the_in_process_bag_holds_canonical_cdr(short_a, short_b):
 
 
 def test_slow_sensors_make_the_estimator_follow_clock_in_one_process_or_many(tmp_path):
-    # IMU and gyro at half the control rate: every other tick has no measurement,
-    # so the estimator needs /clock to see it (at the default rates the
-    # measurements show every tick). Both ways give the same estimates.
+    # IMU and gyro at half the control rate: every other tick has no measurement;
+    # the command of the tick before announces it to the estimator, which then
+    # estimates it at once. One process or many give the same estimates.
     def slow_plan():
         plan = graph.plan_run("mission_noisy", seed=3, duration_s=0.5)
         plan.sections["/**"].update({"imu_rate_hz": 50.0, "gyro_rate_hz": 50.0})
@@ -544,9 +527,11 @@ def test_slow_sensors_make_the_estimator_follow_clock_in_one_process_or_many(tmp
     assert len(one.raw[f"{NS}/imu/data"][1]) == 26  # t = 0, 0.02, …, 0.5
 
 
-def test_processes_run_never_stalls_at_the_start(short_processes):
-    assert short_processes.stalled == [], (
-        f"topics with nothing recorded in the stalled attempts: {short_processes.stalled}")
+def test_processes_run_completes_every_tick(short_processes):
+    info = bag_info(short_processes.bag)
+    for name in short_processes.plan.per_tick_topics():
+        _, count = info["topics"][name]
+        assert count >= short_processes.plan.ticks, name
 
 
 # --- the ROS interface (SPEC §5) and time ------------------------------------------------
@@ -567,9 +552,10 @@ def test_every_spec_topic_is_recorded_with_its_type_count_and_qos(noisy):
            for t in metadata["rosbag2_bagfile_information"]["topics_with_message_count"]}
     for name in SPEC_TOPICS:
         assert qos[name] and all(p["reliability"] == "reliable" for p in qos[name]), name
-        # Every stream is transient local too, so a node that matched late still
-        # gets tick 0 (quad_ros/nodes/base.py STREAM_QOS).
-        assert all(p["durability"] == "transient_local" for p in qos[name]), name
+        # Streams are volatile: a tool that joins late gets no history (SPEC §5);
+        # only the planned path is latched.
+        durability = "transient_local" if name.endswith("/path") else "volatile"
+        assert all(p["durability"] == durability for p in qos[name]), name
 
 
 def test_stamps_are_sim_time_from_zero(noisy):
@@ -629,47 +615,76 @@ def test_quad_ros_run_writes_bag_metrics_params_and_plots(noisy):
 
 # --- Ctrl-C ------------------------------------------------------------------------------
 
-#: Which signal each interrupted run gets, and when (seconds after its bag
-#: appeared): Ctrl-C at two different moments of the flight, and a SIGTERM.
-#: The three runs share the machine; here they reach about 16 s of sim time
-#: a second, so the 100 s mission is still in flight on a machine 4× faster.
-INTERRUPTS = ((signal.SIGINT, 1.0), (signal.SIGINT, 1.5), (signal.SIGTERM, 1.2))
+#: Which signal each interrupted run gets, and when (sim seconds into the flight,
+#: as a probe on its /clock sees them): Ctrl-C at two moments, and a SIGTERM.
+INTERRUPTS = ((signal.SIGINT, 2.0), (signal.SIGINT, 3.0), (signal.SIGTERM, 2.5))
+
+
+def sim_time_into(run: dict):
+    """A /clock callback keeping the latest sim time in ``run["t"]`` (one parameter:
+    rclpy passes the message info to callbacks that take two)."""
+    def on_clock(msg) -> None:
+        run["t"] = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    return on_clock
 
 
 @pytest.fixture(scope="module")
 def interrupted(tmp_path_factory):
-    """``quad-ros run mission_noisy`` in three processes (own domains), each sent one signal."""
+    """``quad-ros run mission_noisy`` in three processes (own domains), each sent one
+    signal once its /clock has passed a given sim time."""
+    import rclpy
     from domain_coordinator import domain_id
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
 
     runs = []
     domains = contextlib.ExitStack()
-    for k, (signum, delay) in enumerate(INTERRUPTS):
-        domain = domains.enter_context(domain_id())
-        out = tmp_path_factory.mktemp(f"interrupted_{k}") / "out"
-        child = subprocess.Popen(
-            [sys.executable, "-m", "quad_ros.cli", "run", "mission_noisy", "--out", str(out),
-             "--quiet", "--no-plots"],
-            cwd=ROOT, env=subprocess_env(domain), stdin=subprocess.DEVNULL,
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            # As from a terminal, whatever the test runner's own SIGINT disposition is.
-            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-        runs.append({"child": child, "out": out, "signal": signum, "delay": delay,
-                     "due": None, "sent": False})
-    deadline = time.perf_counter() + 60
-    while not all(r["sent"] for r in runs):
-        now = time.perf_counter()
-        assert now < deadline, "the interrupted runs did not start"
+    probes = []
+    try:
+        for k, (signum, at_s) in enumerate(INTERRUPTS):
+            domain = domains.enter_context(domain_id())
+            out = tmp_path_factory.mktemp(f"interrupted_{k}") / "out"
+            context = rclpy.Context()
+            rclpy.init(context=context, domain_id=domain)
+            probe = Node("interrupt_probe", context=context)
+            run = {"out": out, "signal": signum, "at_s": at_s, "sent": False, "t": -1.0}
+            probe.create_subscription(Clock, "/clock", sim_time_into(run), 10)
+            probes.append((context, probe))
+            run["child"] = subprocess.Popen(
+                [sys.executable, "-m", "quad_ros.cli", "run", "mission_noisy", "--out",
+                 str(out), "--quiet", "--no-plots"],
+                cwd=ROOT, env=subprocess_env(domain), stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                # As from a terminal, whatever the test runner's own SIGINT disposition is.
+                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+            runs.append(run)
+        from quad_ros.graph_tools import make_executor
+        executors = []
+        for context, probe in probes:
+            executor = make_executor(context)
+            executor.add_node(probe)
+            executors.append(executor)
+        deadline = time.perf_counter() + 120
+        while not all(r["sent"] for r in runs):
+            assert time.perf_counter() < deadline, [r["t"] for r in runs]
+            for executor in executors:
+                executor.spin_once(timeout_sec=0.01)
+            for r in runs:
+                if not r["sent"] and r["t"] >= r["at_s"]:
+                    r["child"].send_signal(r["signal"])
+                    r["sent"] = True
         for r in runs:
-            if r["due"] is None and (r["out"] / "bag" / "bag.mcap").exists():
-                r["due"] = now + r["delay"]
-            if r["due"] is not None and not r["sent"] and now >= r["due"]:
-                r["child"].send_signal(r["signal"])
-                r["sent"] = True
-        time.sleep(0.02)
-    for r in runs:
-        r["stdout"], r["stderr"] = r["child"].communicate(timeout=60)
-        r["code"] = r["child"].returncode
-    domains.close()
+            r["stdout"], r["stderr"] = r["child"].communicate(timeout=60)
+            r["code"] = r["child"].returncode
+    finally:
+        for r in runs:
+            if r["child"].poll() is None:
+                r["child"].kill()
+        for context, probe in probes:
+            probe.destroy_node()
+            rclpy.try_shutdown(context=context)
+        domains.close()
     return runs
 
 
@@ -681,7 +696,7 @@ def check_readable_bag(r) -> None:
     assert info["message_count"] == len(records) > 0
     counts = {name: count for name, (_, count) in info["topics"].items()}
     ticks = counts["/clock"]
-    assert 100 < ticks < 9998  # interrupted mid-flight, after a second of sim time
+    assert 200 <= ticks < 9998  # interrupted mid-flight, two seconds or more in
     # Nothing received is lost: every tick's answer is there (the last may be in flight).
     for name in (f"{NS}/ground_truth/odom", f"{NS}/estimate/odom", f"{NS}/rotor_cmd"):
         assert abs(counts[name] - ticks) <= 2, name
@@ -693,12 +708,11 @@ def test_ctrl_c_leaves_a_readable_bag(interrupted):
             check_readable_bag(r)
 
 
-def test_ctrl_c_exits_130_with_metrics_and_no_traceback(interrupted):
+def test_ctrl_c_and_sigterm_exit_130_and_143_with_metrics_and_no_traceback(interrupted):
     for r in interrupted:
-        if r["signal"] != signal.SIGINT:
-            continue
-        assert r["code"] == 130, r["stderr"][-2000:]
+        assert r["code"] == 128 + r["signal"], r["stderr"][-2000:]
         assert "Traceback" not in r["stderr"] and "Error occurred at" not in r["stderr"]
+        assert "[FATAL]" not in r["stderr"]
         figures = json.loads((r["out"] / "metrics.json").read_text())
         assert figures["interrupted"] is True
 

@@ -186,10 +186,11 @@ def test_wheel_declares_a_console_script_per_node(wheel: zipfile.ZipFile) -> Non
     assert scripts == NODES
 
 
-def test_every_node_the_bringup_starts_has_an_executable() -> None:
-    from quad_ros.graph import NODES as BRINGUP_NODES
-    for role, (module, _, function) in BRINGUP_NODES.items():
-        assert NODES[role] == f"{module}:{function}", role
+def test_every_node_of_the_registry_has_an_executable() -> None:
+    from quad_ros.registry import NODES as REGISTRY
+    assert set(REGISTRY) == set(NODES)
+    for role, entry in REGISTRY.items():
+        assert NODES[role] == entry.entry_point, role
 
 
 # --- the project venv -----------------------------------------------------------------

@@ -25,8 +25,7 @@ from geometry_msgs.msg import AccelStamped, Transform, Twist, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, NavSatFix
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from sensor_msgs.msg import Imu, JointState, NavSatFix
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from quad_ros import wire
@@ -134,15 +133,16 @@ def make_reference(frame: str, child: str):
                                      tuple(v[7:13]), tuple(v[13:19]), from_start)
 
 
-def make_array(frame: str, child: str):
-    labels = [label for label in (frame, child) if label]
-    dims = tuple((label, int(RNG.integers(0, 99)), int(RNG.integers(0, 99)))
-                 for label in labels)
-    data = _values(len(frame) % 5)  # none (no alignment either) to four
-    msg = Float64MultiArray(data=data)
-    msg.layout.dim = [MultiArrayDimension(label=l, size=s, stride=st) for l, s, st in dims]
-    msg.layout.data_offset = 3
-    return msg, wire.ArrayRecord(dims, 3, tuple(data))
+def make_joint_state(frame: str, child: str):
+    msg, ns = JointState(), _random_ns()
+    _stamp(msg.header.stamp, ns)
+    msg.header.frame_id = frame
+    names = tuple(label for label in (frame, child, "rotor_1") if label)
+    sizes = (len(frame) % 3, len(names), len(child) % 2)  # empty arrays too
+    position, velocity, effort = (tuple(_values(n)) for n in sizes)
+    msg.name, msg.position, msg.velocity, msg.effort = (
+        list(names), list(position), list(velocity), list(effort))
+    return msg, wire.JointStateRecord(ns, frame, names, position, velocity, effort)
 
 
 def make_clock(_frame: str, _child: str):
@@ -154,7 +154,7 @@ def make_clock(_frame: str, _child: str):
 MAKERS = {
     wire.ODOMETRY: make_odometry, wire.ACCEL: make_accel, wire.VECTOR3: make_vector3,
     wire.IMU: make_imu, wire.NAVSATFIX: make_navsatfix, wire.REFERENCE: make_reference,
-    wire.FLOAT64_ARRAY: make_array, wire.CLOCK: make_clock,
+    wire.JOINT_STATE: make_joint_state, wire.CLOCK: make_clock,
 }
 CASES = [(codec, frame, child) for codec in MAKERS for frame in FRAMES
          for child in ("", "base_link", "x" * 7)]
@@ -188,14 +188,15 @@ def test_encoded_bytes_are_rosbags_canonical_cdr_and_rclpy_reads_them(case):
     assert isinstance(data, bytes)
     store = typestore()
     rclpy_bytes = serialize_message(msg)
-    if codec is wire.FLOAT64_ARRAY and not record.data:
-        # An empty float64 sequence: Fast CDR (rclpy, the middleware) still aligns
-        # its elements to 8, rosbags does not; we write what the middleware writes.
-        assert len(data) == len(rclpy_bytes)
+    if codec is wire.JOINT_STATE:
+        # rclpy pads an empty float64 sequence to 8 bytes and leaves bytes past the
+        # end, which rosbags refuses; the canonical form is rosbags' own.
+        canonical = bytes(store.serialize_cdr(
+            store.deserialize_cdr(data, codec.type_name), codec.type_name))
     else:
         canonical = bytes(store.serialize_cdr(
             store.deserialize_cdr(rclpy_bytes, codec.type_name), codec.type_name))
-        assert data == canonical
+    assert data == canonical
     assert deserialize_message(data, type(msg)) == msg
     assert codec.decode(data) == record
 
@@ -210,17 +211,27 @@ def test_encoding_is_deterministic_and_padding_is_zero():
 
 
 def test_non_finite_values_travel_unchanged():
-    msg, record = make_array("gamma", "")
-    record = record._replace(data=(math.nan, math.inf, -math.inf, 1.0))
-    decoded = wire.FLOAT64_ARRAY.decode(wire.FLOAT64_ARRAY.encode(record))
-    assert math.isnan(decoded.data[0]) and decoded.data[1:] == (math.inf, -math.inf, 1.0)
+    record = wire.JointStateRecord(0, "", ("rotor_1", "rotor_2"), (), (math.nan, math.inf),
+                                   (-math.inf,))
+    decoded = wire.JOINT_STATE.decode(wire.JOINT_STATE.encode(record))
+    assert math.isnan(decoded.velocity[0]) and decoded.velocity[1] == math.inf
+    assert decoded.effort == (-math.inf,)
 
 
 def test_an_empty_array_decodes_with_or_without_the_alignment_of_its_elements():
-    padded = wire.FLOAT64_ARRAY.encode(wire.ArrayRecord((), 0, ()))
-    assert len(padded) == 4 + 16
-    for data in (padded, padded[:-4]):
-        assert wire.FLOAT64_ARRAY.decode(data) == wire.ArrayRecord((), 0, ())
+    msg = JointState(name=["rotor_1"], velocity=[2.0])  # position empty, then doubles
+    padded = serialize_message(msg)  # rclpy aligns the empty position to 8
+    record = wire.JOINT_STATE.decode(padded)
+    assert record.velocity == (2.0,) and record.position == () and record.effort == ()
+    assert wire.JOINT_STATE.decode(wire.JOINT_STATE.encode(record)) == record
+
+
+def test_the_stamp_a_message_begins_with():
+    msg, record = make_odometry("map", "base_link")
+    assert wire.header_stamp_ns(wire.ODOMETRY.encode(record)) == record.stamp_ns
+    assert wire.header_stamp_ns(wire.CLOCK.encode(wire.ClockRecord(12_000_000_001))) \
+        == 12_000_000_001
+    assert wire.header_stamp_ns(b"\x00\x01\x00\x00\x01") is None
 
 
 @pytest.mark.parametrize("codec", list(MAKERS), ids=lambda c: c.type_name.rsplit("/", 1)[-1])
@@ -228,8 +239,8 @@ def test_truncated_or_foreign_bytes_raise_one_line_value_errors(codec):
     msg, _ = MAKERS[codec]("map", "base_link")
     data = serialize_message(msg)
     for cut in (0, 3, 5, len(data) // 2, len(data) - 1):
-        if codec is wire.FLOAT64_ARRAY and cut == len(data) - 1:
-            continue  # the last byte can be padding-free data: covered by the other cuts
+        if codec is wire.JOINT_STATE and cut == len(data) - 1:
+            continue  # rclpy leaves bytes past the end: covered by the other cuts
         with pytest.raises(ValueError) as error:
             codec.decode(data[:cut])
         assert "\n" not in str(error.value)

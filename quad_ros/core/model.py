@@ -228,6 +228,25 @@ def clamp_inputs(gamma: Sequence[float], params: VehicleParams) -> list[float]:
     return [lo if g < lo else hi if g > hi else float(g) for g in gamma]
 
 
+def rotor_speeds_radps(gamma: Sequence[float]) -> list[float]:
+    """Rotor speeds ω_i = √γ_i, rad/s, as ``rotor_cmd`` carries them (γ is ω²)."""
+    return [math.sqrt(g) if g > 0.0 else 0.0 for g in gamma]
+
+
+def gamma_from_rotor_speeds(speeds_radps: Sequence[float]) -> list[float]:
+    """γ_i = ω_i², the inputs of the model, from rotor speeds in rad/s."""
+    return [float(w) * float(w) for w in speeds_radps]
+
+
+def as_commanded(gamma: Sequence[float]) -> list[float]:
+    """γ as the plant receives it through ``rotor_cmd``: √γ sent, squared on arrival.
+
+    The round trip can change γ in its last bit; the no-ROS loop applies the same
+    numbers so that it and the graph stay equal to floating-point precision.
+    """
+    return gamma_from_rotor_speeds(rotor_speeds_radps(gamma))
+
+
 class Quadcopter:
     """The simulated vehicle: state, time, the RK4 integrator and the ground at z = 0.
 

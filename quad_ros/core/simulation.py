@@ -41,7 +41,7 @@ from .design import design_from_params
 from .estimation import estimator_from_params
 from .frames import quaternion_to_euler
 from .linearize import hover_trim, linear_dynamics
-from .model import Quadcopter, clamp_inputs
+from .model import Quadcopter, as_commanded, clamp_inputs
 from .params import (ParameterError, VehicleParams, get_bool, get_float, get_int, get_str,
                      get_vector, load_run_parameters, node_parameters)
 from .rng import make_rng
@@ -212,6 +212,8 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
             gamma = fixed_gamma
         else:
             gamma = controller.command(estimate if feedback == "estimate" else x, r, gamma_ff)
+        # What the plant and the filter get through rotor_cmd (rotor speeds √γ).
+        gamma = as_commanded(gamma)
 
         states.append(x)
         references.append([*setpoint.position_m, *r[3:]])  # the setpoint, not the landing press

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""What every quad_ros node shares: parameters from the YAML, validation, QoS, ``main``.
+"""What every quad_ros node shares: parameters, topics from the registry, counts, ``main``.
 
 A node declares every parameter its section of ``config/default.yaml`` holds
 (``/**`` plus ``/**/<role>``), with the file's values as defaults, so a node
@@ -21,52 +21,60 @@ overrides them as usual. The node turns the flat values into core objects in
 ``build`` (which raises :class:`ParameterError` for a bad value) and uses them
 in ``apply``; a change made at run time goes through ``build`` first and is
 rejected with its one-line reason if it fails.
+
+Its publishers and subscriptions are the ones its entry in
+:mod:`quad_ros.registry` lists, with the QoS named there. Every subscription
+callback runs behind a guard: an input that makes it raise costs one
+rate-limited error line and a count, and the node keeps its last valid state.
+Counts of what each node accepted and refused go out on ``/diagnostics``
+(``diagnostic_msgs/DiagnosticArray``) once a second and when a run ends.
 """
 
 from __future__ import annotations
 
 import gc
 import sys
+import time
 from typing import Any, Callable
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.clock import ClockType
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 
-from .. import wire
+from .. import registry, wire
 from ..core.params import ParameterError, config_path, load_parameter_file, node_parameters
-from ..wire import ClockRecord, Codec
-
-RCLError = _rclpy.RCLError
 from .intra import BusPublisher, LocalBus
 
 #: Vehicle namespace when none is given on the command line (``-r __ns:=/quad2``).
 DEFAULT_NAMESPACE = "quad"
 
-#: The graph's streams: reliable, deep enough that a slow recorder loses nothing
-#: in lockstep, and transient local so that a node whose subscription matched a
-#: moment late (separate processes discover each other asynchronously) still
-#: gets tick 0, without which lockstep would wait for ever. Volatile readers
-#: (``ros2 topic echo``, ``ros2 bag record``) are compatible and get no history.
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+#: The graph's streams (SPEC §5): reliable, and volatile, so a tool that joins
+#: late sees fresh messages, never a replay of history. Lockstep keeps one
+#: message per topic in flight; the depth is room for real-time bursts.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                         reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: Commands into the plant: volatile, so any publisher can command it (a
-#: transient-local reader would refuse a volatile writer such as ``ros2 topic pub``).
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+                        durability=DurabilityPolicy.VOLATILE)
 #: Latched: a late subscriber still gets the planned path.
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The profile of each registry QoS kind.
+QOS = {"stream": STREAM_QOS, "latched": LATCHED_QOS}
+
+#: A tick offered again reaches a node on each of its inputs: it answers once
+#: per offer, offers being at least a tick timeout apart (wall seconds).
+RESEND_GAP_S = 0.1
+
+#: Wall seconds between two ``/diagnostics`` reports of a node.
+DIAGNOSTICS_PERIOD_S = 1.0
 
 _UNITS = (("_hz", "Hz"), ("_mps2", "m/s²"), ("_mps", "m/s"), ("_radps2", "rad/s²"),
           ("_radps", "rad/s"), ("_rad", "rad"), ("_deg", "deg"), ("_m2", "m²"), ("_m", "m"),
@@ -87,104 +95,193 @@ def default_values(role: str) -> dict[str, Any]:
     return node_parameters(load_parameter_file(config_path("default")), role)
 
 
+def sim_time_overrides(kwargs: dict[str, Any]) -> None:
+    """Make a node run on sim time whatever its command line says (SPEC §5): an
+    explicit override wins over ``--ros-args`` ones."""
+    overrides = list(kwargs.pop("parameter_overrides", None) or [])
+    overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, True))
+    kwargs["parameter_overrides"] = overrides
+
+
+def release_time_source_clock(node: Node) -> None:
+    """Remove the ``/clock`` subscription rclpy's time source made for ``node``.
+
+    A quad_ros node sets its sim time itself, from the stamps of the inputs it
+    works on (:meth:`QuadNode.follow_stamp`), or from ``/clock`` messages it
+    subscribes to anyway: the time source's own subscription would be one more
+    delivery per tick for the same number. Call it before the node makes a
+    ``/clock`` subscription of its own.
+    """
+    for subscription in list(node.subscriptions):
+        if subscription.topic_name == "/clock":
+            node.destroy_subscription(subscription)
+
+
 class QuadNode(Node):
     """Base of the quad_ros nodes.
 
-    Subclasses set ``ROLE`` (node name and YAML section) and implement
-    ``build(values) -> config`` (pure; raise :class:`ParameterError`) and
-    ``apply(config)``.
+    Subclasses set ``ROLE`` (node name, YAML section, registry entry) and
+    implement ``build(values) -> config`` (pure; raise :class:`ParameterError`)
+    and ``apply(config)``.
     """
 
     ROLE = ""
 
     def __init__(self, *, bus: LocalBus | None = None, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
+        sim_time_overrides(kwargs)
         self.bus = bus
         super().__init__(kwargs.pop("node_name", self.ROLE), **kwargs)
+        release_time_source_clock(self)
+        self.entry = registry.NODES[self.ROLE]
         defaults = default_values(self.ROLE)
         defaults.pop("use_sim_time", None)
         for key, value in sorted(defaults.items()):
             self.declare_parameter(key, value, ParameterDescriptor(
                 description=describe(key), dynamic_typing=True))
-        # Every node runs on sim time unless told otherwise on the command line.
-        if not self._parameter_overrides.get("use_sim_time"):
-            self.set_parameters([Parameter("use_sim_time", value=True)])
         self.values = {key: self.get_parameter(key).value for key in defaults}
         self._pending: tuple[dict[str, Any], Any] | None = None
         self.config = self.build(self.values)
         self.add_on_set_parameters_callback(self._validate_change)
         self.add_post_set_parameters_callback(self._apply_change)
-        self._clock_listened = False
+        #: What the node accepted, refused and repeated, by name (``/diagnostics``).
+        self.counts: dict[str, int] = {"callback_errors": 0}
+        self._clock = self.get_clock()
+        self._latest_stamp_ns = -1
+        self._resent = (-1, 0.0)
+        self._bus_publishers: list[BusPublisher] = []
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._diagnostics_timer = self.create_timer(
+            DIAGNOSTICS_PERIOD_S, self._every_second, clock=self._wall)
 
-    # --- topics: through the local bus in one process, else the middleware --------
+    # --- topics: from the registry entry ------------------------------------------
 
-    def advertise(self, codec: Codec, topic: str, qos: QoSProfile = STREAM_QOS) -> BusPublisher:
-        """A publisher of ``codec``'s records (see :class:`quad_ros.nodes.intra.BusPublisher`)."""
+    def _endpoint(self, endpoints: tuple[registry.Endpoint, ...], topic: str) -> registry.Endpoint:
+        for endpoint in endpoints:
+            if endpoint.topic == topic and endpoint.active(self.values):
+                return endpoint
+        raise KeyError(f"{self.ROLE}: {topic} is not in its registry entry")
+
+    def advertise(self, topic: str) -> BusPublisher:
+        """The publisher of ``topic`` as the registry lists it, for the records of
+        :mod:`quad_ros.wire` (see :class:`quad_ros.nodes.intra.BusPublisher`)."""
+        endpoint = self._endpoint(self.entry.publishes, topic)
+        codec = wire.CODECS[endpoint.type_name]
         matched: list[BusPublisher] = []
         events = PublisherEventCallbacks(matched=lambda info: matched[0].on_matched(info))
         publisher = BusPublisher(
-            self.create_publisher(codec.msg_class(), topic, qos, event_callbacks=events),
+            self.create_publisher(codec.msg_class(), topic, QOS[endpoint.qos],
+                                  event_callbacks=events),
             codec, self.bus)
         matched.append(publisher)
+        self._bus_publishers.append(publisher)
         return publisher
 
-    def listen(self, codec: Codec, topic: str, callback: Callable[[Any], None],
-               qos: QoSProfile = STREAM_QOS) -> Any:
-        """Call ``callback`` with each record on ``topic``: from the local bus if there is
-        one (returns ``None``), else decoded from the middleware's raw bytes (returns the
-        subscription). A message that does not decode gets one rate-limited error line
-        and is dropped."""
-        if self.bus is not None:
-            self.bus.subscribe(self.resolve_topic_name(topic), callback)
-            return None
+    def listen(self, topic: str, callback: Callable[[Any], None]) -> Any:
+        """Subscribe to ``topic`` as the registry lists it; ``callback`` gets each
+        record, from the local bus and from publishers outside alike.
+
+        The subscription is a real one in the ROS graph; with a local bus it takes
+        only what the bus did not bring (see :mod:`quad_ros.nodes.intra`). A
+        message that does not decode, or makes ``callback`` raise, gets one
+        rate-limited error line and a count, and is dropped.
+        """
+        endpoint = self._endpoint(self.entry.subscribes, topic)
+        codec = wire.CODECS[endpoint.type_name]
+        return self.listen_raw(endpoint.resolve(self.get_namespace()), codec, callback,
+                               QOS[endpoint.qos])
+
+    def listen_raw(self, name: str, codec: wire.Codec, callback: Callable[[Any], None],
+                   qos: QoSProfile = STREAM_QOS) -> Any:
+        """:meth:`listen` for a topic given by its absolute name (not in the registry)."""
+        name = self.resolve_topic_name(name)
+        guarded = self.guard(name, callback)
         decode = codec.decode
-        logger = self.get_logger()
-        name = self.resolve_topic_name(topic)
+        bus = self.bus
+        if bus is not None:
+            bus.subscribe(name, guarded)
+            bus.local_subscriptions[name] += 1
 
         def on_bytes(data: bytes) -> None:
+            if bus is not None and bus.is_echo(name, data):
+                return  # published in this process: the bus delivered it already
             try:
                 record = decode(data)
             except ValueError as error:
-                logger.error(f"{name}: dropped a malformed {codec.type_name}: {error}",
-                             throttle_duration_sec=1.0)
+                self.count("malformed_messages")
+                self.get_logger().error(f"{name}: dropped a malformed {codec.type_name}: {error}",
+                                        throttle_duration_sec=1.0)
                 return
-            callback(record)
+            guarded(record)
 
-        return self.create_subscription(codec.msg_class(), topic, on_bytes, qos, raw=True)
+        return self.create_subscription(codec.msg_class(), name, on_bytes, qos, raw=True)
 
-    def listen_clock(self, callback: Callable[[ClockRecord], None]) -> None:
-        """Call ``callback`` with every ``/clock`` tick, and drive the node's sim time
-        from the same delivery (the time source's own ``/clock`` subscription would be
-        a second one per tick)."""
-        set_time = sim_time_setter(self)
+    def guard(self, name: str, callback: Callable[[Any], None]) -> Callable[[Any], None]:
+        """``callback`` that never raises: an exception is one error line and a count."""
+        logger = self.get_logger()
 
-        def on_clock(record: ClockRecord) -> None:
-            set_time(record.stamp_ns)
-            callback(record)
+        def guarded(record: Any) -> None:
+            try:
+                callback(record)
+            except Exception as error:  # noqa: BLE001 - SPEC §8: no input may crash a node
+                if not self.context.ok():
+                    return  # shutting down: publishing may fail, and nothing is lost
+                self.counts["callback_errors"] += 1
+                logger.error(f"{name}: input dropped, {type(error).__name__}: {error}; "
+                             "keeping the last valid state", throttle_duration_sec=1.0)
 
-        drop_clock_subscription(self)
-        self.listen(wire.CLOCK, "/clock", on_clock, STREAM_QOS)
-        self._clock_listened = True
+        # What `quad-ros bench --profile` reports the time under: the node and its callback.
+        guarded.__qualname__ = f"{type(self).__name__}.{getattr(callback, '__name__', 'callback')}"
+        return guarded
 
-    def time_from_inputs(self) -> Callable[[int], None]:
-        """For a node whose every input is stamped with the tick it belongs to: a
-        function to call with those stamps (ns), which keeps the node's sim time at
-        the latest tick seen. Over the middleware this replaces the time source's
-        ``/clock`` subscription, a delivery per tick that would wake the process
-        for nothing else; on the local bus ``/clock`` costs nothing and drives it."""
-        if self.bus is not None:
-            return lambda _stamp_ns: None
-        drop_clock_subscription(self)
-        self._clock_listened = True
-        set_time = sim_time_setter(self)
-        latest = [-1]
+    # --- sim time and counts ------------------------------------------------------
 
-        def follow(stamp_ns: int) -> None:
-            if stamp_ns > latest[0]:
-                latest[0] = stamp_ns
-                set_time(stamp_ns)
+    def follow_stamp(self, stamp_ns: int) -> None:
+        """Keep the node's sim time at the newest tick it has seen (its inputs carry
+        the tick's stamp)."""
+        if stamp_ns > self._latest_stamp_ns:
+            self._latest_stamp_ns = stamp_ns
+            self._clock.set_ros_time_override(
+                Time(nanoseconds=stamp_ns, clock_type=ClockType.ROS_TIME))
 
-        return follow
+    def answer_again(self, publisher: BusPublisher, answer: Any, stamp_ns: int) -> None:
+        """An input of the tick answered last came again (the tick is offered again):
+        send the same answer once more, at most once per offer of the tick."""
+        now = time.monotonic()
+        if answer is None or (stamp_ns == self._resent[0] and now - self._resent[1] < RESEND_GAP_S):
+            return
+        self._resent = (stamp_ns, now)
+        self.count("answers_repeated")
+        publisher.publish(answer)
+
+    def count(self, name: str, by: int = 1) -> None:
+        """Add to one of the node's counts."""
+        self.counts[name] = self.counts.get(name, 0) + by
+
+    def warn_once_a_second(self, text: str) -> None:
+        """One warning line, at most once a second for the same call site."""
+        self.get_logger().warning(text, throttle_duration_sec=1.0)
+
+    def _every_second(self) -> None:
+        for publisher in self._bus_publishers:
+            publisher.refresh()
+        self.publish_diagnostics()
+
+    def publish_diagnostics(self, message: str = "") -> None:
+        """This node's counts on ``/diagnostics``, one ``DiagnosticStatus``."""
+        if not self.context.ok():
+            return
+        refused = sum(v for k, v in self.counts.items()
+                      if k.endswith(("_invalid", "_stale", "_errors", "_rejected", "messages")))
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if refused else DiagnosticStatus.OK,
+            name=self.get_fully_qualified_name(), hardware_id=self.ROLE,
+            message=message or (f"{refused} inputs refused" if refused else "ok"),
+            values=[KeyValue(key=k, value=str(v)) for k, v in sorted(self.counts.items())])
+        report = DiagnosticArray(status=[status])
+        report.header.stamp = self._clock.now().to_msg()
+        self._diagnostics.publish(report)
 
     # --- to implement -------------------------------------------------------------
 
@@ -195,6 +292,10 @@ class QuadNode(Node):
     def apply(self, config: Any) -> None:
         """Start using a configuration built by :meth:`build` at run time."""
         self.config = config
+
+    #: Set by a node whose work is over (the plant at the scenario's end): its
+    #: executable then exits once what it published is delivered.
+    done = False
 
     # --- run-time parameter changes ----------------------------------------------
 
@@ -219,71 +320,6 @@ class QuadNode(Node):
         self.apply(config)
 
 
-def drop_clock_subscription(node: Node) -> None:
-    """Remove the time source's own ``/clock`` subscription (whoever calls this feeds
-    the time through :func:`sim_time_setter`)."""
-    source = getattr(node, "_time_source", None)
-    subscription = getattr(source, "_clock_sub", None)
-    if subscription is not None:
-        node.destroy_subscription(subscription)
-        source._clock_sub = None
-
-
-def _set_source_time(source: Any, time_point: Time) -> None:
-    # What TimeSource.clock_callback does with a /clock message (rclpy has no
-    # public call for it): remember the time, and set it on the node's clocks.
-    source._last_time_set = time_point
-    for clock in source._associated_clocks:
-        clock.set_ros_time_override(time_point)
-
-
-def sim_time_setter(node: Node) -> Callable[[int], None]:
-    """A function setting the node's sim time (ns), as its time source does for a
-    ``/clock`` message."""
-    source = node._time_source
-
-    def set_time(stamp_ns: int) -> None:
-        _set_source_time(source, Time(nanoseconds=stamp_ns, clock_type=ClockType.ROS_TIME))
-
-    return set_time
-
-
-def attach_clocks_to_bus(nodes: list[Node], bus: LocalBus) -> None:
-    """Feed the sim time of these nodes from the bus instead of their own ``/clock``
-    subscriptions: one delivery a tick for all of them, one time point made per
-    tick (nodes that listen to ``/clock`` themselves already follow it)."""
-    sources = []
-    for node in nodes:
-        if getattr(node, "_time_source", None) is None or getattr(node, "_clock_listened", False):
-            continue
-        drop_clock_subscription(node)
-        sources.append(node._time_source)
-    if not sources:
-        return
-
-    def set_all(record: ClockRecord) -> None:
-        time_point = Time(nanoseconds=record.stamp_ns, clock_type=ClockType.ROS_TIME)
-        for source in sources:
-            _set_source_time(source, time_point)
-
-    bus.subscribe("/clock", set_all)
-
-
-def spin_until_shutdown(node: Node) -> None:
-    """Spin one node with the events executor in a ``spin_once`` loop (it honours Ctrl-C)."""
-    from rclpy.experimental import EventsExecutor  # noqa: PLC0415
-
-    executor = EventsExecutor(context=node.context)
-    executor.add_node(node)
-    try:
-        while rclpy.ok(context=node.context):
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-
-
 def check_parameter_files(args: list[str]) -> None:
     """Read every ``--params-file`` of a command line as the core does, so that a
     missing file, broken YAML or a key left without a value is one clear line
@@ -297,35 +333,61 @@ def check_parameter_files(args: list[str]) -> None:
                             f"parameter '{key}' of '{pattern}' in {args[index + 1]} has no value")
 
 
+def spin_node(node: Node) -> None:
+    """Spin one node until shutdown, Ctrl-C or SIGTERM, or until it is ``done``;
+    then wait (briefly) until its reliable messages are delivered."""
+    from ..graph_tools import make_executor  # noqa: PLC0415
+
+    executor = make_executor(node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok() and not getattr(node, "done", False):
+            executor.spin_once(timeout_sec=0.1)
+        if getattr(node, "done", False):
+            for publisher in node.publishers:
+                publisher.wait_for_all_acked(Duration(seconds=1.0))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown(timeout_sec=0)
+
+
 def run_node(factory: Callable[[], Node], role: str, args: list[str] | None = None) -> int:
     """Entry point body of a node executable.
 
     A bad parameter or parameter file gives one line on stderr and exit code 2,
-    never a traceback.
+    never a traceback; Ctrl-C and SIGTERM end it quietly with 0.
     """
     args = sys.argv if args is None else args
     try:
         check_parameter_files(args)
         rclpy.init(args=args)
-    except (ParameterError, RCLError) as error:
+    except ParameterError as error:
         print(f"{role}: error: {str(error).splitlines()[0]}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        return 0
+    except Exception as error:  # noqa: BLE001 - rcl's errors for bad --ros-args
+        print(f"{role}: error: {str(error).splitlines()[0]}", file=sys.stderr)
+        return 2
+    node = None
     try:
         node = factory()
+        # The node lives as long as the process: spare the garbage collector from
+        # walking it (and rclpy, numpy, scipy) at every collection.
+        gc.collect()
+        gc.freeze()
+        spin_node(node)
     except ParameterError as error:
         print(f"{role}: error: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
         return 2
-    # The node lives as long as the process: spare the garbage collector from
-    # walking it (and rclpy, numpy, scipy) at every collection.
-    gc.collect()
-    gc.freeze()
-    try:
-        spin_until_shutdown(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
     finally:
-        on_exit = getattr(node, "on_exit", None)
-        if on_exit is not None:
-            on_exit()
-        node.destroy_node()
+        if node is not None:
+            on_exit = getattr(node, "on_exit", None)
+            if on_exit is not None:
+                on_exit()
+            node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -17,19 +17,20 @@
 With one vehicle its plant is the sim-time authority. With several, each
 plant runs with ``clock: follow`` and this node publishes ``/clock``: tick
 ``t_{k+1}`` goes out once every vehicle has answered tick ``t_k`` with its
-``rotor_cmd``, and each plant then publishes its own state at ``t_{k+1}``.
+``rotor_cmd`` stamped ``t_k``, and each plant then publishes its own state at
+``t_{k+1}``.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from std_msgs.msg import Empty
+from std_srvs.srv import Trigger
 
 from .. import messages, wire
 from ..core.params import ParameterError, get_float, get_positive
 from ..core.simulation import control_ratio, tick_stamp_ns
-from .base import STREAM_QOS, QuadNode, drop_clock_subscription, run_node, sim_time_setter
+from .base import QuadNode, run_node
 
 
 class ClockNode(QuadNode):
@@ -43,19 +44,16 @@ class ClockNode(QuadNode):
         self.vehicles = [str(v) for v in self.get_parameter("vehicles").value]
         if not self.vehicles:
             raise ParameterError("parameter 'vehicles' must name at least one namespace")
-        self.answers = {ns: 0 for ns in self.vehicles}
+        #: The newest tick each vehicle has answered, by its stamp.
+        self.answers = {ns: -1 for ns in self.vehicles}
         self.tick = 0
         self.started = False
         self.finished = False
-        self.publisher = self.advertise(wire.CLOCK, "/clock", STREAM_QOS)
-        self._set_time = None
-        if self.bus is None:
-            drop_clock_subscription(self)  # the authority sets its own time
-            self._set_time = sim_time_setter(self)
+        self.publisher = self.advertise("/clock")
         for ns in self.vehicles:
-            self.listen(wire.FLOAT64_ARRAY, f"{ns}/rotor_cmd",
-                        lambda _msg, ns=ns: self._on_answer(ns), STREAM_QOS)
-        self.create_subscription(Empty, "~/start", lambda _msg: self.start(), STREAM_QOS)
+            self.listen_raw(f"{ns}/rotor_cmd", wire.JOINT_STATE,
+                            lambda msg, ns=ns: self._on_answer(ns, msg))
+        self.create_service(Trigger, "~/start", self._on_start)
 
     def build(self, values: dict[str, Any]) -> tuple[int, float, float]:
         """(physics steps per tick, physics step in s, duration in s)."""
@@ -68,6 +66,12 @@ class ClockNode(QuadNode):
         steps, dt, _ = self.config
         return tick_stamp_ns(self.tick, steps, dt)
 
+    def _on_start(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success = not self.started
+        self.start()
+        response.message = "started" if response.success else "already started"
+        return response
+
     def start(self) -> None:
         """Publish tick 0."""
         if not self.started:
@@ -75,13 +79,12 @@ class ClockNode(QuadNode):
             self._publish(0)
 
     def _publish(self, stamp_ns: int) -> None:
-        if self._set_time is not None:
-            self._set_time(stamp_ns)
+        self.follow_stamp(stamp_ns)
         self.publisher.publish(messages.clock_message(stamp_ns))
 
-    def _on_answer(self, namespace: str) -> None:
-        self.answers[namespace] += 1
-        if self.finished or min(self.answers.values()) <= self.tick:
+    def _on_answer(self, namespace: str, msg: wire.JointStateRecord) -> None:
+        self.answers[namespace] = max(self.answers[namespace], msg.stamp_ns)
+        if self.finished or min(self.answers.values()) < self.time_ns():
             return
         self.tick += 1
         self._publish(self.time_ns())

@@ -16,8 +16,8 @@
 
 Subscribes to ``reference`` and the feedback (``estimate/odom`` or
 ``ground_truth/odom``, chosen by ``feedback``; ``/clock`` open loop); publishes
-one ``rotor_cmd`` per tick once the tick's reference and feedback have both
-arrived. With
+one ``rotor_cmd`` per tick (``sensor_msgs/JointState``, rotor speeds, stamped
+with the tick) once the tick's reference and feedback have both arrived. With
 ``feedback: open_loop`` it plays fixed inputs (Q1, Q2). ``K`` comes from
 ``control.dlqr`` (or ``control.place``) on the ZOH hover model; the
 reachability rank and the closed-loop eigenvalues are logged at start-up.
@@ -35,8 +35,8 @@ from ..core.controller import TrackingController
 from ..core.design import ControllerDesign, design_from_params
 from ..core.params import VehicleParams, get_bool, get_float, get_str
 from ..core.simulation import FEEDBACK_CHOICES, control_ratio, open_loop_inputs
-from .base import STREAM_QOS, QuadNode, run_node
-from .lockstep import TickInbox
+from .base import QuadNode, run_node
+from .lockstep import NEW, REPEAT, TickInbox
 
 FEEDBACK_TOPICS = {"estimate": "estimate/odom", "ground_truth": "ground_truth/odom"}
 
@@ -58,17 +58,14 @@ class ControllerNode(QuadNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.inbox = TickInbox(("reference", "estimate", "ground_truth"))
-        self.publisher = self.advertise(wire.FLOAT64_ARRAY, "rotor_cmd", STREAM_QOS)
-        # Closed loop, the reference and the feedback carry the tick's stamp and
-        # show the ticks; open loop nothing does but /clock.
-        self._clock_subscribed = False
-        self.follow_time = self.time_from_inputs()
-        self._listen_to_clock_if_open_loop()
-        self.listen(wire.REFERENCE, "reference", lambda m: self._on_input("reference", m),
-                    STREAM_QOS)
-        self._feedback_listeners: dict[str, Any] = {}
-        self._listen_to_feedback()
+        feedback = self.config.feedback
+        self.inbox = TickInbox(("reference", "feedback"))
+        self.publisher = self.advertise("rotor_cmd")
+        if feedback == "open_loop":
+            self.listen("/clock", self._on_clock)
+        else:
+            self.listen("reference", lambda m: self._on_input("reference", m))
+            self.listen(FEEDBACK_TOPICS[feedback], lambda m: self._on_input("feedback", m))
         self._log_design()
 
     def build(self, values: dict[str, Any]) -> ControllerConfig:
@@ -77,8 +74,9 @@ class ControllerNode(QuadNode):
         control_rate = get_float(values, "control_rate_hz", minimum=0.0, exclusive_minimum=True)
         dt = control_ratio(physics_rate, control_rate) / physics_rate
         design = design_from_params(vehicle, values, dt)
+        feedback = get_str(values, "feedback", choices=FEEDBACK_CHOICES)
         return ControllerConfig(
-            feedback=get_str(values, "feedback", choices=FEEDBACK_CHOICES),
+            feedback=feedback,
             design=design,
             law=TrackingController(vehicle, design.K, get_bool(values, "use_feed_forward")),
             open_loop_gamma=open_loop_inputs(vehicle, values),
@@ -86,28 +84,7 @@ class ControllerNode(QuadNode):
 
     def apply(self, config: ControllerConfig) -> None:
         self.config = config
-        self._listen_to_feedback()
-        self._listen_to_clock_if_open_loop()
         self._log_design()
-
-    def _listen_to_clock_if_open_loop(self) -> None:
-        if self.config.feedback == "open_loop" and not self._clock_subscribed:
-            self._clock_subscribed = True
-            self.listen_clock(self._on_clock)
-
-    def _listen_to_feedback(self) -> None:
-        """Subscribe to the feedback topic in use only: over the middleware every
-        subscription is a delivery per tick (and one more reader for the publisher)."""
-        channel = self.config.feedback
-        if channel not in FEEDBACK_TOPICS or channel in self._feedback_listeners:
-            return
-        for old, subscription in list(self._feedback_listeners.items()):
-            if subscription is not None:  # on the local bus a listener costs nothing
-                self.destroy_subscription(subscription)
-                del self._feedback_listeners[old]
-        self._feedback_listeners[channel] = self.listen(
-            wire.ODOMETRY, FEEDBACK_TOPICS[channel],
-            lambda m, c=channel: self._on_input(c, m), STREAM_QOS)
 
     def _log_design(self) -> None:
         d = self.config.design
@@ -117,30 +94,35 @@ class ControllerNode(QuadNode):
             f"{np.array2string(moduli, precision=4, max_line_width=400)}")
 
     def _on_clock(self, msg: wire.ClockRecord) -> None:
-        self.inbox.add_tick(msg.stamp_ns)
-        self._process()
+        stamp_ns = msg.stamp_ns
+        filed = self.inbox.put("reference", stamp_ns, msg)
+        if filed == REPEAT:
+            self.answer_again(self.publisher, self.inbox.answer, stamp_ns)
+        elif filed == NEW:
+            self.follow_stamp(stamp_ns)
+            self._send(stamp_ns, self.config.open_loop_gamma)
 
     def _on_input(self, channel: str, msg: Any) -> None:
-        self.follow_time(msg.stamp_ns)
-        self.inbox.add_tick(msg.stamp_ns)  # each input stream is in tick order
-        self.inbox.put(channel, msg.stamp_ns, msg)
-        self._process()
+        stamp_ns = msg.stamp_ns
+        filed = self.inbox.put(channel, stamp_ns, msg)
+        if filed == REPEAT:
+            self.answer_again(self.publisher, self.inbox.answer, stamp_ns)
+            return
+        if filed != NEW or not (self.inbox.has("reference", stamp_ns)
+                                and self.inbox.has("feedback", stamp_ns)):
+            return
+        self.follow_stamp(stamp_ns)
+        law = self.config.law
+        position, velocity, acceleration, yaw = messages.setpoint_from_reference(
+            self.inbox.take("reference", stamp_ns))
+        state = messages.state_from_odometry(self.inbox.take("feedback", stamp_ns))
+        r, gamma_ff = law.reference(position, velocity, acceleration, yaw)
+        self._send(stamp_ns, law.command(state, r, gamma_ff))
 
-    def _process(self) -> None:
-        c = self.config
-        while (stamp_ns := self.inbox.head()) is not None:
-            if c.feedback == "open_loop":
-                gamma = c.open_loop_gamma
-            else:
-                if not (self.inbox.has("reference", stamp_ns) and self.inbox.has(c.feedback, stamp_ns)):
-                    return
-                position, velocity, acceleration, yaw = messages.setpoint_from_reference(
-                    self.inbox.take("reference", stamp_ns))
-                state = messages.state_from_odometry(self.inbox.take(c.feedback, stamp_ns))
-                r, gamma_ff = c.law.reference(position, velocity, acceleration, yaw)
-                gamma = c.law.command(state, r, gamma_ff)
-            self.inbox.finish_head()
-            self.publisher.publish(messages.rotor_command(gamma))
+    def _send(self, stamp_ns: int, gamma: list[float]) -> None:
+        record = messages.rotor_command(gamma, stamp_ns)
+        self.inbox.finish(stamp_ns, record)
+        self.publisher.publish(record)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -14,14 +14,15 @@
 
 """The estimator: a Kalman filter on GPS, IMU and gyro; velocity is never measured.
 
-Subscribes to ``gps/fix``, ``imu/data``, ``gyro/data`` and ``rotor_cmd`` (and
-``/clock`` when some tick can come without a measurement); publishes
-``estimate/odom`` (``nav_msgs/Odometry`` with the pose and twist covariance)
-once per tick. For tick ``t_k`` it waits for the
-measurements due at ``t_k`` (it knows the shared sensor rates) and, after tick
-0, for the command applied since ``t_{k−1}``; then it predicts, updates in a
-fixed order (GPS, IMU orientation, IMU specific force, gyro) and publishes.
-The result depends only on the data, never on the order of arrival.
+Subscribes to ``gps/fix``, ``imu/data``, ``gyro/data`` and ``rotor_cmd``;
+publishes ``estimate/odom`` (``nav_msgs/Odometry`` with the pose and twist
+covariance) once per tick. For tick ``t_k`` it waits for the measurements due
+at ``t_k`` (it knows the shared sensor rates, which are fixed while running)
+and, after tick 0, for the command stamped ``t_{k−1}``, applied since; then it
+predicts, updates in a fixed order (GPS, IMU orientation, IMU specific force,
+gyro) and publishes. The result depends only on the data, never on the order
+of arrival. It needs no ``/clock``: the command of one tick announces the
+next, so a tick that brings no measurement is estimated as soon as it comes.
 """
 
 from __future__ import annotations
@@ -33,10 +34,10 @@ from .. import messages, wire
 from ..core.estimation import estimator_from_params
 from ..core.frames import quaternion_to_euler
 from ..core.params import VehicleParams, get_float, get_positive, get_vector
-from ..core.sensors import GeodeticDatum, RateSchedule, every_tick_measured, fix_to_enu
+from ..core.sensors import GeodeticDatum, RateSchedule, fix_to_enu
 from ..core.simulation import control_ratio, tick_stamp_ns
-from .base import STREAM_QOS, QuadNode, run_node
-from .lockstep import TickInbox
+from .base import QuadNode, run_node
+from .lockstep import MAX_PENDING, NEW, REPEAT, TickInbox
 
 SENSORS = ("gps", "imu", "gyro")
 
@@ -53,6 +54,8 @@ class EstimatorConfig:
     initial_state: tuple[float, ...]
     rates_hz: dict
     datum: GeodeticDatum
+    #: The last tick of the scenario (no end when its duration is 0), ns.
+    final_stamp_ns: float
 
 
 class EstimatorNode(QuadNode):
@@ -66,25 +69,19 @@ class EstimatorNode(QuadNode):
         self.filter = estimator_from_params(c.vehicle, c.values, c.dt_s, c.initial_state)
         self.schedules = {name: RateSchedule(rate) for name, rate in c.rates_hz.items()}
         self.inbox = TickInbox(SENSORS)
-        self.commands: list[list[float]] = []
+        #: γ of each command by the stamp of the tick it answers (the first one wins,
+        #: as in the plant); an invalid command counts as the last valid one.
+        self.commands: dict[int, list[float]] = {}
         self.last_valid_gamma = [0.0] * 4
-        self.ticks_done = 0
-        self._predicted = False  # the prediction to tick ``ticks_done`` is done
-        self.expected: dict[int, tuple[str, ...]] = {}
-        self._ticks_known = 0  # ticks 0 … _ticks_known − 1 are in the inbox or done
+        self.counts.update(commands_invalid=0)
+        self.tick = 0  # the next tick to estimate
+        self._predicted = False  # the prediction to ``tick`` is done
+        self._expected = self._due_at(0)
 
-        self.publisher = self.advertise(wire.ODOMETRY, "estimate/odom", STREAM_QOS)
-        if every_tick_measured(c.rates_hz.values(), 1.0 / c.dt_s):
-            # Some sensor is due at every tick: the measurements show the ticks,
-            # and /clock would be one more delivery a tick.
-            self.follow_time = self.time_from_inputs()
-        else:
-            self.follow_time = lambda _stamp_ns: None
-            self.listen_clock(self._on_clock)
-        self.listen(wire.NAVSATFIX, "gps/fix", lambda m: self._on_input("gps", m), STREAM_QOS)
-        self.listen(wire.IMU, "imu/data", lambda m: self._on_input("imu", m), STREAM_QOS)
-        self.listen(wire.IMU, "gyro/data", lambda m: self._on_input("gyro", m), STREAM_QOS)
-        self.listen(wire.FLOAT64_ARRAY, "rotor_cmd", self._on_command, STREAM_QOS)
+        self.publisher = self.advertise("estimate/odom")
+        for sensor, topic in (("gps", "gps/fix"), ("imu", "imu/data"), ("gyro", "gyro/data")):
+            self.listen(topic, lambda m, n=sensor: self._on_input(n, m))
+        self.listen("rotor_cmd", self._on_command)
         self.get_logger().info(
             f"{self.values['filter']} filter at {1.0 / c.dt_s:g} Hz, specific force "
             f"{'used' if self.filter.use_specific_force else 'not used'}")
@@ -97,7 +94,10 @@ class EstimatorNode(QuadNode):
         dt = steps / physics_rate
         initial_state = get_vector(values, "initial_state", 12)
         estimator_from_params(vehicle, values, dt, initial_state)  # validates the filter keys
+        duration = get_float(values, "scenario.duration_s", minimum=0.0)
         return EstimatorConfig(
+            final_stamp_ns=(tick_stamp_ns(round(duration / dt), steps, 1.0 / physics_rate)
+                            if duration > 0.0 else float("inf")),
             vehicle=vehicle, dt_s=dt, steps_per_tick=steps, physics_dt_s=1.0 / physics_rate,
             values=dict(values), initial_state=initial_state,
             rates_hz={name: get_positive(values, f"{name}_rate_hz") for name in SENSORS},
@@ -121,69 +121,62 @@ class EstimatorNode(QuadNode):
         c = self.config
         return tick_stamp_ns(tick, c.steps_per_tick, c.physics_dt_s)
 
-    def _discover(self, stamp_ns: int) -> None:
-        """Every tick up to ``stamp_ns`` exists: wait for what each one brings."""
-        c = self.config
-        tick = round(stamp_ns * 1e-9 / (c.steps_per_tick * c.physics_dt_s))
-        if self.tick_stamp_ns(tick) != stamp_ns or tick - self._ticks_known > 100_000:
-            return  # not a tick of this graph
-        while self._ticks_known <= tick:
-            t_ns = self.tick_stamp_ns(self._ticks_known)
-            t = t_ns * 1e-9
-            self.expected[t_ns] = tuple(n for n in SENSORS if self.schedules[n].due(t))
-            self.inbox.add_tick(t_ns)
-            self._ticks_known += 1
-
-    def _on_clock(self, msg: wire.ClockRecord) -> None:
-        self._discover(msg.stamp_ns)
-        self._process()
+    def _due_at(self, tick: int) -> tuple[str, ...]:
+        """The sensors due at ``tick`` (asked once per tick, in order)."""
+        t = self.tick_stamp_ns(tick) * 1e-9
+        return tuple(name for name in SENSORS if self.schedules[name].due(t))
 
     def _on_input(self, sensor: str, msg: Any) -> None:
-        self.follow_time(msg.stamp_ns)
-        self._discover(msg.stamp_ns)
-        self.inbox.put(sensor, msg.stamp_ns, msg)
-        self._process()
+        filed = self.inbox.put(sensor, msg.stamp_ns, msg)
+        if filed == REPEAT:
+            self.answer_again(self.publisher, self.inbox.answer, msg.stamp_ns)
+        elif filed == NEW:
+            self._process()
 
-    def _on_command(self, msg: wire.ArrayRecord) -> None:
+    def _on_command(self, msg: wire.JointStateRecord) -> None:
         # The plant applies the last valid command; so does the filter's prediction.
         try:
             self.last_valid_gamma = messages.parse_rotor_command(msg)
         except ValueError:
-            pass
-        self.commands.append(self.last_valid_gamma)
+            self.counts["commands_invalid"] += 1
+        if msg.stamp_ns < self.tick_stamp_ns(self.tick - 1) or msg.stamp_ns in self.commands:
+            return  # for a tick predicted already, or a second one for its tick
+        self.commands[msg.stamp_ns] = self.last_valid_gamma
+        if len(self.commands) > MAX_PENDING:
+            del self.commands[min(self.commands)]
         self._process()
 
     # --- one tick ------------------------------------------------------------------
 
     def _process(self) -> None:
         while True:
-            self._predict_early()
-            stamp_ns = self.inbox.head()
-            if stamp_ns is None:
+            stamp_ns = self.tick_stamp_ns(self.tick)
+            if stamp_ns > self.config.final_stamp_ns:
+                return  # the scenario is over: the command of its final tick moves nothing
+            gamma = None
+            if self.tick > 0:
+                # The prediction needs only the command applied since the last tick,
+                # so it runs as soon as that arrives, while the plant integrates and
+                # the sensors sample: off the lockstep round's critical path.
+                gamma = self.commands.get(self.tick_stamp_ns(self.tick - 1))
+                if gamma is None:
+                    return
+                if not self._predicted:
+                    self.filter.predict(gamma)
+                    self._predicted = True
+            if not all(self.inbox.has(name, stamp_ns) for name in self._expected):
                 return
-            expected = self.expected[stamp_ns]
-            if not all(self.inbox.has(name, stamp_ns) for name in expected):
-                return
-            if self.ticks_done > 0 and not self._predicted:
-                return
-            gamma = self.commands[self.ticks_done - 1] if self.ticks_done > 0 else None
-            self._update(stamp_ns, expected, gamma)
-            self.inbox.finish_head()
-            del self.expected[stamp_ns]
-            self.ticks_done += 1
+            self.follow_stamp(stamp_ns)
+            record = self._update(stamp_ns, self._expected, gamma)
+            self.inbox.finish(stamp_ns, record)
+            self.commands.pop(self.tick_stamp_ns(self.tick - 1), None)
+            self.tick += 1
             self._predicted = False
+            self._expected = self._due_at(self.tick)
+            self.publisher.publish(record)
 
-    def _predict_early(self) -> None:
-        # The prediction to the next tick needs only the command applied since this
-        # one, so it runs as soon as that arrives, while the plant integrates and the
-        # sensors sample: off the lockstep round's critical path. Same operations in
-        # the same order as predicting when the measurements come.
-        if (not self._predicted and self.ticks_done > 0
-                and len(self.commands) >= self.ticks_done):
-            self.filter.predict(self.commands[self.ticks_done - 1])
-            self._predicted = True
-
-    def _update(self, stamp_ns: int, expected: tuple[str, ...], gamma: list[float] | None) -> None:
+    def _update(self, stamp_ns: int, expected: tuple[str, ...],
+                gamma: list[float] | None) -> wire.OdometryRecord:
         f = self.filter
         if "gps" in expected:
             fix = self.inbox.take("gps", stamp_ns)
@@ -198,7 +191,7 @@ class EstimatorNode(QuadNode):
         if "gyro" in expected:
             gyro = self.inbox.take("gyro", stamp_ns)
             f.update_rates(gyro.angular_velocity, gyro.angular_velocity_covariance)
-        self.publisher.publish(messages.odometry_from_state(f.x.tolist(), stamp_ns, f.P))
+        return messages.odometry_from_state(f.x.tolist(), stamp_ns, f.P)
 
 
 def main(args: list[str] | None = None) -> int:

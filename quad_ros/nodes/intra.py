@@ -19,10 +19,17 @@ goes through serialisation, the middleware and the executor, about 70 µs a
 hop, and a lockstep tick of this graph has some thirty of them. When the
 bringup puts every node in one process it gives them a :class:`LocalBus`:
 publishing then hands the message record to the local subscribers' callbacks
-(in a FIFO queue, so delivery order is fixed and recursion cannot build up),
-and the middleware carries it only to subscribers outside the process (a
-``ros2 topic echo``, RViz), when there are any. Nodes without a bus, as in one
-process per node or ``ros2 run``, use plain rclpy publishers and subscriptions.
+(in a FIFO queue, so delivery order is fixed and recursion cannot build up).
+
+Every node still has its real publishers and subscriptions in the ROS graph,
+so ``ros2 node info`` shows the wiring and an outside publisher reaches the
+node. The middleware carries a message only when a subscriber outside the
+process listens (a ``ros2 topic echo``, RViz): the publisher's matched count
+then exceeds the subscriptions this process made on the topic. Such a message
+also reaches this process's own subscriptions, which got it from the bus
+already; they drop it by its bytes (:meth:`LocalBus.is_echo`), and take what
+an outside publisher sends. Nodes without a bus, as in one process per node
+or ``ros2 run``, use plain rclpy publishers and subscriptions.
 """
 
 from __future__ import annotations
@@ -31,14 +38,22 @@ import time
 from collections import defaultdict, deque
 from typing import Any, Callable
 
+#: How many messages per topic a local subscription may still receive back from
+#: the middleware after the bus delivered them: more than any subscription's depth.
+ECHO_WINDOW = 256
+
 
 class LocalBus:
-    """Topic name -> local callbacks, and the queue of pending deliveries."""
+    """Topic name -> local callbacks, the queue of pending deliveries, and what
+    went out through the middleware."""
 
     def __init__(self, timed: bool = False) -> None:
         self.callbacks: dict[str, list[Callable[[Any], None]]] = defaultdict(list)
         self.queue: deque[tuple[Callable[[Any], None], Any]] = deque()
         self.delivered = 0
+        #: Middleware subscriptions made in this process, by topic.
+        self.local_subscriptions: dict[str, int] = defaultdict(int)
+        self._sent: dict[str, dict[bytes, None]] = defaultdict(dict)
         #: With ``timed``: wall seconds spent in each callback (by its name and the
         #: record type it got), what ``quad-ros bench --profile`` reports.
         self.callback_time_s: dict[str, float] | None = {} if timed else None
@@ -51,6 +66,17 @@ class LocalBus:
         """Queue ``message`` for every local subscriber of ``topic``."""
         for callback in self.callbacks.get(topic, ()):
             self.queue.append((callback, message))
+
+    def sent_outside(self, topic: str, data: bytes) -> None:
+        """``data`` went out through the middleware too: this process will hear it back."""
+        sent = self._sent[topic]
+        sent[data] = None
+        if len(sent) > ECHO_WINDOW:
+            del sent[next(iter(sent))]
+
+    def is_echo(self, topic: str, data: bytes) -> bool:
+        """Whether ``data``, received from the middleware, was published in this process."""
+        return data in self._sent.get(topic, ())
 
     def drain(self, limit: int | None = None) -> int:
         """Run queued deliveries (and those they queue in turn), at most ``limit``
@@ -88,21 +114,30 @@ class BusPublisher:
         self.topic_name = publisher.topic_name
         # Kept up to date by on_matched (the publisher's matched event), so a
         # publish does not ask the middleware each time.
-        self._outside = publisher.get_subscription_count() > 0
+        self._matched = publisher.get_subscription_count()
 
     def on_matched(self, info: Any) -> None:
-        """Publisher matched-event callback: a subscriber outside came or went."""
-        self._outside = info.current_count > 0
+        """Publisher matched-event callback: a subscription came or went."""
+        self._matched = info.current_count
+
+    def refresh(self) -> None:
+        """Ask the middleware for the matched count (a matched event that came
+        before the node joined its executor is not delivered)."""
+        self._matched = self.publisher.get_subscription_count()
 
     def publish(self, record: Any) -> None:
         """Publish ``record`` (see class docstring)."""
-        if self.bus is None:
+        bus = self.bus
+        if bus is None:
             self.publisher.publish(self.codec.encode(record))
             return
-        self.bus.publish(self.topic_name, record)
-        if self._outside:
-            self.publisher.publish(self.codec.encode(record))
+        topic = self.topic_name
+        bus.publish(topic, record)
+        if self._matched > bus.local_subscriptions.get(topic, 0):
+            data = self.codec.encode(record)
+            bus.sent_outside(topic, data)
+            self.publisher.publish(data)
 
     def get_subscription_count(self) -> int:
-        """Matched middleware subscriptions (local ones are not counted)."""
+        """Matched middleware subscriptions, this process's own included."""
         return self.publisher.get_subscription_count()

@@ -12,44 +12,56 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Waiting for the inputs of a tick: the bookkeeping behind deterministic lockstep.
+"""Waiting for the inputs of a tick, once per tick: the bookkeeping behind lockstep.
 
-In lockstep the plant publishes ``/clock`` and the ground truth of tick ``t_k``,
-then waits for one ``rotor_cmd``. Every node between them waits until all the
-inputs it needs for ``t_k`` (matched by their header stamps) have arrived,
-whatever order the middleware delivers them in, and only then computes and
-publishes its output stamped ``t_k``. So the messages depend only on the data,
-never on timing: the same seed gives the same bytes, in one process or many.
+In lockstep the plant publishes the ground truth and ``/clock`` of tick ``t_k``,
+then waits for the ``rotor_cmd`` stamped ``t_k``. Every node between them waits
+until all the inputs it needs for ``t_k`` (matched by their header stamps) have
+arrived, whatever order the middleware delivers them in, and only then
+computes and publishes its output stamped ``t_k``. So the messages depend only
+on the data, never on timing: the same seed gives the same bytes, in one
+process or many.
+
+A node acts on each stamp at most once. When a tick is offered again (the
+plant does so when its command does not come in time, SPEC §6), the inputs of
+a tick already answered arrive a second time: the node then sends the answer
+it gave again, unchanged, so a message lost on the way is replaced and nothing
+is computed twice (no second random draw, no second filter update). Inputs of
+older ticks are dropped, and at most :data:`MAX_PENDING` future stamps are
+held per input, so memory stays bounded whatever arrives.
 """
 
 from __future__ import annotations
 
-from collections import deque
 from typing import Any, Iterable
+
+#: Future stamps held per input channel; the oldest go first beyond this.
+MAX_PENDING = 256
+
+#: What :meth:`TickInbox.put` says of an input.
+NEW, REPEAT, STALE = "new", "repeat", "stale"
 
 
 class TickInbox:
-    """Messages keyed by stamp per input channel, and the ticks waiting for them."""
+    """Inputs keyed by stamp per channel; the last stamp acted on and its answer."""
 
     def __init__(self, channels: Iterable[str]) -> None:
-        self.ticks: deque[int] = deque()
         self.inbox: dict[str, dict[int, Any]] = {name: {} for name in channels}
-        self.last_tick_ns = -1
+        self.done_ns = -1
+        self.answer: Any = None
 
-    def add_tick(self, stamp_ns: int) -> None:
-        """A new tick, from ``/clock`` or an input's stamp (repeated or older stamps
-        are ignored)."""
-        if stamp_ns > self.last_tick_ns:
-            self.last_tick_ns = stamp_ns
-            self.ticks.append(stamp_ns)
-
-    def put(self, channel: str, stamp_ns: int, message: Any) -> None:
-        """An input for the tick at ``stamp_ns``."""
-        self.inbox[channel][stamp_ns] = message
-
-    def head(self) -> int | None:
-        """The oldest tick still waiting, or ``None``."""
-        return self.ticks[0] if self.ticks else None
+    def put(self, channel: str, stamp_ns: int, message: Any) -> str:
+        """File an input: :data:`NEW` for a tick not acted on yet (the first message
+        of a channel and stamp is kept), :data:`REPEAT` for the tick acted on last,
+        :data:`STALE` for older ones (dropped)."""
+        if stamp_ns > self.done_ns:
+            box = self.inbox[channel]
+            if stamp_ns not in box:
+                box[stamp_ns] = message
+                if len(box) > MAX_PENDING:
+                    del box[min(box)]
+            return NEW
+        return REPEAT if stamp_ns == self.done_ns else STALE
 
     def has(self, channel: str, stamp_ns: int) -> bool:
         """Whether the input of ``channel`` for this tick has arrived."""
@@ -59,10 +71,15 @@ class TickInbox:
         """Remove and return the input of ``channel`` for this tick (``None`` if absent)."""
         return self.inbox[channel].pop(stamp_ns, None)
 
-    def finish_head(self) -> int:
-        """Drop the oldest tick, and inputs older than it that nobody used."""
-        stamp_ns = self.ticks.popleft()
+    def oldest(self, channel: str) -> int | None:
+        """The oldest stamp waiting on ``channel``, or ``None``."""
+        box = self.inbox[channel]
+        return min(box) if box else None
+
+    def finish(self, stamp_ns: int, answer: Any = None) -> None:
+        """Tick ``stamp_ns`` is answered with ``answer``; inputs up to it are dropped."""
+        self.done_ns = stamp_ns
+        self.answer = answer
         for box in self.inbox.values():
-            for old in [s for s in box if s < stamp_ns]:
+            for old in [s for s in box if s <= stamp_ns]:
                 del box[old]
-        return stamp_ns

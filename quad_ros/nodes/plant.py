@@ -16,17 +16,25 @@
 
 Publishes ``/clock``, ``ground_truth/odom``, ``ground_truth/accel`` (world
 acceleration, what the IMU model needs) and ``wind`` at every control tick;
-subscribes to ``rotor_cmd``.
+subscribes to ``rotor_cmd`` (``sensor_msgs/JointState``, rotor speeds, stamped
+with the tick it answers). ``~/start`` (``std_srvs/Trigger``) starts it; with
+``autostart`` it starts by itself once a command publisher and a reader of the
+ground truth are connected.
 
 Lockstep (``lockstep: true``, the default): after publishing tick ``t_k`` the
-plant waits for one ``rotor_cmd`` and only then integrates to ``t_{k+1}``, so a
-run goes as fast as the graph answers and is deterministic. Real time
-(``lockstep: false``): a wall-clock timer steps the plant at
-``control_rate_hz × realtime_factor`` with the latest command.
+plant waits for the command stamped ``t_k`` and only then integrates to
+``t_{k+1}``, so a run goes as fast as the graph answers and is deterministic.
+A command for another tick, or a second one for the same tick, is dropped,
+counted and logged (rate-limited). When no command comes within
+``tick_timeout_s`` of wall time, the tick is offered again: a late joiner or a
+lost message costs time, never a stall (SPEC §6). Real time (``lockstep:
+false``): a wall-clock timer steps the plant at ``control_rate_hz ×
+realtime_factor`` with the latest valid command, whatever its stamp.
 
-A command with NaN, an infinity or the wrong length is refused with one
-rate-limited error line; the plant keeps its last valid command (and, in
-lockstep, still counts the tick as answered so the graph goes on).
+A command with NaN, an infinity, a negative speed or the wrong names or length
+is refused with one rate-limited error line and counted; the plant keeps its
+last valid command (and, in lockstep, the tick counts as answered, so the
+graph goes on).
 """
 
 from __future__ import annotations
@@ -35,8 +43,8 @@ import time
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from rclpy.clock import Clock, ClockType
-from std_msgs.msg import Empty
+from nav_msgs.msg import Path
+from std_srvs.srv import Trigger
 
 from .. import messages, wire
 from ..core.linearize import hover_trim, linear_dynamics
@@ -45,8 +53,10 @@ from ..core.params import VehicleParams, get_bool, get_float, get_int, get_str, 
 from ..core.rng import make_rng
 from ..core.simulation import control_ratio, tick_stamp_ns
 from ..core.wind import WindModel, WindParams
-from .base import (COMMAND_QOS, STREAM_QOS, QuadNode, drop_clock_subscription, run_node,
-                   sim_time_setter)
+from .base import LATCHED_QOS, QuadNode, run_node
+
+#: Wall seconds between two looks at whether the graph is connected (autostart).
+READY_POLL_S = 0.05
 
 
 @dataclass
@@ -64,7 +74,7 @@ class PlantConfig:
     realtime_factor: float
     duration_s: float
     autostart: bool
-    start_delay_s: float
+    tick_timeout_s: float
     own_clock: bool
 
 
@@ -79,39 +89,42 @@ class PlantNode(QuadNode):
         self.plant = self._make_plant(c)
         self.wind = WindModel(c.wind, make_rng(c.seed, c.wind.seed))
         self.gamma = [0.0] * 4  # rotors off until the first command
-        self.commands_received = 0
+        self.counts.update(commands_accepted=0, commands_invalid=0, commands_stale=0,
+                           commands_duplicate=0, ticks_offered_again=0)
+        self.tick = 0
         self._published_tick = -1
+        self._answered_ns = -1  # stamp of the last tick whose command was taken
+        self._tick_messages: list[tuple[Any, Any]] = []  # what the tick went out with
+        self._progress_mark = -1
         self.tick_wall_s: list[float] = []  # when each tick went out (the bench reads it)
         self._shared_clock_ns = -1
-        self.tick = 0
         self.started = False
         self.finished = False
         self.on_finished: Callable[[], None] | None = None
-        self.rejected_commands = 0
 
-        self.clock_pub = self.advertise(wire.CLOCK, "/clock", STREAM_QOS)
-        self.odom_pub = self.advertise(wire.ODOMETRY, "ground_truth/odom", STREAM_QOS)
-        self.accel_pub = self.advertise(wire.ACCEL, "ground_truth/accel", STREAM_QOS)
-        self.wind_pub = self.advertise(wire.VECTOR3, "wind", STREAM_QOS)
-        self.command_sub = self.listen(wire.FLOAT64_ARRAY, "rotor_cmd", self._on_command,
-                                       COMMAND_QOS)
-        self.create_subscription(Empty, "~/start", lambda _msg: self.start(), STREAM_QOS)
-        self._set_time = None
+        self.clock_pub = self.advertise("/clock") if c.own_clock else None
+        self.odom_pub = self.advertise("ground_truth/odom")
+        self.accel_pub = self.advertise("ground_truth/accel")
+        self.wind_pub = self.advertise("wind")
+        self.command_sub = self.listen("rotor_cmd", self._on_command)
         if not c.own_clock:
             # Several vehicles: a shared clock node publishes /clock once every
             # vehicle has answered; this plant publishes its tick when it comes.
-            self.listen_clock(self._on_shared_clock)
-        elif self.bus is None:
-            # The sim-time authority sets its own time rather than hearing its
-            # /clock back through the middleware.
-            drop_clock_subscription(self)
-            self._set_time = sim_time_setter(self)
+            self.listen("/clock", self._on_shared_clock)
+        self.create_service(Trigger, "~/start", self._on_start)
+        #: When the scenario ends, s: its duration, or the planned path's end.
+        self.end_s = c.duration_s
+        if c.duration_s == 0.0:
+            endpoint = self._endpoint(self.entry.subscribes, "path")
+            self.create_subscription(Path, endpoint.topic, self._on_path, LATCHED_QOS)
 
-        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None
-        self._start_retry = None
+        self._ready_timer = None
         if c.autostart:
-            self._start_timer = self.create_timer(c.start_delay_s, self._autostart, clock=self._wall)
+            self._ready_timer = self.create_timer(READY_POLL_S, self._start_when_ready,
+                                                  clock=self._wall)
+        self._watch = self.create_timer(c.tick_timeout_s, self._offer_again_if_stuck,
+                                        clock=self._wall)
         self.get_logger().info(
             f"{c.model} model, {'lockstep' if c.lockstep else f'real time x{c.realtime_factor:g}'}, "
             f"physics {1.0 / c.physics_dt_s:g} Hz, {c.steps_per_tick} steps per tick, "
@@ -136,7 +149,7 @@ class PlantNode(QuadNode):
                                       exclusive_minimum=True),
             duration_s=get_float(values, "scenario.duration_s", minimum=0.0),
             autostart=get_bool(values, "autostart"),
-            start_delay_s=get_float(values, "start_delay_s", minimum=0.0),
+            tick_timeout_s=get_float(values, "tick_timeout_s", minimum=0.01, maximum=3600.0),
             own_clock=get_str(values, "clock", choices=("own", "follow")) == "own",
         )
 
@@ -150,6 +163,10 @@ class PlantNode(QuadNode):
             self.wind = WindModel(config.wind, make_rng(config.seed, config.wind.seed))
         if self._timer is not None and config.realtime_factor != old.realtime_factor:
             self._restart_realtime_timer()
+        if config.tick_timeout_s != old.tick_timeout_s:
+            self.destroy_timer(self._watch)
+            self._watch = self.create_timer(config.tick_timeout_s, self._offer_again_if_stuck,
+                                            clock=self._wall)
 
     @staticmethod
     def _make_plant(c: PlantConfig) -> Quadcopter:
@@ -159,29 +176,37 @@ class PlantNode(QuadNode):
             dynamics = linear_dynamics(c.vehicle, x0, u0)
         return Quadcopter(c.vehicle, c.initial_state, dynamics)
 
-    # --- running ---------------------------------------------------------------
+    # --- starting --------------------------------------------------------------
 
-    def _autostart(self) -> None:
-        self.destroy_timer(self._start_timer)
+    def _on_path(self, msg: Path) -> None:
+        if msg.poses:
+            stamp = msg.poses[-1].header.stamp
+            self.end_s = stamp.sec + stamp.nanosec * 1e-9
+            self.get_logger().info(f"the planned path ends at t = {self.end_s:.3f} s")
+
+    def _on_start(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success = not self.started
         self.start()
+        response.message = "started" if response.success else "already started"
+        return response
+
+    def _start_when_ready(self) -> None:
+        """Autostart: tick 0 goes out once a command publisher and a reader of the
+        ground truth are connected; a node that comes later gets the tick when it
+        is offered again."""
+        if (self.command_sub.get_publisher_count() > 0
+                and self.odom_pub.get_subscription_count() > 0):
+            self.start()
 
     def start(self) -> None:
-        """Publish tick 0 (lockstep) or start the wall-clock timer (real time).
-
-        In lockstep over the middleware, tick 0 waits until a ``rotor_cmd``
-        publisher is matched: the command that answers it must not be lost.
-        """
+        """Publish tick 0 (lockstep) or start the wall-clock timer (real time)."""
+        if self._ready_timer is not None:
+            self.destroy_timer(self._ready_timer)
+            self._ready_timer = None
         if self.started:
             return
-        if (self.config.lockstep and self.command_sub is not None
-                and self.command_sub.get_publisher_count() == 0):
-            if self._start_retry is None:
-                self._start_retry = self.create_timer(0.01, self._retry_start, clock=self._wall)
-            return
-        if self._start_retry is not None:
-            self.destroy_timer(self._start_retry)
-            self._start_retry = None
         self.started = True
+        self.get_logger().info("started")
         if self.config.own_clock:
             self._publish_tick()
         else:
@@ -189,15 +214,13 @@ class PlantNode(QuadNode):
         if not self.config.lockstep:
             self._restart_realtime_timer()
 
-    def _retry_start(self) -> None:
-        if self.command_sub.get_publisher_count() > 0:
-            self.start()
-
     def _restart_realtime_timer(self) -> None:
         if self._timer is not None:
             self.destroy_timer(self._timer)
         period = self.config.physics_dt_s * self.config.steps_per_tick / self.config.realtime_factor
         self._timer = self.create_timer(period, self._advance, clock=self._wall)
+
+    # --- ticks -----------------------------------------------------------------
 
     def time_ns(self) -> int:
         """Sim time of the current tick, integer nanoseconds."""
@@ -206,6 +229,7 @@ class PlantNode(QuadNode):
 
     def _on_shared_clock(self, msg: wire.ClockRecord) -> None:
         # The shared tick and this plant's own step may arrive in either order.
+        self.follow_stamp(msg.stamp_ns)
         self._shared_clock_ns = msg.stamp_ns
         self._publish_if_ticked()
 
@@ -219,31 +243,70 @@ class PlantNode(QuadNode):
         self.tick_wall_s.append(time.perf_counter())
         stamp = self.time_ns()
         t = self.plant.time_s
+        self.follow_stamp(stamp)
         # The truth first: the sensors, and after them the estimator and the
         # controller, are the lockstep round's critical path; the /clock tick's
-        # readers (reference, the nodes' sim time, the recorder) can come after.
-        self.odom_pub.publish(messages.odometry_from_state(self.plant.state, stamp))
-        self.accel_pub.publish(messages.accel_stamped(self.plant.acceleration_mps2, stamp))
-        if self.config.own_clock:
-            if self._set_time is not None:
-                self._set_time(stamp)
-            self.clock_pub.publish(messages.clock_message(stamp))
-        self.wind_pub.publish(messages.vector3_stamped(self._wind_at(t) or (0.0, 0.0, 0.0), stamp))
+        # readers (reference, recorder) can come after.
+        outgoing = [
+            (self.odom_pub, messages.odometry_from_state(self.plant.state, stamp)),
+            (self.accel_pub, messages.accel_stamped(self.plant.acceleration_mps2, stamp)),
+        ]
+        if self.clock_pub is not None:
+            outgoing.append((self.clock_pub, messages.clock_message(stamp)))
+        outgoing.append((self.wind_pub, messages.vector3_stamped(
+            self._wind_at(t) or (0.0, 0.0, 0.0), stamp)))
+        self._tick_messages = outgoing
+        for publisher, record in outgoing:
+            publisher.publish(record)
+
+    def _offer_again_if_stuck(self) -> None:
+        """Lockstep watch: if the tick's command has not come since the last look,
+        publish the tick again (its nodes answer it again, unchanged)."""
+        if not (self.config.lockstep and self.started) or self.finished:
+            return
+        if self._progress_mark == self.tick and self._published_tick == self.tick:
+            self.count("ticks_offered_again")
+            self.warn_once_a_second(
+                f"no rotor_cmd for t = {self.time_ns() * 1e-9:.3f} s within "
+                f"{self.config.tick_timeout_s:g} s: offering the tick again")
+            for publisher, record in self._tick_messages:
+                publisher.publish(record)
+        self._progress_mark = self.tick
 
     def _wind_at(self, t_s: float):
         # Without wind the plant has no air model (the course template, Q1–Q3).
         return self.wind.velocity(t_s) if self.config.wind.enabled else None
 
-    def _on_command(self, msg: wire.ArrayRecord) -> None:
-        self.commands_received += 1
+    def _on_command(self, msg: wire.JointStateRecord) -> None:
+        if not self.config.lockstep:
+            self._take_command(msg)
+            return
+        expected = self.time_ns()
+        if self.finished and msg.stamp_ns == expected and self._answered_ns != expected:
+            self._answered_ns = expected  # the final tick's answer: nothing more to do
+            return
+        if not self.started or self.finished or self._published_tick != self.tick \
+                or msg.stamp_ns != expected:
+            repeated = msg.stamp_ns == self._answered_ns
+            self.count("commands_duplicate" if repeated else "commands_stale")
+            self.warn_once_a_second(
+                f"rotor_cmd stamped {msg.stamp_ns * 1e-9:.3f} s dropped: "
+                + ("a second command for that tick" if repeated else
+                   f"the plant waits for the command of t = {expected * 1e-9:.3f} s"))
+            return
+        self._answered_ns = expected
+        self._take_command(msg)
+        self._advance()
+
+    def _take_command(self, msg: wire.JointStateRecord) -> None:
         try:
             self.gamma = messages.parse_rotor_command(msg)
         except ValueError as error:
-            self.rejected_commands += 1
+            self.count("commands_invalid")
             self.get_logger().error(f"{error}; keeping the last valid command",
                                     throttle_duration_sec=1.0)
-        if self.config.lockstep and self.started and not self.finished:
-            self._advance()
+            return
+        self.counts["commands_accepted"] += 1
 
     def _advance(self) -> None:
         """Integrate one control period with the current command, then publish the tick."""
@@ -257,14 +320,19 @@ class PlantNode(QuadNode):
             self._publish_tick()
         else:
             self._publish_if_ticked()
-        if c.duration_s > 0.0 and self.plant.time_s >= c.duration_s - 0.5 * c.physics_dt_s:
-            self.finished = True
-            if self._timer is not None:
-                self.destroy_timer(self._timer)
-                self._timer = None
-            self.get_logger().info(f"scenario complete at t = {self.plant.time_s:.3f} s")
-            if self.on_finished is not None:
-                self.on_finished()
+        if self.end_s > 0.0 and self.plant.time_s >= self.end_s - 0.5 * c.physics_dt_s:
+            self._finish()
+
+    def _finish(self) -> None:
+        self.finished = True
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        self.get_logger().info(f"scenario complete at t = {self.plant.time_s:.3f} s")
+        self.publish_diagnostics("scenario complete")
+        self.done = True
+        if self.on_finished is not None:
+            self.on_finished()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -15,16 +15,17 @@
 """The ``recorder`` node: records topics into a rosbag2 bag (MCAP), like ``ros2 bag record``.
 
 Subscriptions are raw, so the CDR bytes the publishers sent go into the bag
-unchanged. Each message is stamped with its receive time on the node clock,
-which is ``/clock`` time when ``use_sim_time`` is on (as in every quad_ros
-graph): that is what ``ros2 bag record --use-sim-time`` does. Header stamps
-are not used, since not every message has one (``/clock``, ``rotor_cmd``).
-In lockstep the receive time can lag the header stamp by a step; messages
-received before the first ``/clock`` are stamped 0.
+unchanged. A message whose type begins with a stamp (a ``std_msgs/Header``, or
+``rosgraph_msgs/Clock``: every stream of this graph) is logged at that stamp,
+the sim time of the tick it belongs to, so the bag's log times are as
+deterministic as its messages. Other messages are logged at their receive time
+on the node clock, ``/clock`` time (the recorder runs on sim time, as
+``ros2 bag record --use-sim-time`` does).
 
-Parameters: ``output`` (bag folder, default ``rosbag2_<date>-<time>``) and
-``topics`` (string array of topic names; empty means every topic of the
-graph, found again every ``discovery_period_s`` as nodes come and go).
+Parameters: ``output`` (bag folder; empty gives ``rosbag2_<date>-<time>`` in
+the working directory, as ``ros2 bag record`` names it) and ``topics`` (string
+array of topic names; empty means every topic of the graph, found again every
+``discovery_period_s`` as nodes come and go).
 """
 
 from __future__ import annotations
@@ -42,12 +43,23 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
-from ..bag import BagWriter
+from ..bag import BagWriter, typestore
 from ..graph_tools import compatible_qos, import_message_type, make_executor, spin_until
+from ..wire import header_stamp_ns
 
 #: Topics left out when recording everything (``ros2 bag record -a`` keeps
 #: them; here they are only noise).
-DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
+DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", "/diagnostics")
+
+
+def begins_with_stamp(msgtype: str) -> bool:
+    """Whether messages of ``msgtype`` start with a ``builtin_interfaces/Time``: a
+    ``std_msgs/Header`` first, or a ``rosgraph_msgs/Clock``."""
+    fields = typestore().fielddefs.get(msgtype)
+    if not fields or not fields[1]:
+        return False
+    first_type = fields[1][0][1][1]
+    return first_type in ("std_msgs/msg/Header", "builtin_interfaces/msg/Time")
 
 
 class Recorder(Node):
@@ -111,6 +123,7 @@ class Recorder(Node):
         self._received: dict[str, int] = {}
         self._skipped: set[str] = set()
         self._watchers: dict[str, list[Any]] = {}
+        self._latest: dict[str, int] = {}
         self._closed = False
 
         self.get_logger().info(
@@ -135,6 +148,16 @@ class Recorder(Node):
     def received_counts(self) -> dict[str, int]:
         """Messages received so far, by topic (some may still be on their way to disk)."""
         return dict(self._received)
+
+    @property
+    def subscriptions_by_topic(self) -> dict[str, Any]:
+        """The recorder's middleware subscription of each topic, by name."""
+        return dict(self._recorded)
+
+    @property
+    def latest_stamps_ns(self) -> dict[str, int]:
+        """The newest header stamp received on each stamped topic, ns."""
+        return self._latest
 
     @property
     def message_counts(self) -> dict[str, int]:
@@ -165,41 +188,64 @@ class Recorder(Node):
             f"wrote {sum(counts.values())} messages on {len(counts)} topics to {self._bag.path}")
 
     def record_bus(self, bus: Any, topics: dict[str, str]) -> None:
-        """Record these topics (absolute name -> type) from a local bus instead of
-        the middleware (see :mod:`quad_ros.nodes.intra`).
+        """Record these topics (absolute name -> type) from a local bus as well as
+        from the middleware (see :mod:`quad_ros.nodes.intra`).
 
-        Each record is encoded here into the CDR bytes a middleware subscription
-        would have handed over (:mod:`quad_ros.wire`), and stamped with the tick
-        it belongs to: its header stamp, or for a message without a header the
-        sim time of the last ``/clock`` on the bus. So the bag's timestamps are
-        deterministic too.
+        Each record from the bus is encoded here into the CDR bytes a middleware
+        subscription would have handed over (:mod:`quad_ros.wire`) and logged at
+        its header stamp, the tick it belongs to. The middleware subscription
+        records what publishers outside this process send on the same topics.
         """
         from .. import wire  # noqa: PLC0415
         from ..nodes.base import STREAM_QOS  # noqa: PLC0415
 
-        now = [0]
-
-        def on_clock(record: Any) -> None:
-            now[0] = record.stamp_ns
-
-        bus.subscribe("/clock", on_clock)
         write = self._bag.write
         received = self._received
+        latest = self._latest
         for name, msgtype in topics.items():
             self._bag.add_topic(name, msgtype, [STREAM_QOS])
-            self._skipped.add(name)  # not subscribed through the middleware
             received[name] = 0
-            encode = wire.CODECS[msgtype].encode
+            codec = wire.CODECS[msgtype]
+            encode = codec.encode
 
-            stamped = "stamp_ns" in wire.CODECS[msgtype].record._fields
-
-            def on_message(record: Any, name: str = name, encode=encode,
-                           stamped: bool = stamped) -> None:
+            def on_record(record: Any, name: str = name, encode=encode) -> None:
                 if not self._closed:
-                    write(name, record.stamp_ns if stamped else now[0], encode(record))
+                    stamp = record.stamp_ns
+                    write(name, stamp, encode(record))
                     received[name] += 1
+                    if stamp > latest.get(name, -1):
+                        latest[name] = stamp
 
-            bus.subscribe(name, on_message)
+            bus.subscribe(name, on_record)
+            bus.local_subscriptions[name] += 1
+            self._recorded[name] = self.create_subscription(
+                codec.msg_class(), name, self._writer_of(name, True, echo_of=bus), STREAM_QOS,
+                raw=True)
+
+    def _writer_of(self, name: str, stamped: bool, echo_of: Any) -> Any:
+        """The callback recording the raw bytes of ``name``: logged at their header
+        stamp when ``stamped``, else at the receive time; with a local bus
+        (``echo_of``), what the bus brought already is skipped."""
+        write = self._bag.write
+        clock = self.get_clock()
+        received = self._received
+        latest = self._latest
+        watchers = self._watchers.setdefault(name, [])
+
+        def on_message(data: bytes) -> None:
+            if self._closed or (echo_of is not None and echo_of.is_echo(name, data)):
+                return
+            stamp = header_stamp_ns(data) if stamped else None
+            if stamp is None:
+                stamp = clock.now().nanoseconds
+            elif stamp > latest.get(name, -1):
+                latest[name] = stamp
+            write(name, stamp, data)
+            received[name] += 1
+            for watcher in watchers:
+                watcher(data)
+
+        return on_message
 
     def _discover(self) -> None:
         """Subscribe to the wanted topics that now have a publisher."""
@@ -217,7 +263,8 @@ class Recorder(Node):
             publishers = self.get_publishers_info_by_topic(name)
             if publishers:
                 self._subscribe(name, msgtype or publishers[0].topic_type, publishers)
-        if not self._record_all and len(self._recorded) + len(self._skipped) == len(self._wanted):
+        if not self._record_all and all(n in self._recorded or n in self._skipped
+                                        for n in self._wanted):
             self._timer.cancel()
 
     def _subscribe(self, name: str, msgtype: str, publishers: list) -> None:
@@ -228,18 +275,8 @@ class Recorder(Node):
             self.get_logger().warning(f"not recording {name}: {error}")
             self._skipped.add(name)
             return
-        write = self._bag.write
-        clock = self.get_clock()
-        received = self._received
-        received[name] = 0
-        watchers = self._watchers.setdefault(name, [])
-
-        def on_message(data: bytes) -> None:
-            if not self._closed:
-                write(name, clock.now().nanoseconds, data)
-                received[name] += 1
-                for watcher in watchers:
-                    watcher(data)
+        self._received[name] = 0
+        on_message = self._writer_of(name, begins_with_stamp(msgtype), echo_of=None)
 
         self._recorded[name] = self.create_subscription(
             msg_class, name, on_message, compatible_qos(publishers, self._depth), raw=True)
@@ -258,7 +295,7 @@ def main(args: list[str] | None = None) -> int:
     recorder = None
     code = 0
     try:
-        recorder = Recorder(use_sim_time=None)
+        recorder = Recorder(use_sim_time=True)
         executor = make_executor(recorder.context)
         executor.add_node(recorder)
         spin_until(executor, lambda: False)

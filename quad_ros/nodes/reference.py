@@ -17,6 +17,7 @@
 Publishes ``reference`` (``trajectory_msgs/MultiDOFJointTrajectory``, one point:
 position and yaw, velocity and acceleration feed-forward, world frame) stamped
 with each ``/clock`` tick, and ``path`` (``nav_msgs/Path``, transient local) once.
+A tick offered again gets the same setpoint again.
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ from nav_msgs.msg import Path
 
 from .. import messages, wire
 from ..core.trajectory import Trajectory, trajectory_from_params
-from .base import LATCHED_QOS, STREAM_QOS, QuadNode, run_node
+from .base import LATCHED_QOS, QuadNode, run_node
+from .lockstep import NEW, REPEAT, TickInbox
 
 #: Spacing of the published planned path, s.
 PATH_STEP_S = 0.5
@@ -40,10 +42,10 @@ class ReferenceNode(QuadNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.publisher = self.advertise(wire.REFERENCE, "reference", STREAM_QOS)
+        self.publisher = self.advertise("reference")
         self.path_publisher = self.create_publisher(Path, "path", LATCHED_QOS)
-        self.listen_clock(self._on_clock)
-        self._last_ns = -1
+        self.inbox = TickInbox(("clock",))
+        self.listen("/clock", self._on_clock)
         self._publish_path()
         trajectory = self.config
         self.get_logger().info(
@@ -62,11 +64,15 @@ class ReferenceNode(QuadNode):
 
     def _on_clock(self, msg: wire.ClockRecord) -> None:
         stamp_ns = msg.stamp_ns
-        if stamp_ns <= self._last_ns:
+        filed = self.inbox.put("clock", stamp_ns, msg)
+        if filed == REPEAT:
+            self.answer_again(self.publisher, self.inbox.answer, stamp_ns)
+        if filed != NEW:
             return
-        self._last_ns = stamp_ns
-        setpoint = self.config.sample(stamp_ns * 1e-9)
-        self.publisher.publish(messages.reference_message(setpoint, stamp_ns))
+        self.follow_stamp(stamp_ns)
+        record = messages.reference_message(self.config.sample(stamp_ns * 1e-9), stamp_ns)
+        self.inbox.finish(stamp_ns, record)
+        self.publisher.publish(record)
 
 
 def main(args: list[str] | None = None) -> int:

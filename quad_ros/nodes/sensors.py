@@ -16,7 +16,9 @@
 
 Each samples the ground truth at its own rate (the shared ``<sensor>_rate_hz``)
 with its own noise and its own seeded random stream, and stamps the
-measurement with the sim time of the truth it measured.
+measurement with the sim time of the truth it measured. It acts on each tick
+once; the truth of a tick offered again gets the same measurement again
+(:mod:`quad_ros.nodes.lockstep`).
 """
 
 from __future__ import annotations
@@ -27,23 +29,32 @@ from .. import messages, wire
 from ..core.params import VehicleParams, get_int
 from ..core.rng import make_rng
 from ..core.sensors import GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams, ImuSensor
-from .base import STREAM_QOS, QuadNode, run_node
-from .lockstep import TickInbox
+from .base import QuadNode, run_node
+from .lockstep import NEW, REPEAT, TickInbox
 
 
 class _SensorNode(QuadNode):
-    """Common part: build the core sensor with a seeded stream; keep the stream on changes."""
+    """Common part: a core sensor with a seeded stream, fed by the truth of each tick.
+
+    Subclasses set ``TOPIC`` (what they publish), ``INPUTS`` (the truth topics a
+    sample needs, by channel name) and implement ``sample(inputs, stamp_ns)``,
+    returning the message record.
+    """
 
     PARAMS: Any = None
     SENSOR: Any = None
+    TOPIC = ""
+    INPUTS: dict[str, str] = {"odom": "ground_truth/odom"}
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         params = self.config
         self.sensor = self.SENSOR(params, make_rng(get_int(self.values, "run_seed", minimum=0),
                                                    params.seed))
-        # The truth is stamped with its tick: the sim time follows it (no /clock).
-        self.follow_time = self.time_from_inputs()
+        self.inbox = TickInbox(self.INPUTS)
+        self.publisher = self.advertise(self.TOPIC)
+        for channel, topic in self.INPUTS.items():
+            self.listen(topic, lambda m, c=channel: self._on_input(c, m))
         self.get_logger().info(f"{params}")
 
     def build(self, values: dict[str, Any]) -> Any:
@@ -54,17 +65,26 @@ class _SensorNode(QuadNode):
         # New noise or rate from the next sample on; the random stream carries on.
         self.config = config
         self.sensor = self.SENSOR(config, self.sensor.rng)
-        self.sensor.schedule.reset(self._last_time_s + 1e-9)
+        self.sensor.schedule.reset(self.inbox.done_ns * 1e-9 + 1e-9)
 
-    _last_time_s = 0.0
+    def _on_input(self, channel: str, msg: Any) -> None:
+        stamp_ns = msg.stamp_ns
+        filed = self.inbox.put(channel, stamp_ns, msg)
+        if filed == REPEAT:
+            self.answer_again(self.publisher, self.inbox.answer, stamp_ns)
+            return
+        if filed != NEW or not all(self.inbox.has(c, stamp_ns) for c in self.INPUTS):
+            return
+        self.follow_stamp(stamp_ns)
+        inputs = {c: self.inbox.take(c, stamp_ns) for c in self.INPUTS}
+        record = self.sample(inputs, stamp_ns) if self.sensor.due(stamp_ns * 1e-9) else None
+        self.inbox.finish(stamp_ns, record)
+        if record is not None:
+            self.publisher.publish(record)
 
-    def _due(self, stamp_ns: int) -> bool:
-        """Truth of the tick at ``stamp_ns`` arrived: follow its time, and say whether
-        this sensor samples it."""
-        self.follow_time(stamp_ns)
-        t = stamp_ns * 1e-9
-        self._last_time_s = t
-        return self.sensor.due(t)
+    def sample(self, inputs: dict[str, Any], stamp_ns: int) -> Any:
+        """The measurement of this tick's truth (the sensor is due)."""
+        raise NotImplementedError
 
 
 class GpsNode(_SensorNode):
@@ -73,16 +93,10 @@ class GpsNode(_SensorNode):
     ROLE = "gps"
     PARAMS = GpsParams
     SENSOR = GpsSensor
+    TOPIC = "gps/fix"
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self.publisher = self.advertise(wire.NAVSATFIX, "gps/fix", STREAM_QOS)
-        self.listen(wire.ODOMETRY, "ground_truth/odom", self._on_truth, STREAM_QOS)
-
-    def _on_truth(self, msg: wire.OdometryRecord) -> None:
-        if self._due(msg.stamp_ns):
-            self.publisher.publish(messages.navsatfix(self.sensor.measure(msg.position),
-                                                      msg.stamp_ns))
+    def sample(self, inputs: dict[str, Any], stamp_ns: int) -> wire.NavSatFixRecord:
+        return messages.navsatfix(self.sensor.measure(inputs["odom"].position), stamp_ns)
 
 
 class ImuNode(_SensorNode):
@@ -91,28 +105,18 @@ class ImuNode(_SensorNode):
     ROLE = "imu"
     PARAMS = ImuParams
     SENSOR = ImuSensor
+    TOPIC = "imu/data"
+    # Truth and acceleration of one tick arrive in either order.
+    INPUTS = {"odom": "ground_truth/odom", "accel": "ground_truth/accel"}
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.gravity_mps2 = VehicleParams.from_params(self.values).gravity_mps2
-        self.inbox = TickInbox(("odom", "accel"))
-        self.publisher = self.advertise(wire.IMU, "imu/data", STREAM_QOS)
-        self.listen(wire.ODOMETRY, "ground_truth/odom", lambda m: self._on_input("odom", m),
-                    STREAM_QOS)
-        self.listen(wire.ACCEL, "ground_truth/accel", lambda m: self._on_input("accel", m),
-                    STREAM_QOS)
 
-    def _on_input(self, channel: str, msg: Any) -> None:
-        stamp_ns = msg.stamp_ns
-        self.inbox.put(channel, stamp_ns, msg)
-        # Truth and acceleration of one tick arrive in either order.
-        if self.inbox.has("odom", stamp_ns) and self.inbox.has("accel", stamp_ns):
-            odom = self.inbox.take("odom", stamp_ns)
-            accel = self.inbox.take("accel", stamp_ns).linear
-            if self._due(stamp_ns):
-                sample = self.sensor.measure(messages.state_from_odometry(odom), accel,
-                                             self.gravity_mps2)
-                self.publisher.publish(messages.imu_message(sample, stamp_ns))
+    def sample(self, inputs: dict[str, Any], stamp_ns: int) -> wire.ImuRecord:
+        state = messages.state_from_odometry(inputs["odom"])
+        sample = self.sensor.measure(state, inputs["accel"].linear, self.gravity_mps2)
+        return messages.imu_message(sample, stamp_ns)
 
 
 class GyroNode(_SensorNode):
@@ -121,17 +125,11 @@ class GyroNode(_SensorNode):
     ROLE = "gyro"
     PARAMS = GyroParams
     SENSOR = GyroSensor
+    TOPIC = "gyro/data"
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self.publisher = self.advertise(wire.IMU, "gyro/data", STREAM_QOS)
-        self.listen(wire.ODOMETRY, "ground_truth/odom", self._on_truth, STREAM_QOS)
-
-    def _on_truth(self, msg: wire.OdometryRecord) -> None:
-        if self._due(msg.stamp_ns):
-            state = [0.0] * 9 + list(msg.angular)
-            self.publisher.publish(messages.gyro_message(self.sensor.measure(state),
-                                                         msg.stamp_ns))
+    def sample(self, inputs: dict[str, Any], stamp_ns: int) -> wire.ImuRecord:
+        state = [0.0] * 9 + list(inputs["odom"].angular)
+        return messages.gyro_message(self.sensor.measure(state), stamp_ns)
 
 
 def gps_main(args: list[str] | None = None) -> int:
