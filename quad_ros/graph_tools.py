@@ -19,6 +19,10 @@ Thin equivalents of ``ros2 topic list -t``, ``ros2 topic echo`` and
 but no ROS install. ``quad-ros topics``, ``quad-ros echo`` and
 ``quad-ros record`` call :func:`cli_topics`, :func:`cli_echo` and
 :func:`cli_record`.
+
+A tool joins a graph it knows nothing of, so ``topics`` and ``echo`` first
+wait for discovery to settle (:func:`wait_until_settled`): until the graph
+they see has stopped changing for a moment, bounded by a maximum wait.
 """
 
 from __future__ import annotations
@@ -35,12 +39,17 @@ from typing import Any, Callable, TextIO
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
+from rclpy.node import Node, NodeNameNonExistentError
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 import yaml
 
 #: Seconds between two looks at the graph while waiting for a topic.
 POLL_S = 0.05
+#: Seconds the graph must stay unchanged before discovery counts as settled
+#: (what ``ros2`` without its daemon spins for before it looks at the graph).
+SETTLE_S = 0.5
+#: Default upper bound, in seconds, of the wait for discovery to settle.
+DISCOVERY_WAIT_S = 5.0
 
 
 def import_message_type(name: str) -> type:
@@ -178,32 +187,104 @@ def compatible_qos(publishers: Sequence[Any], depth: int = 10) -> QoSProfile:
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
-def list_topics(node: Node, wait_s: float = 1.0) -> list[tuple[str, list[str]]]:
+def wait_until_settled(look: Callable[[], Any], begun: Callable[[Any], bool],
+                       max_wait_s: float, settle_s: float = SETTLE_S) -> Any:
+    """Poll ``look()`` until its answer has stopped changing; return the last answer.
+
+    Discovery has no end to wait for, only a graph that stops changing: this
+    returns once ``begun(answer)`` holds and the answer has stayed the same
+    for ``settle_s`` seconds, or when ``max_wait_s`` seconds have passed,
+    whichever comes first. ``begun`` keeps a graph in which discovery has not
+    started yet (only this process's own endpoints, stable as they are) from
+    counting as settled.
+
+    Parameters
+    ----------
+    look : callable
+        Returns a comparable view of what is discovered (e.g. a frozenset).
+    begun : callable
+        Whether that view shows that discovery has found something.
+    max_wait_s : float
+        Upper bound, in seconds.
+    settle_s : float
+        Seconds the view must stay the same.
+    """
+    deadline = time.monotonic() + max_wait_s
+    answer = look()
+    since = time.monotonic() if begun(answer) else None
+    while True:
+        now = time.monotonic()
+        if now >= deadline or (since is not None and now - since >= settle_s):
+            return answer
+        time.sleep(min(POLL_S, deadline - now))
+        latest = look()
+        if latest != answer:
+            answer = latest
+            since = time.monotonic() if begun(answer) else None
+
+
+def _own_topics(node: Node) -> set[str]:
+    """Topics that ``node`` itself publishes or subscribes (``/parameter_events``, ...)."""
+    own: set[str] = set()
+    for query in (node.get_publisher_names_and_types_by_node,
+                  node.get_subscriber_names_and_types_by_node):
+        try:
+            own.update(name for name, _ in query(node.get_name(), node.get_namespace()))
+        except NodeNameNonExistentError:
+            pass
+    return own
+
+
+def list_topics(node: Node, wait_s: float = DISCOVERY_WAIT_S,
+                settle_s: float = SETTLE_S) -> list[tuple[str, list[str]]]:
     """List the topics of the graph with their types, like ``ros2 topic list -t``.
 
-    Discovery takes a moment, so this looks at the graph for ``wait_s``
-    seconds and returns what it knows by then.
+    A node that has just joined knows little of the graph, and discovery of
+    the others can take over a second. So this looks at the graph until
+    discovery has settled: once some other node, or a topic this node does
+    not use itself, is known, and the topics, their types and the nodes have
+    then stayed the same for ``settle_s`` seconds. In a graph that is already
+    known (another node of the same context) that is ``settle_s`` seconds;
+    in an empty graph it is ``wait_s``.
 
     Parameters
     ----------
     node : rclpy.node.Node
         Any node; it needs no spinning.
     wait_s : float
-        Seconds to let discovery run.
+        The longest wait for discovery to settle, in seconds.
+    settle_s : float
+        Seconds without a change after which discovery counts as settled.
 
     Returns
     -------
     list of (str, list of str)
         ``(name, types)`` sorted by name.
     """
-    deadline = time.monotonic() + wait_s
-    while time.monotonic() < deadline:
-        time.sleep(min(POLL_S, max(0.0, deadline - time.monotonic())))
-    return sorted((name, list(types)) for name, types in node.get_topic_names_and_types())
+    me = (node.get_name(), node.get_namespace())
+    own = _own_topics(node)
+
+    def look() -> tuple[frozenset, frozenset]:
+        topics = frozenset((name, tuple(types))
+                           for name, types in node.get_topic_names_and_types())
+        return topics, frozenset(node.get_node_names_and_namespaces())
+
+    def begun(graph: tuple[frozenset, frozenset]) -> bool:
+        topics, nodes = graph
+        return bool(nodes - {me}) or any(name not in own for name, _ in topics)
+
+    topics, _ = wait_until_settled(look, begun, wait_s, settle_s)
+    return sorted((name, list(types)) for name, types in topics)
 
 
-def wait_for_publishers(node: Node, topic: str, timeout_s: float | None) -> tuple[str, list]:
+def wait_for_publishers(node: Node, topic: str, timeout_s: float | None,
+                        settle_s: float = SETTLE_S) -> tuple[str, list]:
     """Wait until ``topic`` has a publisher; return its type and the publishers.
+
+    Once one publisher is known, the others may still be being discovered,
+    and the QoS to subscribe with depends on all of them: so this returns
+    when the publishers have stayed the same for ``settle_s`` seconds (or
+    when ``timeout_s`` is up, with those known by then).
 
     Raises
     ------
@@ -211,13 +292,20 @@ def wait_for_publishers(node: Node, topic: str, timeout_s: float | None) -> tupl
         If nothing publishes ``topic`` within ``timeout_s`` seconds.
     """
     deadline = None if timeout_s is None else time.monotonic() + timeout_s
+
+    def look() -> list:
+        return sorted(node.get_publishers_info_by_topic(topic),
+                      key=lambda p: tuple(p.endpoint_gid))
+
     while True:
-        publishers = node.get_publishers_info_by_topic(topic)
+        while not node.get_publishers_info_by_topic(topic):
+            if deadline is not None and time.monotonic() >= deadline:
+                raise TimeoutError(f"no publisher on {topic} after {timeout_s:g} s")
+            time.sleep(POLL_S)
+        left = DISCOVERY_WAIT_S if deadline is None else max(0.0, deadline - time.monotonic())
+        publishers = wait_until_settled(look, bool, left, settle_s)
         if publishers:
             return publishers[0].topic_type, publishers
-        if deadline is not None and time.monotonic() >= deadline:
-            raise TimeoutError(f"no publisher on {topic} after {timeout_s:g} s")
-        time.sleep(POLL_S)
 
 
 def make_executor(context: rclpy.context.Context) -> Any:
@@ -352,6 +440,10 @@ def record(output: str | Path, topics: Sequence[Any] | None = None,
            context: rclpy.context.Context | None = None) -> dict[str, int]:
     """Record topics into a rosbag2 bag until Ctrl-C or ``duration_s``.
 
+    Nothing waits for discovery first: the recorder subscribes to each topic
+    as soon as a publisher of it is discovered, looking at the graph again
+    every few tenths of a second, so topics found late are recorded from then on.
+
     Parameters
     ----------
     output : str or pathlib.Path
@@ -399,8 +491,10 @@ def _namespace(argv: Sequence[str] | argparse.Namespace | None,
 
 def add_topics_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the options of ``quad-ros topics`` to ``parser``."""
-    parser.add_argument("--wait", type=float, default=1.0, metavar="S",
-                        help="seconds to let discovery run (default: 1)")
+    parser.add_argument("--wait", type=float, default=DISCOVERY_WAIT_S, metavar="S",
+                        help="wait at most S seconds for discovery to settle "
+                             f"(default: {DISCOVERY_WAIT_S:g}); done as soon as the "
+                             f"graph has not changed for {SETTLE_S:g} s")
     return parser
 
 
@@ -426,7 +520,10 @@ def add_record_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
 
 
 def cli_topics(argv: Sequence[str] | argparse.Namespace | None = None) -> int:
-    """``quad-ros topics``: print ``name [type]`` for every topic of the graph.
+    """``quad-ros topics [--wait S]``: print ``name [type]`` for every topic of the graph.
+
+    The list is taken once discovery has settled (see :func:`list_topics`),
+    after at most ``--wait`` seconds.
 
     Parameters
     ----------
