@@ -28,6 +28,7 @@ they see has stopped changing for a moment, bounded by a maximum wait.
 from __future__ import annotations
 
 import argparse
+import copy
 import importlib
 import math
 import os
@@ -40,7 +41,7 @@ from typing import Any, Callable, TextIO
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node, NodeNameNonExistentError
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 import yaml
 
 #: Seconds between two looks at the graph while waiting for a topic.
@@ -185,6 +186,46 @@ def compatible_qos(publishers: Sequence[Any], depth: int = 10) -> QoSProfile:
         depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def echo_qos(publishers: Sequence[Any],
+             warn: Callable[[str], None] | None = None) -> QoSProfile:
+    """Return the QoS ``ros2 topic echo`` subscribes with when given no QoS option.
+
+    This mirrors ``EchoVerb.choose_qos`` of ``ros2topic/verb/echo.py`` in
+    ros2cli (Jazzy): start from the ``sensor_data`` preset (best effort,
+    volatile, keep last 5); ask for reliable when every publisher is
+    reliable, and for transient local when every publisher is transient
+    local. With no publisher the preset is returned unchanged. Unlike
+    :func:`compatible_qos` it stays best effort with no publisher, and keeps
+    only 5 messages.
+
+    Parameters
+    ----------
+    publishers : sequence of rclpy.topic_endpoint_info.TopicEndpointInfo
+        From ``Node.get_publishers_info_by_topic``.
+    warn : callable, optional
+        Called with a line of text when only some publishers offer reliable
+        or transient local, as ``ros2 topic echo`` then says.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        A new profile (the preset itself is left as it is).
+    """
+    profile = copy.copy(qos_profile_sensor_data)
+    if not publishers:
+        return profile
+    offered = [p.qos_profile for p in publishers]
+    for policy, wanted, fallback in (
+            ("reliability", ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT),
+            ("durability", DurabilityPolicy.TRANSIENT_LOCAL, DurabilityPolicy.VOLATILE)):
+        offering = sum(getattr(q, policy) == wanted for q in offered)
+        setattr(profile, policy, wanted if offering == len(offered) else fallback)
+        if 0 < offering < len(offered) and warn is not None:
+            warn(f"some, but not all, publishers offer {policy} {wanted.name}: "
+                 f"subscribing with {fallback.name}, which connects to all of them")
+    return profile
 
 
 def wait_until_settled(look: Callable[[], Any], begun: Callable[[Any], bool],
@@ -375,12 +416,17 @@ def _tool_node(kind: str, context: rclpy.context.Context) -> Node:
 
 
 def echo(topic: str, once: bool = False, timeout_s: float | None = None,
-         out: TextIO = sys.stdout, *, context: rclpy.context.Context | None = None) -> int:
+         out: TextIO = sys.stdout, *, context: rclpy.context.Context | None = None,
+         on_subscribed: Callable[[], None] | None = None) -> int:
     """Print the messages of a topic as YAML, like ``ros2 topic echo``.
 
-    The type is the one the publishers announce; the subscription is reliable
-    unless a publisher is best effort, and transient local when every
-    publisher offers it. Each message is followed by a ``---`` line.
+    The type is the one the publishers announce. Once the publishers known
+    have stopped changing (see :func:`wait_for_publishers`), the
+    subscription takes the QoS ``ros2 topic echo`` would (:func:`echo_qos`):
+    keep last 5, reliable or transient local only when every publisher is.
+    So a volatile stream prints only messages published after this joined,
+    while a transient-local (latched) one also hands over the last messages
+    it keeps, up to 5. Each message is followed by a ``---`` line.
 
     Parameters
     ----------
@@ -395,6 +441,9 @@ def echo(topic: str, once: bool = False, timeout_s: float | None = None,
     context : rclpy.context.Context, optional
         An initialised context; by default the global one (initialised and
         shut down here if needed).
+    on_subscribed : callable, optional
+        Called once the subscription exists, before any message is printed:
+        what is published after that is what a volatile stream delivers.
 
     Returns
     -------
@@ -425,7 +474,12 @@ def echo(topic: str, once: bool = False, timeout_s: float | None = None,
                 out.flush()
                 printed += 1
 
-            node.create_subscription(msg_class, name, on_message, compatible_qos(publishers))
+            def warn(text: str) -> None:
+                print(f"quad-ros echo: {text}", file=sys.stderr)
+
+            node.create_subscription(msg_class, name, on_message, echo_qos(publishers, warn))
+            if on_subscribed is not None:
+                on_subscribed()
             spin_until(executor, lambda: once and printed > 0, deadline)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
