@@ -23,6 +23,7 @@ but no ROS install. ``quad-ros topics``, ``quad-ros echo`` and
 A tool joins a graph it knows nothing of, so ``topics`` and ``echo`` first
 wait for discovery to settle (:func:`wait_until_settled`): until the graph
 they see has stopped changing for a moment, bounded by a maximum wait.
+:func:`make_executor` is the one executor helper of the project.
 """
 
 from __future__ import annotations
@@ -352,10 +353,25 @@ def wait_for_publishers(node: Node, topic: str, timeout_s: float | None,
 def make_executor(context: rclpy.context.Context) -> Any:
     """Return the fastest executor rclpy offers for ``context``.
 
+    This is the project's one executor helper, the one with the fallback:
+    code that spins nodes should take its executor from here rather than
+    build one, so that the choice and its fallback live in one function.
+
     That is ``rclpy.experimental.EventsExecutor`` (about five times less
-    overhead per callback than ``SingleThreadedExecutor``, which is the
-    fallback). Drive it with ``spin_once`` in a loop, as :func:`spin_until`
-    does: its ``spin()`` has been seen to ignore signals.
+    overhead per callback than ``SingleThreadedExecutor``), or
+    ``SingleThreadedExecutor`` where rclpy has no events executor. Drive
+    either with ``spin_once`` in a loop, as :func:`spin_until` does: the
+    events executor's ``spin()`` has been seen to ignore signals.
+
+    Parameters
+    ----------
+    context : rclpy.context.Context
+        An initialised context; the executor serves nodes of this context.
+
+    Returns
+    -------
+    rclpy executor
+        A new executor, with no node added yet.
     """
     try:
         from rclpy.experimental import EventsExecutor
