@@ -47,9 +47,15 @@ import yaml
 
 #: Seconds between two looks at the graph while waiting for a topic.
 POLL_S = 0.05
-#: Seconds the graph must stay unchanged before discovery counts as settled
-#: (what ``ros2`` without its daemon spins for before it looks at the graph).
-SETTLE_S = 0.5
+#: Seconds the graph must stay unchanged before discovery counts as settled.
+#: Participants that answer a newcomer at once are found within a few tenths
+#: of a second of each other; one that misses that exchange is found only at
+#: its next periodic announcement, seconds later (``--settle`` is for graphs
+#: of many processes).
+SETTLE_S = 1.0
+#: Seconds a topic's publishers must stay the same before ``echo`` picks its
+#: QoS from them (the endpoints of one process are discovered together).
+PUBLISHERS_SETTLE_S = 0.5
 #: Default upper bound, in seconds, of the wait for discovery to settle.
 DISCOVERY_WAIT_S = 5.0
 
@@ -230,7 +236,7 @@ def echo_qos(publishers: Sequence[Any],
 
 
 def wait_until_settled(look: Callable[[], Any], begun: Callable[[Any], bool],
-                       max_wait_s: float, settle_s: float = SETTLE_S) -> Any:
+                       max_wait_s: float, settle_s: float) -> Any:
     """Poll ``look()`` until its answer has stopped changing; return the last answer.
 
     Discovery has no end to wait for, only a graph that stops changing: this
@@ -287,7 +293,10 @@ def list_topics(node: Node, wait_s: float = DISCOVERY_WAIT_S,
     not use itself, is known, and the topics, their types and the nodes have
     then stayed the same for ``settle_s`` seconds. In a graph that is already
     known (another node of the same context) that is ``settle_s`` seconds;
-    in an empty graph it is ``wait_s``.
+    in an empty graph it is ``wait_s``. A process whose participant missed
+    the first exchange with this one is found only at its next periodic
+    announcement, seconds later: with many processes a longer ``settle_s``
+    makes a complete list likelier.
 
     Parameters
     ----------
@@ -320,7 +329,7 @@ def list_topics(node: Node, wait_s: float = DISCOVERY_WAIT_S,
 
 
 def wait_for_publishers(node: Node, topic: str, timeout_s: float | None,
-                        settle_s: float = SETTLE_S) -> tuple[str, list]:
+                        settle_s: float = PUBLISHERS_SETTLE_S) -> tuple[str, list]:
     """Wait until ``topic`` has a publisher; return its type and the publishers.
 
     Once one publisher is known, the others may still be being discovered,
@@ -564,7 +573,11 @@ def add_topics_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     parser.add_argument("--wait", type=float, default=DISCOVERY_WAIT_S, metavar="S",
                         help="wait at most S seconds for discovery to settle "
                              f"(default: {DISCOVERY_WAIT_S:g}); done as soon as the "
-                             f"graph has not changed for {SETTLE_S:g} s")
+                             "graph has not changed for --settle seconds")
+    parser.add_argument("--settle", type=float, default=SETTLE_S, metavar="S",
+                        help="seconds without a change after which discovery counts as "
+                             f"settled (default: {SETTLE_S:g}; more for graphs of many "
+                             "processes)")
     return parser
 
 
@@ -590,10 +603,10 @@ def add_record_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
 
 
 def cli_topics(argv: Sequence[str] | argparse.Namespace | None = None) -> int:
-    """``quad-ros topics [--wait S]``: print ``name [type]`` for every topic of the graph.
+    """``quad-ros topics [--wait S] [--settle S]``: print ``name [type]`` for every topic.
 
-    The list is taken once discovery has settled (see :func:`list_topics`),
-    after at most ``--wait`` seconds.
+    The list is taken once discovery has settled (see :func:`list_topics`):
+    after ``--settle`` seconds without a change, at most ``--wait`` seconds.
 
     Parameters
     ----------
@@ -611,7 +624,7 @@ def cli_topics(argv: Sequence[str] | argparse.Namespace | None = None) -> int:
     with _RosContext(None) as ros:
         node = _tool_node("topics", ros.context)
         try:
-            for name, types in list_topics(node, args.wait):
+            for name, types in list_topics(node, args.wait, args.settle):
                 print(f"{name} [{', '.join(types)}]")
         except KeyboardInterrupt:
             return 130
