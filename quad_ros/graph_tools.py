@@ -442,7 +442,7 @@ def _tool_node(kind: str, context: rclpy.context.Context) -> Node:
 
 def echo(topic: str, once: bool = False, timeout_s: float | None = None,
          out: TextIO = sys.stdout, *, context: rclpy.context.Context | None = None,
-         on_subscribed: Callable[[], None] | None = None) -> int:
+         on_joining: Callable[[], None] | None = None) -> int:
     """Print the messages of a topic as YAML, like ``ros2 topic echo``.
 
     The type is the one the publishers announce. Once the publishers known
@@ -466,9 +466,9 @@ def echo(topic: str, once: bool = False, timeout_s: float | None = None,
     context : rclpy.context.Context, optional
         An initialised context; by default the global one (initialised and
         shut down here if needed).
-    on_subscribed : callable, optional
-        Called once the subscription exists, before any message is printed:
-        what is published after that is what a volatile stream delivers.
+    on_joining : callable, optional
+        Called right before the subscription is made: of a volatile stream,
+        only what is published after this call can be printed.
 
     Returns
     -------
@@ -502,9 +502,10 @@ def echo(topic: str, once: bool = False, timeout_s: float | None = None,
             def warn(text: str) -> None:
                 print(f"quad-ros echo: {text}", file=sys.stderr)
 
-            node.create_subscription(msg_class, name, on_message, echo_qos(publishers, warn))
-            if on_subscribed is not None:
-                on_subscribed()
+            qos = echo_qos(publishers, warn)
+            if on_joining is not None:
+                on_joining()
+            node.create_subscription(msg_class, name, on_message, qos)
             spin_until(executor, lambda: once and printed > 0, deadline)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
