@@ -35,14 +35,17 @@ from nav_msgs.msg import Path as PathMsg
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_sensor_data)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, NavSatFix
 from std_msgs.msg import Empty, Float64MultiArray, String, UInt32
 
 from quad_ros.bag import read_bag
-from quad_ros.graph_tools import (compatible_qos, echo, import_message_type, list_topics,
-                                  make_executor, message_to_yaml, record, spin_until)
+from quad_ros.graph_tools import (compatible_qos, echo, echo_qos, import_message_type,
+                                  list_topics, make_executor, message_to_yaml, record,
+                                  spin_until, wait_until_settled)
 from quad_ros.nodes.recorder import Recorder
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -66,24 +69,50 @@ def node(context):
 
 
 class Repeater:
-    """Publish ``make(i)`` every ``period_s`` from a thread (publishing needs no spin)."""
+    """Publish ``make(i)`` every ``period_s`` from a thread (publishing needs no spin).
+
+    ``count`` is the number of messages whose ``publish`` has returned.
+    """
 
     def __init__(self, publisher, make, period_s: float = 0.01) -> None:
         self.count = 0
         self._stop = threading.Event()
+        self._published = threading.Condition()
 
         def run() -> None:
             while not self._stop.is_set():
                 publisher.publish(make(self.count))
-                self.count += 1
+                with self._published:
+                    self.count += 1
+                    self._published.notify_all()
                 time.sleep(period_s)
 
         self._thread = threading.Thread(target=run, daemon=True)
         self._thread.start()
 
+    def wait_for_count(self, n: int, timeout_s: float = 20.0) -> None:
+        """Return once ``n`` messages are published."""
+        with self._published:
+            assert self._published.wait_for(lambda: self.count >= n, timeout_s), \
+                f"published {self.count} of {n} messages in {timeout_s} s"
+
     def stop(self) -> None:
         self._stop.set()
         self._thread.join()
+
+
+def wait_for(condition, what: str, timeout_s: float = 20.0) -> None:
+    """Return once ``condition()`` is true; fail after ``timeout_s`` seconds."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, f"no {what} after {timeout_s} s"
+        time.sleep(0.005)
+
+
+def wait_for_matches(publisher, minimum: int = 1, timeout_s: float = 20.0) -> None:
+    """Return once ``publisher`` is matched with ``minimum`` subscriptions."""
+    wait_for(lambda: publisher.get_subscription_count() >= minimum,
+             f"{minimum} subscriptions matched on {publisher.topic_name}", timeout_s)
 
 
 def child_env() -> dict[str, str]:
@@ -155,12 +184,105 @@ def test_compatible_qos_follows_the_publishers():
     assert (qos.reliability, qos.durability, qos.depth) == (reliable, volatile, 7)
 
 
-def test_list_topics_finds_a_published_topic_with_its_type(node):
+def test_echo_qos_is_what_ros2_topic_echo_chooses():
+    reliable, best_effort = ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT
+    volatile, latched = DurabilityPolicy.VOLATILE, DurabilityPolicy.TRANSIENT_LOCAL
+    preset = (qos_profile_sensor_data.reliability, qos_profile_sensor_data.durability,
+              qos_profile_sensor_data.depth)
+    assert preset == (best_effort, volatile, 5)
+    warnings = []
+    cases = [
+        ([], (best_effort, volatile)),
+        ([endpoint(reliable, volatile)], (reliable, volatile)),
+        ([endpoint(reliable, latched)], (reliable, latched)),
+        ([endpoint(best_effort, latched)], (best_effort, latched)),
+        ([endpoint(reliable, latched), endpoint(reliable, volatile)], (reliable, volatile)),
+        ([endpoint(best_effort, volatile), endpoint(reliable, latched)],
+         (best_effort, volatile)),
+    ]
+    for publishers, expected in cases:
+        qos = echo_qos(publishers, warnings.append)
+        assert (qos.reliability, qos.durability) == expected, publishers
+        assert (qos.history, qos.depth) == (HistoryPolicy.KEEP_LAST, 5)
+    # Only the mixed cases are reported: durability once, then both policies.
+    assert len(warnings) == 3
+    assert "durability" in warnings[0] and "VOLATILE" in warnings[0]
+    assert (qos_profile_sensor_data.reliability, qos_profile_sensor_data.durability,
+            qos_profile_sensor_data.depth) == preset
+
+
+class Looks:
+    """A ``look`` for wait_until_settled that answers from a list, then its last item."""
+
+    def __init__(self, answers) -> None:
+        self.answers = list(answers)
+        self.calls = 0
+
+    def __call__(self):
+        self.calls += 1
+        return self.answers[min(self.calls, len(self.answers)) - 1]
+
+
+def test_wait_until_settled_returns_once_the_answer_stops_changing():
+    look = Looks([frozenset(), {"a"}, {"a"}, {"a", "b"}, {"a", "b", "c"}])
+    started = time.monotonic()
+    assert wait_until_settled(look, bool, max_wait_s=60, settle_s=0.2) == {"a", "b", "c"}
+    elapsed = time.monotonic() - started
+    assert 0.2 <= elapsed < 30
+    assert look.calls >= 5
+
+
+def test_wait_until_settled_waits_the_maximum_while_nothing_is_found():
+    look = Looks([frozenset()])
+    started = time.monotonic()
+    assert wait_until_settled(look, bool, max_wait_s=0.5, settle_s=0.1) == frozenset()
+    assert time.monotonic() - started >= 0.5
+    # A graph that keeps changing is cut off at the maximum too.
+    ticks = iter(range(10**9))
+    started = time.monotonic()
+    assert wait_until_settled(lambda: next(ticks), lambda _: True, max_wait_s=0.5,
+                              settle_s=0.2) > 0
+    assert time.monotonic() - started >= 0.5
+
+
+def test_list_topics_finds_a_published_topic_with_its_type(node, context):
     node.create_publisher(Imu, "/list_test/imu/data", 10)
     node.create_publisher(Clock, "/list_test/clock", 10)
+    # Its own topics alone are no sign that discovery has begun: the full wait.
+    started = time.monotonic()
     topics = dict(list_topics(node, wait_s=0.3))
+    assert time.monotonic() - started >= 0.3
     assert topics["/list_test/imu/data"] == ["sensor_msgs/msg/Imu"]
     assert topics["/list_test/clock"] == ["rosgraph_msgs/msg/Clock"]
+    # Another node of the same context is known at once: done after the settle time.
+    lister = Node("lister", context=context)
+    try:
+        started = time.monotonic()
+        topics = dict(list_topics(lister, wait_s=60, settle_s=0.2))
+        assert time.monotonic() - started < 30
+    finally:
+        lister.destroy_node()
+    assert topics["/list_test/imu/data"] == ["sensor_msgs/msg/Imu"]
+
+
+def test_list_topics_waits_for_another_participant_then_settles():
+    """A context of its own is a participant of its own: discovery starts from nothing."""
+    contexts = [rclpy.Context(), rclpy.Context()]
+    for ctx in contexts:
+        rclpy.init(context=ctx)
+    try:
+        talker = Node("talker", context=contexts[0])
+        talker.create_publisher(NavSatFix, "/settle_test/gps/fix", 10)
+        lister = Node("lister", context=contexts[1], start_parameter_services=False,
+                      enable_rosout=False)
+        started = time.monotonic()
+        topics = dict(list_topics(lister, wait_s=60))
+        elapsed = time.monotonic() - started
+    finally:
+        for ctx in contexts:
+            rclpy.try_shutdown(context=ctx)
+    assert topics["/settle_test/gps/fix"] == ["sensor_msgs/msg/NavSatFix"]
+    assert elapsed < 30  # settled long before the bound
 
 
 def test_echo_once_prints_one_message_from_another_thread(node, context):
@@ -204,14 +326,18 @@ def test_echo_counts_messages_until_the_timeout(node, context):
     publisher = node.create_publisher(UInt32, "/echo_test/count", 10)
     repeater = Repeater(publisher, lambda i: UInt32(data=i), period_s=0.02)
     out = io.StringIO()
+    started = time.monotonic()
     try:
-        printed = echo("/echo_test/count", timeout_s=1.0, out=out, context=context)
+        printed = echo("/echo_test/count", timeout_s=2.0, out=out, context=context)
     finally:
         repeater.stop()
+    assert 2.0 <= time.monotonic() - started < 10
     assert printed >= 5
     assert out.getvalue().count("---\n") == printed
     values = [int(line.split()[1]) for line in out.getvalue().splitlines() if "data" in line]
-    assert values == list(range(values[0], values[0] + printed))
+    # In order and each once; keep-last-5 (as ros2 topic echo) may skip some under load.
+    assert len(values) == printed
+    assert values == sorted(set(values))
 
 
 def test_echo_without_a_publisher_times_out(context):
@@ -241,7 +367,8 @@ def test_recorder_records_every_topic_of_a_publisher_in_the_same_process(node, c
     spin_until(executor, lambda: wanted <= set(recorder.recorded_topics),
                time.monotonic() + 10)
     assert wanted <= set(recorder.recorded_topics)
-    time.sleep(0.2)  # let the subscriptions match the publishers
+    wait_for_matches(imu_pub)
+    wait_for_matches(clock_pub, 2)  # the recorder's and its time source's
     n = 200
     streams = ("/rec_test/imu/data", "/clock")
     for i in range(1, n + 1):
@@ -284,7 +411,7 @@ def test_recorder_parameters_choose_the_output_and_the_topics(node, context, tmp
     executor = make_executor(context)
     executor.add_node(recorder)
     assert set(recorder.recorded_topics) == {"/param_test/wanted"}
-    time.sleep(0.2)
+    wait_for_matches(wanted)
     for i in range(20):
         wanted.publish(UInt32(data=i))
         spin_until(executor, lambda: recorder.received_counts["/param_test/wanted"] > i,
@@ -338,37 +465,41 @@ def test_quad_ros_echo_once_in_another_process(node):
         "quad-ros echo: error: no publisher on /cli_test/nothing after 0.5 s"]
 
 
-def wait_for_subscriber(node: Node, topic: str, timeout_s: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not node.get_subscriptions_info_by_topic(topic):
-        assert time.monotonic() < deadline, f"nothing subscribed to {topic}"
-        time.sleep(0.05)
-
-
-def test_recorder_executable_leaves_a_readable_bag_on_ctrl_c(node, tmp_path):
+def test_recorder_executable_leaves_a_readable_bag_on_ctrl_c(node, context, tmp_path):
     topic = "/sigint_test/count"
-    publisher = node.create_publisher(UInt32, topic, 10)
+    # Room for every message until it is acknowledged: none is lost to a fast publisher.
+    publisher = node.create_publisher(UInt32, topic, QoSProfile(depth=1000))
     bag = tmp_path / "bag"
     child = subprocess.Popen(
         [sys.executable, "-m", "quad_ros.nodes.recorder", "--ros-args",
          "-p", f"output:={bag}", "-p", f"topics:=[{topic}]", "-p", "use_sim_time:=false"],
         env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    executor = make_executor(context)
+    executor.add_node(node)
     try:
-        wait_for_subscriber(node, topic)
-        time.sleep(0.3)
+        wait_for_matches(publisher)
         sent = 300
         for i in range(sent):
             publisher.publish(UInt32(data=i))
-            time.sleep(0.001)
-        assert publisher.wait_for_all_acked(Duration(seconds=5))
-        time.sleep(0.5)  # all of those are written; the next ones arrive with the signal
+        assert publisher.wait_for_all_acked(Duration(seconds=10))
+        # The recorder's events executor runs callbacks in the order their events
+        # came: once it has answered a request sent after every message was
+        # acknowledged, it has handed all of them to its bag.
+        parameters = AsyncParameterClient(node, "recorder")
+        assert parameters.wait_for_services(timeout_sec=20)
+        answer = parameters.get_parameters(["output"])
+        spin_until(executor, answer.done, time.monotonic() + 20)
+        assert answer.done()
+        assert answer.result().values[0].string_value == str(bag)
+        # The next ones are still coming when the signal arrives.
         repeater = Repeater(publisher, lambda i: UInt32(data=sent + i), period_s=0.0005)
-        time.sleep(0.2)
+        repeater.wait_for_count(100)
         child.send_signal(signal.SIGINT)
         log, _ = child.communicate(timeout=20)
         repeater.stop()
     finally:
         child.kill()
+        executor.shutdown(timeout_sec=0)
     assert child.returncode == 0, log
     values = [m.message.data for m in read_bag(bag)]
     assert values[:sent] == list(range(sent))
