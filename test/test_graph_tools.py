@@ -50,6 +50,9 @@ from quad_ros.nodes.recorder import Recorder
 
 ROOT = Path(__file__).resolve().parents[1]
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: A deep, reliable stream without history for late subscribers, and one with it.
+VOLATILE_STREAM = QoSProfile(depth=1000, durability=DurabilityPolicy.VOLATILE)
+HISTORY_STREAM = QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 @pytest.fixture(scope="module")
@@ -340,16 +343,54 @@ def test_echo_counts_messages_until_the_timeout(node, context):
     assert values == sorted(set(values))
 
 
-def test_echo_without_a_publisher_times_out(context):
-    with pytest.raises(TimeoutError, match="no publisher on /echo_test/nothing"):
-        echo("/echo_test/nothing", timeout_s=0.3, context=context)
-
-
 def stamped_imu(i: int) -> Imu:
     msg = Imu()
     msg.header.stamp = Time(sec=0, nanosec=i * 1000)
     msg.angular_velocity.x = float(i)
     return msg
+
+
+def header_stamp_ns(text: str) -> int:
+    """The header stamp of the one message ``echo`` printed, in nanoseconds."""
+    stamp = yaml.safe_load(text.removesuffix("---\n"))["header"]["stamp"]
+    return stamp["sec"] * 10**9 + stamp["nanosec"]
+
+
+def echo_one_after_joining(topic: str, context, now_ns) -> tuple[int, int]:
+    """Echo one message of ``topic``; return its stamp and ``now_ns()`` as echo joined."""
+    joined = []
+    out = io.StringIO()
+    assert echo(topic, once=True, timeout_s=30, out=out, context=context,
+                on_joining=lambda: joined.append(now_ns())) == 1
+    return header_stamp_ns(out.getvalue()), joined[0]
+
+
+def test_echo_of_a_volatile_stream_prints_only_what_came_after_it_joined(node, context):
+    # Message i is stamped i µs: "now" is the stamp of the next one to be published.
+    publisher = node.create_publisher(Imu, "/fresh_test/imu/data", VOLATILE_STREAM)
+    repeater = Repeater(publisher, stamped_imu, period_s=0.002)
+    try:
+        repeater.wait_for_count(50)  # a history that must not be replayed
+        stamp, joined = echo_one_after_joining("/fresh_test/imu/data", context,
+                                               lambda: repeater.count * 1000)
+    finally:
+        repeater.stop()
+    assert joined >= 50 * 1000
+    assert stamp >= joined
+
+
+def test_echo_of_a_stream_with_history_prints_what_came_before_it_joined(node, context):
+    """What the freshness check above tells apart: a replayed history is older."""
+    publisher = node.create_publisher(Imu, "/fresh_test/history", HISTORY_STREAM)
+    for i in range(50):
+        publisher.publish(stamped_imu(i))
+    stamp, joined = echo_one_after_joining("/fresh_test/history", context, lambda: 50 * 1000)
+    assert stamp < joined
+
+
+def test_echo_without_a_publisher_times_out(context):
+    with pytest.raises(TimeoutError, match="no publisher on /echo_test/nothing"):
+        echo("/echo_test/nothing", timeout_s=0.3, context=context)
 
 
 def test_recorder_records_every_topic_of_a_publisher_in_the_same_process(node, context,
@@ -367,8 +408,11 @@ def test_recorder_records_every_topic_of_a_publisher_in_the_same_process(node, c
     spin_until(executor, lambda: wanted <= set(recorder.recorded_topics),
                time.monotonic() + 10)
     assert wanted <= set(recorder.recorded_topics)
+    wait_for_matches(path_pub)
     wait_for_matches(imu_pub)
     wait_for_matches(clock_pub, 2)  # the recorder's and its time source's
+    spin_until(executor, lambda: recorder.received_counts["/rec_test/path"] == 1,
+               time.monotonic() + 10)  # the latched path, published before
     n = 200
     streams = ("/rec_test/imu/data", "/clock")
     for i in range(1, n + 1):
@@ -505,3 +549,166 @@ def test_recorder_executable_leaves_a_readable_bag_on_ctrl_c(node, context, tmp_
     assert values[:sent] == list(range(sent))
     assert values == list(range(len(values)))
     assert f"wrote {len(values)} messages on 1 topics" in log
+
+
+# Against a running quad_ros graph ---------------------------------------------------
+
+#: The types every run publishes (SPEC); /quad/rotor_cmd is checked on its own.
+RUN_TOPICS = {
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/quad/ground_truth/odom": "nav_msgs/msg/Odometry",
+    "/quad/wind": "geometry_msgs/msg/Vector3Stamped",
+    "/quad/gps/fix": "sensor_msgs/msg/NavSatFix",
+    "/quad/imu/data": "sensor_msgs/msg/Imu",
+    "/quad/gyro/data": "sensor_msgs/msg/Imu",
+    "/quad/estimate/odom": "nav_msgs/msg/Odometry",
+    "/quad/reference": "trajectory_msgs/msg/MultiDOFJointTrajectory",
+    "/quad/path": "nav_msgs/msg/Path",
+}
+#: Either type of the rotor commands (the topic is moving to JointState).
+ROTOR_CMD_TYPES = ({"std_msgs/msg/Float64MultiArray"}, {"sensor_msgs/msg/JointState"})
+
+
+def stop_run(child: subprocess.Popen) -> None:
+    """Ctrl-C the run and wait for it; kill it if it does not stop."""
+    if child.poll() is None:
+        child.send_signal(signal.SIGINT)
+        try:
+            child.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+
+
+@pytest.fixture(scope="class")
+def quad_run(ros_domain, tmp_path_factory):
+    """A real-time ``mission_noisy`` run in a process of its own, once its /clock flows.
+
+    Nothing of this process's takes part in the graph while it waits (the
+    probe's context is shut down again), so each test starts from the run alone.
+    """
+    folder = tmp_path_factory.mktemp("quad_run")
+    with open(folder / "run.log", "w") as log:
+        child = subprocess.Popen(
+            [sys.executable, "-m", "quad_ros.cli", "run", "mission_noisy", "--realtime",
+             "--duration", "60", "--quiet", "--no-plots", "--out", str(folder / "out")],
+            env=child_env(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        try:
+            probe = Node("probe", context=ctx)
+            ticks = []
+            probe.create_subscription(Clock, "/clock", ticks.append, 10)
+            executor = make_executor(ctx)
+            executor.add_node(probe)
+            spin_until(executor, lambda: len(ticks) >= 10 or child.poll() is not None,
+                       time.monotonic() + 60)
+            executor.shutdown(timeout_sec=0)
+            probe.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=ctx)
+        assert child.poll() is None, (folder / "run.log").read_text()
+        assert len(ticks) >= 10, "the run published no /clock within 60 s"
+        yield child
+    finally:
+        stop_run(child)
+
+
+@pytest.mark.timeout(60)
+class TestAgainstARun:
+    """topics, echo and record against a quad_ros graph (one run serves them all)."""
+
+    def test_list_topics_finds_every_topic_of_the_run(self, quad_run):
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        try:
+            lister = Node("lister", context=ctx, start_parameter_services=False,
+                          enable_rosout=False)
+            started = time.monotonic()
+            topics = dict(list_topics(lister, wait_s=40))
+            elapsed = time.monotonic() - started
+        finally:
+            rclpy.try_shutdown(context=ctx)
+        for name, msgtype in RUN_TOPICS.items():
+            assert topics.get(name) == [msgtype], name
+        assert set(topics.get("/quad/rotor_cmd", [])) in ROTOR_CMD_TYPES
+        assert elapsed < 30  # settled, not the bound
+
+    def test_quad_ros_topics_prints_every_topic_of_the_run(self, quad_run):
+        done = subprocess.run([sys.executable, "-m", "quad_ros.cli", "topics", "--wait", "40"],
+                              capture_output=True, text=True, env=child_env(),
+                              stdin=subprocess.DEVNULL, timeout=55)
+        assert done.returncode == 0, done.stderr
+        printed = dict(line.split(" ", 1) for line in done.stdout.splitlines())
+        for name, msgtype in RUN_TOPICS.items():
+            assert printed.get(name) == f"[{msgtype}]", name
+        assert "/quad/rotor_cmd" in printed
+
+    def test_echo_of_the_gps_prints_a_fix_taken_after_it_joined(self, quad_run, context):
+        # The probe follows /clock, and listens to the fixes so that they flow (and
+        # pile up in a history, if the stream keeps one) before echo comes late.
+        probe = Node("probe", context=context)
+        ticks, fixes = [], []
+        probe.create_subscription(
+            Clock, "/clock", lambda m: ticks.append(m.clock.sec * 10**9 + m.clock.nanosec), 10)
+        probe.create_subscription(NavSatFix, "/quad/gps/fix", fixes.append, 10)
+        executor = make_executor(context)
+        executor.add_node(probe)
+        stop = threading.Event()
+        spinner = threading.Thread(target=spin_until, args=(executor, stop.is_set), daemon=True)
+        try:
+            spin_until(executor, lambda: len(fixes) >= 5, time.monotonic() + 30)
+            assert len(fixes) >= 5 and ticks, "no fixes or no /clock from the run"
+            spinner.start()
+            stamp, joined = echo_one_after_joining("/quad/gps/fix", context, lambda: ticks[-1])
+        finally:
+            stop.set()
+            if spinner.is_alive():
+                spinner.join()
+            executor.shutdown(timeout_sec=0)
+            probe.destroy_node()
+        # A fix is stamped with the tick it measured, published within that tick:
+        # one taken after echo joined is stamped at the last /clock seen or later.
+        # A replayed history (a transient-local stream) is older than that.
+        assert stamp >= joined, f"fix of {stamp * 1e-9:.3f} s, joined at {joined * 1e-9:.3f} s"
+
+    def test_echo_of_the_latched_path_gets_the_path(self, quad_run, context):
+        out = io.StringIO()
+        assert echo("/quad/path", once=True, timeout_s=30, out=out, context=context) == 1
+        path = yaml.safe_load(out.getvalue().removesuffix("---\n"))
+        assert path["header"]["frame_id"] == "map"
+        assert len(path["poses"]) >= 2
+
+    def test_record_of_a_few_topics_gives_a_readable_bag(self, quad_run, context, tmp_path):
+        wanted = ["/clock", "/quad/gps/fix", "/quad/imu/data", "/quad/path"]
+        # Discovery goes both ways, each at its own pace: the recorder subscribes
+        # once this process sees the run's publishers, and receives once the run
+        # has discovered this process (a /clock delivered says so). The probe
+        # stays until the end: a context's participant goes with its last node.
+        probe = Node("probe", context=context)
+        ticks = []
+        probe.create_subscription(Clock, "/clock", ticks.append, 10)
+        executor = make_executor(context)
+        executor.add_node(probe)
+
+        def connected() -> bool:
+            return bool(ticks) and all(probe.count_publishers(t) for t in wanted)
+
+        try:
+            spin_until(executor, connected, time.monotonic() + 30)
+            assert connected(), f"{len(ticks)} /clock messages, publishers of " + ", ".join(
+                f"{t}: {probe.count_publishers(t)}" for t in wanted)
+            counts = record(tmp_path / "bag", wanted, duration_s=2.0, context=context)
+        finally:
+            executor.shutdown(timeout_sec=0)
+            probe.destroy_node()
+        messages = read_bag(tmp_path / "bag")
+        received = {t: sum(m.topic == t for m in messages) for t in wanted}
+        assert received == counts
+        assert all(received[t] >= 1 for t in wanted), received
+        fixes = [m for m in messages if m.topic == "/quad/gps/fix"]
+        assert fixes[0].msgtype == "sensor_msgs/msg/NavSatFix"
+        assert all(abs(f.message.latitude - 47.4) < 0.1 for f in fixes)
+        # Stamped on the run's clock: sim time, far from the wall clock.
+        assert 0 < max(m.timestamp_ns for m in messages) <= 120 * 10**9
