@@ -35,18 +35,24 @@ from nav_msgs.msg import Path as PathMsg
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_sensor_data)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, NavSatFix
 from std_msgs.msg import Empty, Float64MultiArray, String, UInt32
 
 from quad_ros.bag import read_bag
-from quad_ros.graph_tools import (compatible_qos, echo, import_message_type, list_topics,
-                                  make_executor, message_to_yaml, record, spin_until)
+from quad_ros.graph_tools import (compatible_qos, echo, echo_qos, import_message_type,
+                                  list_topics, make_executor, message_to_yaml, record,
+                                  spin_until, wait_until_settled)
 from quad_ros.nodes.recorder import Recorder
 
 ROOT = Path(__file__).resolve().parents[1]
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: A deep, reliable stream without history for late subscribers, and one with it.
+VOLATILE_STREAM = QoSProfile(depth=1000, durability=DurabilityPolicy.VOLATILE)
+HISTORY_STREAM = QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 @pytest.fixture(scope="module")
@@ -66,24 +72,50 @@ def node(context):
 
 
 class Repeater:
-    """Publish ``make(i)`` every ``period_s`` from a thread (publishing needs no spin)."""
+    """Publish ``make(i)`` every ``period_s`` from a thread (publishing needs no spin).
+
+    ``count`` is the number of messages whose ``publish`` has returned.
+    """
 
     def __init__(self, publisher, make, period_s: float = 0.01) -> None:
         self.count = 0
         self._stop = threading.Event()
+        self._published = threading.Condition()
 
         def run() -> None:
             while not self._stop.is_set():
                 publisher.publish(make(self.count))
-                self.count += 1
+                with self._published:
+                    self.count += 1
+                    self._published.notify_all()
                 time.sleep(period_s)
 
         self._thread = threading.Thread(target=run, daemon=True)
         self._thread.start()
 
+    def wait_for_count(self, n: int, timeout_s: float = 20.0) -> None:
+        """Return once ``n`` messages are published."""
+        with self._published:
+            assert self._published.wait_for(lambda: self.count >= n, timeout_s), \
+                f"published {self.count} of {n} messages in {timeout_s} s"
+
     def stop(self) -> None:
         self._stop.set()
         self._thread.join()
+
+
+def wait_for(condition, what: str, timeout_s: float = 20.0) -> None:
+    """Return once ``condition()`` is true; fail after ``timeout_s`` seconds."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, f"no {what} after {timeout_s} s"
+        time.sleep(0.005)
+
+
+def wait_for_matches(publisher, minimum: int = 1, timeout_s: float = 20.0) -> None:
+    """Return once ``publisher`` is matched with ``minimum`` subscriptions."""
+    wait_for(lambda: publisher.get_subscription_count() >= minimum,
+             f"{minimum} subscriptions matched on {publisher.topic_name}", timeout_s)
 
 
 def child_env() -> dict[str, str]:
@@ -155,12 +187,105 @@ def test_compatible_qos_follows_the_publishers():
     assert (qos.reliability, qos.durability, qos.depth) == (reliable, volatile, 7)
 
 
-def test_list_topics_finds_a_published_topic_with_its_type(node):
+def test_echo_qos_is_what_ros2_topic_echo_chooses():
+    reliable, best_effort = ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT
+    volatile, latched = DurabilityPolicy.VOLATILE, DurabilityPolicy.TRANSIENT_LOCAL
+    preset = (qos_profile_sensor_data.reliability, qos_profile_sensor_data.durability,
+              qos_profile_sensor_data.depth)
+    assert preset == (best_effort, volatile, 5)
+    warnings = []
+    cases = [
+        ([], (best_effort, volatile)),
+        ([endpoint(reliable, volatile)], (reliable, volatile)),
+        ([endpoint(reliable, latched)], (reliable, latched)),
+        ([endpoint(best_effort, latched)], (best_effort, latched)),
+        ([endpoint(reliable, latched), endpoint(reliable, volatile)], (reliable, volatile)),
+        ([endpoint(best_effort, volatile), endpoint(reliable, latched)],
+         (best_effort, volatile)),
+    ]
+    for publishers, expected in cases:
+        qos = echo_qos(publishers, warnings.append)
+        assert (qos.reliability, qos.durability) == expected, publishers
+        assert (qos.history, qos.depth) == (HistoryPolicy.KEEP_LAST, 5)
+    # Only the mixed cases are reported: durability once, then both policies.
+    assert len(warnings) == 3
+    assert "durability" in warnings[0] and "VOLATILE" in warnings[0]
+    assert (qos_profile_sensor_data.reliability, qos_profile_sensor_data.durability,
+            qos_profile_sensor_data.depth) == preset
+
+
+class Looks:
+    """A ``look`` for wait_until_settled that answers from a list, then its last item."""
+
+    def __init__(self, answers) -> None:
+        self.answers = list(answers)
+        self.calls = 0
+
+    def __call__(self):
+        self.calls += 1
+        return self.answers[min(self.calls, len(self.answers)) - 1]
+
+
+def test_wait_until_settled_returns_once_the_answer_stops_changing():
+    look = Looks([frozenset(), {"a"}, {"a"}, {"a", "b"}, {"a", "b", "c"}])
+    started = time.monotonic()
+    assert wait_until_settled(look, bool, max_wait_s=60, settle_s=0.2) == {"a", "b", "c"}
+    elapsed = time.monotonic() - started
+    assert 0.2 <= elapsed < 30
+    assert look.calls >= 5
+
+
+def test_wait_until_settled_waits_the_maximum_while_nothing_is_found():
+    look = Looks([frozenset()])
+    started = time.monotonic()
+    assert wait_until_settled(look, bool, max_wait_s=0.5, settle_s=0.1) == frozenset()
+    assert time.monotonic() - started >= 0.5
+    # A graph that keeps changing is cut off at the maximum too.
+    ticks = iter(range(10**9))
+    started = time.monotonic()
+    assert wait_until_settled(lambda: next(ticks), lambda _: True, max_wait_s=0.5,
+                              settle_s=0.2) > 0
+    assert time.monotonic() - started >= 0.5
+
+
+def test_list_topics_finds_a_published_topic_with_its_type(node, context):
     node.create_publisher(Imu, "/list_test/imu/data", 10)
     node.create_publisher(Clock, "/list_test/clock", 10)
+    # Its own topics alone are no sign that discovery has begun: the full wait.
+    started = time.monotonic()
     topics = dict(list_topics(node, wait_s=0.3))
+    assert time.monotonic() - started >= 0.3
     assert topics["/list_test/imu/data"] == ["sensor_msgs/msg/Imu"]
     assert topics["/list_test/clock"] == ["rosgraph_msgs/msg/Clock"]
+    # Another node of the same context is known at once: done after the settle time.
+    lister = Node("lister", context=context)
+    try:
+        started = time.monotonic()
+        topics = dict(list_topics(lister, wait_s=60, settle_s=0.2))
+        assert time.monotonic() - started < 30
+    finally:
+        lister.destroy_node()
+    assert topics["/list_test/imu/data"] == ["sensor_msgs/msg/Imu"]
+
+
+def test_list_topics_waits_for_another_participant_then_settles():
+    """A context of its own is a participant of its own: discovery starts from nothing."""
+    contexts = [rclpy.Context(), rclpy.Context()]
+    for ctx in contexts:
+        rclpy.init(context=ctx)
+    try:
+        talker = Node("talker", context=contexts[0])
+        talker.create_publisher(NavSatFix, "/settle_test/gps/fix", 10)
+        lister = Node("lister", context=contexts[1], start_parameter_services=False,
+                      enable_rosout=False)
+        started = time.monotonic()
+        topics = dict(list_topics(lister, wait_s=60))
+        elapsed = time.monotonic() - started
+    finally:
+        for ctx in contexts:
+            rclpy.try_shutdown(context=ctx)
+    assert topics["/settle_test/gps/fix"] == ["sensor_msgs/msg/NavSatFix"]
+    assert elapsed < 30  # settled long before the bound
 
 
 def test_echo_once_prints_one_message_from_another_thread(node, context):
@@ -204,19 +329,18 @@ def test_echo_counts_messages_until_the_timeout(node, context):
     publisher = node.create_publisher(UInt32, "/echo_test/count", 10)
     repeater = Repeater(publisher, lambda i: UInt32(data=i), period_s=0.02)
     out = io.StringIO()
+    started = time.monotonic()
     try:
-        printed = echo("/echo_test/count", timeout_s=1.0, out=out, context=context)
+        printed = echo("/echo_test/count", timeout_s=2.0, out=out, context=context)
     finally:
         repeater.stop()
+    assert 2.0 <= time.monotonic() - started < 10
     assert printed >= 5
     assert out.getvalue().count("---\n") == printed
     values = [int(line.split()[1]) for line in out.getvalue().splitlines() if "data" in line]
-    assert values == list(range(values[0], values[0] + printed))
-
-
-def test_echo_without_a_publisher_times_out(context):
-    with pytest.raises(TimeoutError, match="no publisher on /echo_test/nothing"):
-        echo("/echo_test/nothing", timeout_s=0.3, context=context)
+    # In order and each once; keep-last-5 (as ros2 topic echo) may skip some under load.
+    assert len(values) == printed
+    assert values == sorted(set(values))
 
 
 def stamped_imu(i: int) -> Imu:
@@ -224,6 +348,49 @@ def stamped_imu(i: int) -> Imu:
     msg.header.stamp = Time(sec=0, nanosec=i * 1000)
     msg.angular_velocity.x = float(i)
     return msg
+
+
+def header_stamp_ns(text: str) -> int:
+    """The header stamp of the one message ``echo`` printed, in nanoseconds."""
+    stamp = yaml.safe_load(text.removesuffix("---\n"))["header"]["stamp"]
+    return stamp["sec"] * 10**9 + stamp["nanosec"]
+
+
+def echo_one_after_joining(topic: str, context, now_ns) -> tuple[int, int]:
+    """Echo one message of ``topic``; return its stamp and ``now_ns()`` as echo joined."""
+    joined = []
+    out = io.StringIO()
+    assert echo(topic, once=True, timeout_s=30, out=out, context=context,
+                on_joining=lambda: joined.append(now_ns())) == 1
+    return header_stamp_ns(out.getvalue()), joined[0]
+
+
+def test_echo_of_a_volatile_stream_prints_only_what_came_after_it_joined(node, context):
+    # Message i is stamped i µs: "now" is the stamp of the next one to be published.
+    publisher = node.create_publisher(Imu, "/fresh_test/imu/data", VOLATILE_STREAM)
+    repeater = Repeater(publisher, stamped_imu, period_s=0.002)
+    try:
+        repeater.wait_for_count(50)  # a history that must not be replayed
+        stamp, joined = echo_one_after_joining("/fresh_test/imu/data", context,
+                                               lambda: repeater.count * 1000)
+    finally:
+        repeater.stop()
+    assert joined >= 50 * 1000
+    assert stamp >= joined
+
+
+def test_echo_of_a_stream_with_history_prints_what_came_before_it_joined(node, context):
+    """What the freshness check above tells apart: a replayed history is older."""
+    publisher = node.create_publisher(Imu, "/fresh_test/history", HISTORY_STREAM)
+    for i in range(50):
+        publisher.publish(stamped_imu(i))
+    stamp, joined = echo_one_after_joining("/fresh_test/history", context, lambda: 50 * 1000)
+    assert stamp < joined
+
+
+def test_echo_without_a_publisher_times_out(context):
+    with pytest.raises(TimeoutError, match="no publisher on /echo_test/nothing"):
+        echo("/echo_test/nothing", timeout_s=0.3, context=context)
 
 
 def test_recorder_records_every_topic_of_a_publisher_in_the_same_process(node, context,
@@ -241,7 +408,11 @@ def test_recorder_records_every_topic_of_a_publisher_in_the_same_process(node, c
     spin_until(executor, lambda: wanted <= set(recorder.recorded_topics),
                time.monotonic() + 10)
     assert wanted <= set(recorder.recorded_topics)
-    time.sleep(0.2)  # let the subscriptions match the publishers
+    wait_for_matches(path_pub)
+    wait_for_matches(imu_pub)
+    wait_for_matches(clock_pub, 2)  # the recorder's and its time source's
+    spin_until(executor, lambda: recorder.received_counts["/rec_test/path"] == 1,
+               time.monotonic() + 10)  # the latched path, published before
     n = 200
     streams = ("/rec_test/imu/data", "/clock")
     for i in range(1, n + 1):
@@ -284,7 +455,7 @@ def test_recorder_parameters_choose_the_output_and_the_topics(node, context, tmp
     executor = make_executor(context)
     executor.add_node(recorder)
     assert set(recorder.recorded_topics) == {"/param_test/wanted"}
-    time.sleep(0.2)
+    wait_for_matches(wanted)
     for i in range(20):
         wanted.publish(UInt32(data=i))
         spin_until(executor, lambda: recorder.received_counts["/param_test/wanted"] > i,
@@ -338,39 +509,206 @@ def test_quad_ros_echo_once_in_another_process(node):
         "quad-ros echo: error: no publisher on /cli_test/nothing after 0.5 s"]
 
 
-def wait_for_subscriber(node: Node, topic: str, timeout_s: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not node.get_subscriptions_info_by_topic(topic):
-        assert time.monotonic() < deadline, f"nothing subscribed to {topic}"
-        time.sleep(0.05)
-
-
-def test_recorder_executable_leaves_a_readable_bag_on_ctrl_c(node, tmp_path):
+def test_recorder_executable_leaves_a_readable_bag_on_ctrl_c(node, context, tmp_path):
     topic = "/sigint_test/count"
-    publisher = node.create_publisher(UInt32, topic, 10)
+    # Room for every message until it is acknowledged: none is lost to a fast publisher.
+    publisher = node.create_publisher(UInt32, topic, QoSProfile(depth=1000))
     bag = tmp_path / "bag"
     child = subprocess.Popen(
         [sys.executable, "-m", "quad_ros.nodes.recorder", "--ros-args",
          "-p", f"output:={bag}", "-p", f"topics:=[{topic}]", "-p", "use_sim_time:=false"],
         env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    executor = make_executor(context)
+    executor.add_node(node)
     try:
-        wait_for_subscriber(node, topic)
-        time.sleep(0.3)
+        wait_for_matches(publisher)
         sent = 300
         for i in range(sent):
             publisher.publish(UInt32(data=i))
-            time.sleep(0.001)
-        assert publisher.wait_for_all_acked(Duration(seconds=5))
-        time.sleep(0.5)  # all of those are written; the next ones arrive with the signal
+        assert publisher.wait_for_all_acked(Duration(seconds=10))
+        # The recorder's events executor runs callbacks in the order their events
+        # came: once it has answered a request sent after every message was
+        # acknowledged, it has handed all of them to its bag.
+        parameters = AsyncParameterClient(node, "recorder")
+        assert parameters.wait_for_services(timeout_sec=20)
+        answer = parameters.get_parameters(["output"])
+        spin_until(executor, answer.done, time.monotonic() + 20)
+        assert answer.done()
+        assert answer.result().values[0].string_value == str(bag)
+        # The next ones are still coming when the signal arrives.
         repeater = Repeater(publisher, lambda i: UInt32(data=sent + i), period_s=0.0005)
-        time.sleep(0.2)
+        repeater.wait_for_count(100)
         child.send_signal(signal.SIGINT)
         log, _ = child.communicate(timeout=20)
         repeater.stop()
     finally:
         child.kill()
+        executor.shutdown(timeout_sec=0)
     assert child.returncode == 0, log
     values = [m.message.data for m in read_bag(bag)]
     assert values[:sent] == list(range(sent))
     assert values == list(range(len(values)))
     assert f"wrote {len(values)} messages on 1 topics" in log
+
+
+# Against a running quad_ros graph ---------------------------------------------------
+
+#: The types every run publishes (SPEC); /quad/rotor_cmd is checked on its own.
+RUN_TOPICS = {
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/quad/ground_truth/odom": "nav_msgs/msg/Odometry",
+    "/quad/wind": "geometry_msgs/msg/Vector3Stamped",
+    "/quad/gps/fix": "sensor_msgs/msg/NavSatFix",
+    "/quad/imu/data": "sensor_msgs/msg/Imu",
+    "/quad/gyro/data": "sensor_msgs/msg/Imu",
+    "/quad/estimate/odom": "nav_msgs/msg/Odometry",
+    "/quad/reference": "trajectory_msgs/msg/MultiDOFJointTrajectory",
+    "/quad/path": "nav_msgs/msg/Path",
+}
+#: Either type of the rotor commands (the topic is moving to JointState).
+ROTOR_CMD_TYPES = ({"std_msgs/msg/Float64MultiArray"}, {"sensor_msgs/msg/JointState"})
+
+
+def stop_run(child: subprocess.Popen) -> None:
+    """Ctrl-C the run and wait for it; kill it if it does not stop."""
+    if child.poll() is None:
+        child.send_signal(signal.SIGINT)
+        try:
+            child.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+
+
+@pytest.fixture(scope="class")
+def quad_run(ros_domain, tmp_path_factory):
+    """A real-time ``mission_noisy`` run in a process of its own, once its /clock flows.
+
+    Nothing of this process's takes part in the graph while it waits (the
+    probe's context is shut down again), so each test starts from the run alone.
+    """
+    folder = tmp_path_factory.mktemp("quad_run")
+    with open(folder / "run.log", "w") as log:
+        child = subprocess.Popen(
+            [sys.executable, "-m", "quad_ros.cli", "run", "mission_noisy", "--realtime",
+             "--duration", "60", "--quiet", "--no-plots", "--out", str(folder / "out")],
+            env=child_env(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        try:
+            probe = Node("probe", context=ctx)
+            ticks = []
+            probe.create_subscription(Clock, "/clock", ticks.append, 10)
+            executor = make_executor(ctx)
+            executor.add_node(probe)
+            spin_until(executor, lambda: len(ticks) >= 10 or child.poll() is not None,
+                       time.monotonic() + 60)
+            executor.shutdown(timeout_sec=0)
+            probe.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=ctx)
+        assert child.poll() is None, (folder / "run.log").read_text()
+        assert len(ticks) >= 10, "the run published no /clock within 60 s"
+        yield child
+    finally:
+        stop_run(child)
+
+
+@pytest.mark.timeout(60)
+class TestAgainstARun:
+    """topics, echo and record against a quad_ros graph (one run serves them all)."""
+
+    def test_list_topics_finds_every_topic_of_the_run(self, quad_run):
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        try:
+            lister = Node("lister", context=ctx, start_parameter_services=False,
+                          enable_rosout=False)
+            started = time.monotonic()
+            topics = dict(list_topics(lister, wait_s=40))
+            elapsed = time.monotonic() - started
+        finally:
+            rclpy.try_shutdown(context=ctx)
+        for name, msgtype in RUN_TOPICS.items():
+            assert topics.get(name) == [msgtype], name
+        assert set(topics.get("/quad/rotor_cmd", [])) in ROTOR_CMD_TYPES
+        assert elapsed < 30  # settled, not the bound
+
+    def test_quad_ros_topics_prints_every_topic_of_the_run(self, quad_run):
+        done = subprocess.run([sys.executable, "-m", "quad_ros.cli", "topics", "--wait", "40"],
+                              capture_output=True, text=True, env=child_env(),
+                              stdin=subprocess.DEVNULL, timeout=55)
+        assert done.returncode == 0, done.stderr
+        printed = dict(line.split(" ", 1) for line in done.stdout.splitlines())
+        for name, msgtype in RUN_TOPICS.items():
+            assert printed.get(name) == f"[{msgtype}]", name
+        assert "/quad/rotor_cmd" in printed
+
+    def test_echo_of_the_gps_prints_a_fix_taken_after_it_joined(self, quad_run, context):
+        # The probe follows /clock, and listens to the fixes so that they flow (and
+        # pile up in a history, if the stream keeps one) before echo comes late.
+        probe = Node("probe", context=context)
+        ticks, fixes = [], []
+        probe.create_subscription(
+            Clock, "/clock", lambda m: ticks.append(m.clock.sec * 10**9 + m.clock.nanosec), 10)
+        probe.create_subscription(NavSatFix, "/quad/gps/fix", fixes.append, 10)
+        executor = make_executor(context)
+        executor.add_node(probe)
+        stop = threading.Event()
+        spinner = threading.Thread(target=spin_until, args=(executor, stop.is_set), daemon=True)
+        try:
+            spin_until(executor, lambda: len(fixes) >= 5, time.monotonic() + 30)
+            assert len(fixes) >= 5 and ticks, "no fixes or no /clock from the run"
+            spinner.start()
+            stamp, joined = echo_one_after_joining("/quad/gps/fix", context, lambda: ticks[-1])
+        finally:
+            stop.set()
+            if spinner.is_alive():
+                spinner.join()
+            executor.shutdown(timeout_sec=0)
+            probe.destroy_node()
+        # A fix is stamped with the tick it measured, published within that tick:
+        # one taken after echo joined is stamped at the last /clock seen or later.
+        # A replayed history (a transient-local stream) is older than that.
+        assert stamp >= joined, f"fix of {stamp * 1e-9:.3f} s, joined at {joined * 1e-9:.3f} s"
+
+    def test_echo_of_the_latched_path_gets_the_path(self, quad_run, context):
+        out = io.StringIO()
+        assert echo("/quad/path", once=True, timeout_s=30, out=out, context=context) == 1
+        path = yaml.safe_load(out.getvalue().removesuffix("---\n"))
+        assert path["header"]["frame_id"] == "map"
+        assert len(path["poses"]) >= 2
+
+    def test_record_of_a_few_topics_gives_a_readable_bag(self, quad_run, context, tmp_path):
+        wanted = ["/clock", "/quad/gps/fix", "/quad/imu/data", "/quad/path"]
+        # Discovery goes both ways, each at its own pace: the recorder subscribes
+        # once this process sees the run's publishers, and receives once the run
+        # has discovered this process (a /clock delivered says so). The probe
+        # stays until the end: a context's participant goes with its last node.
+        probe = Node("probe", context=context)
+        ticks = []
+        probe.create_subscription(Clock, "/clock", ticks.append, 10)
+        executor = make_executor(context)
+        executor.add_node(probe)
+
+        def connected() -> bool:
+            return bool(ticks) and all(probe.count_publishers(t) for t in wanted)
+
+        try:
+            spin_until(executor, connected, time.monotonic() + 30)
+            assert connected(), f"{len(ticks)} /clock messages, publishers of " + ", ".join(
+                f"{t}: {probe.count_publishers(t)}" for t in wanted)
+            counts = record(tmp_path / "bag", wanted, duration_s=2.0, context=context)
+        finally:
+            executor.shutdown(timeout_sec=0)
+            probe.destroy_node()
+        messages = read_bag(tmp_path / "bag")
+        received = {t: sum(m.topic == t for m in messages) for t in wanted}
+        assert received == counts
+        assert all(received[t] >= 1 for t in wanted), received
+        fixes = [m for m in messages if m.topic == "/quad/gps/fix"]
+        assert fixes[0].msgtype == "sensor_msgs/msg/NavSatFix"
+        assert all(abs(f.message.latitude - 47.4) < 0.1 for f in fixes)
+        # Stamped on the run's clock: sim time, far from the wall clock.
+        assert 0 < max(m.timestamp_ns for m in messages) <= 120 * 10**9
