@@ -112,8 +112,20 @@ class Run:
 
     @property
     def records(self) -> list:
+        """The bag's messages, each tick once per topic (a tick offered again, its
+        command late on a busy machine, repeats its messages unchanged)."""
         if self._records is None:
-            self._records = read_bag(self.bag)
+            seen: set[tuple[str, int]] = set()
+            self._records = []
+            for record in read_bag(self.bag):
+                msg = record.message
+                stamp = (stamp_ns(msg) if hasattr(msg, "header") else
+                         msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+                         if hasattr(msg, "clock") else None)
+                if stamp is not None and (record.topic, stamp) in seen:
+                    continue
+                seen.add((record.topic, stamp))
+                self._records.append(record)
         return self._records
 
     def messages(self, topic: str) -> list:

@@ -95,7 +95,7 @@ class PlantNode(QuadNode):
         self._published_tick = -1
         self._answered_ns = -1  # stamp of the last tick whose command was taken
         self._tick_messages: list[tuple[Any, Any]] = []  # what the tick went out with
-        self._progress_mark = -1
+        self._published_wall_s = 0.0
         self.tick_wall_s: list[float] = []  # when each tick went out (the bench reads it)
         self._shared_clock_ns = -1
         self.started = False
@@ -240,7 +240,8 @@ class PlantNode(QuadNode):
 
     def _publish_tick(self) -> None:
         self._published_tick = self.tick
-        self.tick_wall_s.append(time.perf_counter())
+        self._published_wall_s = time.perf_counter()
+        self.tick_wall_s.append(self._published_wall_s)
         stamp = self.time_ns()
         t = self.plant.time_s
         self.follow_stamp(stamp)
@@ -264,14 +265,17 @@ class PlantNode(QuadNode):
         publish the tick again (its nodes answer it again, unchanged)."""
         if not (self.config.lockstep and self.started) or self.finished:
             return
-        if self._progress_mark == self.tick and self._published_tick == self.tick:
+        # By the wall clock, not by counting looks: timer events that waited behind
+        # a busy executor come in a burst.
+        waited_s = time.perf_counter() - self._published_wall_s
+        if self._published_tick == self.tick and waited_s >= self.config.tick_timeout_s:
             self.count("ticks_offered_again")
             self.warn_once_a_second(
                 f"no rotor_cmd for t = {self.time_ns() * 1e-9:.3f} s within "
                 f"{self.config.tick_timeout_s:g} s: offering the tick again")
+            self._published_wall_s = time.perf_counter()
             for publisher, record in self._tick_messages:
                 publisher.publish(record)
-        self._progress_mark = self.tick
 
     def _wind_at(self, t_s: float):
         # Without wind the plant has no air model (the course template, Q1–Q3).
