@@ -110,3 +110,37 @@ def test_every_scenario_names_itself_and_loads():
 def test_merge_keeps_later_values():
     merged = merge_sections({"/**": {"a": 1, "b": 1}}, {"/**": {"b": 2}, "/**/x": {"c": 3}})
     assert merged == {"/**": {"a": 1, "b": 2}, "/**/x": {"c": 3}}
+
+
+# --- numbers read as ROS reads them --------------------------------------------------
+
+
+def _load_value(tmp_path, text):
+    path = tmp_path / "numbers.yaml"
+    path.write_text(f"/**:\n  ros__parameters:\n    value: {text}\n")
+    return load_parameter_file(path)["/**"]["value"]
+
+
+@pytest.mark.parametrize("text, number", [
+    ("1.0e12", 1.0e12), ("1e12", 1.0e12), ("5e-1", 0.5), (".5", 0.5), ("-2E+3", -2000.0),
+    ("1.", 1.0), ("+3e0", 3.0), ("0.25", 0.25),
+])
+def test_exponent_and_dot_forms_load_as_floats(tmp_path, text, number):
+    # PyYAML alone (YAML 1.1) reads 1e12, 5e-1, -2E+3 and 1.0e12 as strings;
+    # rcl's parser reads them as doubles, and so must the core.
+    value = _load_value(tmp_path, text)
+    assert type(value) is float and value == number
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("12", 12), ("-7", -7), ("0", 0), ("true", True), ("false", False),
+    ('"1e3"', "1e3"), ("'12'", "12"), ("1e3x", "1e3x"), ("2026-01-01", "2026-01-01"),
+])
+def test_ints_bools_and_strings_keep_their_types(tmp_path, text, expected):
+    value = _load_value(tmp_path, text)
+    assert type(value) is type(expected) and value == expected
+
+
+def test_numbers_inside_lists_load_as_ros_reads_them(tmp_path):
+    assert _load_value(tmp_path, "[1e3, 2.5e-1, 7]") == [1000.0, 0.25, 7]
+    assert [type(v) for v in _load_value(tmp_path, "[1e3, 2.5e-1, 7]")] == [float, float, int]

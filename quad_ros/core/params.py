@@ -23,6 +23,7 @@ truth. Nested keys are flattened with dots, as rclpy does (``vehicle.mass_kg``).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -74,8 +75,40 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return flat
 
 
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+_TIMESTAMP_TAG = "tag:yaml.org,2002:timestamp"
+
+#: A plain scalar that ROS's parameter parser (rcl_yaml_param_parser, strtod)
+#: reads as a double: digits with a dot, an exponent, or both (``1.0``, ``.5``,
+#: ``1e12``, ``5e-1``, ``-2E+3``, ``1.0e12``), and ``.inf`` / ``.nan``.
+_ROS_FLOAT = re.compile(r"""^(?:[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?
+                            |[-+]?[0-9]+[eE][-+]?[0-9]+
+                            |[-+]?\.(?:inf|Inf|INF)
+                            |\.(?:nan|NaN|NAN))$""", re.X)
+
+
+class ParameterLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading numbers as ROS reads a parameter file.
+
+    PyYAML follows YAML 1.1, where a float needs a dot and a signed exponent:
+    ``1e12``, ``5e-1`` and ``1.0e12`` would come back as strings, while ROS
+    declares them as doubles, so a file would mean one thing to the core and
+    another to the nodes. Here the float resolver takes every form strtod
+    reads (see ``_ROS_FLOAT``); integers stay integers and booleans booleans.
+    Dates are not resolved either: ROS reads ``2026-01-01`` as a string.
+    """
+
+
+ParameterLoader.yaml_implicit_resolvers = {
+    first: [(tag, regexp) for tag, regexp in resolvers if tag not in (_FLOAT_TAG, _TIMESTAMP_TAG)]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+ParameterLoader.add_implicit_resolver(_FLOAT_TAG, _ROS_FLOAT, list("-+0123456789."))
+
+
 def load_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
     """Read a ROS parameter YAML into ``{node pattern: {dotted key: value}}``.
+
+    Numbers are read as ROS reads them (see :class:`ParameterLoader`).
 
     Raises
     ------
@@ -84,7 +117,7 @@ def load_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
     """
     path = Path(path)
     try:
-        document = yaml.safe_load(path.read_text())
+        document = yaml.load(path.read_text(), Loader=ParameterLoader)  # noqa: S506 (safe)
     except OSError as error:
         raise ParameterError(f"cannot read parameter file {path}: {error.strerror}") from None
     except yaml.YAMLError as error:
