@@ -2,164 +2,227 @@
 # file: pass it with `--ros-args --params-file config/default.yaml`.
 # Values every node needs sit under /**; each node's own under /**/<node>.
 # The numerical core reads this same file: it is the one source of truth.
+#
+# The comment of a parameter is its description (`ros2 param describe`): the
+# comment on its line, then the comment lines just above it (same indentation,
+# no blank line between). It says what the value is, with its unit, so that it
+# reads on its own. A comment above a mapping (`vehicle:`) or followed by a
+# blank line is a note for this file only. Ranges are not repeated here: they
+# come from the validation code; which keys are read-only while running is
+# listed once, in quad_ros/core/params.py (READ_ONLY_KEYS).
 /**:
   ros__parameters:
-    use_sim_time: true
-    # Vehicle (SPEC §2; the course template's defaults).
+    use_sim_time: true               # nodes run on the simulated time of /clock
+    # Vehicle (SPEC §2; the course template's defaults). gamma is a rotor's input,
+    # its speed squared; thrust and yaw torque are linear in it.
     vehicle:
-      gravity_mps2: 9.8
-      mass_kg: 0.3
-      arm_length_m: 0.25
-      thrust_coefficient: 1.0        # k: thrust N per unit gamma (gamma = rotor speed squared)
-      linear_drag_nspm: 0.2          # k_d: N s/m
-      inertia_kgm2: [1.0, 1.0, 0.4]  # diagonal of I
-      yaw_torque_coefficient: 0.2    # b: N m per unit gamma
-      gamma_min: 0.0
+      gravity_mps2: 9.8              # gravitational acceleration g, m/s^2
+      mass_kg: 0.3                   # vehicle mass m, kg
+      arm_length_m: 0.25             # arm length L, centre of mass to each rotor axis, m
+      # k: thrust of one rotor per unit of its input gamma (gamma = rotor speed
+      # squared), N per unit gamma.
+      thrust_coefficient: 1.0
+      linear_drag_nspm: 0.2          # k_d: linear translational drag, N s/m
+      inertia_kgm2: [1.0, 1.0, 0.4]  # diagonal of the inertia matrix (Ixx, Iyy, Izz), kg m^2
+      # b: yaw reaction torque of one rotor per unit of its input gamma
+      # (gamma = rotor speed squared), N m per unit gamma.
+      yaw_torque_coefficient: 0.2
+      gamma_min: 0.0                 # lowest input gamma of each rotor (rotor speed squared; 0 = stopped)
+      # Highest input gamma of each rotor (rotor speed squared); above the
+      # hover input mg/(4k), or the vehicle cannot hover.
       gamma_max: 1.5
-      air_density_kgpm3: 1.225       # rho (the source says kg m^2: it is kg/m^3)
-      frontal_area_m2: 0.1           # A
-      drag_coefficient: 0.08         # C_D of the wind force
-    physics_rate_hz: 1000.0
-    control_rate_hz: 100.0           # controller, estimator and reference
-    # Sensor rates are shared: the estimator schedules its updates on them.
-    gps_rate_hz: 10.0
+      # Air density rho of the wind force, kg/m^3 (the source writes kg m^2).
+      air_density_kgpm3: 1.225
+      frontal_area_m2: 0.1           # windward area A of the wind force, m^2
+      drag_coefficient: 0.08         # drag coefficient C_D of the wind force, dimensionless
+    physics_rate_hz: 1000.0          # plant integration rate: physics steps per second of sim time, Hz
+    # Control tick rate, Hz: the controller, estimator and reference run once a
+    # tick and the plant publishes its state at it. A whole divisor of physics_rate_hz.
+    control_rate_hz: 100.0
+    # Sensor rates are shared: the estimator schedules its updates on them. A
+    # sensor samples the state the plant publishes once a control tick.
+
+    gps_rate_hz: 10.0                # GPS fix rate, Hz (at most control_rate_hz)
+    # IMU sample rate (orientation and specific force), Hz (at most control_rate_hz).
     imu_rate_hz: 100.0
-    gyro_rate_hz: 100.0
+    gyro_rate_hz: 100.0              # gyro sample rate (body rates), Hz (at most control_rate_hz)
     # WGS84 origin of the map frame: the GPS reports around it, the estimator
     # converts fixes back with it.
     map_datum:
-      latitude_deg: 47.397742
-      longitude_deg: 8.545594
-      altitude_m: 488.0
-    run_seed: 0                      # combined with each random component's own seed
-    # Where the vehicle starts (shared: the estimator's prior is the known start).
+      latitude_deg: 47.397742        # WGS84 latitude of the map frame's origin, deg
+      longitude_deg: 8.545594        # WGS84 longitude of the map frame's origin, deg
+      altitude_m: 488.0              # WGS84 altitude of the map frame's origin, m
+    # Seed of the whole run, combined with each random component's own seed
+    # (wind, GPS, IMU, gyro): one integer reproduces every random stream.
+    run_seed: 0
+    # Where the vehicle starts, 12 values: position x, y, z (m, world ENU), velocity
+    # (m/s, world), roll, pitch, yaw (rad, ZYX Euler) and body rates (rad/s).
+    # Shared: the estimator's prior is the known start.
     initial_state: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-    # Several vehicles (quad-ros run --vehicles N) start this far apart along x,
-    # each flying the scenario's path moved by the same amount.
+    # Distance between vehicles along x when several fly (quad-ros run --vehicles N),
+    # m: each starts this far from the last and flies the path moved as far.
     vehicle_spacing_m: 3.0
     scenario:
-      name: custom                   # set by each scenario overlay
-      duration_s: 0.0                # 0: until the reference ends
+      name: custom                   # name of the scenario the run plays, set by each scenario overlay
+      duration_s: 0.0                # length of the run in sim time, s; 0: until the reference ends
+      # Run the GPS, IMU, gyro and estimator even when the controller does not use the
+      # estimate.
       estimator: true
 
 /**/plant:
   ros__parameters:
-    model: nonlinear                 # nonlinear | linear (Jacobian at hover)
-    lockstep: true                   # advance only when the graph answered the last tick
-    realtime_factor: 1.0             # wall-clock pacing when lockstep is false
-    clock: own                       # own: publish /clock | follow: a shared clock node does
-    autostart: true                  # start by itself after start_delay_s (wall time)
-    start_delay_s: 1.0               # lets the other nodes connect first
+    model: nonlinear                 # plant dynamics: nonlinear (SPEC §2) | linear (Jacobian at hover)
+    # Lockstep: advance a tick only once the graph has answered the last one
+    # (true), or pace the ticks by the wall clock (false).
+    lockstep: true
+    realtime_factor: 1.0             # sim seconds per wall-clock second when lockstep is false, dimensionless
+    # Who publishes /clock: own (this plant) | follow (a shared clock node
+    # does, for several vehicles on one clock).
+    clock: own
+    # Start the run by itself start_delay_s after start-up (false: the bringup starts it).
+    autostart: true
+    # Wall time from start-up to the autostart, s; lets the other nodes connect first.
+    start_delay_s: 1.0
     wind:
-      enabled: false
-      constant_mps: [0.02, 0.02, 0.0]
-      gradient_t0_s: 20.0
-      gradient_t1_s: 30.0
-      gradient_t2_s: 40.0
-      gradient_max_mps: [1.0, 0.5, 0.0]
+      enabled: false                 # add the wind force (constant, gust and random parts, SPEC §3)
+      constant_mps: [0.02, 0.02, 0.0]  # constant part of the wind velocity, world ENU (x, y, z), m/s
+      gradient_t0_s: 20.0            # sim time the gust starts to rise, s
+      gradient_t1_s: 30.0            # sim time the gust peaks at gradient_max_mps, s
+      gradient_t2_s: 40.0            # sim time the gust has died down again, s
+      gradient_max_mps: [1.0, 0.5, 0.0]  # the gust's peak wind velocity, world ENU (x, y, z), m/s
+      # Amplitude of the random part of the wind per axis, world ENU (x, y, z),
+      # m/s: the random wind stays within +/- half of it.
       random_amplitude_mps: [0.5, 0.5, 0.1]
-      random_period_s: 0.1           # how often U(0,1) is drawn again
-      seed: 4
+      random_period_s: 0.1           # how long each random draw of the wind is held, s
+      seed: 4                        # seed of the wind's random stream, combined with run_seed
 
 /**/clock:
   ros__parameters:
-    vehicles: [""]                   # namespaces whose rotor_cmd it waits for (set by the bringup)
+    # Namespaces of the vehicles whose rotor_cmd the shared clock waits for
+    # before each tick ("" = the root namespace); set by the bringup.
+    vehicles: [""]
 
 /**/gps:
   ros__parameters:
-    sigma_m: [0.5, 0.5, 0.5]         # east, north, up
-    seed: 1
+    sigma_m: [0.5, 0.5, 0.5]         # standard deviation of the GPS position noise, east, north, up, m
+    seed: 1                          # seed of the GPS noise stream, combined with run_seed
 
 /**/imu:
   ros__parameters:
-    orientation_sigma_rad: 0.01      # per Euler angle, as an AHRS reports it
-    specific_force_sigma_mps2: 0.05  # per body axis
-    seed: 2
+    # Standard deviation of the IMU orientation noise per Euler angle (roll,
+    # pitch, yaw), rad, as an AHRS reports it.
+    orientation_sigma_rad: 0.01
+    specific_force_sigma_mps2: 0.05  # standard deviation of the IMU specific-force noise per body axis, m/s^2
+    seed: 2                          # seed of the IMU noise stream, combined with run_seed
 
 /**/gyro:
   ros__parameters:
-    sigma_radps: 0.005
-    seed: 3
+    sigma_radps: 0.005               # standard deviation of the gyro noise per body axis, rad/s
+    seed: 3                          # seed of the gyro noise stream, combined with run_seed
 
 /**/estimator:
   ros__parameters:
-    filter: kf                       # kf (linear, hover model) | ekf (nonlinear model)
-    use_specific_force: true         # fuse the IMU specific force (it reads the drag, hence the velocity)
-    clamp_to_ground: true            # keep the estimate at z >= 0: the vehicle never goes below ground
+    # Estimator: kf (linear Kalman filter, hover model) | ekf (extended, nonlinear model).
+    filter: kf
+    # Fuse the IMU specific force (it reads the drag, hence the velocity);
+    # false: GPS position, IMU orientation and gyro rates only.
+    use_specific_force: true
+    clamp_to_ground: true            # keep the estimate at z >= 0: the vehicle never goes below the ground
     # Process noise: white-noise densities on each state group's derivative, the
     # standard deviation of the random walk each drives in one second (unit/sqrt(Hz)).
     # Q per period is the exact integral through the hover dynamics (Van Loan).
     process_sigma:
-      # Unmodelled velocity, m/s/sqrt(Hz). p' = v is exact; this is the slack that lets
-      # the GPS pull the position back when the velocity is biased: the wind force reaches
-      # the accelerometer too and reads as drag, about 0.02 m/s of velocity error at the
-      # peak gust. Smaller averages the GPS longer (better landing), larger follows the
-      # gust's bias sooner (better tracking in the wind): 0.02 balances the two.
+      # Process noise on the position, m/s/sqrt(Hz): unmodelled velocity. p' = v is
+      # exact; this is the slack that lets the GPS pull the position back when the
+      # velocity is biased: the wind force reaches the accelerometer too and reads as
+      # drag, about 0.02 m/s of velocity error at the peak gust. Smaller averages the
+      # GPS longer (better landing), larger follows the gust's bias sooner (better
+      # tracking in the wind): 0.02 balances the two.
       position_mps: 0.02
-      velocity_mps2: 0.1             # unmodelled acceleration (wind, linearisation), m/s^2/sqrt(Hz)
-      attitude_radps: 0.01           # unmodelled Euler rate, rad/s/sqrt(Hz)
-      rate_radps2: 0.02              # unmodelled angular acceleration, rad/s^2/sqrt(Hz)
+      # Process noise on the velocity, m/s^2/sqrt(Hz): unmodelled acceleration
+      # (wind, linearisation).
+      velocity_mps2: 0.1
+      # Process noise on the Euler angles, rad/s/sqrt(Hz): unmodelled Euler rate.
+      attitude_radps: 0.01
+      # Process noise on the body rates, rad/s^2/sqrt(Hz): unmodelled angular acceleration.
+      rate_radps2: 0.02
     # Standard deviations of the initial state, per group.
     initial_sigma:
-      # The vehicle starts on the ground at the known initial_state: a wide prior lets
+      # Standard deviation of the initial position estimate per axis, m. The
+      # vehicle starts on the ground at the known initial_state: a wide prior lets
       # the first GPS fixes move the estimate by decimetres while it still stands there.
       position_m: 0.02
-      velocity_mps: 0.5
-      attitude_rad: 0.1
-      rate_radps: 0.1
+      velocity_mps: 0.5              # standard deviation of the initial velocity estimate per axis, m/s
+      attitude_rad: 0.1              # standard deviation of the initial Euler angle estimate per angle, rad
+      rate_radps: 0.1                # standard deviation of the initial body rate estimate per axis, rad/s
 
 /**/controller:
   ros__parameters:
-    method: lqr                      # lqr (control.dlqr) | place (control.place)
-    feedback: estimate               # estimate | ground_truth | open_loop
-    # Open loop (Q1): gamma_i = open_loop_hover_scale * mg/(4k) + open_loop_offset[i].
+    # Gain design: lqr (discrete LQR, control.dlqr) | place (pole placement, control.place).
+    method: lqr
+    # What the controller feeds back: estimate (the estimator's odometry) |
+    # ground_truth (the plant's state) | open_loop (fixed inputs, no feedback).
+    feedback: estimate
+    # Open loop: factor on the hover input mg/(4k) of every rotor, dimensionless;
+    # gamma_i = open_loop_hover_scale * mg/(4k) + open_loop_offset[i] (Q1).
     open_loop_hover_scale: 1.0
+    # Open loop: input gamma added to each rotor's (4 values, rotors 1-4) after the
+    # scaled hover input, in units of gamma (rotor speed squared).
     open_loop_offset: [0.0, 0.0, 0.0, 0.0]
-    use_feed_forward: true           # thrust and attitude from the setpoint's acceleration
-    # LQR weights, diagonal of Q (12, state) and R (4, input). The height weight is
-    # lower than the horizontal ones: the landing presses the height reference 5 cm
-    # below the ground, and when the estimate reaches the ground before the vehicle
-    # does, that press is pure downward push (z gain x 5 cm): 1.0 m/s^2 with a weight
-    # of 10, 0.3 m/s^2 with 1, so a vehicle still 5 cm up meets the ground at about
-    # 0.18 m/s instead of 0.32 m/s. In flight the height error comes from the estimate,
-    # not from this gain (on ground truth the mission's rmse stays 0.024 m).
+    # Add thrust and attitude from the setpoint's acceleration to the feedback.
+    use_feed_forward: true
+    # LQR state weights, the diagonal of Q (12: position, velocity, Euler angles,
+    # body rates), for method lqr. The height weight is lower than the horizontal
+    # ones: the landing presses the height reference 5 cm below the ground, and when
+    # the estimate reaches the ground before the vehicle does, that press is pure
+    # downward push (z gain x 5 cm): 1.0 m/s^2 with a weight of 10, 0.3 m/s^2 with 1,
+    # so a vehicle still 5 cm up meets the ground at about 0.18 m/s instead of
+    # 0.32 m/s. In flight the height error comes from the estimate, not from this
+    # gain (on ground truth the mission's rmse stays 0.024 m).
     q_diag: [10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.1, 0.1, 0.1]
-    r_diag: [1.0, 1.0, 1.0, 1.0]
-    # Closed-loop poles (12) for method: place, discrete z-plane.
+    r_diag: [1.0, 1.0, 1.0, 1.0]     # LQR input weights, the diagonal of R (4 rotors), for method lqr
+    # Closed-loop poles for method place: 12 distinct poles in the discrete
+    # z-plane, inside the unit circle.
     poles: [0.90, 0.905, 0.91, 0.915, 0.92, 0.925, 0.93, 0.935, 0.94, 0.945, 0.95, 0.955]
 
 /**/reference:
   ros__parameters:
-    trajectory: mission              # mission | hover | circle
-    offset_m: [0.0, 0.0, 0.0]        # the whole path moved by this (one vehicle of several)
-    yaw_rad: 0.0                     # heading held throughout (ENU: 0 faces east)
+    trajectory: mission              # path to fly: mission (the course path) | hover (hold a point) | circle
+    offset_m: [0.0, 0.0, 0.0]        # the whole path moved by this (one vehicle of several), world ENU, m
+    yaw_rad: 0.0                     # heading held throughout, rad (ENU: 0 faces east)
     # The course path (SPEC §4). Every leg starts and ends at rest; speed ramps
     # are raised cosines with peak acceleration max_acceleration_mps2 (on the
     # circle, tangential plus centripetal stays within it).
     mission:
-      start_m: [0.0, 0.0, 0.0]
-      climb_to_m: [0.0, 0.0, 5.0]
-      hold_s: 5.0                    # hover at climb_to_m before moving on
-      circle_center_m: [0.0, 0.0, 5.0]
-      circle_radius_m: 2.5
-      circle_axis: [1.0, 0.0, 0.0]   # flown counter-clockwise seen from the axis tip
-      circle_start_direction: [0.0, 1.0, 0.0]  # entry point = centre + radius * this
-      circle_laps: 1.0
-      after_circle_m: [2.5, 2.5, 2.5]
-      landing_m: [2.5, 2.5, 0.0]     # reached at rest from after_circle_m at descent speed
-      final_hold_s: 3.0              # stay on the ground so the controller settles
-      cruise_speed_mps: 0.5
-      max_acceleration_mps2: 0.25
-      descent_speed_mps: 0.1
+      start_m: [0.0, 0.0, 0.0]       # mission: where the path starts, world ENU, m
+      climb_to_m: [0.0, 0.0, 5.0]    # mission: point of the first climb, world ENU, m
+      hold_s: 5.0                    # mission: hover time at climb_to_m before moving on, s
+      circle_center_m: [0.0, 0.0, 5.0]  # mission: centre of the circle, world ENU, m
+      circle_radius_m: 2.5           # mission: radius of the circle, m
+      # Mission: circle's axis, a direction (any length); flown counter-clockwise seen from
+      # its tip.
+      circle_axis: [1.0, 0.0, 0.0]
+      # Mission: direction from the centre to the circle's entry point (any length,
+      # perpendicular to circle_axis); entry = centre + radius * direction.
+      circle_start_direction: [0.0, 1.0, 0.0]
+      circle_laps: 1.0               # mission: laps flown on the circle (a fraction is allowed)
+      after_circle_m: [2.5, 2.5, 2.5]  # mission: point flown to after the circle, world ENU, m
+      # Mission: landing point, reached from after_circle_m at descent speed, world ENU, m.
+      landing_m: [2.5, 2.5, 0.0]
+      # Mission: time spent on the ground at the end so the controller settles, s.
+      final_hold_s: 3.0
+      cruise_speed_mps: 0.5          # mission: top speed of every leg and on the circle, m/s
+      max_acceleration_mps2: 0.25    # mission: peak acceleration of the speed ramps, m/s^2
+      descent_speed_mps: 0.1         # mission: speed of the final descent to landing_m, m/s
     hover:
-      position_m: [0.0, 0.0, 5.0]
-      duration_s: 20.0
+      position_m: [0.0, 0.0, 5.0]    # hover: the point held, world ENU, m
+      duration_s: 20.0               # hover: how long the point is held, s
     # Horizontal circle at z = center_m[2], counter-clockwise seen from above,
     # entered at center + (radius, 0, 0) after a straight approach from start_m.
     circle:
-      start_m: [0.0, 0.0, 0.0]
-      center_m: [0.0, 0.0, 5.0]
-      radius_m: 2.0
-      speed_mps: 0.5
-      laps: 1.0
-      max_acceleration_mps2: 0.25
+      start_m: [0.0, 0.0, 0.0]       # circle: where the approach to the circle starts, world ENU, m
+      center_m: [0.0, 0.0, 5.0]      # circle: centre of the horizontal circle, world ENU, m
+      radius_m: 2.0                  # circle: radius, m
+      speed_mps: 0.5                 # circle: top speed on the approach and the circle, m/s
+      laps: 1.0                      # circle: laps flown (a fraction is allowed)
+      max_acceleration_mps2: 0.25    # circle: peak acceleration of the speed ramps, m/s^2
