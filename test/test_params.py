@@ -18,9 +18,14 @@ import math
 
 import pytest
 
-from quad_ros.core.params import (ParameterError, VehicleParams, load_parameter_file,
-                                  load_profile, load_run_parameters, merge_sections,
-                                  node_parameters, run_parameter_files, scenario_names)
+from quad_ros.core.params import (Constraint, ParameterError, VehicleParams, collect_constraints,
+                                  constraint_text, get_bool, get_float, get_int, get_positive,
+                                  get_str, get_vector, load_parameter_file, load_profile,
+                                  load_run_parameters, merge_sections, node_parameters,
+                                  parameter_constraints, run_parameter_files, scenario_names,
+                                  static_bounds)
+from quad_ros.core.trajectory import trajectory_from_params
+from quad_ros.core.wind import WindParams
 
 
 def test_default_profile_holds_the_course_template_vehicle():
@@ -144,3 +149,76 @@ def test_ints_bools_and_strings_keep_their_types(tmp_path, text, expected):
 def test_numbers_inside_lists_load_as_ros_reads_them(tmp_path):
     assert _load_value(tmp_path, "[1e3, 2.5e-1, 7]") == [1000.0, 0.25, 7]
     assert [type(v) for v in _load_value(tmp_path, "[1e3, 2.5e-1, 7]")] == [float, float, int]
+
+
+# --- constraints learnt from the getters -------------------------------------------------
+
+
+def test_getters_return_plain_numbers_outside_a_collection():
+    values = {"a": 1.5, "n": 3}
+    assert type(get_float(values, "a")) is float and type(get_int(values, "n")) is int
+    with collect_constraints():
+        assert get_float(values, "a") == 1.5 and get_int(values, "n") == 3
+
+
+def test_collection_records_each_getter_call():
+    values = {"x": 1.0, "n": 2, "b": True, "s": "kf", "v": [1.0, 2.0]}
+    with collect_constraints() as found:
+        get_positive(values, "x", maximum=5.0)
+        get_int(values, "n", minimum=0)
+        get_bool(values, "b")
+        get_str(values, "s", choices=("kf", "ekf"))
+        get_vector(values, "v", 2, minimum=0.0)
+    assert found == {
+        "x": Constraint("x", "float", minimum=0.0, maximum=5.0, exclusive_minimum=True),
+        "n": Constraint("n", "int", minimum=0),
+        "b": Constraint("b", "bool"),
+        "s": Constraint("s", "str", choices=("kf", "ekf")),
+        "v": Constraint("v", "vector", minimum=0.0, length=2),
+    }
+    with collect_constraints() as again:
+        pass
+    assert again == {}  # nothing leaks from one collection into the next
+
+
+def test_a_bound_given_by_another_parameter_is_recorded_as_that_parameter():
+    values = load_profile("default", "plant")
+    constraints = parameter_constraints(WindParams.from_params, values)
+    t1, t2 = constraints["wind.gradient_t1_s"], constraints["wind.gradient_t2_s"]
+    assert (t1.minimum, t1.minimum_key) == (None, "wind.gradient_t0_s")
+    assert (t2.minimum, t2.minimum_key) == (None, "wind.gradient_t1_s")
+    assert static_bounds(constraints, "wind.gradient_t2_s") == (0.0, None)  # through t1 and t0
+    vehicle = parameter_constraints(VehicleParams.from_params, values)
+    gamma_max = vehicle["vehicle.gamma_max"]
+    assert gamma_max.minimum_key == "vehicle.gamma_min" and gamma_max.minimum_key_exclusive
+    assert constraint_text(gamma_max) == "> vehicle.gamma_min"
+    mass = vehicle["vehicle.mass_kg"]
+    assert (mass.minimum, mass.exclusive_minimum, mass.maximum) == (0.0, True, None)
+    assert constraint_text(mass) == "> 0"
+
+
+def test_two_checks_of_one_key_merge_to_the_tighter_bounds():
+    a = Constraint("k", "float", minimum=0.0, exclusive_minimum=False, maximum=10.0)
+    b = Constraint("k", "float", minimum=0.0, exclusive_minimum=True, maximum=5.0)
+    c = Constraint("k", "float", minimum=1.0, choices=None)
+    assert a.merged(b) == Constraint("k", "float", minimum=0.0, exclusive_minimum=True,
+                                     maximum=5.0)
+    assert b.merged(c) == Constraint("k", "float", minimum=1.0, maximum=5.0)
+
+
+def test_exploring_the_choices_reaches_the_branches_not_taken():
+    values = load_profile("default", "reference")
+    assert values["trajectory"] == "mission"
+    taken = parameter_constraints(trajectory_from_params, values, explore=False)
+    assert "mission.circle_radius_m" in taken and "circle.radius_m" not in taken
+    assert "hover.duration_s" not in taken
+    every = parameter_constraints(trajectory_from_params, values)
+    assert every["circle.radius_m"].exclusive_minimum and every["hover.duration_s"].minimum == 0.0
+    assert every["trajectory"].choices == ("mission", "hover", "circle")
+
+
+def test_constraints_come_from_valid_values_only():
+    values = load_profile("default", "plant")
+    values["vehicle.mass_kg"] = -1.0
+    with pytest.raises(ParameterError, match="vehicle.mass_kg"):
+        parameter_constraints(VehicleParams.from_params, values)

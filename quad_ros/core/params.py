@@ -18,15 +18,18 @@ The YAML files are ordinary ROS 2 parameter files (``--ros-args --params-file``)
 values shared by every node sit under ``/**``, values of one node under
 ``/**/<node>``. The core reads the same files, so each value has one source of
 truth. Nested keys are flattened with dots, as rclpy does (``vehicle.mass_kg``).
+
 """
 
 from __future__ import annotations
 
 import math
 import re
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import yaml
 
@@ -189,6 +192,228 @@ def load_profile(name: str = "default", node: str | None = None) -> dict[str, An
     return node_parameters(sections, node) if node else dict(sections.get("/**", {}))
 
 
+# --- what the getters check, collected --------------------------------------------
+#
+# The ranges a node declares to ROS are the ones its builder already checks: a
+# builder run under collect_constraints() records every getter call, so the
+# validation code stays the one place a range is written.
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """What the getters check of one parameter, as recorded by :func:`collect_constraints`.
+
+    Attributes
+    ----------
+    key : the dotted parameter name.
+    kind : ``float``, ``int``, ``bool``, ``str`` or ``vector`` (a list of numbers).
+    minimum, maximum : fixed bounds (of each element, for a vector), or ``None``.
+    exclusive_minimum : whether ``minimum`` itself is refused.
+    choices : the accepted strings, or ``None``.
+    length : the number of elements of a vector, or ``None`` (any).
+    minimum_key, maximum_key : a bound given by another parameter's value
+        (``vehicle.gamma_max`` > ``vehicle.gamma_min``), or ``None``.
+    minimum_key_exclusive : whether the value of ``minimum_key`` itself is refused.
+    """
+
+    key: str
+    kind: str
+    minimum: float | None = None
+    maximum: float | None = None
+    exclusive_minimum: bool = False
+    choices: tuple[str, ...] | None = None
+    length: int | None = None
+    minimum_key: str | None = None
+    minimum_key_exclusive: bool = False
+    maximum_key: str | None = None
+
+    def merged(self, other: "Constraint") -> "Constraint":
+        """Both checks at once (a key read twice, or by two builders): the tighter bounds."""
+        minimum, exclusive = self.minimum, self.exclusive_minimum
+        if other.minimum is not None:
+            if minimum is None or other.minimum > minimum:
+                minimum, exclusive = other.minimum, other.exclusive_minimum
+            elif other.minimum == minimum:
+                exclusive = exclusive or other.exclusive_minimum
+        maxima = [m for m in (self.maximum, other.maximum) if m is not None]
+        choices = self.choices if other.choices is None else (
+            other.choices if self.choices is None
+            else tuple(c for c in self.choices if c in other.choices))
+        return Constraint(
+            key=self.key, kind=self.kind, minimum=minimum, maximum=min(maxima) if maxima else None,
+            exclusive_minimum=exclusive, choices=choices,
+            length=self.length if self.length is not None else other.length,
+            minimum_key=self.minimum_key or other.minimum_key,
+            minimum_key_exclusive=self.minimum_key_exclusive or other.minimum_key_exclusive,
+            maximum_key=self.maximum_key or other.maximum_key)
+
+
+_COLLECTING: ContextVar[dict[str, Constraint] | None] = ContextVar("quad_ros_constraints",
+                                                                  default=None)
+
+
+class _TracedFloat(float):
+    """A value a getter returned while constraints are collected. It remembers its
+    key, so that a bound given as another parameter's value (``minimum=gamma_min``)
+    is recorded as that parameter, not as the number it happened to hold."""
+
+    key = ""
+
+
+class _TracedInt(int):
+    """See :class:`_TracedFloat`."""
+
+    key = ""
+
+
+def _traced(value: Any, key: str) -> Any:
+    if _COLLECTING.get() is None:
+        return value
+    traced = (_TracedInt if isinstance(value, int) else _TracedFloat)(value)
+    traced.key = key
+    return traced
+
+
+def _bound(bound: Any) -> tuple[Any, str | None]:
+    """(fixed bound, None) or (None, the key whose value the bound is)."""
+    if isinstance(bound, (_TracedFloat, _TracedInt)):
+        return None, bound.key
+    return bound, None
+
+
+def _record(key: str, kind: str, *, minimum: Any = None, maximum: Any = None,
+            exclusive_minimum: bool = False, choices: Sequence[str] | None = None,
+            length: int | None = None) -> None:
+    found = _COLLECTING.get()
+    if found is None:
+        return
+    low, low_key = _bound(minimum)
+    high, high_key = _bound(maximum)
+    constraint = Constraint(
+        key=key, kind=kind, minimum=low, maximum=high,
+        exclusive_minimum=exclusive_minimum and low is not None,
+        choices=tuple(choices) if choices is not None else None, length=length,
+        minimum_key=low_key, minimum_key_exclusive=exclusive_minimum and low_key is not None,
+        maximum_key=high_key)
+    found[key] = found[key].merged(constraint) if key in found else constraint
+
+
+@contextmanager
+def collect_constraints() -> Iterator[dict[str, Constraint]]:
+    """Record what every getter call checks until the block ends.
+
+    Yields the ``{key: Constraint}`` mapping, filled as the getters run. Inside
+    the block the getters validate as always; the numbers they return carry
+    their key (a ``float``/``int`` subclass), so pass a parameter's value itself
+    as another's bound for the dependency to be seen (``minimum=t0``; a bound
+    computed from it, ``t0 + 1``, is recorded as a fixed number).
+    """
+    found: dict[str, Constraint] = {}
+    token = _COLLECTING.set(found)
+    try:
+        yield found
+    finally:
+        _COLLECTING.reset(token)
+
+
+def _constraints_of_one_run(build: Callable[[dict[str, Any]], Any],
+                            values: Mapping[str, Any]) -> dict[str, Constraint]:
+    with collect_constraints() as found:
+        build(dict(values))
+    return found
+
+
+def _alternatives(constraint: Constraint, current: Any) -> list[Any]:
+    """The other values of a parameter that selects a branch of the builder."""
+    if constraint.kind == "str" and constraint.choices:
+        return [c for c in constraint.choices if c != current]
+    if constraint.kind == "bool" and isinstance(current, bool):
+        return [not current]
+    return []
+
+
+def parameter_constraints(build: Callable[[dict[str, Any]], Any], values: Mapping[str, Any],
+                          *, explore: bool = True) -> dict[str, Constraint]:
+    """What ``build`` checks of each parameter, learnt by running it on ``values``.
+
+    ``build(values)`` is a node's pure builder (it calls the getters and raises
+    :class:`ParameterError`). With ``explore`` (the default) it is run again with
+    each other choice of every choice or boolean parameter it read, one at a
+    time (``trajectory: circle`` reads ``circle.*``, ``method: place`` reads
+    ``poles``), so that keys of the branches not taken get their checks too; an
+    alternative that does not build adds nothing. With ``explore=False`` the
+    keys of the result are exactly those ``build`` reads with ``values``.
+
+    Raises
+    ------
+    ParameterError
+        From the first run: ``values`` themselves do not build.
+    """
+    first = _constraints_of_one_run(build, values)
+    found = dict(first)
+    if explore:
+        for key, constraint in first.items():
+            for alternative in _alternatives(constraint, values.get(key)):
+                try:
+                    more = _constraints_of_one_run(build, {**values, key: alternative})
+                except Exception:  # noqa: BLE001 (a branch that does not build tells nothing)
+                    continue
+                for other_key, other in more.items():
+                    found[other_key] = (found[other_key].merged(other) if other_key in found
+                                        else other)
+    return found
+
+
+def static_bounds(constraints: Mapping[str, Constraint], key: str
+                  ) -> tuple[float | None, float | None]:
+    """Inclusive bounds of ``key`` that hold whatever the other parameters are.
+
+    A bound given by another parameter is replaced by that parameter's own
+    fixed bound (``gradient_t2_s`` >= ``gradient_t1_s`` >= ``gradient_t0_s`` >= 0
+    gives ``gradient_t2_s`` >= 0). An exclusive bound becomes the inclusive one
+    at the same number: ROS ranges are inclusive, and the builder still refuses
+    the boundary with its reason.
+    """
+    def follow(name: str, side: str, seen: frozenset[str]) -> float | None:
+        constraint = constraints.get(name)
+        if constraint is None or name in seen:
+            return None
+        fixed = getattr(constraint, side)
+        other = getattr(constraint, f"{side}_key")
+        through = follow(other, side, seen | {name}) if other else None
+        candidates = [b for b in (fixed, through) if b is not None]
+        if not candidates:
+            return None
+        return max(candidates) if side == "minimum" else min(candidates)
+
+    return follow(key, "minimum", frozenset()), follow(key, "maximum", frozenset())
+
+
+def constraint_text(constraint: Constraint) -> str:
+    """What a ROS range cannot say of a constraint, in words (``additional_constraints``):
+    exclusive bounds, bounds given by other parameters, choices, vector lengths
+    and element bounds. Empty when the range says it all."""
+    c = constraint
+    parts: list[str] = []
+    if c.choices:
+        parts.append("one of: " + ", ".join(c.choices))
+    if c.kind == "vector":
+        size = f"{c.length} numbers" if c.length is not None else "a list of numbers"
+        bounds = []
+        if c.minimum is not None:
+            bounds.append(f"{'>' if c.exclusive_minimum else '>='} {c.minimum:g}")
+        if c.maximum is not None:
+            bounds.append(f"<= {c.maximum:g}")
+        parts.append(size + (", each " + " and ".join(bounds) if bounds else ""))
+    elif c.exclusive_minimum and c.minimum is not None:
+        parts.append(f"> {c.minimum:g}")
+    if c.minimum_key:
+        parts.append(f"{'>' if c.minimum_key_exclusive else '>='} {c.minimum_key}")
+    if c.maximum_key:
+        parts.append(f"<= {c.maximum_key}")
+    return "; ".join(parts)
+
+
 # --- validated getters --------------------------------------------------------------
 
 
@@ -212,6 +437,7 @@ def _check_range(key: str, number: float, minimum: float | None, maximum: float 
 def get_float(values: Mapping[str, Any], key: str, *, minimum: float | None = None,
               maximum: float | None = None, exclusive_minimum: bool = False) -> float:
     """A finite real number, optionally bounded."""
+    _record(key, "float", minimum=minimum, maximum=maximum, exclusive_minimum=exclusive_minimum)
     raw = _lookup(values, key)
     if isinstance(raw, bool) or not isinstance(raw, (int, float)):
         raise ParameterError(f"parameter '{key}' must be a number, got {raw!r}")
@@ -219,7 +445,7 @@ def get_float(values: Mapping[str, Any], key: str, *, minimum: float | None = No
     if not math.isfinite(number):
         raise ParameterError(f"parameter '{key}' must be finite, got {raw!r}")
     _check_range(key, number, minimum, maximum, exclusive_minimum)
-    return number
+    return _traced(number, key)
 
 
 def get_positive(values: Mapping[str, Any], key: str, *, maximum: float | None = None) -> float:
@@ -230,15 +456,17 @@ def get_positive(values: Mapping[str, Any], key: str, *, maximum: float | None =
 def get_int(values: Mapping[str, Any], key: str, *, minimum: int | None = None,
             maximum: int | None = None) -> int:
     """An integer, optionally bounded."""
+    _record(key, "int", minimum=minimum, maximum=maximum)
     raw = _lookup(values, key)
     if isinstance(raw, bool) or not isinstance(raw, int):
         raise ParameterError(f"parameter '{key}' must be an integer, got {raw!r}")
     _check_range(key, raw, minimum, maximum, False)
-    return int(raw)
+    return _traced(int(raw), key)
 
 
 def get_bool(values: Mapping[str, Any], key: str) -> bool:
     """A boolean (YAML ``true``/``false``)."""
+    _record(key, "bool")
     raw = _lookup(values, key)
     if not isinstance(raw, bool):
         raise ParameterError(f"parameter '{key}' must be true or false, got {raw!r}")
@@ -247,6 +475,7 @@ def get_bool(values: Mapping[str, Any], key: str) -> bool:
 
 def get_str(values: Mapping[str, Any], key: str, *, choices: Sequence[str] | None = None) -> str:
     """A string, optionally one of ``choices``."""
+    _record(key, "str", choices=choices)
     raw = _lookup(values, key)
     if not isinstance(raw, str):
         raise ParameterError(f"parameter '{key}' must be a string, got {raw!r}")
@@ -259,6 +488,8 @@ def get_vector(values: Mapping[str, Any], key: str, length: int | None = None, *
                minimum: float | None = None, maximum: float | None = None,
                exclusive_minimum: bool = False) -> tuple[float, ...]:
     """A list of finite numbers of the given length (any length if ``None``)."""
+    _record(key, "vector", minimum=minimum, maximum=maximum, exclusive_minimum=exclusive_minimum,
+            length=length)
     raw = _lookup(values, key)
     if isinstance(raw, (str, bytes)) or not isinstance(raw, Sequence):
         raise ParameterError(f"parameter '{key}' must be a list of numbers, got {raw!r}")
