@@ -18,12 +18,12 @@ import math
 
 import pytest
 
-from quad_ros.core.params import (Constraint, ParameterError, VehicleParams, collect_constraints,
-                                  constraint_text, get_bool, get_float, get_int, get_positive,
-                                  get_str, get_vector, load_parameter_file, load_profile,
-                                  load_run_parameters, merge_sections, node_parameters,
-                                  parameter_constraints, run_parameter_files, scenario_names,
-                                  static_bounds)
+from quad_ros.core.params import (MAX_PHYSICS_RATE_HZ, Constraint, ParameterError, VehicleParams,
+                                  check_limits, collect_constraints, constraint_text, get_bool,
+                                  get_float, get_int, get_positive, get_str, get_vector,
+                                  load_parameter_file, load_profile, load_run_parameters,
+                                  merge_sections, node_parameters, parameter_constraints,
+                                  run_parameter_files, scenario_names, static_bounds)
 from quad_ros.core.trajectory import trajectory_from_params
 from quad_ros.core.wind import WindParams
 
@@ -222,3 +222,43 @@ def test_constraints_come_from_valid_values_only():
     values["vehicle.mass_kg"] = -1.0
     with pytest.raises(ParameterError, match="vehicle.mass_kg"):
         parameter_constraints(VehicleParams.from_params, values)
+
+
+# --- upper bounds of the rates and counts -----------------------------------------------
+
+
+def test_shipped_profiles_and_scenarios_keep_within_the_limits():
+    for profile in ("default", "seed"):
+        for scenario in scenario_names():
+            sections = load_run_parameters(scenario, profile)
+            for role in ("plant", "gps", "estimator", "reference", "clock"):
+                check_limits(node_parameters(sections, role))
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"physics_rate_hz": 20000.0},
+     "'physics_rate_hz' = 20000.0 must be <= 10000.0: the plant integrates at most"),
+    ({"control_rate_hz": 2000.0},
+     "'control_rate_hz' = 2000.0 must be <= 1000.0: a control tick is a whole number"),
+    ({"gps_rate_hz": 200.0}, "'gps_rate_hz' = 200.0 must be <= 100.0: the gps samples"),
+    ({"control_rate_hz": 10.0}, "'imu_rate_hz' = 100.0 must be <= 10.0"),
+    ({"mission.circle_laps": 1000.0}, "'mission.circle_laps' = 1000.0 must be <= 100.0"),
+    ({"circle.laps": 0.0}, "'circle.laps' = 0.0 must be > 0.0"),
+    ({"vehicles": [f"/quad{i}" for i in range(33)]}, "'vehicles' names 33 vehicles, at most 32"),
+])
+def test_rates_and_counts_have_upper_bounds(changes, message):
+    values = {**load_profile("default", "reference"), "vehicles": [""], **changes}
+    with pytest.raises(ParameterError) as caught:
+        check_limits(values)
+    assert message in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_limits_at_the_bound_pass_and_are_collected():
+    values = {**load_profile("default", "plant"), "physics_rate_hz": 10000.0,
+              "control_rate_hz": 10000.0, "gps_rate_hz": 10000.0}
+    with collect_constraints() as found:
+        check_limits(values)
+    assert found["physics_rate_hz"].maximum == MAX_PHYSICS_RATE_HZ == 10000.0
+    assert found["control_rate_hz"].maximum_key == "physics_rate_hz"
+    assert found["gyro_rate_hz"].maximum_key == "control_rate_hz"
+    assert static_bounds(found, "gyro_rate_hz") == (0.0, 10000.0)
