@@ -19,11 +19,13 @@ import math
 import pytest
 
 from quad_ros.core.params import (MAX_PHYSICS_RATE_HZ, Constraint, ParameterError, VehicleParams,
-                                  check_limits, collect_constraints, constraint_text, get_bool,
-                                  get_float, get_int, get_positive, get_str, get_vector,
-                                  load_parameter_file, load_profile, load_run_parameters,
-                                  merge_sections, node_parameters, parameter_constraints,
-                                  run_parameter_files, scenario_names, static_bounds)
+                                  check_limits, collect_constraints, config_path, constraint_text,
+                                  describe_parameter, get_bool, get_float, get_int, get_positive,
+                                  get_str, get_vector, load_parameter_file, load_profile,
+                                  load_run_parameters, mentions_unit, merge_sections,
+                                  node_parameters, parameter_comments, parameter_constraints,
+                                  parameter_description, run_parameter_files, scenario_names,
+                                  static_bounds, unit_of)
 from quad_ros.core.trajectory import trajectory_from_params
 from quad_ros.core.wind import WindParams
 
@@ -149,6 +151,77 @@ def test_ints_bools_and_strings_keep_their_types(tmp_path, text, expected):
 def test_numbers_inside_lists_load_as_ros_reads_them(tmp_path):
     assert _load_value(tmp_path, "[1e3, 2.5e-1, 7]") == [1000.0, 0.25, 7]
     assert [type(v) for v in _load_value(tmp_path, "[1e3, 2.5e-1, 7]")] == [float, float, int]
+
+
+# --- descriptions from the YAML's comments --------------------------------------------
+
+
+def test_every_default_parameter_has_a_description_with_its_unit():
+    sections = load_parameter_file(config_path("default"))
+    comments = parameter_comments(config_path("default"))
+    assert set(comments) == set(sections)
+    for section, values in sections.items():
+        assert set(comments[section]) == set(values), section  # every key, no stray one
+        for key in values:
+            assert comments[section][key], f"{section} {key} has no comment"
+            text = describe_parameter(section.rsplit("/", 1)[-1], key)
+            assert len(text.split()) >= 3, f"{section} {key}: {text!r}"  # more than a unit
+            unit = unit_of(key)
+            if unit:
+                assert mentions_unit(text, unit), f"{section} {key}: {text!r} lacks {unit}"
+
+
+@pytest.mark.parametrize("key, unit", [
+    ("physics_rate_hz", "Hz"), ("vehicle.gravity_mps2", "m/s^2"), ("circle.speed_mps", "m/s"),
+    ("process_sigma.rate_radps2", "rad/s^2"), ("sigma_radps", "rad/s"), ("yaw_rad", "rad"),
+    ("map_datum.latitude_deg", "deg"), ("vehicle.frontal_area_m2", "m^2"), ("sigma_m", "m"),
+    ("hold_s", "s"), ("vehicle.mass_kg", "kg"), ("vehicle.inertia_kgm2", "kg m^2"),
+    ("vehicle.air_density_kgpm3", "kg/m^3"), ("vehicle.linear_drag_nspm", "N s/m"),
+    ("run_seed", None), ("model", None), ("vehicles", None),
+])
+def test_units_come_from_the_name_suffix(key, unit):
+    assert unit_of(key) == unit
+
+
+def test_unit_is_named_as_a_word_and_added_when_missing():
+    assert mentions_unit("radius, m.", "m") and mentions_unit("m/s/sqrt(Hz)", "m/s")
+    assert not mentions_unit("mass of the vehicle", "m") and not mentions_unit("m^2", "m")
+    assert parameter_description("radius_m", "radius of the circle") == (
+        "Radius of the circle. Unit: m.")
+    assert parameter_description("radius_m", "radius of the circle, m") == (
+        "Radius of the circle, m.")
+    assert parameter_description("vehicle.linear_drag_nspm", "k_d: drag, N s/m").startswith(
+        "k_d: drag")  # a symbol keeps its case
+
+
+def test_comments_are_read_on_the_line_and_just_above(tmp_path):
+    path = tmp_path / "p.yaml"
+    path.write_text(
+        "# header\n"
+        "/**:\n"
+        "  ros__parameters:\n"
+        "    # a note for the file, not for rate_hz\n"
+        "\n"
+        "    rate_hz: 10.0   # tick rate, Hz\n"
+        "    # about the group\n"
+        "    group:\n"
+        "      # first line above\n"
+        "      # second line above\n"
+        "      inner_m: 1.0\n"
+        "      both_s: 2.0   # on the line\n"
+        "      name: 'a # b'   # quoted hash\n"
+        "      bare: 3\n"
+        "    after: true     # back at the top\n"
+        "/**/node:\n"
+        "  ros__parameters:\n"
+        "    rate_hz: 1.0    # another section's\n")
+    assert parameter_comments(path) == {
+        "/**": {"rate_hz": "tick rate, Hz",
+                "group.inner_m": "first line above second line above",
+                "group.both_s": "on the line", "group.name": "quoted hash",
+                "group.bare": "", "after": "back at the top"},
+        "/**/node": {"rate_hz": "another section's"},
+    }
 
 
 # --- constraints learnt from the getters -------------------------------------------------
