@@ -18,13 +18,15 @@ import math
 
 import pytest
 
-from quad_ros.core.params import (MAX_PHYSICS_RATE_HZ, Constraint, ParameterError, VehicleParams,
-                                  check_limits, collect_constraints, config_path, constraint_text,
-                                  describe_parameter, get_bool, get_float, get_int, get_positive,
-                                  get_str, get_vector, load_parameter_file, load_profile,
-                                  load_run_parameters, mentions_unit, merge_sections,
-                                  node_parameters, parameter_comments, parameter_constraints,
-                                  parameter_description, run_parameter_files, scenario_names,
+from quad_ros.core.params import (MAX_PHYSICS_RATE_HZ, Constraint, ParameterError,
+                                  VehicleParams, check_known_keys, check_limits,
+                                  collect_constraints, config_path, constraint_text,
+                                  describe_parameter, get_bool, get_float, get_int,
+                                  get_positive, get_str, get_vector, load_parameter_file,
+                                  load_profile, load_run_parameters, mentions_unit,
+                                  merge_sections, node_parameters, parameter_comments,
+                                  parameter_constraints, parameter_description,
+                                  read_only_reason, run_parameter_files, scenario_names,
                                   static_bounds, unit_of)
 from quad_ros.core.trajectory import trajectory_from_params
 from quad_ros.core.wind import WindParams
@@ -335,3 +337,75 @@ def test_limits_at_the_bound_pass_and_are_collected():
     assert found["control_rate_hz"].maximum_key == "physics_rate_hz"
     assert found["gyro_rate_hz"].maximum_key == "control_rate_hz"
     assert static_bounds(found, "gyro_rate_hz") == (0.0, 10000.0)
+
+
+# --- read-only keys ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("key", [
+    "physics_rate_hz", "control_rate_hz", "gps_rate_hz", "imu_rate_hz", "gyro_rate_hz",
+    "model", "filter", "feedback", "lockstep", "clock", "trajectory", "use_specific_force",
+    "run_seed", "initial_state", "scenario.name", "scenario.duration_s", "scenario.estimator",
+    "vehicles", "use_sim_time",
+])
+def test_structural_keys_are_read_only(key):
+    assert read_only_reason(key)
+
+
+@pytest.mark.parametrize("key", [
+    "vehicle.mass_kg", "wind.enabled", "wind.seed", "realtime_factor", "q_diag", "method",
+    "process_sigma.position_mps", "mission.circle_radius_m", "sigma_m", "offset_m",
+    "open_loop_offset",
+])
+def test_tuning_keys_stay_writable(key):
+    assert read_only_reason(key) is None
+
+
+# --- unknown keys -----------------------------------------------------------------------
+
+
+def test_shipped_files_hold_known_keys_only():
+    for path in [config_path("default"), config_path("seed"),
+                 *sorted((config_path("default").parent / "scenarios").glob("*.yaml"))]:
+        check_known_keys(load_parameter_file(path), source=path.name)
+
+
+def test_the_bringup_sections_of_several_vehicles_are_known():
+    from quad_ros.graph import plan_run  # noqa: PLC0415
+
+    check_known_keys(plan_run("mission_noisy", vehicles=3).sections)
+
+
+@pytest.mark.parametrize("sections, message", [
+    ({"/**": {"vehicle.mass_kgg": 0.3}},
+     "unknown parameter 'vehicle.mass_kgg' in /**: did you mean 'vehicle.mass_kg'?"),
+    ({"/quad2/**": {"run_sed": 1}},
+     "unknown parameter 'run_sed' in /quad2/**: did you mean 'run_seed'?"),
+    ({"/quad/reference": {"ofset_m": [0.0, 0.0, 0.0]}},
+     "unknown parameter 'ofset_m' in /quad/reference: did you mean 'offset_m'?"),
+    ({"/**/estimator": {"process_sigma.positon_mps": 0.1}},
+     "did you mean 'process_sigma.position_mps'?"),
+    ({"/**/gps": {"orientation_sigma_rad": 0.1}},
+     "parameter 'orientation_sigma_rad' in /**/gps belongs to /**/imu"),
+    ({"/**": {"model": "linear"}}, "parameter 'model' in /** belongs to /**/plant"),
+    ({"/**/plnt": {"model": "linear"}},
+     "unknown node section '/**/plnt': did you mean '/**/plant'?"),
+    ({"/**/plant": {"xyzzy": 1}}, "unknown parameter 'xyzzy' in /**/plant: no known parameter"),
+])
+def test_unknown_keys_are_refused_with_the_closest_name(sections, message):
+    with pytest.raises(ParameterError) as caught:
+        check_known_keys(sections)
+    assert message in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_unknown_key_names_the_file(tmp_path):
+    path = tmp_path / "mine.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    vehicle:\n      mass_kgg: 0.3\n")
+    with pytest.raises(ParameterError, match=r"in /\*\* of mine.yaml: did you mean"):
+        check_known_keys(load_parameter_file(path), source=path.name)
+
+
+def test_shared_keys_may_be_set_per_node_and_per_vehicle():
+    check_known_keys({"/**/plant": {"vehicle.mass_kg": 0.35, "model": "linear"},
+                      "/quad2/**": {"initial_state": [0.0] * 12},
+                      "plant": {"wind.enabled": True}})

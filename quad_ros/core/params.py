@@ -19,15 +19,24 @@ values shared by every node sit under ``/**``, values of one node under
 ``/**/<node>``. The core reads the same files, so each value has one source of
 truth. Nested keys are flattened with dots, as rclpy does (``vehicle.mass_kg``).
 
+What a node declares to ROS comes from here too, each fact from where it
+already lives: a parameter's description is its comment in the YAML
+(:func:`parameter_comments`), its range is what the getters check when the
+node's builder runs (:func:`parameter_constraints`, plus :func:`check_limits`
+for the upper bounds of rates and counts), and whether it is read-only while
+running is one table (:data:`READ_ONLY_KEYS`). :func:`check_known_keys` refuses
+a file's keys that the default profile does not have.
 """
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass
+from fnmatch import fnmatchcase
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Sequence
@@ -756,3 +765,114 @@ def describe_parameter(role: str, key: str, path: str | Path | None = None) -> s
         if key in comments.get(section, {}):
             return parameter_description(key, comments[section][key])
     return parameter_description(key, "")
+
+
+# --- read-only while running ---------------------------------------------------------
+
+#: The parameters a node refuses to change while it runs, with the reason, as
+#: case-sensitive ``fnmatch`` patterns on the dotted name. The rule lives here,
+#: once, rather than as a marker in the YAML comments: it must hold whatever
+#: file a node is started with (overlays, a user's ``--params-file``), a pattern
+#: covers keys a profile adds later (any ``*_rate_hz``), and a test reads it; a
+#: marker in a comment would be lost by an edit without anything noticing.
+#: Every other parameter is writable, and a change takes effect (a node also
+#: refuses changes to the keys its builder does not read: see
+#: ``quad_ros.nodes.parameters``).
+READ_ONLY_KEYS: tuple[tuple[str, str], ...] = (
+    # The graph's structure: which nodes run, what they exchange, and when.
+    ("*_rate_hz", "a rate fixes the tick and the sample schedules set up at start"),
+    ("model", "the plant's dynamics are chosen once, at start"),
+    ("filter", "the estimator's filter is chosen once, at start"),
+    ("feedback", "it decides at start which nodes run (the estimator's or not) and what "
+                 "the lockstep waits for"),
+    ("lockstep", "the plant's pacing and what it waits for are set up at start"),
+    ("clock", "who publishes /clock is settled when the graph starts"),
+    ("trajectory", "the path kind is fixed for the run: its duration and landing point "
+                   "follow from it"),
+    ("use_specific_force", "it fixes the estimator's measurement model for the run"),
+    ("run_seed", "every random stream is seeded once, at start, so that a run repeats"),
+    ("initial_state", "the start state is used once, when the run starts"),
+    ("scenario.*", "the scenario (its name, length and nodes) is fixed for the run"),
+    ("vehicles", "the vehicles on the shared clock are fixed when the graph starts"),
+    ("use_sim_time", "every node follows /clock for the whole run"),
+    # Used once, at start: a later change could not take effect.
+    ("seed", "the sensor's random stream is seeded once, at start, and carries on"),
+    ("initial_sigma.*", "the prior is used once, when the filter starts"),
+    ("map_datum.*", "the map frame's origin: the GPS and the estimator must agree on it "
+                    "for the whole run"),
+    ("autostart", "the run starts once"),
+    ("start_delay_s", "the run starts once"),
+    ("vehicle_spacing_m", "the bringup places the vehicles once, at start"),
+)
+
+
+def read_only_reason(key: str) -> str | None:
+    """Why ``key`` is read-only while running (see :data:`READ_ONLY_KEYS`), or ``None``."""
+    return next((reason for pattern, reason in READ_ONLY_KEYS if fnmatchcase(key, pattern)), None)
+
+
+# --- unknown keys ----------------------------------------------------------------------
+
+
+def section_for(pattern: str, known_sections: Mapping[str, Any]) -> str | None:
+    """The section of the default profile a node pattern of a file stands for.
+
+    ``/**``, ``/quad2/**`` and ``/quad/*`` stand for the shared ``/**``;
+    ``/**/plant``, ``/quad/plant`` and ``plant`` for ``/**/plant``. ``None`` for a
+    node the default profile has no section for.
+    """
+    name = pattern.strip().rstrip("/").rsplit("/", 1)[-1]
+    if name in ("", "*", "**"):
+        return "/**"
+    section = f"/**/{name}"
+    return section if section in known_sections else None
+
+
+def check_known_keys(sections: Mapping[str, Mapping[str, Any]],
+                     known_sections: Mapping[str, Mapping[str, Any]] | None = None, *,
+                     source: str | Path | None = None) -> None:
+    """Refuse any key the default profile does not have, naming the closest known one.
+
+    ``sections`` is a file as :func:`load_parameter_file` reads it;
+    ``known_sections`` the default profile's (read from ``config/`` if ``None``).
+    Each pattern maps onto a section of the default (see :func:`section_for`); a
+    node section may hold its own keys and the shared ones, ``/**`` the shared
+    ones only (a node's key there reaches every node).
+
+    Raises
+    ------
+    ParameterError
+        One line naming the key, the section (and ``source``, the file) and the
+        closest known name, e.g. ``unknown parameter 'vehicle.mass_kgg' in /**:
+        did you mean 'vehicle.mass_kg'?``.
+    """
+    known = known_sections if known_sections is not None else load_parameter_file(
+        config_path("default"))
+    shared = set(known.get("/**", {}))
+    of_file = f" of {source}" if source else ""
+    for pattern, values in sections.items():
+        section = section_for(pattern, known)
+        if section is None:
+            nodes = sorted(s.rsplit("/", 1)[-1] for s in known if s != "/**")
+            name = pattern.rstrip("/").rsplit("/", 1)[-1]
+            close = difflib.get_close_matches(name, nodes, n=1)
+            hint = f"did you mean '/**/{close[0]}'?" if close else f"nodes: {', '.join(nodes)}"
+            raise ParameterError(f"unknown node section '{pattern}'{of_file}: {hint}")
+        allowed = shared | (set(known[section]) if section != "/**" else set())
+        for key in values:
+            if key in allowed:
+                continue
+            owners = sorted(s for s in known if s != section and key in known[s])
+            if owners:
+                raise ParameterError(
+                    f"parameter '{key}' in {pattern}{of_file} belongs to {owners[0]}: "
+                    f"set it under {owners[0]}")
+            close = difflib.get_close_matches(key, sorted(allowed), n=1)
+            if close:
+                hint = f"did you mean '{close[0]}'?"
+            else:
+                everywhere = {k: s for s in known for k in known[s]}
+                close = difflib.get_close_matches(key, sorted(everywhere), n=1)
+                hint = (f"did you mean '{close[0]}' (in {everywhere[close[0]]})?" if close
+                        else "no known parameter is close")
+            raise ParameterError(f"unknown parameter '{key}' in {pattern}{of_file}: {hint}")
