@@ -18,14 +18,13 @@ import math
 
 import pytest
 
-from quad_ros.core.params import (MAX_PHYSICS_RATE_HZ, Constraint, ParameterError,
-                                  VehicleParams, check_known_keys, check_limits,
-                                  collect_constraints, config_path, constraint_text,
-                                  describe_parameter, get_bool, get_float, get_int,
-                                  get_positive, get_str, get_vector, load_parameter_file,
-                                  load_profile, load_run_parameters, mentions_unit,
-                                  merge_sections, node_parameters, parameter_comments,
-                                  parameter_constraints, parameter_description,
+from quad_ros.core.params import (MAX_PHYSICS_RATE_HZ, Constraint, ParameterError, VehicleParams,
+                                  check_known_keys, check_limits, collect_constraints, config_path,
+                                  constraint_text, describe_parameter, explore_builder, get_bool,
+                                  get_float, get_int, get_positive, get_str, get_vector,
+                                  load_parameter_file, load_profile, load_run_parameters,
+                                  mentions_unit, merge_sections, node_parameters,
+                                  parameter_comments, parameter_constraints, parameter_description,
                                   read_only_reason, run_parameter_files, scenario_names,
                                   static_bounds, unit_of)
 from quad_ros.core.trajectory import trajectory_from_params
@@ -290,6 +289,16 @@ def test_exploring_the_choices_reaches_the_branches_not_taken():
     every = parameter_constraints(trajectory_from_params, values)
     assert every["circle.radius_m"].exclusive_minimum and every["hover.duration_s"].minimum == 0.0
     assert every["trajectory"].choices == ("mission", "hover", "circle")
+
+
+def test_keys_read_follow_only_the_switches_that_may_change():
+    values = load_profile("default", "reference")
+    runs = explore_builder(trajectory_from_params, values)
+    assert set(runs.branches) == {("trajectory", "hover"), ("trajectory", "circle")}
+    assert "circle.radius_m" in runs.keys_read()
+    fixed = runs.keys_read(lambda switch: switch != "trajectory")
+    assert "circle.radius_m" not in fixed and "mission.circle_radius_m" in fixed
+    assert fixed == set(parameter_constraints(trajectory_from_params, values, explore=False))
 
 
 def test_constraints_come_from_valid_values_only():

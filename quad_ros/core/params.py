@@ -342,17 +342,44 @@ def _alternatives(constraint: Constraint, current: Any) -> list[Any]:
     return []
 
 
-def parameter_constraints(build: Callable[[dict[str, Any]], Any], values: Mapping[str, Any],
-                          *, explore: bool = True) -> dict[str, Constraint]:
-    """What ``build`` checks of each parameter, learnt by running it on ``values``.
+@dataclass(frozen=True)
+class BuilderRuns:
+    """What a builder checked in one exploration (see :func:`explore_builder`).
 
-    ``build(values)`` is a node's pure builder (it calls the getters and raises
-    :class:`ParameterError`). With ``explore`` (the default) it is run again with
-    each other choice of every choice or boolean parameter it read, one at a
-    time (``trajectory: circle`` reads ``circle.*``, ``method: place`` reads
-    ``poles``), so that keys of the branches not taken get their checks too; an
-    alternative that does not build adds nothing. With ``explore=False`` the
-    keys of the result are exactly those ``build`` reads with ``values``.
+    Attributes
+    ----------
+    first : what the run on the values themselves checked, ``{key: Constraint}``.
+    branches : ``{(switch key, other value): {key: Constraint}}``, what each run
+        with one choice or boolean changed checked; a branch that did not build
+        is left out.
+    """
+
+    first: Mapping[str, Constraint]
+    branches: Mapping[tuple[str, Any], Mapping[str, Constraint]]
+
+    def constraints(self) -> dict[str, Constraint]:
+        """Every key any run checked, with the checks of all runs merged."""
+        found = dict(self.first)
+        for checked in self.branches.values():
+            for key, constraint in checked.items():
+                found[key] = found[key].merged(constraint) if key in found else constraint
+        return found
+
+    def keys_read(self, switchable: Callable[[str], bool] = lambda key: True) -> set[str]:
+        """The keys read with the values, and in the branches of the switch keys for
+        which ``switchable(key)`` holds (those that may change while running)."""
+        read = set(self.first)
+        for (switch, _), checked in self.branches.items():
+            if switchable(switch):
+                read |= set(checked)
+        return read
+
+
+def explore_builder(build: Callable[[dict[str, Any]], Any],
+                    values: Mapping[str, Any]) -> BuilderRuns:
+    """Run ``build`` on ``values``, then once per other choice of every choice or
+    boolean parameter it read, one at a time (``trajectory: circle`` reads
+    ``circle.*``, ``method: place`` reads ``poles``), collecting what each run checks.
 
     Raises
     ------
@@ -360,18 +387,35 @@ def parameter_constraints(build: Callable[[dict[str, Any]], Any], values: Mappin
         From the first run: ``values`` themselves do not build.
     """
     first = _constraints_of_one_run(build, values)
-    found = dict(first)
-    if explore:
-        for key, constraint in first.items():
-            for alternative in _alternatives(constraint, values.get(key)):
-                try:
-                    more = _constraints_of_one_run(build, {**values, key: alternative})
-                except Exception:  # noqa: BLE001 (a branch that does not build tells nothing)
-                    continue
-                for other_key, other in more.items():
-                    found[other_key] = (found[other_key].merged(other) if other_key in found
-                                        else other)
-    return found
+    branches: dict[tuple[str, Any], dict[str, Constraint]] = {}
+    for key, constraint in first.items():
+        for alternative in _alternatives(constraint, values.get(key)):
+            try:
+                branches[(key, alternative)] = _constraints_of_one_run(
+                    build, {**values, key: alternative})
+            except Exception:  # noqa: BLE001 (a branch that does not build tells nothing)
+                continue
+    return BuilderRuns(first=first, branches=branches)
+
+
+def parameter_constraints(build: Callable[[dict[str, Any]], Any], values: Mapping[str, Any],
+                          *, explore: bool = True) -> dict[str, Constraint]:
+    """What ``build`` checks of each parameter, learnt by running it on ``values``.
+
+    ``build(values)`` is a node's pure builder (it calls the getters and raises
+    :class:`ParameterError`). With ``explore`` (the default) the branches it did
+    not take are run too (:func:`explore_builder`), so that their keys get
+    their checks; with ``explore=False`` the keys of the result are exactly
+    those ``build`` reads with ``values``.
+
+    Raises
+    ------
+    ParameterError
+        From the first run: ``values`` themselves do not build.
+    """
+    if not explore:
+        return _constraints_of_one_run(build, values)
+    return explore_builder(build, values).constraints()
 
 
 def static_bounds(constraints: Mapping[str, Constraint], key: str
