@@ -50,13 +50,14 @@ class Probe(Node):
 
     count = 0
 
-    def __init__(self, context, role, args=None, overrides=None):
+    def __init__(self, context, role, args=None, overrides=None, explore_writable=False):
         Probe.count += 1
         super().__init__(role, namespace=f"probe{Probe.count}", context=context,
                          cli_args=args, parameter_overrides=overrides or [])
         self.node_class = NODE_CLASSES[role]
         self.build = types.MethodType(self.node_class.build, self.node_class)
-        self.values = declare_parameters(self, role, self.build)
+        self.values = declare_parameters(self, role, self.build,
+                                         explore_writable=explore_writable)
         self.add_on_set_parameters_callback(self._check)
 
     def _check(self, parameters):
@@ -178,7 +179,6 @@ def test_lists_strings_booleans_and_unbounded_numbers_have_no_range(probes, role
     ("plant", "model", "one of: nonlinear, linear"),
     ("controller", "feedback", "one of: estimate, ground_truth, open_loop"),
     ("controller", "r_diag", "4 numbers, each > 0"),
-    ("controller", "poles", "12 numbers"),  # method place only: learnt by exploring
     ("plant", "vehicle.inertia_kgm2", "3 numbers, each > 0"),
     ("gps", "sigma_m", "3 numbers, each >= 0"),
     ("plant", "vehicle.linear_drag_nspm", ""),  # the range says it all
@@ -265,6 +265,20 @@ def test_keys_a_node_does_not_apply_are_read_only_there(probes, role, key):
     descriptor = describe(probes[role], key)
     assert descriptor.read_only
     assert f"the {role} node does not apply it at run time" in descriptor.description
+
+
+@pytest.mark.parametrize("role", (*ROLES, "clock"))
+def test_exploring_the_writable_choices_changes_no_read_only_flag(context, probes, role):
+    # The quick declaration keeps the unread keys of a node with a writable
+    # choice writable; running every branch must find none of them unused.
+    full = Probe(context, role, explore_writable=True)
+    try:
+        for key in full.values:
+            assert describe(full, key).read_only == describe(probes[role], key).read_only, key
+        if role == "controller":  # method: place, a writable branch, reads the poles
+            assert describe(full, "poles").additional_constraints == "12 numbers"
+    finally:
+        full.destroy_node()
 
 
 def test_every_read_only_pattern_matches_a_default_key():

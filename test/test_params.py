@@ -299,6 +299,8 @@ def test_keys_read_follow_only_the_switches_that_may_change():
     fixed = runs.keys_read(lambda switch: switch != "trajectory")
     assert "circle.radius_m" not in fixed and "mission.circle_radius_m" in fixed
     assert fixed == set(parameter_constraints(trajectory_from_params, values, explore=False))
+    unexplored = explore_builder(trajectory_from_params, values, lambda switch: False)
+    assert unexplored.branches == {} and unexplored.switches == ("trajectory",)
 
 
 def test_constraints_come_from_valid_values_only():

@@ -350,12 +350,14 @@ class BuilderRuns:
     ----------
     first : what the run on the values themselves checked, ``{key: Constraint}``.
     branches : ``{(switch key, other value): {key: Constraint}}``, what each run
-        with one choice or boolean changed checked; a branch that did not build
-        is left out.
+        with one choice or boolean changed checked; a branch that did not build,
+        or was not explored, is left out.
+    switches : the choice and boolean keys the first run read, explored or not.
     """
 
     first: Mapping[str, Constraint]
     branches: Mapping[tuple[str, Any], Mapping[str, Constraint]]
+    switches: tuple[str, ...] = ()
 
     def constraints(self) -> dict[str, Constraint]:
         """Every key any run checked, with the checks of all runs merged."""
@@ -375,11 +377,12 @@ class BuilderRuns:
         return read
 
 
-def explore_builder(build: Callable[[dict[str, Any]], Any],
-                    values: Mapping[str, Any]) -> BuilderRuns:
+def explore_builder(build: Callable[[dict[str, Any]], Any], values: Mapping[str, Any],
+                    switches: Callable[[str], bool] = lambda key: True) -> BuilderRuns:
     """Run ``build`` on ``values``, then once per other choice of every choice or
-    boolean parameter it read, one at a time (``trajectory: circle`` reads
-    ``circle.*``, ``method: place`` reads ``poles``), collecting what each run checks.
+    boolean parameter it read for which ``switches(key)`` holds, one at a time
+    (``trajectory: circle`` reads ``circle.*``, ``method: place`` reads
+    ``poles``), collecting what each run checks.
 
     Raises
     ------
@@ -388,14 +391,17 @@ def explore_builder(build: Callable[[dict[str, Any]], Any],
     """
     first = _constraints_of_one_run(build, values)
     branches: dict[tuple[str, Any], dict[str, Constraint]] = {}
-    for key, constraint in first.items():
-        for alternative in _alternatives(constraint, values.get(key)):
+    found = tuple(key for key, c in first.items() if _alternatives(c, values.get(key)))
+    for key in found:
+        if not switches(key):
+            continue
+        for alternative in _alternatives(first[key], values.get(key)):
             try:
                 branches[(key, alternative)] = _constraints_of_one_run(
                     build, {**values, key: alternative})
             except Exception:  # noqa: BLE001 (a branch that does not build tells nothing)
                 continue
-    return BuilderRuns(first=first, branches=branches)
+    return BuilderRuns(first=first, branches=branches, switches=found)
 
 
 def parameter_constraints(build: Callable[[dict[str, Any]], Any], values: Mapping[str, Any],

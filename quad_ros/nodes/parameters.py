@@ -34,6 +34,15 @@ Every parameter of a node's sections of ``config/default.yaml`` (``/**`` and
   ``poles`` stays writable under ``method: lqr``, since ``method`` is): a
   change to those could not take effect.
 
+The branches behind read-only choices (``trajectory``, ``feedback`` …) are
+run once each at start, to learn their keys' ranges. Those behind writable
+choices are not by default: a pole placement (``method: place``) takes most
+of a second, which every controller process would pay at start. Without them
+a node that reads a writable choice keeps its unread keys writable (a branch
+might read them; the builder checks them when it does); a test runs the full
+exploration (``explore_writable=True``) for every role and requires the same
+read-only flags.
+
 A node's ``__init__`` calls, in order::
 
     super().__init__(name, **kwargs)                      # rclpy.node.Node
@@ -86,13 +95,19 @@ _TYPE_WORDS = {
 _EXPLORED: dict[tuple[Any, ...], BuilderRuns] = {}
 
 
-def _explore(build: Builder, start: Mapping[str, Any]) -> BuilderRuns:
+def _is_fixed(key: str) -> bool:
+    return read_only_reason(key) is not None
+
+
+def _explore(build: Builder, start: Mapping[str, Any], explore_writable: bool) -> BuilderRuns:
     first = parameter_constraints(build, start, explore=False)  # raises for bad values
     owner = getattr(build, "__self__", None)  # a bound method: its class decides (PARAMS …)
     key = (owner if isinstance(owner, type) or owner is None else type(owner),
-           getattr(build, "__func__", build), repr(sorted((k, start[k]) for k in first)))
+           getattr(build, "__func__", build), explore_writable,
+           repr(sorted((k, start[k]) for k in first)))
     if key not in _EXPLORED:
-        _EXPLORED[key] = explore_builder(build, start)
+        _EXPLORED[key] = explore_builder(
+            build, start, (lambda switch: True) if explore_writable else _is_fixed)
     return _EXPLORED[key]
 
 
@@ -174,7 +189,8 @@ def _range_text(descriptor: ParameterDescriptor) -> str:
 
 
 def declare_parameters(node: Node, role: str, build: Builder,
-                       defaults: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                       defaults: Mapping[str, Any] | None = None, *,
+                       explore_writable: bool = False) -> dict[str, Any]:
     """Declare the parameters of node ``role`` and return their values.
 
     Parameters
@@ -186,6 +202,8 @@ def declare_parameters(node: Node, role: str, build: Builder,
         :class:`ParameterError` (a bound method is fine).
     defaults : the flat defaults, ``/**`` then ``/**/<role>`` of the default
         profile if ``None``.
+    explore_writable : also run the branches of the writable choices, to tell
+        exactly which keys they read (slower at start; see the module docstring).
 
     Returns
     -------
@@ -210,18 +228,21 @@ def declare_parameters(node: Node, role: str, build: Builder,
     # The start values are checked as a change would be: the limits first (their
     # refusals say why), then the builder.
     limits = parameter_constraints(check_limits, start, explore=False)
-    runs = _explore(build, start)
+    runs = _explore(build, start, explore_writable)
     constraints = runs.constraints()
     for key, constraint in limits.items():
         constraints[key] = constraints[key].merged(constraint) if key in constraints else constraint
     # What the node applies at run time: the keys its builder reads with the
     # start values, and in the branches of the switches that stay writable
-    # (method: place reads poles); a read-only switch keeps its branch.
-    read = runs.keys_read(lambda switch: read_only_reason(switch) is None)
+    # (method: place reads poles); a read-only switch keeps its branch. Those
+    # branches unexplored, any key may be read: none is made read-only for it.
+    writable_switches = [switch for switch in runs.switches if not _is_fixed(switch)]
+    read = (runs.keys_read(lambda switch: not _is_fixed(switch))
+            if explore_writable or not writable_switches else None)
     values: dict[str, Any] = {}
     for key in sorted(start):
         reason = read_only_reason(key)
-        if reason is None and key not in read:
+        if reason is None and read is not None and key not in read:
             reason = f"the {role} node does not apply it at run time"
         descriptor = parameter_descriptor(role, key, defaults[key], constraints, reason)
         try:
