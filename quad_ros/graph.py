@@ -66,8 +66,8 @@ LINEAR_REMAPS = ("/clock:=linear/clock", "ground_truth/odom:=linear/ground_truth
 WATCHDOG_S = 30.0
 #: Bus deliveries between two turns of the executor (a lockstep tick is ~25).
 DRAIN_LIMIT = 1000
-#: Executor events served at each turn.
-SPINS_PER_DRAIN = 10
+#: Executor events served at each turn: at least, and at most while messages come.
+MIN_SPINS, MAX_SPINS = 3, 1000
 #: The in-process transports.
 TRANSPORTS = ("bus", "rclpy")
 
@@ -445,10 +445,15 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
             # tick timeouts), parameter services and the middleware in between.
             if bus is not None:
                 delivered = bus.drain(limit=DRAIN_LIMIT)
-                # One spin serves one event (a timer, a service, a matched event, an
-                # outside message): serve several, or they pile up behind the bus.
-                for _ in range(SPINS_PER_DRAIN):
+                # One spin serves one event (a timer, a service, a matched event, a
+                # message from the middleware). Serve a few, and go on while messages
+                # come (with someone outside listening, each publish comes back to
+                # this process's subscriptions too): or they pile up behind the bus.
+                for spin in range(MAX_SPINS):
+                    before = bus.from_middleware
                     executor.spin_once(timeout_sec=0.0 if delivered or bus.queue else 0.002)
+                    if spin + 1 >= MIN_SPINS and bus.from_middleware == before:
+                        break
             else:
                 executor.spin_once(timeout_sec=0.002)
             if not context.ok():

@@ -33,6 +33,7 @@ from pathlib import Path
 import pytest
 import rclpy
 from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
@@ -41,7 +42,6 @@ from sensor_msgs.msg import JointState, NavSatFix
 
 from quad_ros import graph, registry
 from quad_ros.bag import bag_info
-from quad_ros.graph_tools import make_executor
 from quad_ros.nodes.intra import LocalBus
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,11 +67,16 @@ def echo_qos(publishers) -> QoSProfile:
 class Tool:
     """An outside process's view of the graph: its own context and node."""
 
-    def __init__(self) -> None:
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = Node("tool", context=self.context)
-        self.executor = make_executor(self.context)
+    def __init__(self, name: str = "tool", context=None) -> None:
+        self.owned = context is None
+        if self.owned:
+            context = rclpy.Context()
+            rclpy.init(context=context)
+        self.context = context
+        self.node = Node(name, context=self.context)
+        # The plain executor, as the ros2 commands spin: it takes up clients made
+        # after the node was added (the parameter clients below).
+        self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
     def spin_until(self, condition, timeout_s: float = 60.0, what: str = "") -> None:
@@ -83,7 +88,8 @@ class Tool:
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=0)
         self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        if self.owned:
+            rclpy.try_shutdown(context=self.context)
 
 
 @pytest.fixture
@@ -116,7 +122,9 @@ def sim_time_follower(tool: Tool) -> list[float]:
     def on_clock(msg: Clock) -> None:
         latest[0] = msg.clock.sec + msg.clock.nanosec * 1e-9
 
-    tool.node.create_subscription(Clock, "/clock", on_clock, 10)
+    # As rclpy's time source listens: best effort, depth 1.
+    tool.node.create_subscription(Clock, "/clock", on_clock, QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
     return latest
 
 
@@ -256,3 +264,69 @@ def test_the_example_pd_controller_flies_the_mission_in_place_of_the_built_in_on
     assert figures["tracking_rmse_m"] < 0.15 and figures["tracking_max_error_m"] < 0.4
     info = bag_info(tmp_path / "out" / "bag")
     assert info["topics"][f"{NS}/rotor_cmd"][1] >= 4001  # one command per tick, 40 s
+
+
+# --- ros2 param set: every writable parameter during a lockstep run -----------------------
+
+
+def nudged(value):
+    """A valid neighbour of a parameter value: numbers 1 % up, the rest unchanged."""
+    if isinstance(value, float):
+        return value * 1.01 if value else value
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, float) for v in value):
+        return [v * 1.01 for v in value]
+    return value
+
+
+def test_every_writable_parameter_set_while_flying_and_the_rates_refused(tool, tmp_path):
+    """``ros2 param set`` on every node during a lockstep run: each writable parameter
+    takes a new value and the run completes; a rate is read-only and refused."""
+    from rclpy.parameter import Parameter, parameter_value_to_python
+    from rclpy.parameter_client import AsyncParameterClient
+
+    child = start_run(tmp_path / "out", "--duration", "300")
+    results: dict[str, list] = {}
+    try:
+        now = sim_time_follower(tool)
+        tool.spin_until(lambda: now[0] >= 0.5, what="the run to start")
+        # A node and executor of their own for the parameter clients, as `ros2 param`
+        # makes: the /clock above, hundreds of messages a second, would keep the
+        # tool's executor busy. (One context: a second participant in this process
+        # got no service answers here.)
+        asker = Tool("param_tool", tool.context)
+
+        asking = [""]
+
+        def done(future):
+            asker.spin_until(future.done, what=f"an answer of {asking[0]}")
+            return future.result()
+
+        for role in ("plant", "gps", "imu", "gyro", "estimator", "controller", "reference"):
+            asking[0] = role
+            client = AsyncParameterClient(asker.node, f"{NS}/{role}")
+            asker.spin_until(client.services_are_ready, what=f"{role}'s parameter services")
+
+            asking[0] = f"{role} (list)"
+            names = list(done(client.list_parameters()).result.names)
+            asking[0] = f"{role} (describe, get, set)"
+            descriptors = done(client.describe_parameters(names)).descriptors
+            values = done(client.get_parameters(names)).values
+            writable = [Parameter(d.name, value=nudged(parameter_value_to_python(v)))
+                        for d, v in zip(descriptors, values)
+                        if not d.read_only and d.name != "use_sim_time"]
+            results[role] = [r.successful for r in done(client.set_parameters(writable)).results]
+            assert all(results[role]), (role, [p.name for p, ok in
+                                               zip(writable, results[role]) if not ok])
+            if role == "gps":
+                refused = done(client.set_parameters([Parameter("gps_rate_hz", value=5.0)]))
+                assert not refused.results[0].successful
+                assert "read-only" in refused.results[0].reason.lower()
+        asker.close()
+        code, _, stderr = finish(child)
+    finally:
+        if child.poll() is None:
+            child.kill()
+    assert code == 0, stderr[-2000:]
+    figures = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert figures["ended"] is None and figures["sim_time_s"] == pytest.approx(300.0)
+    assert sum(len(r) for r in results.values()) > 50  # most parameters are tunable

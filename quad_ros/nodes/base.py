@@ -32,14 +32,16 @@ Counts of what each node accepted and refused go out on ``/diagnostics``
 
 from __future__ import annotations
 
+import difflib
 import gc
 import sys
 import time
+from fnmatch import fnmatchcase
 from typing import Any, Callable
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks
@@ -50,8 +52,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.time import Time
 
 from .. import registry, wire
-from ..core.params import ParameterError, config_path, load_parameter_file, node_parameters
+from ..core.params import (ParameterError, check_known_keys, config_path, load_parameter_file,
+                           node_parameters)
 from .intra import BusPublisher, LocalBus
+from .parameters import declare_parameters
 
 #: Vehicle namespace when none is given on the command line (``-r __ns:=/quad2``).
 DEFAULT_NAMESPACE = "quad"
@@ -75,20 +79,6 @@ RESEND_GAP_S = 0.1
 
 #: Wall seconds between two ``/diagnostics`` reports of a node.
 DIAGNOSTICS_PERIOD_S = 1.0
-
-_UNITS = (("_hz", "Hz"), ("_mps2", "m/s²"), ("_mps", "m/s"), ("_radps2", "rad/s²"),
-          ("_radps", "rad/s"), ("_rad", "rad"), ("_deg", "deg"), ("_m2", "m²"), ("_m", "m"),
-          ("_s", "s"), ("_kg", "kg"), ("_kgm2", "kg·m²"), ("_kgpm3", "kg/m³"),
-          ("_nspm", "N·s/m"))
-
-
-def describe(key: str) -> str:
-    """A parameter's description: its name, unit (from the suffix) and where it is documented."""
-    leaf = key.rsplit(".", 1)[-1]
-    unit = next((u for suffix, u in _UNITS if leaf.endswith(suffix)), None)
-    unit_text = f" [{unit}]" if unit else ""
-    return f"{key}{unit_text}; documented in config/default.yaml (SPEC §2–4)"
-
 
 def default_values(role: str) -> dict[str, Any]:
     """The flat parameters of ``role`` in the shipped default profile."""
@@ -134,12 +124,8 @@ class QuadNode(Node):
         super().__init__(kwargs.pop("node_name", self.ROLE), **kwargs)
         release_time_source_clock(self)
         self.entry = registry.NODES[self.ROLE]
-        defaults = default_values(self.ROLE)
-        defaults.pop("use_sim_time", None)
-        for key, value in sorted(defaults.items()):
-            self.declare_parameter(key, value, ParameterDescriptor(
-                description=describe(key), dynamic_typing=True))
-        self.values = {key: self.get_parameter(key).value for key in defaults}
+        # Typed, ranged, described, read-only where structural (nodes/parameters.py).
+        self.values = declare_parameters(self, self.ROLE, self.build)
         self._pending: tuple[dict[str, Any], Any] | None = None
         self.config = self.build(self.values)
         self.add_on_set_parameters_callback(self._validate_change)
@@ -320,17 +306,36 @@ class QuadNode(Node):
         self.apply(config)
 
 
-def check_parameter_files(args: list[str]) -> None:
-    """Read every ``--params-file`` of a command line as the core does, so that a
-    missing file, broken YAML or a key left without a value is one clear line
-    (rcl would stop with a traceback)."""
+#: Parameters rclpy gives a node besides those of the YAML.
+ROS_PARAMETERS = ("use_sim_time", "start_type_description_service", "qos_overrides.*")
+
+
+def check_command_line(role: str, args: list[str]) -> None:
+    """Read every ``--params-file`` of a command line as the core does, and every
+    ``-p name:=value``, so that a missing file, broken YAML, a key left without a
+    value or an unknown key (with the closest known name) is one clear line; rcl
+    would stop with a traceback, or ignore the key without a word."""
+    known = {key for values in load_parameter_file(config_path("default")).values()
+             for key in values}
+    own = set(default_values(role))
     for index, arg in enumerate(args[:-1]):
+        value = args[index + 1]
         if arg == "--params-file":
-            for pattern, values in load_parameter_file(args[index + 1]).items():
-                for key, value in values.items():
-                    if value is None:
-                        raise ParameterError(
-                            f"parameter '{key}' of '{pattern}' in {args[index + 1]} has no value")
+            sections = load_parameter_file(value)
+            for pattern, values in sections.items():
+                for key, item in values.items():
+                    if item is None:
+                        raise ParameterError(f"parameter '{key}' of '{pattern}' in {value} "
+                                             "has no value")
+            check_known_keys(sections, source=value)
+        elif arg in ("-p", "--param") and ":=" in value:
+            name = value.split(":=", 1)[0]
+            if name in own or name in known or any(fnmatchcase(name, pattern)
+                                                   for pattern in ROS_PARAMETERS):
+                continue
+            close = difflib.get_close_matches(name, sorted(own), n=1)
+            hint = f"did you mean '{close[0]}'?" if close else "it is not a parameter of it"
+            raise ParameterError(f"unknown parameter '{name}' for the {role} node: {hint}")
 
 
 def spin_node(node: Node) -> None:
@@ -360,7 +365,7 @@ def run_node(factory: Callable[[], Node], role: str, args: list[str] | None = No
     """
     args = sys.argv if args is None else args
     try:
-        check_parameter_files(args)
+        check_command_line(role, args)
         rclpy.init(args=args)
     except ParameterError as error:
         print(f"{role}: error: {str(error).splitlines()[0]}", file=sys.stderr)

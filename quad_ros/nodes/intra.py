@@ -51,6 +51,9 @@ class LocalBus:
         self.callbacks: dict[str, list[Callable[[Any], None]]] = defaultdict(list)
         self.queue: deque[tuple[Callable[[Any], None], Any]] = deque()
         self.delivered = 0
+        #: Messages the middleware handed to this process's subscriptions (echoes
+        #: included): the bringup serves the executor while they keep coming.
+        self.from_middleware = 0
         #: Middleware subscriptions made in this process, by topic.
         self.local_subscriptions: dict[str, int] = defaultdict(int)
         self._sent: dict[str, dict[bytes, None]] = defaultdict(dict)
@@ -75,7 +78,9 @@ class LocalBus:
             del sent[next(iter(sent))]
 
     def is_echo(self, topic: str, data: bytes) -> bool:
-        """Whether ``data``, received from the middleware, was published in this process."""
+        """Whether ``data``, received from the middleware, was published in this process
+        (and counts the delivery)."""
+        self.from_middleware += 1
         return data in self._sent.get(topic, ())
 
     def drain(self, limit: int | None = None) -> int:
