@@ -49,7 +49,12 @@ def _graph_run(duration_s: float, *, processes: bool = False, vehicles: int = 1,
 
     plan = plan_run(SCENARIO, duration_s=duration_s, vehicles=vehicles)
     if control_rate_hz is not None:
-        plan.sections["/**"]["control_rate_hz"] = float(control_rate_hz)
+        shared = plan.sections["/**"]
+        shared["control_rate_hz"] = float(control_rate_hz)
+        # A sensor samples a tick's truth at most once: no faster than the ticks.
+        for sensor in ("gps", "imu", "gyro"):
+            key = f"{sensor}_rate_hz"
+            shared[key] = min(float(shared[key]), float(control_rate_hz))
         plan.control_period_s = 1.0 / control_rate_hz
     with tempfile.TemporaryDirectory(prefix="quad_ros_bench_") as folder:
         outcome = run(plan, Path(folder) / "run", processes=processes, progress=False)

@@ -185,8 +185,6 @@ NODES: dict[str, NodeEntry] = {entry.role: entry for entry in (
 
 #: The roles a vehicle's graph is made of, in start order.
 VEHICLE_ROLES = tuple(role for role, entry in NODES.items() if entry.per_vehicle)
-#: The roles that fly the estimate: the sensors and the filter.
-ESTIMATION_ROLES = tuple(role for role, entry in NODES.items() if entry.estimation)
 
 
 def console_scripts() -> list[str]:

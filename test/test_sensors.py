@@ -27,7 +27,7 @@ from quad_ros.core.params import ParameterError, load_profile
 from quad_ros.core.rng import make_rng
 from quad_ros.core.sensors import (
     UNKNOWN_COVARIANCE, GeodeticDatum, GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams,
-    ImuSensor, RateSchedule, enu_to_fix, every_tick_measured, fix_to_enu)
+    ImuSensor, RateSchedule, enu_to_fix, fix_to_enu)
 
 #: Normal quantile of the mean and correlation bounds: |Z| > 5 has probability 5.7e-7.
 Z_BOUND = 5.0
@@ -320,14 +320,3 @@ def test_missing_rate_names_the_key(node, build):
     del values[f"{node}_rate_hz"]
     with pytest.raises(ParameterError, match=f"'{node}_rate_hz'"):
         build(values)
-
-
-@pytest.mark.parametrize("rates, tick_rate", [
-    ((10.0, 100.0, 100.0), 100.0), ((10.0, 50.0, 40.0), 50.0), ((10.0, 50.0, 50.0), 100.0),
-    ((7.0, 13.0, 99.9), 100.0), ((300.0, 1.0, 1.0), 100.0), ((10.0, 10.0, 10.0), 10.0)])
-def test_every_tick_measured_says_whether_a_schedule_is_due_at_every_tick(rates, tick_rate):
-    # Against the schedules themselves, stepped at the tick times for 10 s.
-    schedules = [RateSchedule(rate) for rate in rates]
-    ticks = [k / tick_rate for k in range(int(10 * tick_rate) + 1)]
-    every_tick = all(any([s.due(t) for s in schedules]) for t in ticks)
-    assert every_tick_measured(rates, tick_rate) == every_tick

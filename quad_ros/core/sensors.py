@@ -53,13 +53,6 @@ def diagonal_covariance(sigmas: Sequence[float]) -> Covariance9:
     return (sx * sx, 0.0, 0.0, 0.0, sy * sy, 0.0, 0.0, 0.0, sz * sz)
 
 
-def every_tick_measured(rates_hz, tick_rate_hz: float) -> bool:
-    """Whether some sensor is due at every tick: a schedule at least as fast as the
-    ticks answers true at each one (:meth:`RateSchedule.due`), so the stamps of the
-    measurements alone show every tick to a node that needs them."""
-    return max(rates_hz) >= tick_rate_hz * (1.0 - _INDEX_TOLERANCE)
-
-
 class RateSchedule:
     """When a sensor samples: at ``t = n / rate_hz``, n = 0, 1, 2, …
 

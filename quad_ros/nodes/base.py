@@ -55,6 +55,7 @@ from .. import registry, wire
 from ..core.params import (ParameterError, check_known_keys, config_path, load_parameter_file,
                            node_parameters)
 from .intra import BusPublisher, LocalBus
+from .lockstep import NEW, REPEAT, TickInbox
 from .parameters import declare_parameters
 
 #: Vehicle namespace when none is given on the command line (``-r __ns:=/quad2``).
@@ -231,9 +232,18 @@ class QuadNode(Node):
             self._clock.set_ros_time_override(
                 Time(nanoseconds=stamp_ns, clock_type=ClockType.ROS_TIME))
 
-    def answer_again(self, publisher: BusPublisher, answer: Any, stamp_ns: int) -> None:
-        """An input of the tick answered last came again (the tick is offered again):
-        send the same answer once more, at most once per offer of the tick."""
+    def new_input(self, inbox: TickInbox, channel: str, msg: Any,
+                  publisher: BusPublisher) -> bool:
+        """File an input stamped with its tick in ``inbox``: true for a tick not acted
+        on yet. For the tick answered last (offered again), send the same answer once
+        more through ``publisher``; older ticks are dropped."""
+        filed = inbox.put(channel, msg.stamp_ns, msg)
+        if filed == REPEAT:
+            self._answer_again(publisher, inbox.answer, msg.stamp_ns)
+        return filed == NEW
+
+    def _answer_again(self, publisher: BusPublisher, answer: Any, stamp_ns: int) -> None:
+        # At most once per offer of the tick: it reaches a node on each of its inputs.
         now = time.monotonic()
         if answer is None or (stamp_ns == self._resent[0] and now - self._resent[1] < RESEND_GAP_S):
             return
@@ -244,10 +254,6 @@ class QuadNode(Node):
     def count(self, name: str, by: int = 1) -> None:
         """Add to one of the node's counts."""
         self.counts[name] = self.counts.get(name, 0) + by
-
-    def warn_once_a_second(self, text: str) -> None:
-        """One warning line, at most once a second for the same call site."""
-        self.get_logger().warning(text, throttle_duration_sec=1.0)
 
     def _every_second(self) -> None:
         for publisher in self._bus_publishers:

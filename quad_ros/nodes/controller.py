@@ -36,7 +36,7 @@ from ..core.design import ControllerDesign, design_from_params
 from ..core.params import VehicleParams, get_bool, get_float, get_str
 from ..core.simulation import FEEDBACK_CHOICES, control_ratio, open_loop_inputs
 from .base import QuadNode, run_node
-from .lockstep import NEW, REPEAT, TickInbox
+from .lockstep import TickInbox
 
 FEEDBACK_TOPICS = {"estimate": "estimate/odom", "ground_truth": "ground_truth/odom"}
 
@@ -94,22 +94,14 @@ class ControllerNode(QuadNode):
             f"{np.array2string(moduli, precision=4, max_line_width=400)}")
 
     def _on_clock(self, msg: wire.ClockRecord) -> None:
-        stamp_ns = msg.stamp_ns
-        filed = self.inbox.put("reference", stamp_ns, msg)
-        if filed == REPEAT:
-            self.answer_again(self.publisher, self.inbox.answer, stamp_ns)
-        elif filed == NEW:
-            self.follow_stamp(stamp_ns)
-            self._send(stamp_ns, self.config.open_loop_gamma)
+        if self.new_input(self.inbox, "reference", msg, self.publisher):
+            self.follow_stamp(msg.stamp_ns)
+            self._send(msg.stamp_ns, self.config.open_loop_gamma)
 
     def _on_input(self, channel: str, msg: Any) -> None:
         stamp_ns = msg.stamp_ns
-        filed = self.inbox.put(channel, stamp_ns, msg)
-        if filed == REPEAT:
-            self.answer_again(self.publisher, self.inbox.answer, stamp_ns)
-            return
-        if filed != NEW or not (self.inbox.has("reference", stamp_ns)
-                                and self.inbox.has("feedback", stamp_ns)):
+        if not (self.new_input(self.inbox, channel, msg, self.publisher)
+                and self.inbox.has("reference", stamp_ns) and self.inbox.has("feedback", stamp_ns)):
             return
         self.follow_stamp(stamp_ns)
         law = self.config.law

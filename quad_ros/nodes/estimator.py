@@ -37,7 +37,7 @@ from ..core.params import VehicleParams, get_float, get_positive, get_vector
 from ..core.sensors import GeodeticDatum, RateSchedule, fix_to_enu
 from ..core.simulation import control_ratio, tick_stamp_ns
 from .base import QuadNode, run_node
-from .lockstep import MAX_PENDING, NEW, REPEAT, TickInbox
+from .lockstep import MAX_PENDING, TickInbox
 
 SENSORS = ("gps", "imu", "gyro")
 
@@ -127,10 +127,7 @@ class EstimatorNode(QuadNode):
         return tuple(name for name in SENSORS if self.schedules[name].due(t))
 
     def _on_input(self, sensor: str, msg: Any) -> None:
-        filed = self.inbox.put(sensor, msg.stamp_ns, msg)
-        if filed == REPEAT:
-            self.answer_again(self.publisher, self.inbox.answer, msg.stamp_ns)
-        elif filed == NEW:
+        if self.new_input(self.inbox, sensor, msg, self.publisher):
             self._process()
 
     def _on_command(self, msg: wire.JointStateRecord) -> None:

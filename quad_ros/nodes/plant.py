@@ -270,9 +270,10 @@ class PlantNode(QuadNode):
         waited_s = time.perf_counter() - self._published_wall_s
         if self._published_tick == self.tick and waited_s >= self.config.tick_timeout_s:
             self.count("ticks_offered_again")
-            self.warn_once_a_second(
+            self.get_logger().warning(
                 f"no rotor_cmd for t = {self.time_ns() * 1e-9:.3f} s within "
-                f"{self.config.tick_timeout_s:g} s: offering the tick again")
+                f"{self.config.tick_timeout_s:g} s: offering the tick again",
+                throttle_duration_sec=1.0)
             self._published_wall_s = time.perf_counter()
             for publisher, record in self._tick_messages:
                 publisher.publish(record)
@@ -293,10 +294,11 @@ class PlantNode(QuadNode):
                 or msg.stamp_ns != expected:
             repeated = msg.stamp_ns == self._answered_ns
             self.count("commands_duplicate" if repeated else "commands_stale")
-            self.warn_once_a_second(
+            self.get_logger().warning(
                 f"rotor_cmd stamped {msg.stamp_ns * 1e-9:.3f} s dropped: "
                 + ("a second command for that tick" if repeated else
-                   f"the plant waits for the command of t = {expected * 1e-9:.3f} s"))
+                   f"the plant waits for the command of t = {expected * 1e-9:.3f} s"),
+                throttle_duration_sec=1.0)
             return
         self._answered_ns = expected
         self._take_command(msg)

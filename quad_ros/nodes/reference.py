@@ -29,7 +29,7 @@ from nav_msgs.msg import Path
 from .. import messages, wire
 from ..core.trajectory import Trajectory, trajectory_from_params
 from .base import LATCHED_QOS, QuadNode, run_node
-from .lockstep import NEW, REPEAT, TickInbox
+from .lockstep import TickInbox
 
 #: Spacing of the published planned path, s.
 PATH_STEP_S = 0.5
@@ -64,10 +64,7 @@ class ReferenceNode(QuadNode):
 
     def _on_clock(self, msg: wire.ClockRecord) -> None:
         stamp_ns = msg.stamp_ns
-        filed = self.inbox.put("clock", stamp_ns, msg)
-        if filed == REPEAT:
-            self.answer_again(self.publisher, self.inbox.answer, stamp_ns)
-        if filed != NEW:
+        if not self.new_input(self.inbox, "clock", msg, self.publisher):
             return
         self.follow_stamp(stamp_ns)
         record = messages.reference_message(self.config.sample(stamp_ns * 1e-9), stamp_ns)

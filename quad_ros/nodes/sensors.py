@@ -30,7 +30,7 @@ from ..core.params import VehicleParams, get_int
 from ..core.rng import make_rng
 from ..core.sensors import GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams, ImuSensor
 from .base import QuadNode, run_node
-from .lockstep import NEW, REPEAT, TickInbox
+from .lockstep import TickInbox
 
 
 class _SensorNode(QuadNode):
@@ -69,11 +69,8 @@ class _SensorNode(QuadNode):
 
     def _on_input(self, channel: str, msg: Any) -> None:
         stamp_ns = msg.stamp_ns
-        filed = self.inbox.put(channel, stamp_ns, msg)
-        if filed == REPEAT:
-            self.answer_again(self.publisher, self.inbox.answer, stamp_ns)
-            return
-        if filed != NEW or not all(self.inbox.has(c, stamp_ns) for c in self.INPUTS):
+        if not (self.new_input(self.inbox, channel, msg, self.publisher)
+                and all(self.inbox.has(c, stamp_ns) for c in self.INPUTS)):
             return
         self.follow_stamp(stamp_ns)
         inputs = {c: self.inbox.take(c, stamp_ns) for c in self.INPUTS}
