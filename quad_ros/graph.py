@@ -349,6 +349,18 @@ def graph_connected(node: Any, plan: RunPlan) -> list[str]:
     return missing
 
 
+def publishers_matched(nodes: list[Any]) -> bool:
+    """Every publisher of these nodes has matched every subscription they make on its
+    topic: a volatile stream loses what it sends before its reader matched, and
+    matching is seen by each side at its own moment."""
+    wanted: dict[str, int] = {}
+    for node in nodes:
+        for subscription in node.subscriptions:
+            wanted[subscription.topic_name] = wanted.get(subscription.topic_name, 0) + 1
+    return all(publisher.get_subscription_count() >= wanted.get(publisher.topic_name, 0)
+               for node in nodes for publisher in node.publishers)
+
+
 def recorder_connected(recorder: Any, plan: RunPlan) -> bool:
     """The recorder subscribes to every topic and each subscription has its publisher."""
     wanted = plan.topics()
@@ -415,13 +427,13 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
         executor = make_executor(context)
         for node in [*nodes, recorder]:
             executor.add_node(node)
-        probe = recorder
         deadline = time.perf_counter() + watchdog_s
         while not (recorder_connected(recorder, plan)
-                   and (bus is not None or not graph_connected(probe, plan))):
+                   and (bus is not None or (not graph_connected(recorder, plan)
+                                            and publishers_matched([*nodes, recorder])))):
             executor.spin_once(timeout_sec=0.01)
             if time.perf_counter() > deadline:
-                missing = graph_connected(probe, plan)
+                missing = graph_connected(recorder, plan)
                 outcome.ended = f"the graph did not connect within {watchdog_s:g} s: " \
                                 f"missing {', '.join(missing) or 'recorder subscriptions'}"
                 return outcome

@@ -256,6 +256,16 @@ def short_other_seed(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def short_rclpy(tmp_path_factory):
+    """SHORT in one process through plain rclpy: the nodes on one executor, no bus."""
+    plan = graph.plan_run("mission_noisy", **SHORT)
+    out = tmp_path_factory.mktemp("short_rclpy")
+    outcome = graph.run(plan, out, progress=False, transport="rclpy")
+    assert outcome.ended is None and not outcome.interrupted
+    return Run(plan, out, outcome)
+
+
+@pytest.fixture(scope="module")
 def short_processes(tmp_path_factory):
     """A ``--processes`` run of SHORT, as ``graph.run(plan, out, processes=True)`` does it."""
     plan = graph.plan_run("mission_noisy", **SHORT)
@@ -505,6 +515,14 @@ def test_processes_give_the_same_bytes_as_one_process(short_a, short_processes):
         assert all(padding_only(r, c) for r, c in zip(separate, canonical)), topic
     print("processes bag against canonical CDR:", padding_report(short_processes))
     print("in-process bag against canonical CDR:", padding_report(short_a))
+
+
+def test_plain_rclpy_in_one_process_gives_the_same_bag_as_the_bus(short_a, short_rclpy):
+    assert set(short_rclpy.raw) == set(short_a.raw)
+    for topic, (msgtype, items) in short_a.raw.items():
+        assert short_rclpy.raw[topic][0] == msgtype
+        assert len(short_rclpy.raw[topic][1]) == len(items), topic
+        assert short_rclpy.canonical(topic) == short_a.canonical(topic), topic
 
 
 def test_the_in_process_bag_holds_canonical_cdr(short_a, short_b):
