@@ -84,7 +84,7 @@
     autostart: true
     # Wall time without the tick's command after which the plant offers the tick
     # again (a late joiner or a lost message then costs time, never a stall), s.
-    tick_timeout_s: 0.5
+    tick_timeout_s: 0.25
     wind:
       enabled: false                 # add the wind force (constant, gust and random parts, SPEC §3)
       constant_mps: [0.02, 0.02, 0.0]  # constant part of the wind velocity, world ENU (x, y, z), m/s

@@ -344,15 +344,15 @@ def check_command_line(role: str, args: list[str]) -> None:
             raise ParameterError(f"unknown parameter '{name}' for the {role} node: {hint}")
 
 
-def spin_node(node: Node) -> None:
-    """Spin one node until shutdown, Ctrl-C or SIGTERM, or until it is ``done``;
-    then wait (briefly) until its reliable messages are delivered."""
+def spin_node(node: Node, stop: Callable[[], bool] = lambda: False) -> None:
+    """Spin one node until shutdown, ``stop()``, or until it is ``done``; then wait
+    (briefly) until its reliable messages are delivered."""
     from ..graph_tools import make_executor  # noqa: PLC0415
 
     executor = make_executor(node.context)
     executor.add_node(node)
     try:
-        while node.context.ok() and not getattr(node, "done", False):
+        while node.context.ok() and not stop() and not getattr(node, "done", False):
             executor.spin_once(timeout_sec=0.1)
         if getattr(node, "done", False):
             for publisher in node.publishers:
@@ -363,6 +363,18 @@ def spin_node(node: Node) -> None:
         executor.shutdown(timeout_sec=0)
 
 
+def stop_on_signals() -> Callable[[], bool]:
+    """SIGINT and SIGTERM ask the spin loop to stop between two callbacks: no
+    exception inside a callback, no context shut down under a publishing one.
+    Returns whether a signal came."""
+    import signal  # noqa: PLC0415
+
+    came: list[int] = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda number, _frame: came.append(number))
+    return lambda: bool(came)
+
+
 def run_node(factory: Callable[[], Node], role: str, args: list[str] | None = None) -> int:
     """Entry point body of a node executable.
 
@@ -370,9 +382,10 @@ def run_node(factory: Callable[[], Node], role: str, args: list[str] | None = No
     never a traceback; Ctrl-C and SIGTERM end it quietly with 0.
     """
     args = sys.argv if args is None else args
+    stop = stop_on_signals()
     try:
         check_command_line(role, args)
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     except ParameterError as error:
         print(f"{role}: error: {str(error).splitlines()[0]}", file=sys.stderr)
         return 2
@@ -388,7 +401,7 @@ def run_node(factory: Callable[[], Node], role: str, args: list[str] | None = No
         # walking it (and rclpy, numpy, scipy) at every collection.
         gc.collect()
         gc.freeze()
-        spin_node(node)
+        spin_node(node, stop)
     except ParameterError as error:
         print(f"{role}: error: {error}", file=sys.stderr)
         return 2

@@ -46,7 +46,7 @@ from typing import Any, Callable
 from nav_msgs.msg import Path
 from std_srvs.srv import Trigger
 
-from .. import messages, wire
+from .. import messages, registry, wire
 from ..core.linearize import hover_trim, linear_dynamics
 from ..core.model import Quadcopter
 from ..core.params import VehicleParams, get_bool, get_float, get_int, get_str, get_vector
@@ -57,6 +57,9 @@ from .base import LATCHED_QOS, QuadNode, run_node
 
 #: Wall seconds between two looks at whether the graph is connected (autostart).
 READY_POLL_S = 0.05
+#: Wall seconds autostart waits for the default graph's readers once a command
+#: publisher is there (a user's graph may have fewer).
+AUTOSTART_WAIT_S = 5.0
 
 
 @dataclass
@@ -121,6 +124,8 @@ class PlantNode(QuadNode):
         self._timer = None
         self._ready_timer = None
         if c.autostart:
+            self._expected = self._expected_readers()
+            self._ready_since = 0.0
             self._ready_timer = self.create_timer(READY_POLL_S, self._start_when_ready,
                                                   clock=self._wall)
         self._watch = self.create_timer(c.tick_timeout_s, self._offer_again_if_stuck,
@@ -190,13 +195,40 @@ class PlantNode(QuadNode):
         response.message = "started" if response.success else "already started"
         return response
 
+    def _expected_readers(self) -> dict[Any, int]:
+        """How many subscriptions each of this plant's publishers has in the default
+        graph (the registry's nodes of a vehicle, the estimation ones when the
+        scenario flies the estimate; endpoints that depend on another node's
+        parameters are not counted)."""
+        estimation = bool(self.values.get("scenario.estimator", True))
+        wanted = {}
+        for publisher in (self.odom_pub, self.accel_pub, self.wind_pub, self.clock_pub):
+            if publisher is None:
+                continue
+            wanted[publisher] = sum(
+                1 for role, entry in registry.NODES.items()
+                if entry.per_vehicle and role != "plant" and (estimation or not entry.estimation)
+                for endpoint in entry.subscribes
+                if endpoint.when is None
+                and self.resolve_topic_name(endpoint.topic) == publisher.topic_name)
+        return wanted
+
     def _start_when_ready(self) -> None:
-        """Autostart: tick 0 goes out once a command publisher and a reader of the
-        ground truth are connected; a node that comes later gets the tick when it
-        is offered again."""
-        if (self.command_sub.get_publisher_count() > 0
-                and self.odom_pub.get_subscription_count() > 0):
-            self.start()
+        """Autostart: tick 0 goes out once a command publisher is connected and every
+        reader the default graph has of this plant's topics; after AUTOSTART_WAIT_S
+        with a command publisher, whatever has connected. A node that comes later
+        gets the tick when it is offered again."""
+        if self.command_sub.get_publisher_count() == 0:
+            return
+        self._ready_since = self._ready_since or time.perf_counter()
+        missing = [f"{publisher.topic_name} ({publisher.get_subscription_count()} of {count})"
+                   for publisher, count in self._expected.items()
+                   if publisher.get_subscription_count() < count]
+        if missing and time.perf_counter() - self._ready_since < AUTOSTART_WAIT_S:
+            return
+        if missing:
+            self.get_logger().warning(f"starting with readers missing: {', '.join(missing)}")
+        self.start()
 
     def start(self) -> None:
         """Publish tick 0 (lockstep) or start the wall-clock timer (real time)."""
