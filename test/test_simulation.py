@@ -21,7 +21,8 @@ import pytest
 
 from quad_ros.core.params import (ParameterError, VehicleParams, load_run_parameters,
                                   node_parameters)
-from quad_ros.core.simulation import control_ratio, run_scenario, simulate
+from quad_ros.core.configs import control_ratio
+from quad_ros.core.simulation import run_scenario, simulate
 
 VEHICLE = VehicleParams()
 
@@ -170,7 +171,7 @@ def test_a_bad_parameter_in_a_run_names_the_key():
 def test_tick_stamps_are_whole_control_periods_in_exact_nanoseconds():
     # 100 s of 10 ms ticks at 1 kHz physics, and 0.1 s ticks at 100 Hz (the seed
     # profile): every stamp is exactly tick × period, never off by a nanosecond.
-    from quad_ros.core.simulation import tick_stamp_ns
+    from quad_ros.core.configs import tick_stamp_ns
 
     for steps, dt, period_ns in ((10, 1.0 / 1000.0, 10_000_000), (10, 1.0 / 100.0, 100_000_000)):
         stamps = [tick_stamp_ns(k, steps, dt) for k in range(100 * 10**9 // period_ns + 1)]

@@ -36,45 +36,14 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import metrics
-from .controller import TrackingController
-from .design import design_from_params
-from .estimation import estimator_from_params
+from .configs import controller_config, estimator_config, plant_config
 from .frames import quaternion_to_euler
-from .linearize import hover_trim, linear_dynamics
-from .model import Quadcopter, as_commanded, clamp_inputs
-from .params import (ParameterError, VehicleParams, get_bool, get_float, get_int, get_str,
-                     get_vector, load_run_parameters, node_parameters)
+from .model import as_commanded
+from .params import VehicleParams, get_bool, get_str, load_run_parameters, node_parameters
 from .rng import make_rng
 from .sensors import GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams, ImuSensor, fix_to_enu
 from .trajectory import trajectory_from_params
-from .wind import WindModel, WindParams
-
-FEEDBACK_CHOICES = ("estimate", "ground_truth", "open_loop")
-
-
-def control_ratio(physics_rate_hz: float, control_rate_hz: float) -> int:
-    """Physics steps per control period; the rates must divide exactly."""
-    ratio = physics_rate_hz / control_rate_hz
-    if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
-        raise ParameterError(
-            f"parameter 'physics_rate_hz' = {physics_rate_hz} must be a whole multiple of "
-            f"'control_rate_hz' = {control_rate_hz}")
-    return int(round(ratio))
-
-
-def tick_stamp_ns(tick: int, steps_per_tick: int, physics_dt_s: float) -> int:
-    """Sim time of lockstep tick ``tick`` in whole nanoseconds: ``tick`` control
-    periods of ``steps_per_tick`` physics steps of ``physics_dt_s``. The plant
-    stamps its ticks with it and the nodes that expect ticks compute them with it,
-    so the integers agree exactly."""
-    return int(round(tick * steps_per_tick * physics_dt_s * 1e9))
-
-
-def open_loop_inputs(vehicle: VehicleParams, values: Mapping[str, Any]) -> list[float]:
-    """Fixed inputs ``γ_i = scale·mg/(4k) + offset_i`` of the open-loop scenarios (Q1, Q2)."""
-    scale = get_float(values, "open_loop_hover_scale", minimum=0.0)
-    offset = get_vector(values, "open_loop_offset", 4)
-    return clamp_inputs([scale * vehicle.hover_gamma + o for o in offset], vehicle)
+from .wind import WindModel
 
 
 @dataclass
@@ -139,47 +108,33 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
     duration_s : float, optional
         Sim time to run; defaults to ``scenario.duration_s`` (0: the reference's duration).
     """
+    # The nodes' own builders (core/configs.py), on each node's parameters.
     shared = node_parameters(sections, "plant")
-    vehicle = VehicleParams.from_params(shared)
-    seed = get_int(shared, "run_seed", minimum=0) if seed is None else seed
+    plant_cfg = plant_config(shared)
+    vehicle = plant_cfg.vehicle
+    seed = plant_cfg.seed if seed is None else seed
     scenario = get_str(shared, "scenario.name")
-    physics_rate = get_positive_rate(shared, "physics_rate_hz")
-    control_rate = get_positive_rate(shared, "control_rate_hz")
-    ratio = control_ratio(physics_rate, control_rate)
-    dt = 1.0 / physics_rate
+    ratio, dt = plant_cfg.steps_per_tick, plant_cfg.physics_dt_s
     control_dt = ratio * dt
 
-    plant_values = node_parameters(sections, "plant")
-    initial_state = get_vector(plant_values, "initial_state", 12)
-    model_kind = get_str(plant_values, "model", choices=("nonlinear", "linear"))
-    dynamics = None
-    if model_kind == "linear":
-        x0, u0 = hover_trim(vehicle, initial_state[0:3])
-        dynamics = linear_dynamics(vehicle, x0, u0)
-    plant = Quadcopter(vehicle, initial_state, dynamics)
-    wind_params = WindParams.from_params(plant_values)
+    plant = plant_cfg.make_vehicle()
+    wind_params = plant_cfg.wind
     wind = WindModel(wind_params, make_rng(seed, wind_params.seed))
     wind_on = wind_params.enabled
 
     reference = trajectory_from_params(node_parameters(sections, "reference"))
     if duration_s is None:
-        duration_s = get_float(shared, "scenario.duration_s", minimum=0.0)
-        if duration_s == 0.0:
-            duration_s = reference.duration_s
+        duration_s = plant_cfg.duration_s or reference.duration_s
     ticks = int(round(duration_s / control_dt)) + 1
 
-    controller_values = node_parameters(sections, "controller")
-    feedback = get_str(controller_values, "feedback", choices=FEEDBACK_CHOICES)
-    design = design_from_params(vehicle, controller_values, control_dt)
-    controller = TrackingController(vehicle, design.K,
-                                    get_bool(controller_values, "use_feed_forward"))
-    fixed_gamma = open_loop_inputs(vehicle, controller_values)
+    control = controller_config(node_parameters(sections, "controller"))
+    feedback, design, controller = control.feedback, control.design, control.law
+    fixed_gamma = control.open_loop_gamma
 
     use_estimator = get_bool(shared, "scenario.estimator") or feedback == "estimate"
     estimator = gps = imu = gyro = None
     if use_estimator:
-        estimator = estimator_from_params(vehicle, node_parameters(sections, "estimator"),
-                                          control_dt, initial_state)
+        estimator = estimator_config(node_parameters(sections, "estimator")).make_filter()
         gps_params = GpsParams.from_params(node_parameters(sections, "gps"))
         imu_params = ImuParams.from_params(node_parameters(sections, "imu"))
         gyro_params = GyroParams.from_params(node_parameters(sections, "gyro"))
@@ -239,11 +194,6 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
     )
     result.wall_time_s = time.perf_counter() - started
     return result
-
-
-def get_positive_rate(values: Mapping[str, Any], key: str) -> float:
-    """A rate in Hz, strictly positive."""
-    return get_float(values, key, minimum=0.0, exclusive_minimum=True)
 
 
 def _update_estimator(estimator, gps, imu, gyro, t, x, acceleration, vehicle, gamma) -> None:

@@ -29,7 +29,7 @@ from std_srvs.srv import Trigger
 
 from .. import messages, wire
 from ..core.params import ParameterError, get_float, get_positive
-from ..core.simulation import control_ratio, tick_stamp_ns
+from ..core.configs import control_ratio, tick_stamp_ns
 from .base import QuadNode, run_node
 
 

@@ -25,30 +25,16 @@ reachability rank and the closed-loop eigenvalues are logged at start-up.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .. import messages, wire
-from ..core.controller import TrackingController
-from ..core.design import ControllerDesign, design_from_params
-from ..core.params import VehicleParams, get_bool, get_float, get_str
-from ..core.simulation import FEEDBACK_CHOICES, control_ratio, open_loop_inputs
+from ..core.configs import ControllerConfig, controller_config
 from .base import QuadNode, run_node
 from .lockstep import TickInbox
 
 FEEDBACK_TOPICS = {"estimate": "estimate/odom", "ground_truth": "ground_truth/odom"}
-
-
-@dataclass
-class ControllerConfig:
-    """The control law and where its feedback comes from."""
-
-    feedback: str
-    design: ControllerDesign
-    law: TrackingController
-    open_loop_gamma: list[float]
 
 
 class ControllerNode(QuadNode):
@@ -69,18 +55,7 @@ class ControllerNode(QuadNode):
         self._log_design()
 
     def build(self, values: dict[str, Any]) -> ControllerConfig:
-        vehicle = VehicleParams.from_params(values)
-        physics_rate = get_float(values, "physics_rate_hz", minimum=0.0, exclusive_minimum=True)
-        control_rate = get_float(values, "control_rate_hz", minimum=0.0, exclusive_minimum=True)
-        dt = control_ratio(physics_rate, control_rate) / physics_rate
-        design = design_from_params(vehicle, values, dt)
-        feedback = get_str(values, "feedback", choices=FEEDBACK_CHOICES)
-        return ControllerConfig(
-            feedback=feedback,
-            design=design,
-            law=TrackingController(vehicle, design.K, get_bool(values, "use_feed_forward")),
-            open_loop_gamma=open_loop_inputs(vehicle, values),
-        )
+        return controller_config(values)
 
     def apply(self, config: ControllerConfig) -> None:
         self.config = config

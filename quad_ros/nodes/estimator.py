@@ -27,36 +27,14 @@ next, so a tick that brings no measurement is estimated as soon as it comes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 from .. import messages, wire
-from ..core.estimation import estimator_from_params
+from ..core.configs import SENSORS, EstimatorConfig, estimator_config, tick_stamp_ns
 from ..core.frames import quaternion_to_euler
-from ..core.params import VehicleParams, get_float, get_positive, get_vector
-from ..core.sensors import GeodeticDatum, RateSchedule, fix_to_enu
-from ..core.simulation import control_ratio, tick_stamp_ns
+from ..core.sensors import RateSchedule, fix_to_enu
 from .base import QuadNode, run_node
 from .lockstep import MAX_PENDING, TickInbox
-
-SENSORS = ("gps", "imu", "gyro")
-
-
-@dataclass
-class EstimatorConfig:
-    """Everything the estimator node needs, from its parameters."""
-
-    vehicle: VehicleParams
-    dt_s: float
-    steps_per_tick: int
-    physics_dt_s: float
-    values: dict
-    initial_state: tuple[float, ...]
-    rates_hz: dict
-    datum: GeodeticDatum
-    #: The last tick of the scenario (no end when its duration is 0), ns.
-    final_stamp_ns: float
-
 
 class EstimatorNode(QuadNode):
     """Kalman filter node (see module docstring)."""
@@ -66,7 +44,7 @@ class EstimatorNode(QuadNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         c = self.config
-        self.filter = estimator_from_params(c.vehicle, c.values, c.dt_s, c.initial_state)
+        self.filter = c.make_filter()
         self.schedules = {name: RateSchedule(rate) for name, rate in c.rates_hz.items()}
         self.inbox = TickInbox(SENSORS)
         #: γ of each command by the stamp of the tick it answers (the first one wins,
@@ -87,31 +65,13 @@ class EstimatorNode(QuadNode):
             f"{'used' if self.filter.use_specific_force else 'not used'}")
 
     def build(self, values: dict[str, Any]) -> EstimatorConfig:
-        vehicle = VehicleParams.from_params(values)
-        physics_rate = get_positive(values, "physics_rate_hz")
-        control_rate = get_positive(values, "control_rate_hz")
-        steps = control_ratio(physics_rate, control_rate)
-        dt = steps / physics_rate
-        initial_state = get_vector(values, "initial_state", 12)
-        estimator_from_params(vehicle, values, dt, initial_state)  # validates the filter keys
-        duration = get_float(values, "scenario.duration_s", minimum=0.0)
-        return EstimatorConfig(
-            final_stamp_ns=(tick_stamp_ns(round(duration / dt), steps, 1.0 / physics_rate)
-                            if duration > 0.0 else float("inf")),
-            vehicle=vehicle, dt_s=dt, steps_per_tick=steps, physics_dt_s=1.0 / physics_rate,
-            values=dict(values), initial_state=initial_state,
-            rates_hz={name: get_positive(values, f"{name}_rate_hz") for name in SENSORS},
-            datum=GeodeticDatum(
-                latitude_deg=get_float(values, "map_datum.latitude_deg", minimum=-90, maximum=90),
-                longitude_deg=get_float(values, "map_datum.longitude_deg", minimum=-180,
-                                        maximum=180),
-                altitude_m=get_float(values, "map_datum.altitude_m")))
+        return estimator_config(values)
 
     def apply(self, config: EstimatorConfig) -> None:
         """Run-time changes retune the filter's noise; the estimate and its covariance carry on."""
         x, P = self.filter.x.copy(), self.filter.P.copy()
         self.config = config
-        self.filter = estimator_from_params(config.vehicle, config.values, config.dt_s, x)
+        self.filter = config.make_filter(x)
         self.filter.reset(x, P)
 
     # --- inputs ------------------------------------------------------------------

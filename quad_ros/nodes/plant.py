@@ -40,19 +40,15 @@ graph goes on).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Any, Callable
 
 from nav_msgs.msg import Path
 from std_srvs.srv import Trigger
 
 from .. import messages, registry, wire
-from ..core.linearize import hover_trim, linear_dynamics
-from ..core.model import Quadcopter
-from ..core.params import VehicleParams, get_bool, get_float, get_int, get_str, get_vector
+from ..core.configs import PlantConfig, plant_config, tick_stamp_ns
 from ..core.rng import make_rng
-from ..core.simulation import control_ratio, tick_stamp_ns
-from ..core.wind import WindModel, WindParams
+from ..core.wind import WindModel
 from .base import LATCHED_QOS, QuadNode, run_node
 
 #: Wall seconds between two looks at whether the graph is connected (autostart).
@@ -60,25 +56,6 @@ READY_POLL_S = 0.05
 #: Wall seconds autostart waits for the default graph's readers once a command
 #: publisher is there (a user's graph may have fewer).
 AUTOSTART_WAIT_S = 5.0
-
-
-@dataclass
-class PlantConfig:
-    """What the plant node runs with, built from its parameters."""
-
-    vehicle: VehicleParams
-    physics_dt_s: float
-    steps_per_tick: int
-    model: str
-    initial_state: tuple[float, ...]
-    wind: WindParams
-    seed: int
-    lockstep: bool
-    realtime_factor: float
-    duration_s: float
-    autostart: bool
-    tick_timeout_s: float
-    own_clock: bool
 
 
 class PlantNode(QuadNode):
@@ -89,7 +66,7 @@ class PlantNode(QuadNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         c = self.config
-        self.plant = self._make_plant(c)
+        self.plant = c.make_vehicle()
         self.wind = WindModel(c.wind, make_rng(c.seed, c.wind.seed))
         self.gamma = [0.0] * 4  # rotors off until the first command
         self.counts.update(commands_accepted=0, commands_invalid=0, commands_stale=0,
@@ -139,24 +116,7 @@ class PlantNode(QuadNode):
 
     def build(self, values: dict[str, Any]) -> PlantConfig:
         """Validate the plant's parameters into a :class:`PlantConfig`."""
-        physics_rate = get_float(values, "physics_rate_hz", minimum=0.0, exclusive_minimum=True)
-        control_rate = get_float(values, "control_rate_hz", minimum=0.0, exclusive_minimum=True)
-        return PlantConfig(
-            vehicle=VehicleParams.from_params(values),
-            physics_dt_s=1.0 / physics_rate,
-            steps_per_tick=control_ratio(physics_rate, control_rate),
-            model=get_str(values, "model", choices=("nonlinear", "linear")),
-            initial_state=get_vector(values, "initial_state", 12),
-            wind=WindParams.from_params(values),
-            seed=get_int(values, "run_seed", minimum=0),
-            lockstep=get_bool(values, "lockstep"),
-            realtime_factor=get_float(values, "realtime_factor", minimum=0.0,
-                                      exclusive_minimum=True),
-            duration_s=get_float(values, "scenario.duration_s", minimum=0.0),
-            autostart=get_bool(values, "autostart"),
-            tick_timeout_s=get_float(values, "tick_timeout_s", minimum=0.01, maximum=3600.0),
-            own_clock=get_str(values, "clock", choices=("own", "follow")) == "own",
-        )
+        return plant_config(values)
 
     def apply(self, config: PlantConfig) -> None:
         """Run-time changes: the wind and the pacing take effect at the next tick;
@@ -172,14 +132,6 @@ class PlantNode(QuadNode):
             self.destroy_timer(self._watch)
             self._watch = self.create_timer(config.tick_timeout_s, self._offer_again_if_stuck,
                                             clock=self._wall)
-
-    @staticmethod
-    def _make_plant(c: PlantConfig) -> Quadcopter:
-        dynamics = None
-        if c.model == "linear":
-            x0, u0 = hover_trim(c.vehicle, c.initial_state[0:3])
-            dynamics = linear_dynamics(c.vehicle, x0, u0)
-        return Quadcopter(c.vehicle, c.initial_state, dynamics)
 
     # --- starting --------------------------------------------------------------
 

@@ -1,0 +1,197 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Each node's parameters, parsed once into the typed configuration it runs with.
+
+One builder per node: the node calls it on its ROS parameters (at start and for
+every change, refusing what raises :class:`ParameterError`), and the no-ROS
+loop (:func:`quad_ros.core.simulation.simulate`) calls the same builders on
+the same files, so the two cannot read a value differently. The sensors and
+the reference have theirs beside their models (``GpsParams.from_params``,
+``trajectory_from_params``, …).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from .controller import TrackingController
+from .design import ControllerDesign, design_from_params
+from .estimation import estimator_from_params
+from .linearize import hover_trim, linear_dynamics
+from .model import Quadcopter, clamp_inputs
+from .params import (ParameterError, VehicleParams, get_bool, get_float, get_int, get_positive,
+                     get_str, get_vector)
+from .sensors import GeodeticDatum
+from .wind import WindParams
+
+FEEDBACK_CHOICES = ("estimate", "ground_truth", "open_loop")
+#: The sensors the estimator fuses, in its update order.
+SENSORS = ("gps", "imu", "gyro")
+
+
+def control_ratio(physics_rate_hz: float, control_rate_hz: float) -> int:
+    """Physics steps per control period; the rates must divide exactly."""
+    ratio = physics_rate_hz / control_rate_hz
+    if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+        raise ParameterError(
+            f"parameter 'physics_rate_hz' = {physics_rate_hz} must be a whole multiple of "
+            f"'control_rate_hz' = {control_rate_hz}")
+    return int(round(ratio))
+
+
+def tick_stamp_ns(tick: int, steps_per_tick: int, physics_dt_s: float) -> int:
+    """Sim time of lockstep tick ``tick`` in whole nanoseconds: ``tick`` control
+    periods of ``steps_per_tick`` physics steps of ``physics_dt_s``. The plant
+    stamps its ticks with it and the nodes that expect ticks compute them with it,
+    so the integers agree exactly."""
+    return int(round(tick * steps_per_tick * physics_dt_s * 1e9))
+
+
+def open_loop_inputs(vehicle: VehicleParams, values: Mapping[str, Any]) -> list[float]:
+    """Fixed inputs ``γ_i = scale·mg/(4k) + offset_i`` of the open-loop scenarios (Q1, Q2)."""
+    scale = get_float(values, "open_loop_hover_scale", minimum=0.0)
+    offset = get_vector(values, "open_loop_offset", 4)
+    return clamp_inputs([scale * vehicle.hover_gamma + o for o in offset], vehicle)
+
+
+def _timing(values: Mapping[str, Any]) -> tuple[int, float]:
+    """(physics steps per control tick, physics step in s)."""
+    physics_rate = get_positive(values, "physics_rate_hz")
+    return (control_ratio(physics_rate, get_positive(values, "control_rate_hz")),
+            1.0 / physics_rate)
+
+
+# --- the plant -------------------------------------------------------------------------
+
+
+@dataclass
+class PlantConfig:
+    """What the plant runs with."""
+
+    vehicle: VehicleParams
+    physics_dt_s: float
+    steps_per_tick: int
+    model: str
+    initial_state: tuple[float, ...]
+    wind: WindParams
+    seed: int
+    lockstep: bool
+    realtime_factor: float
+    duration_s: float
+    autostart: bool
+    tick_timeout_s: float
+    own_clock: bool
+
+    def make_vehicle(self) -> Quadcopter:
+        """The simulated vehicle at its initial state (the linear twin: the Jacobian
+        at hover there)."""
+        dynamics = None
+        if self.model == "linear":
+            x0, u0 = hover_trim(self.vehicle, self.initial_state[0:3])
+            dynamics = linear_dynamics(self.vehicle, x0, u0)
+        return Quadcopter(self.vehicle, self.initial_state, dynamics)
+
+
+def plant_config(values: Mapping[str, Any]) -> PlantConfig:
+    """The plant's parameters as a :class:`PlantConfig`; raise :class:`ParameterError`."""
+    steps, physics_dt = _timing(values)
+    return PlantConfig(
+        vehicle=VehicleParams.from_params(values),
+        physics_dt_s=physics_dt,
+        steps_per_tick=steps,
+        model=get_str(values, "model", choices=("nonlinear", "linear")),
+        initial_state=get_vector(values, "initial_state", 12),
+        wind=WindParams.from_params(values),
+        seed=get_int(values, "run_seed", minimum=0),
+        lockstep=get_bool(values, "lockstep"),
+        realtime_factor=get_float(values, "realtime_factor", minimum=0.0,
+                                  exclusive_minimum=True),
+        duration_s=get_float(values, "scenario.duration_s", minimum=0.0),
+        autostart=get_bool(values, "autostart"),
+        tick_timeout_s=get_float(values, "tick_timeout_s", minimum=0.01, maximum=3600.0),
+        own_clock=get_str(values, "clock", choices=("own", "follow")) == "own",
+    )
+
+
+# --- the estimator ---------------------------------------------------------------------
+
+
+@dataclass
+class EstimatorConfig:
+    """What the estimator runs with."""
+
+    vehicle: VehicleParams
+    dt_s: float
+    steps_per_tick: int
+    physics_dt_s: float
+    values: dict
+    initial_state: tuple[float, ...]
+    rates_hz: dict
+    datum: GeodeticDatum
+    #: The last tick of the scenario (no end when its duration is 0), ns.
+    final_stamp_ns: float
+
+    def make_filter(self, state=None):
+        """The filter (the kind and tuning of ``values``), at ``state`` or the initial one."""
+        return estimator_from_params(self.vehicle, self.values, self.dt_s,
+                                     self.initial_state if state is None else state)
+
+
+def estimator_config(values: Mapping[str, Any]) -> EstimatorConfig:
+    """The estimator's parameters as an :class:`EstimatorConfig`; raise :class:`ParameterError`."""
+    vehicle = VehicleParams.from_params(values)
+    steps, physics_dt = _timing(values)
+    dt = steps * physics_dt
+    initial_state = get_vector(values, "initial_state", 12)
+    estimator_from_params(vehicle, values, dt, initial_state)  # validates the filter keys
+    duration = get_float(values, "scenario.duration_s", minimum=0.0)
+    return EstimatorConfig(
+        final_stamp_ns=(tick_stamp_ns(round(duration / dt), steps, physics_dt)
+                        if duration > 0.0 else float("inf")),
+        vehicle=vehicle, dt_s=dt, steps_per_tick=steps, physics_dt_s=physics_dt,
+        values=dict(values), initial_state=initial_state,
+        rates_hz={name: get_positive(values, f"{name}_rate_hz") for name in SENSORS},
+        datum=GeodeticDatum(
+            latitude_deg=get_float(values, "map_datum.latitude_deg", minimum=-90, maximum=90),
+            longitude_deg=get_float(values, "map_datum.longitude_deg", minimum=-180,
+                                    maximum=180),
+            altitude_m=get_float(values, "map_datum.altitude_m")))
+
+
+# --- the controller --------------------------------------------------------------------
+
+
+@dataclass
+class ControllerConfig:
+    """The control law and where its feedback comes from."""
+
+    feedback: str
+    design: ControllerDesign
+    law: TrackingController
+    open_loop_gamma: list[float]
+
+
+def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
+    """The controller's parameters as a :class:`ControllerConfig`; raise :class:`ParameterError`."""
+    vehicle = VehicleParams.from_params(values)
+    steps, physics_dt = _timing(values)
+    design = design_from_params(vehicle, values, steps * physics_dt)
+    return ControllerConfig(
+        feedback=get_str(values, "feedback", choices=FEEDBACK_CHOICES),
+        design=design,
+        law=TrackingController(vehicle, design.K, get_bool(values, "use_feed_forward")),
+        open_loop_gamma=open_loop_inputs(vehicle, values),
+    )
