@@ -149,6 +149,16 @@ class RunPlan:
                         names.append(endpoint.resolve(namespace))
         return names
 
+    def latched_topics(self) -> dict[str, str]:
+        """The topics whose last message is kept for late readers (the planned path)."""
+        names = {}
+        for namespace in self.namespaces:
+            for role in self.graph_roles:
+                for endpoint in registry.NODES[role].publications(self.values(role)):
+                    if endpoint.qos == "latched":
+                        names[endpoint.resolve(namespace)] = endpoint.type_name
+        return names
+
     def silent_node(self, latest_ns: dict[str, int], stamp_ns: int) -> str:
         """The node that has not answered the tick at ``stamp_ns``, from the newest
         stamp received on each topic."""
@@ -362,11 +372,14 @@ def publishers_matched(nodes: list[Any]) -> bool:
 
 
 def recorder_connected(recorder: Any, plan: RunPlan) -> bool:
-    """The recorder subscribes to every topic and each subscription has its publisher."""
+    """The recorder subscribes to every topic, each subscription has its publisher,
+    and each latched message (published once, at start-up) is in the bag: a short
+    run could otherwise end before the middleware has delivered it."""
     wanted = plan.topics()
+    received = recorder.received_counts
     return set(recorder.recorded_topics) >= set(wanted) and all(
         sub.get_publisher_count() > 0 for name, sub in recorder.subscriptions_by_topic.items()
-        if name in wanted)
+        if name in wanted) and all(received.get(name, 0) > 0 for name in plan.latched_topics())
 
 
 def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
@@ -417,7 +430,7 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
             nodes.append(twin)
         named = {node.get_fully_qualified_name(): node for node in nodes}
         topics = plan.topics()
-        latched = {name: kind for name, kind in topics.items() if name.endswith("/path")}
+        latched = plan.latched_topics()
         if bus is not None:
             recorder = Recorder(str(bag_path), list(latched.items()), context=context)
             release_time_source_clock(recorder)  # every recorded stream carries its stamp
