@@ -38,10 +38,8 @@ from .core.sensors import UNKNOWN_COVARIANCE
 MAP_FRAME = "map"
 BODY_FRAME = "base_link"
 
-#: sensor_msgs/NavSatStatus and NavSatFix constants.
-STATUS_FIX = 0
+#: sensor_msgs/NavSatStatus service: the fix is from GPS.
 SERVICE_GPS = 1
-COVARIANCE_TYPE_DIAGONAL_KNOWN = 2
 
 _ZERO3 = (0.0, 0.0, 0.0)
 _ZERO36 = (0.0,) * 36
@@ -141,9 +139,9 @@ def accel_stamped(acceleration: Sequence[float], stamp_ns: int) -> wire.AccelRec
 def navsatfix(fix, stamp_ns: int) -> wire.NavSatFixRecord:
     """``sensor_msgs/NavSatFix`` of a :class:`quad_ros.core.sensors.GpsFix` (covariance ENU, m²)."""
     return wire.NavSatFixRecord(
-        stamp_ns, BODY_FRAME, STATUS_FIX, SERVICE_GPS, float(fix.latitude_deg),
+        stamp_ns, BODY_FRAME, int(fix.status), SERVICE_GPS, float(fix.latitude_deg),
         float(fix.longitude_deg), float(fix.altitude_m),
-        tuple(float(v) for v in fix.covariance_enu_m2), COVARIANCE_TYPE_DIAGONAL_KNOWN)
+        tuple(float(v) for v in fix.covariance_enu_m2), int(fix.covariance_type))
 
 
 def imu_message(sample, stamp_ns: int) -> wire.ImuRecord:

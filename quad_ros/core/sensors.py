@@ -157,6 +157,13 @@ class GpsParams:
         )
 
 
+#: ``sensor_msgs/NavSatStatus`` and ``NavSatFix`` constants a fix carries.
+STATUS_NO_FIX = -1
+STATUS_FIX = 0
+COVARIANCE_TYPE_UNKNOWN = 0
+COVARIANCE_TYPE_DIAGONAL_KNOWN = 2
+
+
 @dataclass(frozen=True, slots=True)
 class GpsFix:
     """One GPS fix, the content of a ``sensor_msgs/NavSatFix``.
@@ -166,13 +173,21 @@ class GpsFix:
     latitude_deg, longitude_deg : float, WGS84, degrees.
     altitude_m : float, height above the WGS84 ellipsoid, m.
     covariance_enu_m2 : 9 floats, row-major 3×3 ``diag(σ²)`` in ENU, m²
-        (NavSatFix ``position_covariance``, type DIAGONAL_KNOWN).
+        (NavSatFix ``position_covariance``).
+    status : int, NavSatStatus ``status``: :data:`STATUS_FIX` (0), or
+        :data:`STATUS_NO_FIX` (−1) when the receiver has no fix.
+    covariance_type : int, NavSatFix ``position_covariance_type``:
+        :data:`COVARIANCE_TYPE_DIAGONAL_KNOWN` (2), or
+        :data:`COVARIANCE_TYPE_UNKNOWN` (0).
     """
 
     latitude_deg: float
     longitude_deg: float
     altitude_m: float
     covariance_enu_m2: Covariance9
+    status: int = STATUS_FIX
+    covariance_type: int = COVARIANCE_TYPE_DIAGONAL_KNOWN
+
 
 
 def enu_to_fix(position_enu_m: Sequence[float], datum: GeodeticDatum) -> Vector3:
