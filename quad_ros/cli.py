@@ -38,7 +38,8 @@ def _default_out(scenario: str) -> Path:
 
 
 def _metrics(result, outcome=None, extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    figures = result.metrics() if result is not None else {}
+    flown = result is not None and len(result.time_s) > 0
+    figures = result.metrics() if flown else {}
     if outcome is not None:
         figures["sim_time_s"] = outcome.sim_time_s
         figures["wall_time_s"] = outcome.wall_time_s
@@ -83,7 +84,8 @@ def command_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else _default_out(args.scenario)
     if args.core:
         from .core.simulation import simulate  # noqa: PLC0415
-        out.mkdir(parents=True, exist_ok=True)
+        from .run_folder import prepare_output_folder  # noqa: PLC0415
+        prepare_output_folder(out)
         write_parameter_file(plan, out / "params.yaml")
         result = simulate(plan.sections, seed=plan.seed, duration_s=plan.duration_s)
         figures = _metrics(result, extra={"profile": args.profile, "mode": "core"})
@@ -94,6 +96,8 @@ def command_run(args: argparse.Namespace) -> int:
 
     outcome = run(plan, out, processes=args.processes, progress=not args.quiet,
                   transport=args.transport, watchdog_s=args.watchdog)
+    if outcome.ended:
+        print(f"quad-ros: run ended early: {outcome.ended}", file=sys.stderr)
     vehicle = VehicleParams.from_params(node_parameters(plan.sections, "plant"))
     results = {}
     for ns in plan.namespaces:
@@ -113,11 +117,11 @@ def command_run(args: argparse.Namespace) -> int:
     if len(results) > 1:
         figures["vehicles"] = {ns: _metrics(r, outcome) for ns, r in results.items()}
     _write_outputs(out, figures, result, not args.no_plots)
-    if outcome.ended:
-        print(f"quad-ros: run ended early: {outcome.ended}", file=sys.stderr)
     _summary(figures, out)
-    if outcome.interrupted:
-        return 128 + int(outcome.signal or 2)
+    from .stop import requested  # noqa: PLC0415
+
+    if outcome.interrupted or requested():
+        return 128 + int(outcome.signal or requested() or 2)
     return 1 if outcome.ended else 0
 
 
@@ -189,34 +193,28 @@ def main(argv: list[str] | None = None) -> int:
     traceback; Ctrl-C and SIGTERM, at any moment, exit 130 and 143."""
     import signal  # noqa: PLC0415
 
-    def interrupted(signum: int, _frame: Any) -> None:
-        raise _Signal(signum)
+    from . import stop  # noqa: PLC0415
 
     if threading_is_main():
-        signal.signal(signal.SIGINT, interrupted)
-        signal.signal(signal.SIGTERM, interrupted)
+        stop.install()
     try:
         args, rest = build_parser().parse_known_args(argv)
         args.rest = rest
         if rest and args.command == "run":
             build_parser().parse_args(argv)  # the usual error for an unknown option
         from .core.params import ParameterError  # noqa: PLC0415
+        from .domain import DomainBusy  # noqa: PLC0415
+        from .run_folder import OutputFolderError  # noqa: PLC0415
 
         try:
             return args.func(args)
-        except (ParameterError, FileExistsError) as error:
+        except (ParameterError, OutputFolderError, DomainBusy) as error:
             print(f"quad-ros: error: {error}", file=sys.stderr)
             return 2
     except KeyboardInterrupt as error:
-        return 128 + getattr(error, "signum", signal.SIGINT)
-
-
-class _Signal(KeyboardInterrupt):
-    """SIGINT or SIGTERM, raised where the program is, so every ``finally`` runs."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(f"signal {signum}")
-        self.signum = signum
+        signum = getattr(error, "signum", signal.SIGINT)
+        print(f"quad-ros: stopped by {signal.Signals(signum).name}", file=sys.stderr)
+        return 128 + signum
 
 
 def threading_is_main() -> bool:

@@ -39,6 +39,7 @@ with the name of the node that did not answer.
 from __future__ import annotations
 
 import gc
+import os
 import signal
 import subprocess
 import sys
@@ -49,7 +50,7 @@ from typing import Any, Callable
 
 import yaml
 
-from . import registry
+from . import registry, stop
 from .core.params import (ParameterError, get_bool, get_float, get_str, get_vector,
                           load_run_parameters, node_parameters)
 from .core.trajectory import trajectory_from_params
@@ -445,6 +446,8 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
                    and (bus is not None or (not graph_connected(recorder, plan)
                                             and publishers_matched([*nodes, recorder])))):
             executor.spin_once(timeout_sec=0.01)
+            stop.check()
+            _refuse_foreign_plants(recorder, plan)
             if time.perf_counter() > deadline:
                 missing = graph_connected(recorder, plan)
                 outcome.ended = f"the graph did not connect within {watchdog_s:g} s: " \
@@ -481,6 +484,7 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
                         break
             else:
                 executor.spin_once(timeout_sec=0.002)
+            stop.check()
             if not context.ok():
                 raise ExternalShutdownException()
             now = time.perf_counter()
@@ -549,18 +553,23 @@ def node_command(role: str, params_file: Path, namespace: str,
             "-r", f"__ns:={namespace}", *extra]
 
 
-def _die_with_parent() -> None:
-    """In a node process, before it runs: SIGTERM when the bringup dies, whatever
-    kills it (``PR_SET_PDEATHSIG``); its own session, so a Ctrl-C in the terminal
-    reaches the bringup alone, which stops the nodes in order."""
-    import ctypes  # noqa: PLC0415
-    import os  # noqa: PLC0415
+def _die_with(parent_pid: int) -> Callable[[], None]:
+    """What a node process does before it runs: SIGTERM when the bringup dies,
+    whatever kills it (``PR_SET_PDEATHSIG``); its own session, so a Ctrl-C in the
+    terminal reaches the bringup alone, which stops the nodes in order."""
+    def before_exec() -> None:
+        import ctypes  # noqa: PLC0415
+        import os  # noqa: PLC0415
 
-    os.setsid()
-    try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except OSError:
-        pass
+        os.setsid()
+        try:
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PDEATHSIG
+        except OSError:
+            pass
+        if os.getppid() != parent_pid:  # the bringup died before the line above
+            os._exit(128 + signal.SIGTERM)
+
+    return before_exec
 
 
 def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
@@ -602,7 +611,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
     try:
         for name, command in commands.items():
             children[name] = subprocess.Popen(command, stdin=subprocess.DEVNULL,
-                                              preexec_fn=_die_with_parent)
+                                              preexec_fn=_die_with(os.getpid()))
         watcher = Node("bringup", context=context)
 
         def on_diagnostics(msg: Any) -> None:
@@ -631,6 +640,8 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
             if ready:
                 break
             executor.spin_once(timeout_sec=0.05)
+            stop.check()
+            _refuse_foreign_plants(watcher, plan)
             outcome.ended = _dead_child(children)
             if outcome.ended:
                 return outcome
@@ -650,6 +661,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
         next_check, last_stamp, last_progress = 0.0, -1, time.perf_counter()
         while True:
             executor.spin_once(timeout_sec=0.1)
+            stop.check()
             # The recorder's deliveries come one per spin: look at the children and
             # the end condition at 50 Hz, not after every message.
             now = time.perf_counter()
@@ -689,6 +701,19 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
     return outcome
 
 
+def _refuse_foreign_plants(node: Any, plan: RunPlan) -> None:
+    """Raise :class:`~quad_ros.domain.DomainBusy` when ``node`` sees a plant of
+    another graph (started by hand, or on another host) in this run's namespaces."""
+    from .domain import DomainBusy, domain_id, foreign_plants  # noqa: PLC0415
+
+    others = foreign_plants(node, plan.namespaces)
+    if others:
+        raise DomainBusy(
+            f"another graph's {', '.join(others)} is on ROS domain {domain_id()}: its topics "
+            f"would mix with this run's; stop it, or run on another domain "
+            f"(ROS_DOMAIN_ID)")
+
+
 def _wait_for_final_counts(executor: Any, node_counts: dict[str, dict[str, int]],
                            plan: RunPlan, timeout_s: float = 5.0) -> None:
     """Each plant reports its counts when the scenario completes: wait for those."""
@@ -709,10 +734,12 @@ def _dead_child(children: dict[str, subprocess.Popen], finished: set[str] = froz
 
 
 def _stop_children(children: dict[str, subprocess.Popen], timeout_s: float = 10.0) -> None:
-    """SIGINT every node process, then wait; kill what does not stop."""
+    """SIGTERM every node process, then wait; kill what does not stop. A running
+    node ends its spin loop on it; one still importing, before its handlers
+    exist, ends at once and quietly (SIGINT would print a traceback there)."""
     for child in children.values():
         if child.poll() is None:
-            child.send_signal(signal.SIGINT)
+            child.send_signal(signal.SIGTERM)
     deadline = time.perf_counter() + timeout_s
     for child in children.values():
         try:
@@ -724,14 +751,23 @@ def _stop_children(children: dict[str, subprocess.Popen], timeout_s: float = 10.
 
 def run(plan: RunPlan, out: Path, *, processes: bool = False, progress: bool = True,
         transport: str = "bus", watchdog_s: float = WATCHDOG_S) -> RunOutcome:
-    """Write ``params.yaml``, run the graph, and leave the bag in ``out/bag``."""
-    bag_path = out / "bag"
-    if bag_path.exists() or (out / "metrics.json").exists():
-        raise FileExistsError(f"{out} holds a run already: choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
-    params_file = write_parameter_file(plan, out / "params.yaml")
-    shown = Progress(plan, enabled=progress)
-    if processes:
-        return run_processes(plan, params_file, bag_path, shown, watchdog_s=watchdog_s)
-    return run_in_process(plan, params_file, bag_path, shown, transport=transport,
-                          watchdog_s=watchdog_s)
+    """Claim the ROS domain, write ``params.yaml``, run the graph, and leave the bag
+    in ``out/bag``.
+
+    Raises :class:`~quad_ros.domain.DomainBusy` when another run holds the domain,
+    :class:`~quad_ros.run_folder.OutputFolderError` when ``out`` cannot take the
+    run: both before anything is written.
+    """
+    from .domain import DomainClaim  # noqa: PLC0415
+    from .run_folder import prepare_output_folder  # noqa: PLC0415
+
+    # Signals are raised between two spins, never inside a callback (quad_ros.stop).
+    with DomainClaim(), stop.deferred():
+        prepare_output_folder(out)
+        bag_path = out / "bag"
+        params_file = write_parameter_file(plan, out / "params.yaml")
+        shown = Progress(plan, enabled=progress)
+        if processes:
+            return run_processes(plan, params_file, bag_path, shown, watchdog_s=watchdog_s)
+        return run_in_process(plan, params_file, bag_path, shown, transport=transport,
+                              watchdog_s=watchdog_s)
