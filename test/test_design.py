@@ -222,3 +222,34 @@ def test_missing_key_and_bad_period(params, controller_values):
     for dt in (0.0, -1.0, float("inf")):
         with pytest.raises(ParameterError, match="control period"):
             design_from_params(params, controller_values, dt)
+
+
+@pytest.mark.parametrize("dt", [0.001, 0.01, 0.1])
+def test_zoh_reachability_and_lqr_agree_with_python_control(hover, controller_values, dt):
+    import control  # the independent reference the design was first written on
+
+    A, B = hover
+    Ad, Bd = discretize(A, B, dt)
+    sampled = control.c2d(control.ss(A, B, np.eye(12), np.zeros((12, 4))), dt, method="zoh")
+    np.testing.assert_allclose(Ad, sampled.A, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(Bd, sampled.B, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(reachability_matrix(Ad, Bd), control.ctrb(Ad, Bd), rtol=1e-13,
+                               atol=1e-15)
+    Q, R = np.diag(controller_values["q_diag"]), np.diag(controller_values["r_diag"])
+    expected, _, _ = control.dlqr(Ad, Bd, Q, R)
+    np.testing.assert_allclose(lqr_gain(Ad, Bd, Q, R), expected, rtol=1e-12, atol=1e-12)
+
+
+def test_no_node_but_a_pole_placing_controller_imports_python_control():
+    # python-control takes seconds to import (it brings matplotlib): a node process
+    # started by hand must not wait for it.
+    import subprocess
+    import sys
+
+    code = ("import sys, quad_ros.nodes.{m}; "
+            "print('control' in sys.modules, 'matplotlib' in sys.modules)")
+    for module in ("plant", "sensors", "estimator", "controller", "reference", "clock",
+                   "recorder"):
+        found = subprocess.run([sys.executable, "-c", code.format(m=module)],
+                               capture_output=True, text=True, check=True).stdout.split()
+        assert found == ["False", "False"], module

@@ -25,8 +25,8 @@ import warnings
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
-import control
 import numpy as np
+import scipy.linalg
 
 from .linearize import hover_jacobians, hover_trim
 from .model import INPUT_SIZE, STATE_SIZE
@@ -64,14 +64,23 @@ def discretize(A: Any, B: Any, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
     if not np.isfinite(dt_s) or dt_s <= 0.0:
         raise ValueError(f"sampling period dt_s = {dt_s} must be a finite number > 0")
     n, m = B.shape
-    continuous = control.ss(A, B, np.eye(n), np.zeros((n, m)))
-    sampled = control.c2d(continuous, dt_s, method="zoh")
-    return np.asarray(sampled.A, dtype=float), np.asarray(sampled.B, dtype=float)
+    # exp([[A, B], [0, 0]]·dt) = [[Ad, Bd], [0, I]] (what control.c2d(..., "zoh") computes).
+    augmented = np.zeros((n + m, n + m))
+    augmented[:n, :n], augmented[:n, n:] = A, B
+    exponential = scipy.linalg.expm(dt_s * augmented)[:n, :]
+    return exponential[:, :n], exponential[:, n:]
 
 
 def reachability_matrix(Ad: Any, Bd: Any) -> np.ndarray:
     """``W_r = [Bd, Ad·Bd, …, Ad^(n−1)·Bd]``, shape (n, n·m)."""
-    return np.asarray(control.ctrb(np.asarray(Ad, dtype=float), np.asarray(Bd, dtype=float)))
+    Ad = np.atleast_2d(np.asarray(Ad, dtype=float))
+    Bd = np.asarray(Bd, dtype=float).reshape(Ad.shape[0], -1)
+    n, m = Bd.shape
+    wr = np.zeros((n, n * m))
+    wr[:, :m] = Bd
+    for k in range(1, n):
+        wr[:, k * m:(k + 1) * m] = Ad @ wr[:, (k - 1) * m:k * m]
+    return wr
 
 
 def reachability_rank(Ad: Any, Bd: Any) -> int:
@@ -110,7 +119,7 @@ def _weight(values: Any, size: int, name: str) -> np.ndarray:
 
 
 def lqr_gain(Ad: Any, Bd: Any, Q: Any, R: Any) -> np.ndarray:
-    """Discrete LQR gain from :func:`control.dlqr`.
+    """Discrete LQR gain, as :func:`control.dlqr` computes it.
 
     Minimises ``Σ x[k]ᵀ Q x[k] + u[k]ᵀ R u[k]`` for ``x[k+1] = Ad x[k] + Bd u[k]``
     under ``u = −K x``.
@@ -131,8 +140,12 @@ def lqr_gain(Ad: Any, Bd: Any, Q: Any, R: Any) -> np.ndarray:
     Ad = np.asarray(Ad, dtype=float)
     Bd = np.asarray(Bd, dtype=float)
     n, m = Bd.shape
-    K, _, _ = control.dlqr(Ad, Bd, _weight(Q, n, "Q"), _weight(R, m, "R"))
-    return np.asarray(K, dtype=float)
+    Q, R = _weight(Q, n, "Q"), _weight(R, m, "R")
+    # The stabilising solution X of the discrete Riccati equation, then
+    # K = (Bdᵀ X Bd + R)⁻¹ Bdᵀ X Ad: python-control's dlqr without slycot, here
+    # so that a node needs no python-control (and its seconds of imports).
+    X = scipy.linalg.solve_discrete_are(Ad, Bd, Q, R, s=np.zeros((n, m)))
+    return np.linalg.solve(Bd.T @ X @ Bd + R, Bd.T @ X @ Ad)
 
 
 def place_gain(Ad: Any, Bd: Any, poles: Sequence[complex]) -> np.ndarray:
@@ -167,6 +180,8 @@ def place_gain(Ad: Any, Bd: Any, poles: Sequence[complex]) -> np.ndarray:
     Ad = np.asarray(Ad, dtype=float)
     Bd = np.asarray(Bd, dtype=float)
     wanted = np.asarray(poles, dtype=complex)
+    import control  # noqa: PLC0415  (seconds to import: only pole placement needs it)
+
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Convergence was not reached")
         K = np.asarray(control.place(Ad, Bd, wanted), dtype=float)
@@ -175,6 +190,13 @@ def place_gain(Ad: Any, Bd: Any, poles: Sequence[complex]) -> np.ndarray:
         raise ValueError(f"the placed eigenvalues miss the requested poles by up to {miss:.3g}: "
                          "the gain is too ill-conditioned at this sampling period")
     return K
+
+
+def _control_error() -> type:
+    """python-control's argument error (imported by then: pole placement uses it)."""
+    import control  # noqa: PLC0415
+
+    return control.ControlArgument
 
 
 def _spectrum_distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -288,7 +310,7 @@ def design_from_params(vehicle: VehicleParams, controller_values: Mapping[str, A
                             exclusive_minimum=True)
         try:
             K = lqr_gain(Ad, Bd, q_diag, r_diag)
-        except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as error:
+        except (ValueError, np.linalg.LinAlgError) as error:
             raise ParameterError(f"parameter 'q_diag': LQR design failed ({error})") from None
         key = "q_diag"
     else:
@@ -305,7 +327,7 @@ def design_from_params(vehicle: VehicleParams, controller_values: Mapping[str, A
                     f"at most {rank_b} (the number of inputs) are placeable")
         try:
             K = place_gain(Ad, Bd, poles)
-        except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as error:
+        except (ValueError, np.linalg.LinAlgError, _control_error()) as error:
             raise ParameterError(f"parameter 'poles': pole placement failed ({error})") from None
         key = "poles"
 
