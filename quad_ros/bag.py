@@ -25,11 +25,25 @@ on ``SystemExit`` and at interpreter exit) drains what was queued and writes
 the MCAP summary and ``metadata.yaml``. SIGTERM ends a process without any
 clean-up unless someone handles it: rclpy does after ``rclpy.init()``, and
 :func:`sigterm_as_keyboard_interrupt` does for plain scripts.
+
+What nothing can clean up after (SIGKILL, a power cut) leaves every complete
+chunk on disk: the MCAP file is written unbuffered, each chunk reaching the
+operating system whole and synced to the disk (``fdatasync``) as soon as it is
+written, so ``quad-ros bag repair`` (:mod:`quad_ros.bag_repair`) rebuilds a
+readable bag from them. A full disk (or any other error of the storage)
+stops the recording instead: the bag is closed in place with the chunks that
+were written, in room kept free for that (:data:`RESERVE_BYTES`, a file in the
+bag folder while recording), :attr:`BagWriter.stopped` says why, and
+:meth:`BagWriter.write` raises :class:`BagStopped`.
 """
 
 from __future__ import annotations
 
 import atexit
+import contextlib
+import errno
+import io
+import os
 import queue
 import signal
 import threading
@@ -45,6 +59,8 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_typestore
+
+from .bag_repair import RESERVE_NAME, finalise_in_place
 
 #: The rosbag2 format version written (the one of ROS 2 Jazzy).
 BAG_VERSION = 9
@@ -140,6 +156,79 @@ def offered_qos(qos: Any = None) -> list[Qos]:
     return [to_bag_qos(p) for p in profiles]
 
 
+#: Disk space held in the bag folder (``.bag_reserve``) while recording and given
+#: back to close the bag: the summary of a bag takes about 200 bytes per MiB
+#: chunk plus twice its metadata.yaml (a few kB), so this closes a bag of about
+#: a GiB on a full disk.
+RESERVE_BYTES = 256 * 1024
+
+
+class BagStopped(OSError):
+    """The bag's storage failed (a full disk): recording stopped, and the bag was
+    closed with what was on disk (see :attr:`BagWriter.stopped`)."""
+
+
+class _DurableFile:
+    """The MCAP file, unbuffered: each write reaches the operating system whole or
+    raises, so a process killed any time leaves every record written before on
+    disk, and a failed write (a full disk) leaves nothing half-buffered behind."""
+
+    def __init__(self, path: Path, offset: int) -> None:
+        self._fd = os.open(path, os.O_WRONLY)
+        os.lseek(self._fd, offset, os.SEEK_SET)
+        self._position = self._synced = offset
+
+    def write(self, data: Any) -> int:
+        view = memoryview(data).cast("B")
+        total = len(view)
+        while view:
+            written = os.write(self._fd, view)
+            view = view[written:]
+            self._position += written
+        return total
+
+    def tell(self) -> int:
+        return self._position
+
+    def sync(self) -> None:
+        """Flush what was written to the disk, so it outlives a power cut."""
+        if self._position != self._synced and self._fd >= 0:
+            os.fdatasync(self._fd)
+            self._synced = self._position
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            try:
+                self.sync()  # the summary, written last
+            finally:
+                fd, self._fd = self._fd, -1
+                os.close(fd)
+
+
+def _sync_folder(path: Path) -> None:
+    """Make a folder's new entries survive a power cut."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    except OSError:  # some filesystems cannot sync a folder; nothing to keep then
+        pass
+    finally:
+        os.close(fd)
+
+
+def _make_reserve(path: Path, size: int) -> None:
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    try:
+        try:
+            os.posix_fallocate(fd, 0, size)
+        except OSError as error:
+            if error.errno not in (errno.EOPNOTSUPP, errno.EINVAL, errno.ENOSYS):
+                raise
+            os.write(fd, bytes(size))  # no fallocate here: real zeros hold the room
+    finally:
+        os.close(fd)
+
+
 _CLOSE = object()
 _open_writers: set[BagWriter] = set()
 
@@ -194,11 +283,23 @@ class BagWriter:
         if compression == "zstd":
             self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
+        self._reserve = self.path / RESERVE_NAME
+        try:
+            self._file = self._make_durable()
+            _make_reserve(self._reserve, RESERVE_BYTES)
+            _sync_folder(self.path)
+            _sync_folder(self.path.parent)
+        except OSError as error:
+            self._abandon()
+            raise OSError(error.errno, f"cannot start bag {self.path}: {error.strerror}") from None
         self._connections: dict[str, Any] = {}
         self._counts: dict[str, int] = {}
         self._queue: deque = deque()  # appends and pops are atomic: no lock needed
         self._doorbell: queue.SimpleQueue = queue.SimpleQueue()
         self._error: BaseException | None = None
+        self._stopped: str | None = None
+        self._stop_errno = 0
+        self._stop_report: Any = None
         self._closed = False
         self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
         self._thread.start()
@@ -217,8 +318,22 @@ class BagWriter:
 
     @property
     def message_counts(self) -> dict[str, int]:
-        """Messages written to storage so far, by topic (queued ones not yet counted)."""
+        """Messages written to storage so far, by topic (queued ones not yet counted);
+        once :attr:`stopped`, the messages in the closed bag."""
         return dict(self._counts)
+
+    @property
+    def stopped(self) -> str | None:
+        """Why the storage stopped recording (``"no space left on device"``), or
+        ``None``. Once set, the bag is closed and readable."""
+        return self._stopped
+
+    @property
+    def stop_report(self) -> Any:
+        """Once :attr:`stopped`: what the closed bag holds (a
+        :class:`quad_ros.bag_repair.RepairReport`: messages, counts, ``end_ns``),
+        or ``None`` if it could not be closed."""
+        return self._stop_report
 
     def add_topic(self, name: str, msgtype: str, qos: Any = None) -> None:
         """Declare a topic before writing to it.
@@ -240,6 +355,8 @@ class BagWriter:
         """
         if self._closed:
             raise ValueError(f"bag {self.path} is closed")
+        if self._stopped is not None:
+            raise ValueError(f"bag {self.path} stopped: {self._stopped}")
         if name in self._connections:
             raise ValueError(f"topic {name} is in the bag already")
         msgtype = normalise_type_name(msgtype)
@@ -253,6 +370,8 @@ class BagWriter:
         self._doorbell.put(_RING)
         done.get()
         self._raise_error()
+        if self._stopped is not None:
+            raise ValueError(f"bag {self.path} stopped: {self._stopped}")
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         """Queue one serialised message for writing.
@@ -266,10 +385,18 @@ class BagWriter:
         data : bytes
             The CDR bytes, as from ``rclpy.serialization.serialize_message``
             or a ``raw=True`` subscription. They are stored unchanged.
+
+        Raises
+        ------
+        BagStopped
+            Once the storage stopped (see :attr:`stopped`).
         """
         self._raise_error()
         if self._closed:
             raise ValueError(f"bag {self.path} is closed")
+        if self._stopped is not None:
+            raise BagStopped(self._stop_errno, f"bag {self.path} stopped recording: "
+                                               f"{self._stopped}")
         connection = self._connections.get(topic)
         if connection is None:
             raise ValueError(f"topic {topic} was not added to bag {self.path}")
@@ -288,7 +415,8 @@ class BagWriter:
         """Write what was queued, the MCAP summary and ``metadata.yaml``.
 
         Safe to call more than once. A second Ctrl-C while the queue drains is
-        ignored, so the bag is always left readable.
+        ignored, so the bag is always left readable. A bag that :attr:`stopped`
+        is closed already: this returns without error.
         """
         if self._closed:
             return
@@ -312,6 +440,30 @@ class BagWriter:
         finally:
             done.put(None)
 
+    def _make_durable(self) -> _DurableFile:
+        """Put an unbuffered file under rosbags' MCAP writer (its own is buffered)."""
+        storage = self._writer.storage
+        buffered = storage.bio
+        if not isinstance(buffered, io.BufferedWriter):
+            raise TypeError(f"unexpected rosbags MCAP writer: its file is a {type(buffered)}")
+        buffered.flush()
+        durable = _DurableFile(storage.path, buffered.tell())
+        buffered.close()
+        storage.bio = durable
+        durable.sync()
+        return durable
+
+    def _abandon(self) -> None:
+        """Undo a bag that could not start: its files and folder."""
+        with contextlib.suppress(Exception):
+            self._writer.storage.bio.close()
+        self._writer.storage = None
+        for leftover in (self._reserve, self.path / f"{self.path.name}.mcap"):
+            with contextlib.suppress(OSError):
+                leftover.unlink()
+        with contextlib.suppress(OSError):
+            self.path.rmdir()
+
     def _drain(self) -> None:
         """Storage thread: write what is queued, a batch per wake-up, until :meth:`close`."""
         pending = self._queue
@@ -320,11 +472,12 @@ class BagWriter:
             while pending:
                 item = pending.popleft()
                 if item is _CLOSE:
-                    try:
-                        self._writer.close()
-                    except Exception as error:
-                        self._error = self._error or error
+                    self._close_storage()
                     return
+                if self._stopped is not None:  # drop what comes after a stop
+                    if callable(item[0]):
+                        item[1][-1].put(None)  # add_topic waits on it
+                    continue
                 try:
                     if callable(item[0]):
                         item[0](*item[1])
@@ -332,8 +485,49 @@ class BagWriter:
                         connection, timestamp, data = item
                         self._writer.write(connection, timestamp, data)
                         self._counts[connection.topic] += 1
+                except OSError as error:
+                    self._stop(error)
                 except Exception as error:  # the first one is reported on the next call
                     self._error = self._error or error
+            if self._stopped is None:
+                try:
+                    self._file.sync()  # a chunk written in this pass outlives a power cut
+                except OSError as error:
+                    self._stop(error)
+
+    def _close_storage(self) -> None:
+        if self._stopped is not None:
+            return  # closed when it stopped
+        self._free_reserve()  # the room the summary is written in
+        try:
+            self._writer.close()
+        except OSError as error:
+            self._stop(error)
+        except Exception as error:
+            self._error = self._error or error
+
+    def _free_reserve(self) -> None:
+        with contextlib.suppress(OSError):
+            self._reserve.unlink()
+
+    def _stop(self, error: OSError) -> None:
+        """The storage failed: close the bag in place with the chunks on disk."""
+        reason = (error.strerror or str(error)).lower()
+        self._stop_errno = error.errno or errno.EIO
+        storage, self._writer.storage = self._writer.storage, None
+        if storage is not None:
+            with contextlib.suppress(OSError):
+                storage.bio.close()
+        self._free_reserve()
+        try:
+            report = finalise_in_place(self.path)
+        except Exception as failure:
+            self._stopped = (f"{reason}; the bag could not be closed ({failure}): "
+                             f"run quad-ros bag repair {self.path}")
+            return
+        self._counts = {topic: report.counts.get(topic, 0) for topic in self._counts}
+        self._stop_report = report
+        self._stopped = reason  # last: a reader of it finds the counts final
 
     def _raise_error(self) -> None:
         if self._error is not None:

@@ -112,9 +112,14 @@ def command_run(args: argparse.Namespace) -> int:
         "message_counts": result.extra["message_counts"] if result else outcome.message_counts})
     if len(results) > 1:
         figures["vehicles"] = {ns: _metrics(r, outcome) for ns, r in results.items()}
-    _write_outputs(out, figures, result, not args.no_plots)
     if outcome.ended:
         print(f"quad-ros: run ended early: {outcome.ended}", file=sys.stderr)
+    try:
+        _write_outputs(out, figures, result, not args.no_plots)
+    except OSError as error:  # a full disk: the bag is closed, metrics.json may not fit
+        print(f"quad-ros: could not write the outputs to {out}: {error.strerror or error}",
+              file=sys.stderr)
+        return 1
     _summary(figures, out)
     if outcome.interrupted:
         return 128 + int(outcome.signal or 2)
@@ -155,7 +160,8 @@ def build_parser() -> argparse.ArgumentParser:
             # What ros2 topic and ros2 bag do, where there is no ros2 command.
             ("topics", "list the graph's topics and types", "graph_tools"),
             ("echo", "print a topic's messages", "graph_tools"),
-            ("record", "record topics into a rosbag2 (MCAP) bag", "graph_tools")):
+            ("record", "record topics into a rosbag2 (MCAP) bag", "graph_tools"),
+            ("bag", "repair a bag cut short (bag repair DIR, as ros2 bag reindex)", "bag_repair")):
         command = sub.add_parser(name, help=helptext, add_help=False)
         command.set_defaults(func=_lazy(module, name))
     return parser
@@ -167,7 +173,8 @@ _COMMANDS = {"report": ("add_report_arguments", "cli_report"),
              "bench": ("add_bench_arguments", "cli_bench"),
              "topics": ("add_topics_arguments", "cli_topics"),
              "echo": ("add_echo_arguments", "cli_echo"),
-             "record": ("add_record_arguments", "cli_record")}
+             "record": ("add_record_arguments", "cli_record"),
+             "bag": ("add_bag_arguments", "cli_bag")}
 
 
 def _lazy(module: str, command: str):
@@ -204,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
 
         try:
             return args.func(args)
-        except (ParameterError, FileExistsError) as error:
+        except (ParameterError, OSError) as error:  # a taken --out, a full disk
             print(f"quad-ros: error: {error}", file=sys.stderr)
             return 2
     except KeyboardInterrupt as error:

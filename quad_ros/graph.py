@@ -483,6 +483,9 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
                 executor.spin_once(timeout_sec=0.002)
             if not context.ok():
                 raise ExternalShutdownException()
+            if recorder.stopped:  # a full disk: the bag is closed with what fit
+                outcome.ended = f"the recorder stopped: {recorder.stopped}"
+                break
             now = time.perf_counter()
             if plant.tick != last_tick:
                 last_tick, last_progress = plant.tick, now
@@ -504,6 +507,8 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
         outcome.wall_time_s = time.perf_counter() - started
         _shut_down(recorder, executor, [*nodes, recorder], context)
     outcome.sim_time_s = plant.plant.time_s if plant else 0.0
+    if recorder is not None and recorder.stopped and not outcome.ended:  # in the final close
+        outcome.ended = f"the recorder stopped: {recorder.stopped}"
     outcome.message_counts = recorder.message_counts if recorder else {}
     outcome.node_counts = {name: dict(node.counts) for name, node in named.items()}
     outcome.tick_wall_s = list(plant.tick_wall_s) if plant else []
@@ -658,6 +663,9 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
             next_check = now + 0.02
             if all(latest.get(name, -1) >= final_ns for name in per_tick):
                 break
+            if recorder.stopped:  # a full disk: the bag is closed with what fit
+                outcome.ended = f"the recorder stopped: {recorder.stopped}"
+                break
             stamp = latest.get(truth, -1)
             progress.update(max(stamp, 0) * 1e-9)
             if stamp != last_stamp:
@@ -683,6 +691,8 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
         _shut_down(recorder, executor, [watcher, recorder], context,
                    after_bag=lambda: _stop_children(children))
     outcome.sim_time_s = max(latest.get(f"{plan.namespace}/ground_truth/odom", 0), 0) * 1e-9
+    if recorder is not None and recorder.stopped and not outcome.ended:  # in the final close
+        outcome.ended = f"the recorder stopped: {recorder.stopped}"
     outcome.message_counts = recorder.message_counts if recorder else {}
     outcome.node_counts = node_counts
     outcome.tick_wall_s = tick_wall

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Tests of the bag writer: round trip, metadata, QoS, errors, and bags left by Ctrl-C."""
+"""Tests of the bag writer: round trip, metadata, QoS, errors, bags left by Ctrl-C
+and by SIGKILL, and a storage that fails."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import pytest
@@ -36,6 +38,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
 from quad_ros.bag import BagWriter, bag_info, offered_qos, read_bag
+from quad_ros.bag_repair import repair_bag, scan_mcap
 
 ROOT = Path(__file__).resolve().parents[1]
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -154,6 +157,8 @@ def test_metadata_is_rosbag2_version_9_with_mcap_storage(mission_bag):
     assert info["storage_identifier"] == "mcap"
     assert info["message_count"] == 211
     assert info["relative_file_paths"] == ["bag.mcap"]
+    # The room kept to close the bag on a full disk is given back.
+    assert sorted(p.name for p in path.iterdir()) == ["bag.mcap", "metadata.yaml"]
     assert (path / "bag.mcap").read_bytes()[:8] == b"\x89MCAP0\r\n"
     topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
     assert topics["/quad/imu/data"]["message_count"] == 10
@@ -322,3 +327,95 @@ def test_bags_interrupted_at_random_moments_all_close(tmp_path):
                           capture_output=True, text=True, env=env, timeout=60)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split() == ["rounds", "40"]
+
+
+def test_sigkill_leaves_every_whole_chunk_for_repair(tmp_path):
+    path = tmp_path / "bag"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    child = subprocess.Popen([sys.executable, "-c", WRITE_UNTIL_SIGNAL, str(path)],
+                             stdout=subprocess.DEVNULL, env=env)
+    try:
+        # Two chunks of 1 MiB and more: wait for the file to grow past them.
+        deadline = time.monotonic() + 60
+        while not (path / "bag.mcap").exists() or (path / "bag.mcap").stat().st_size < 2**21:
+            assert child.poll() is None and time.monotonic() < deadline
+            time.sleep(0.002)  # a poll interval
+        size = (path / "bag.mcap").stat().st_size
+        child.send_signal(signal.SIGKILL)
+        child.wait(timeout=20)
+    finally:
+        child.kill()
+    assert not (path / "metadata.yaml").exists()
+    report = repair_bag(path)
+    messages = read_bag(path)
+    assert report.messages == len(messages) == bag_info(path)["message_count"]
+    # Every message of every chunk on disk when the kill came, in order, as written.
+    assert [m.timestamp_ns for m in messages] == list(range(len(messages)))
+    assert [m.message.clock.nanosec for m in messages] == list(range(len(messages)))
+    kept = scan_mcap(path / "bag.mcap.broken")
+    assert kept.good_end > size - 2**20 - 2**14 and len(kept.chunks) >= 2
+    assert len(messages) >= 2 * 20_000
+
+
+#: A script that writes /clock until its bag stops: the file may not grow past a limit.
+WRITE_UNTIL_STOPPED = textwrap.dedent("""
+    import resource, signal, sys
+    from quad_ros.bag import BagStopped, BagWriter, typestore
+
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails instead
+    limit = int(sys.argv[2])
+    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    store = typestore()
+    Clock = store.types["rosgraph_msgs/msg/Clock"]
+    Time = store.types["builtin_interfaces/msg/Time"]
+    bag = BagWriter(sys.argv[1])
+    bag.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+    written = 0
+    try:
+        while True:
+            bag.write("/clock", written, store.serialize_cdr(
+                Clock(Time(sec=0, nanosec=written)), "rosgraph_msgs/msg/Clock"))
+            written += 1
+    except BagStopped as error:
+        print("raised", error)
+    try:
+        bag.add_topic("/later", "rosgraph_msgs/msg/Clock")
+    except ValueError as error:
+        print("add_topic", error)
+    bag.close()
+    bag.close()
+    print("stopped", bag.stopped)
+    print("counts", bag.message_counts["/clock"], written)
+""")
+
+
+#: A chunk of 1 MiB holds 24,400 of these /clock messages, and its message
+#: indexes 390 kB (16 bytes a message) after it: a limit within the third
+#: chunk leaves two whole chunks and room for the summary; one within the
+#: second chunk's indexes leaves too little room to write them again, and the
+#: bag is closed with its first chunk.
+LIMITS = {"within the third chunk": (3_500_000, 2), "within the second's indexes": (2_500_000, 1)}
+
+
+@pytest.mark.parametrize("where", LIMITS)
+def test_a_storage_error_stops_the_bag_closed_with_what_was_written(tmp_path, where):
+    path = tmp_path / "bag"
+    limit, chunks = LIMITS[where]  # bytes the bag file may hold
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-c", WRITE_UNTIL_STOPPED, str(path), str(limit)],
+                          capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 0 and done.stderr == "", done.stderr[-3000:]
+    lines = dict(line.split(" ", 1) for line in done.stdout.splitlines())
+    assert lines["raised"] == f"[Errno 27] bag {path} stopped recording: file too large"
+    assert lines["add_topic"] == f"bag {path} stopped: file too large"
+    assert lines["stopped"] == "file too large"
+    counted, written = map(int, lines["counts"].split())
+    # Closed with the two whole chunks, readable as it is; the rest never fit.
+    messages = read_bag(path)
+    assert counted == len(messages) == bag_info(path)["message_count"]
+    assert [m.message.clock.nanosec for m in messages] == list(range(counted))
+    assert chunks * 24_000 < counted < (chunks + 1) * 24_000 < written
+    assert sorted(p.name for p in path.iterdir()) == ["bag.mcap", "metadata.yaml"]
+    assert (path / "bag.mcap").stat().st_size <= limit
+    kept = scan_mcap(path / "bag.mcap")
+    assert kept.finalised and len(kept.chunks) == chunks

@@ -22,6 +22,10 @@ deterministic as its messages. Other messages are logged at their receive time
 on the node clock, ``/clock`` time (the recorder runs on sim time, as
 ``ros2 bag record --use-sim-time`` does).
 
+A full disk stops the recording: the bag is closed with what fit (see
+:mod:`quad_ros.bag`), :attr:`Recorder.stopped` says why, and the node's
+executable exits with code 1.
+
 Parameters: ``output`` (bag folder; empty gives ``rosbag2_<date>-<time>`` in
 the working directory, as ``ros2 bag record`` names it) and ``topics`` (string
 array of topic names; empty means every topic of the graph, found again every
@@ -43,7 +47,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
-from ..bag import BagWriter, typestore
+from ..bag import BagStopped, BagWriter, typestore
 from ..graph_tools import compatible_qos, import_message_type, make_executor, spin_until
 from ..wire import header_stamp_ns
 
@@ -164,6 +168,17 @@ class Recorder(Node):
         """Messages written so far, by topic (final once :meth:`close` returned)."""
         return self._bag.message_counts
 
+    @property
+    def stopped(self) -> str | None:
+        """Why recording stopped early (a full disk), with where the bag ends
+        (``"no space left on device (bag closed at t = 12.3 s)"``), or ``None``."""
+        reason, report = self._bag.stopped, self._bag.stop_report
+        if reason is None or report is None:  # None, or why the bag was left open
+            return reason
+        if report.end_ns is None:
+            return f"{reason} (bag closed empty)"
+        return f"{reason} (bag closed at t = {report.end_ns * 1e-9:.1f} s)"
+
     def watch(self, name: str, callback: Any) -> None:
         """Also hand the bytes of every message recorded on ``name`` to ``callback``
         (a bringup following the run needs no subscription of its own)."""
@@ -184,8 +199,11 @@ class Recorder(Node):
         self._recorded.clear()
         self._bag.close()
         counts = self._bag.message_counts
-        self.get_logger().info(
-            f"wrote {sum(counts.values())} messages on {len(counts)} topics to {self._bag.path}")
+        wrote = f"wrote {sum(counts.values())} messages on {len(counts)} topics to {self._bag.path}"
+        if self.stopped:
+            self.get_logger().error(f"recording stopped: {self.stopped}; {wrote}")
+        else:
+            self.get_logger().info(wrote)
 
     def record_bus(self, bus: Any, topics: dict[str, str]) -> None:
         """Record these topics (absolute name -> type) from a local bus as well as
@@ -211,7 +229,10 @@ class Recorder(Node):
             def on_record(record: Any, name: str = name, encode=encode) -> None:
                 if not self._closed:
                     stamp = record.stamp_ns
-                    write(name, stamp, encode(record))
+                    try:
+                        write(name, stamp, encode(record))
+                    except BagStopped:
+                        return  # reported by close() and `stopped`
                     received[name] += 1
                     if stamp > latest.get(name, -1):
                         latest[name] = stamp
@@ -240,7 +261,10 @@ class Recorder(Node):
                 stamp = clock.now().nanoseconds
             elif stamp > latest.get(name, -1):
                 latest[name] = stamp
-            write(name, stamp, data)
+            try:
+                write(name, stamp, data)
+            except BagStopped:
+                return  # reported by close() and `stopped`
             received[name] += 1
             for watcher in watchers:
                 watcher(data)
@@ -249,7 +273,7 @@ class Recorder(Node):
 
     def _discover(self) -> None:
         """Subscribe to the wanted topics that now have a publisher."""
-        if self._closed:
+        if self._closed or self._bag.stopped:
             return
         if self._record_all:
             candidates = {
@@ -289,7 +313,9 @@ def main(args: list[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit code: 0, or 2 with a one-line error if the bag folder exists.
+        Exit code: 0; 1 if recording stopped (a full disk: the bag is closed
+        with what fit); 2 with a one-line error if the bag folder exists or
+        cannot be made.
     """
     rclpy.init(args=args)
     recorder = None
@@ -298,10 +324,11 @@ def main(args: list[str] | None = None) -> int:
         recorder = Recorder(use_sim_time=True)
         executor = make_executor(recorder.context)
         executor.add_node(recorder)
-        spin_until(executor, lambda: False)
+        spin_until(executor, lambda: recorder.stopped is not None)
+        code = 1 if recorder.stopped else 0
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except FileExistsError as error:
+    except OSError as error:  # FileExistsError, or no room to start the bag
         print(f"recorder: error: {error}", file=sys.stderr)
         code = 2
     finally:
