@@ -157,6 +157,21 @@
       velocity_mps: 0.5              # standard deviation of the initial velocity estimate per axis, m/s
       attitude_rad: 0.1              # standard deviation of the initial Euler angle estimate per angle, rad
       rate_radps: 0.1                # standard deviation of the initial body rate estimate per axis, rad/s
+    # Innovation gates (SPEC section 8), as a flight estimator gates each fusion:
+    # an update whose normalised innovation squared is above the chi-square
+    # quantile of its dimension, at the probability that a normal value lies
+    # within the gate's number of standard deviations, is rejected and the filter
+    # predicts through it. 5 standard deviations: a good reading is refused with
+    # a chance of 5.7e-7 (NIS above 31.8 for three values); from 38 on, no gate.
+    innovation_gate:
+      gps_sd: 5.0                    # gate of the GPS position update, in standard deviations
+      orientation_sd: 5.0            # gate of the IMU orientation update, in standard deviations
+      # Gate of the IMU specific-force update, in standard deviations. Wider than
+      # the others: the filter's model knows no ground, and a vehicle resting on it
+      # reads the ground's support as specific force (NIS up to about 140 in the
+      # shipped runs, about 11.5 standard deviations).
+      specific_force_sd: 15.0
+      gyro_sd: 5.0                   # gate of the gyro rate update, in standard deviations
 
 /**/controller:
   ros__parameters:

@@ -349,12 +349,22 @@ def test_ekf_updates_are_filterpy_updates():
         assert_same_estimate(ekf, ref)
 
 
-def test_singular_innovation_covariance_raises():
+def test_an_innovation_covariance_that_is_not_positive_definite_skips_the_update():
     x, P = random_prior(8)
     P[0:3, :] = P[:, 0:3] = 0.0  # position known exactly, and no measurement noise
     kf = est.HoverKalmanFilter(AD, BD, U0, Q, P, x)
-    with pytest.raises(np.linalg.LinAlgError):
-        kf.update_position(x[0:3], np.zeros((3, 3)))
+    assert kf.update_position(x[0:3] + 1.0, np.zeros((3, 3))) == est.INVALID_COVARIANCE
+    # S = R of a variance that is negative along (1, −1, 0) though each diagonal is 1.
+    indefinite = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    indefinite[0][1] = indefinite[1][0] = 1.5
+    assert kf.update_position(x[0:3] + 1.0, indefinite) == est.INVALID_COVARIANCE
+    assert math.isnan(kf.last_nis)
+    nine = est.HoverKalmanFilter(AD, BD, U0, Q, P, x)  # the generic update: 9 rows
+    assert nine.update(est.MEASUREMENT_MATRIX @ x, est.MEASUREMENT_MATRIX,
+                       np.zeros((9, 9))) == est.INVALID_COVARIANCE
+    for f in (kf, nine):
+        np.testing.assert_array_equal(f.x, x)
+        np.testing.assert_array_equal(f.P, P)
 
 
 def test_bad_measurements_raise_and_leave_the_state_alone():

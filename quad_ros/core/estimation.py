@@ -31,6 +31,16 @@ velocity (``σ_f·m/k_d`` ≈ 0.075 m/s per sample with the defaults).
 Measurement covariances are arguments of each update, because in the running
 system they arrive with every message.
 
+Each update can be gated on its innovation, as flight estimators gate each
+fusion: when the normalised innovation squared ``yᵀS⁻¹y`` exceeds the χ²
+quantile of the measurement's dimension (:func:`gate_threshold`, from a gate
+in standard deviations, :class:`InnovationGates`), or ``S`` is not positive
+definite, the update is skipped and the state and covariance stay as they
+were: the filter predicts through it, its covariance growing. Each update
+returns :data:`ACCEPTED` or the reason it was skipped. The values themselves
+(finite, of the right length, a covariance that is one) are the caller's to
+check: :mod:`quad_ros.core.fusion` does, for every sensor message.
+
 The filter equations are filterpy's ``KalmanFilter`` (``predict``, and ``update``
 with the Joseph form), written out here on plain arrays without its per-call
 bookkeeping: at 100 Hz with three or four updates per period that bookkeeping
@@ -42,6 +52,7 @@ as the independent reference.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -67,6 +78,13 @@ POSITION = slice(0, 3)
 VELOCITY = slice(3, 6)
 ATTITUDE = slice(6, 9)
 RATES = slice(9, 12)
+
+#: What an update did: fused the measurement, or skipped it because its
+#: normalised innovation failed the gate, or because its innovation covariance
+#: ``S = H P Hᵀ + R`` is not positive definite (then no Kalman gain exists).
+ACCEPTED = "accepted"
+INNOVATION = "innovation"
+INVALID_COVARIANCE = "invalid_covariance"
 
 
 def _rows(block: slice) -> np.ndarray:
@@ -95,23 +113,30 @@ def _wrap(angle_rad: float) -> float:
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _inverse(S: np.ndarray) -> np.ndarray:
-    """``S⁻¹`` of an innovation covariance (m, m).
+def _inverse(S: np.ndarray) -> np.ndarray | None:
+    """``S⁻¹`` of an innovation covariance (m, m), or ``None`` when ``S`` is not
+    positive definite (or not finite): then no update can use it.
 
     3×3, the size of every sensor's update, by cofactors on floats: half the
     time of ``numpy.linalg.inv``, and as accurate for a well-conditioned
-    positive definite ``S``. Anything else, including a singular ``S``, goes to
-    ``numpy.linalg.inv`` (which raises ``LinAlgError`` for the latter).
+    positive definite ``S``; its leading minors tell whether it is one
+    (Sylvester). Other sizes go through a Cholesky factorisation for the test,
+    then ``numpy.linalg.inv``.
     """
     if S.shape == (3, 3):
         (a, b, c), (d, e, f), (g, h, i) = S.tolist()
         c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g
         det = a * c00 + b * c01 + c * c02
-        if det > 0.0 and math.isfinite(det):
-            return np.array([[c00, c * h - b * i, b * f - c * e],
-                             [c01, a * i - c * g, c * d - a * f],
-                             [c02, b * g - a * h, a * e - b * d]]) / det
-    return np.linalg.inv(S)
+        if not (a > 0.0 and a * e - b * d > 0.0 and det > 0.0 and math.isfinite(det)):
+            return None
+        return np.array([[c00, c * h - b * i, b * f - c * e],
+                         [c01, a * i - c * g, c * d - a * f],
+                         [c02, b * g - a * h, a * e - b * d]]) / det
+    try:
+        np.linalg.cholesky(S)
+        return np.linalg.inv(S)
+    except np.linalg.LinAlgError:
+        return None
 
 
 def nees(x_true: Sequence[float], x_est: Sequence[float], P: Any) -> float:
@@ -134,6 +159,56 @@ def nees(x_true: Sequence[float], x_est: Sequence[float], P: Any) -> float:
     if error.shape == (STATE_SIZE,):
         error[ATTITUDE] = wrap_angles(error[ATTITUDE])
     return float(error @ np.linalg.solve(np.asarray(P, dtype=float), error))
+
+
+# --- innovation gates --------------------------------------------------------------
+
+
+def gate_threshold(gate_sd: float, dof: int) -> float:
+    """The largest normalised innovation squared an update of ``dof`` values passes.
+
+    A gate of ``gate_sd`` standard deviations is the χ² quantile with ``dof``
+    degrees of freedom at the probability that a normal value lies within
+    ``gate_sd`` σ of its mean: for one value, exactly ``|y| ≤ gate_sd·√S``; for
+    more, the same chance of rejecting a measurement that fits the model
+    (5 σ: 5.7e-7, 31.8 for three values). From about 38 σ that chance is below
+    the smallest double and there is no gate (``inf``).
+    """
+    if not gate_sd > 0.0 or isinstance(dof, bool) or not isinstance(dof, int) or dof < 1:
+        raise ValueError(f"a gate needs gate_sd > 0 and dof >= 1, got {gate_sd} and {dof}")
+    tail = math.erfc(gate_sd / math.sqrt(2.0))
+    if tail == 0.0:
+        return math.inf
+    from scipy.special import chdtri  # noqa: PLC0415 (only filters built with gates need it)
+
+    return float(chdtri(dof, tail))
+
+
+@dataclass(frozen=True)
+class InnovationGates:
+    """Gate of each update, in standard deviations (``inf``: none; see :func:`gate_threshold`).
+
+    Attributes
+    ----------
+    position_sd : GPS position.
+    attitude_sd : IMU orientation.
+    specific_force_sd : IMU specific force.
+    rates_sd : gyro rates.
+    """
+
+    position_sd: float = math.inf
+    attitude_sd: float = math.inf
+    specific_force_sd: float = math.inf
+    rates_sd: float = math.inf
+
+    def thresholds(self, dof: int = 3) -> dict[str, float]:
+        """``{update: largest NIS it passes}`` for updates of ``dof`` values."""
+        return {name: gate_threshold(getattr(self, f"{name}_sd"), dof)
+                for name in ("position", "attitude", "specific_force", "rates")}
+
+
+#: No gate on any update (the filters' default: every measurement is fused).
+NO_GATES = InnovationGates()
 
 
 # --- process noise -----------------------------------------------------------------
@@ -348,12 +423,14 @@ class _KalmanEstimator:
     """
 
     def __init__(self, Q: Any, P0: Any, x0: Any, vehicle: VehicleParams | None,
-                 use_specific_force: bool, clamp_to_ground: bool) -> None:
+                 use_specific_force: bool, clamp_to_ground: bool,
+                 gates: InnovationGates = NO_GATES) -> None:
         self._Q = _covariance(Q, STATE_SIZE, "Q").copy()
         self._I = np.eye(STATE_SIZE)
-        # Innovation and inverse innovation covariance of the last update (none yet).
-        self._y = np.zeros((MEASUREMENT_MATRIX.shape[0], 1))
-        self._SI = np.zeros((MEASUREMENT_MATRIX.shape[0],) * 2)
+        self._nis = 0.0  # of the last update (none yet)
+        #: The gates in standard deviations, and the NIS each sensor's update passes.
+        self.gates = gates
+        self.nis_gates = gates.thresholds(3)
         self.reset(x0, P0)
         self.vehicle = vehicle
         #: Whether the IMU's specific force should be fed to :meth:`update_specific_force`.
@@ -383,9 +460,9 @@ class _KalmanEstimator:
 
     @property
     def last_nis(self) -> float:
-        """Normalised innovation squared ``yᵀS⁻¹y`` of the last update (χ², m dof)."""
-        y = self._y
-        return float((y.T @ self._SI @ y).item())
+        """Normalised innovation squared ``yᵀS⁻¹y`` of the last update, fused or
+        rejected (χ², m dof; ``nan`` when its ``S`` was not positive definite)."""
+        return self._nis
 
     def _gamma(self, gamma: Any) -> np.ndarray:
         """γ as the plant applies it: clamped to the vehicle's limits."""
@@ -395,7 +472,7 @@ class _KalmanEstimator:
         return gamma
 
     def _correct(self, innovation: np.ndarray, H: np.ndarray, R: np.ndarray,
-                 rows: slice | None = None) -> None:
+                 rows: slice | None = None, gate: float = math.inf) -> str:
         """Kalman update with innovation ``y`` (m,), Jacobian ``H`` (m, 12) and ``R`` (m, m).
 
         The innovation is given, so it can be a wrapped angle or come from a
@@ -404,6 +481,11 @@ class _KalmanEstimator:
         same numbers as the products). The covariance update is the Joseph form
         ``(I − KH) P (I − KH)ᵀ + K R Kᵀ``, as filterpy's, which stays symmetric
         and positive.
+
+        ``gate``: the largest normalised innovation squared ``yᵀS⁻¹y`` fused
+        (:func:`gate_threshold`). Above it, or with an ``S`` that is not
+        positive definite, nothing changes. Returns :data:`ACCEPTED`,
+        :data:`INNOVATION` or :data:`INVALID_COVARIANCE`.
         """
         # ndarray.dot, not @: the same BLAS products (filterpy's), with half the call cost.
         P = self._P
@@ -414,14 +496,21 @@ class _KalmanEstimator:
             PHT = P[:, rows]
             S = P[rows, rows] + R
         SI = _inverse(S)
-        K = PHT.dot(SI)
+        if SI is None:
+            self._nis = math.nan
+            return INVALID_COVARIANCE
         y = innovation[:, None]
+        nis = float(innovation.dot(SI).dot(innovation))
+        self._nis = nis
+        # Not `nis > gate`: a NaN (an innovation so large its square overflows) fails too.
+        if not nis <= gate:
+            return INNOVATION
+        K = PHT.dot(SI)
         self._x = self._x + K.dot(y)
         I_KH = self._I - K.dot(H)
         self._P = I_KH.dot(P).dot(I_KH.T) + K.dot(R).dot(K.T)
-        self._y = y
-        self._SI = SI
         self._project_on_ground()
+        return ACCEPTED
 
     def _project_on_ground(self) -> None:
         # The vehicle cannot be below the ground, nor move into it when there.
@@ -430,7 +519,7 @@ class _KalmanEstimator:
             x[2, 0] = 0.0
             x[5, 0] = max(x[5, 0], 0.0)
 
-    def update(self, z: Any, C_rows: Any, R: Any) -> None:
+    def update(self, z: Any, C_rows: Any, R: Any, gate_sd: float = math.inf) -> str:
         """Generic linear update ``y = C_rows x + v``, ``v ~ N(0, R)``.
 
         Parameters
@@ -441,24 +530,39 @@ class _KalmanEstimator:
             Its rows of the measurement matrix (any rows, e.g. :data:`MEASUREMENT_MATRIX`).
         R : array_like, shape (m, m) or (m·m,)
             Measurement noise covariance.
+        gate_sd : float
+            Gate in standard deviations (:func:`gate_threshold`); ``inf``: none.
+
+        Returns
+        -------
+        str
+            :data:`ACCEPTED`, or why the update was skipped (:meth:`_correct`).
+
+        Every update raises ``ValueError`` for arguments of the wrong shape or
+        not finite, and ``R`` marked unknown (REP-145), leaving the state alone.
         """
         H = np.asarray(C_rows, dtype=float)
         if H.ndim != 2 or H.shape[1] != STATE_SIZE:
             raise ValueError(f"C_rows must be m x {STATE_SIZE}, got shape {H.shape}")
         z = _vector(z, H.shape[0], "z")
-        self._correct(z - H @ self._x[:, 0], H, _covariance(R, H.shape[0]))
+        gate = math.inf if gate_sd == math.inf else gate_threshold(gate_sd, H.shape[0])
+        return self._correct(z - H @ self._x[:, 0], H, _covariance(R, H.shape[0]), gate=gate)
 
-    def _update_block(self, z: Any, block: slice, H: np.ndarray, R: Any, name: str) -> None:
+    def _update_block(self, z: Any, block: slice, H: np.ndarray, R: Any, name: str,
+                      gate: float) -> str:
         """:meth:`update` for the rows ``H`` of ``C`` that measure the state entries ``block``."""
         z = _vector(z, 3, name)
-        self._correct(z - self._x[block, 0], H, _covariance(R, 3), block)
+        return self._correct(z - self._x[block, 0], H, _covariance(R, 3), block, gate)
 
-    def update_position(self, p_enu_m: Any, R: Any) -> None:
-        """GPS update: position (3,) in m, world ENU; ``R`` (3, 3) in m²."""
-        self._update_block(p_enu_m, POSITION, POSITION_ROWS, R, "p_enu_m")
+    def update_position(self, p_enu_m: Any, R: Any) -> str:
+        """GPS update: position (3,) in m, world ENU; ``R`` (3, 3) in m². Returns
+        :data:`ACCEPTED` or why it was skipped (``gates.position_sd``)."""
+        return self._update_block(p_enu_m, POSITION, POSITION_ROWS, R, "p_enu_m",
+                                  self.nis_gates["position"])
 
-    def update_attitude(self, euler_rad: Any, R: Any) -> None:
-        """AHRS update: ZYX Euler angles (3,) in rad; ``R`` (3, 3) in rad².
+    def update_attitude(self, euler_rad: Any, R: Any) -> str:
+        """AHRS update: ZYX Euler angles (3,) in rad; ``R`` (3, 3) in rad². Returns
+        :data:`ACCEPTED` or why it was skipped (``gates.attitude_sd``).
 
         The innovation is wrapped to [−π, π): a yaw measured at −π + ε with the
         estimate at π − ε is an innovation of 2ε. The state itself is not
@@ -475,16 +579,20 @@ class _KalmanEstimator:
         far = (_wrap(roll + math.pi - roll0), _wrap(pitch + (math.pi - 2.0 * pitch) - pitch0),
                _wrap(yaw + math.pi - yaw0))
         nearer = far if sum(v * v for v in far) < sum(v * v for v in near) else near
-        self._correct(np.array(nearer), ATTITUDE_ROWS, _covariance(R, 3), ATTITUDE)
+        return self._correct(np.array(nearer), ATTITUDE_ROWS, _covariance(R, 3), ATTITUDE,
+                             self.nis_gates["attitude"])
 
-    def update_rates(self, rates_radps: Any, R: Any) -> None:
-        """Gyro update: body rates (3,) in rad/s; ``R`` (3, 3) in (rad/s)²."""
-        self._update_block(rates_radps, RATES, RATE_ROWS, R, "rates_radps")
+    def update_rates(self, rates_radps: Any, R: Any) -> str:
+        """Gyro update: body rates (3,) in rad/s; ``R`` (3, 3) in (rad/s)². Returns
+        :data:`ACCEPTED` or why it was skipped (``gates.rates_sd``)."""
+        return self._update_block(rates_radps, RATES, RATE_ROWS, R, "rates_radps",
+                                  self.nis_gates["rates"])
 
-    def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> None:
+    def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> str:
         """Accelerometer update: specific force (3,) in m/s², body frame, at inputs γ (4,).
 
         ``R`` (3, 3) in (m/s²)². Callers feed it when :attr:`use_specific_force` is set.
+        Returns :data:`ACCEPTED` or why it was skipped (``gates.specific_force_sd``).
         """
         raise NotImplementedError
 
@@ -524,12 +632,14 @@ class HoverKalmanFilter(_KalmanEstimator):
         Flag for callers: whether to feed the IMU's specific force.
     clamp_to_ground : bool
         Keep the estimate at z ≥ 0 (and not descending when on the ground).
+    gates : InnovationGates
+        Gate of each sensor's update; none by default.
     """
 
     def __init__(self, Ad: Any, Bd: Any, u0: Any, Q: Any, P0: Any, x0: Any, *,
                  vehicle: VehicleParams | None = None, use_specific_force: bool = False,
-                 clamp_to_ground: bool = False) -> None:
-        super().__init__(Q, P0, x0, vehicle, use_specific_force, clamp_to_ground)
+                 clamp_to_ground: bool = False, gates: InnovationGates = NO_GATES) -> None:
+        super().__init__(Q, P0, x0, vehicle, use_specific_force, clamp_to_ground, gates)
         Ad = np.asarray(Ad, dtype=float)
         Bd = np.asarray(Bd, dtype=float)
         if Ad.shape != (STATE_SIZE, STATE_SIZE) or Bd.shape != (STATE_SIZE, INPUT_SIZE):
@@ -558,7 +668,8 @@ class HoverKalmanFilter(_KalmanEstimator):
         f = _vector(f_body_mps2, 3, "f_body_mps2")
         C_f, D_f, f_hover = self._force_model
         predicted = C_f.dot(self._x[:, 0]) + D_f.dot(self._gamma(gamma) - self.u0) + f_hover
-        self._correct(f - predicted, C_f, _covariance(R, 3))
+        return self._correct(f - predicted, C_f, _covariance(R, 3),
+                             gate=self.nis_gates["specific_force"])
 
 
 Jacobian = Callable[[VehicleParams, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -592,14 +703,14 @@ class ExtendedKalmanFilter(_KalmanEstimator):
     x0 : array_like, shape (12,)
     jacobian : callable ``(params, x, γ) -> (A, B)``, optional
         Continuous Jacobians; default :func:`quad_ros.core.linearize.jacobians` in still air.
-    use_specific_force, clamp_to_ground : bool
+    use_specific_force, clamp_to_ground, gates
         As for :class:`HoverKalmanFilter`.
     """
 
     def __init__(self, vehicle: VehicleParams, dt_s: float, Q: Any, P0: Any, x0: Any, *,
                  jacobian: Jacobian | None = None, use_specific_force: bool = False,
-                 clamp_to_ground: bool = False) -> None:
-        super().__init__(Q, P0, x0, vehicle, use_specific_force, clamp_to_ground)
+                 clamp_to_ground: bool = False, gates: InnovationGates = NO_GATES) -> None:
+        super().__init__(Q, P0, x0, vehicle, use_specific_force, clamp_to_ground, gates)
         if not dt_s > 0.0 or not math.isfinite(dt_s):
             raise ValueError(f"dt_s must be a finite number > 0, got {dt_s}")
         self.dt_s = float(dt_s)
@@ -628,7 +739,8 @@ class ExtendedKalmanFilter(_KalmanEstimator):
         gamma = self._gamma(gamma)
         x = self._x[:, 0]
         H = specific_force_jacobian(x, gamma, vehicle)
-        self._correct(f - specific_force(x, gamma, vehicle), H, _covariance(R, 3))
+        return self._correct(f - specific_force(x, gamma, vehicle), H, _covariance(R, 3),
+                             gate=self.nis_gates["specific_force"])
 
 
 # --- from parameters -----------------------------------------------------------------
@@ -643,6 +755,7 @@ class EstimatorSettings:
     use_specific_force, clamp_to_ground : bool.
     noise_density : (12, 12) ``Q_c`` (see :func:`process_noise_density`).
     P0 : (12, 12) initial covariance.
+    gates : InnovationGates, from ``innovation_gate.*`` (standard deviations, ≥ 1).
     """
 
     def __init__(self, values: Mapping[str, Any]) -> None:
@@ -651,6 +764,27 @@ class EstimatorSettings:
         self.clamp_to_ground = get_bool(values, "clamp_to_ground")
         self.noise_density = process_noise_density(values)
         self.P0 = initial_covariance(values)
+        self.gates = innovation_gates(values)
+
+
+#: The ``innovation_gate.*`` key of each of :class:`InnovationGates`' fields.
+GATE_KEYS = {"position_sd": "gps_sd", "attitude_sd": "orientation_sd",
+             "specific_force_sd": "specific_force_sd", "rates_sd": "gyro_sd"}
+
+
+def innovation_gates(values: Mapping[str, Any]) -> InnovationGates:
+    """:class:`InnovationGates` from ``innovation_gate.*``, in standard deviations.
+
+    At least 1 σ (a narrower gate would refuse most good measurements); from
+    about 38 σ up a gate lets everything through (:func:`gate_threshold`).
+
+    Raises
+    ------
+    ParameterError
+        Naming the key that is missing, not a number or below 1.
+    """
+    return InnovationGates(**{field: get_float(values, f"innovation_gate.{key}", minimum=1.0)
+                              for field, key in GATE_KEYS.items()})
 
 
 def _checked_setup(estimator_values: Mapping[str, Any], dt_s: float,
@@ -689,7 +823,8 @@ def kalman_filter_from_params(vehicle: VehicleParams, estimator_values: Mapping[
     vehicle : VehicleParams
     estimator_values : mapping
         Flat parameters of the estimator node (``process_sigma.*``,
-        ``initial_sigma.*``, ``use_specific_force``, ``clamp_to_ground``, ``filter``).
+        ``initial_sigma.*``, ``innovation_gate.*``, ``use_specific_force``,
+        ``clamp_to_ground``, ``filter``).
     dt_s : float
         Filter period, s (the control period).
     initial_state : sequence of 12 floats
@@ -704,7 +839,7 @@ def kalman_filter_from_params(vehicle: VehicleParams, estimator_values: Mapping[
     Ad, Bd, u0, Q = _hover_model(vehicle, settings, dt_s)
     return HoverKalmanFilter(Ad, Bd, u0, Q, settings.P0, x0, vehicle=vehicle,
                              use_specific_force=settings.use_specific_force,
-                             clamp_to_ground=settings.clamp_to_ground)
+                             clamp_to_ground=settings.clamp_to_ground, gates=settings.gates)
 
 
 def extended_kalman_filter_from_params(vehicle: VehicleParams,
@@ -715,7 +850,7 @@ def extended_kalman_filter_from_params(vehicle: VehicleParams,
     _, _, _, Q = _hover_model(vehicle, settings, dt_s)
     return ExtendedKalmanFilter(vehicle, dt_s, Q, settings.P0, x0,
                                 use_specific_force=settings.use_specific_force,
-                                clamp_to_ground=settings.clamp_to_ground)
+                                clamp_to_ground=settings.clamp_to_ground, gates=settings.gates)
 
 
 def estimator_from_params(vehicle: VehicleParams, estimator_values: Mapping[str, Any],
