@@ -86,7 +86,12 @@ def command_run(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
         write_parameter_file(plan, out / "params.yaml")
         result = simulate(plan.sections, seed=plan.seed, duration_s=plan.duration_s)
-        figures = _metrics(result, extra={"profile": args.profile, "mode": "core"})
+        extra: dict[str, Any] = {"profile": args.profile, "mode": "core"}
+        if "estimator_counts" in result.extra:
+            # What the estimator node counts in a graph run: the same checks and gates.
+            extra["node_counts"] = {f"{plan.namespace}/estimator":
+                                    result.extra["estimator_counts"]}
+        figures = _metrics(result, extra=extra)
         _write_outputs(out, figures, result, not args.no_plots)
         _summary(figures, out)
         return 0

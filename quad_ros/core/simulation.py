@@ -35,13 +35,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import metrics
+from . import fusion, metrics
 from .configs import controller_config, estimator_config, plant_config
-from .frames import quaternion_to_euler
 from .model import as_commanded
 from .params import VehicleParams, get_bool, get_str, load_run_parameters, node_parameters
 from .rng import make_rng
-from .sensors import GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams, ImuSensor, fix_to_enu
+from .sensors import GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams, ImuSensor
 from .trajectory import trajectory_from_params
 from .wind import WindModel
 
@@ -59,6 +58,8 @@ class SimulationResult:
     gamma : (N, 4) rotor commands applied over the next period.
     wind_mps : (N, 3) true wind velocity, world frame.
     estimate, covariance : (N, 12) and (N, 12, 12), or ``None`` without estimator.
+    extra : ``estimator_counts`` (the estimator node's fusion counts, see
+        :func:`quad_ros.core.fusion.tally`, when there is an estimator), design figures.
     """
 
     scenario: str
@@ -133,8 +134,11 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
 
     use_estimator = get_bool(shared, "scenario.estimator") or feedback == "estimate"
     estimator = gps = imu = gyro = None
+    counts: dict[str, int] = {}
     if use_estimator:
-        estimator = estimator_config(node_parameters(sections, "estimator")).make_filter()
+        estimator_cfg = estimator_config(node_parameters(sections, "estimator"))
+        estimator = estimator_cfg.make_filter()
+        counts = fusion.new_counts(estimator.use_specific_force)
         gps_params = GpsParams.from_params(node_parameters(sections, "gps"))
         imu_params = ImuParams.from_params(node_parameters(sections, "imu"))
         gyro_params = GyroParams.from_params(node_parameters(sections, "gyro"))
@@ -157,7 +161,7 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
                 estimator.predict(gamma)
             # The command applied since the last tick (none before the first).
             _update_estimator(estimator, gps, imu, gyro, t, x, plant.acceleration_mps2,
-                              vehicle, gamma if k > 0 else None)
+                              vehicle, gamma if k > 0 else None, estimator_cfg.datum, counts)
         setpoint = reference.sample(t)
         r, gamma_ff = controller.reference(setpoint.position_m, setpoint.velocity_mps,
                                            setpoint.acceleration_mps2, setpoint.yaw_rad)
@@ -190,28 +194,34 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         covariance=np.array(covariances, dtype=float) if estimator else None,
         vehicle=vehicle, landing_target_m=np.asarray(reference.sample(reference.duration_s).position_m),
         extra={"reachability_rank": design.rank,
-               "spectral_radius": float(design.spectral_radius)},
+               "spectral_radius": float(design.spectral_radius),
+               **({"estimator_counts": counts} if estimator else {})},
     )
     result.wall_time_s = time.perf_counter() - started
     return result
 
 
-def _update_estimator(estimator, gps, imu, gyro, t, x, acceleration, vehicle, gamma) -> None:
-    """Feed the estimator every measurement due at ``t``, in the estimator node's order."""
+def _update_estimator(estimator, gps, imu, gyro, t, x, acceleration, vehicle, gamma, datum,
+                      counts) -> None:
+    """Feed the estimator every measurement due at ``t``, checked and gated as the
+    estimator node does (:mod:`quad_ros.core.fusion`), in its order, and count them."""
     if gps.due(t):
         fix = gps.measure(x[0:3])
-        enu = fix_to_enu(fix.latitude_deg, fix.longitude_deg, fix.altitude_m, gps.params.datum)
-        estimator.update_position(enu, fix.covariance_enu_m2)
+        fusion.tally(counts, "gps", fusion.fuse_fix(
+            estimator, fix.latitude_deg, fix.longitude_deg, fix.altitude_m,
+            fix.covariance_enu_m2, fix.status, fix.covariance_type, datum))
     if imu.due(t):
         sample = imu.measure(x, acceleration, vehicle.gravity_mps2)
-        estimator.update_attitude(quaternion_to_euler(*sample.orientation_xyzw),
-                                  sample.orientation_covariance)
+        fusion.tally(counts, "imu_orientation", fusion.fuse_orientation(
+            estimator, sample.orientation_xyzw, sample.orientation_covariance))
         if estimator.use_specific_force and gamma is not None:
-            estimator.update_specific_force(sample.specific_force_body_mps2, gamma,
-                                            sample.specific_force_covariance)
+            fusion.tally(counts, "imu_specific_force", fusion.fuse_specific_force(
+                estimator, sample.specific_force_body_mps2, gamma,
+                sample.specific_force_covariance))
     if gyro.due(t):
         sample = gyro.measure(x)
-        estimator.update_rates(sample.rates_body_radps, sample.covariance)
+        fusion.tally(counts, "gyro", fusion.fuse_rates(estimator, sample.rates_body_radps,
+                                                       sample.covariance))
 
 
 def run_scenario(name: str, seed: int = 0, profile: str = "default",
