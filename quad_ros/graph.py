@@ -599,6 +599,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
     latest: dict[str, int] = {}
     tick_wall: list[float] = []
     node_counts: dict[str, dict[str, int]] = {}
+    final_reports: set[str] = set()
     try:
         for name, command in commands.items():
             children[name] = subprocess.Popen(command, stdin=subprocess.DEVNULL,
@@ -614,6 +615,8 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
                     except ValueError:
                         pass
                 node_counts[status.name] = counts
+                if status.message == registry.FINAL_REPORT:
+                    final_reports.add(status.name)
 
         watcher.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 100)
         clients = [watcher.create_client(Trigger, name) for name in start_services]
@@ -674,7 +677,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
                 break
         progress.update(max(latest.get(truth, 0), 0) * 1e-9, force=True)
         progress.done()
-        _wait_for_final_counts(executor, node_counts, plan)
+        _wait_for_final_counts(executor, final_reports, plan)
     except (KeyboardInterrupt, ExternalShutdownException) as error:
         outcome.interrupted = True
         outcome.signal = getattr(error, "signum", signal.SIGINT)
@@ -689,12 +692,14 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
     return outcome
 
 
-def _wait_for_final_counts(executor: Any, node_counts: dict[str, dict[str, int]],
-                           plan: RunPlan, timeout_s: float = 5.0) -> None:
-    """Each plant reports its counts when the scenario completes: wait for those."""
-    plants = [f"{ns}/plant" for ns in plan.namespaces]
+def _wait_for_final_counts(executor: Any, final_reports: set[str], plan: RunPlan,
+                           timeout_s: float = 5.0) -> None:
+    """Each plant, and each estimator, reports its counts once more when the
+    scenario completes (:data:`quad_ros.registry.FINAL_REPORT`): wait for those."""
+    names = [f"{ns}/{role}" for ns in plan.namespaces for role in ("plant", "estimator")
+             if role in plan.roles]
     deadline = time.perf_counter() + timeout_s
-    while not all(name in node_counts for name in plants) and time.perf_counter() < deadline:
+    while not all(name in final_reports for name in names) and time.perf_counter() < deadline:
         executor.spin_once(timeout_sec=0.05)
 
 

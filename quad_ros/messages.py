@@ -213,14 +213,21 @@ def rotor_command(gamma: Sequence[float], stamp_ns: int) -> wire.JointStateRecor
 def parse_rotor_command(msg: wire.JointStateRecord) -> list[float]:
     """γ1..γ4 (ω_i²) of a rotor command; ``ValueError`` (one line) for names other
     than ``rotor_1``..``rotor_4`` in that order, another number of speeds, or a
-    speed that is not a finite number ≥ 0."""
-    if tuple(msg.name) != ROTOR_NAMES:
+    speed that is not a finite number ≥ 0 with a finite square."""
+    try:
+        names, speeds = tuple(msg.name), tuple(msg.velocity)
+    except TypeError:
+        raise ValueError("rotor_cmd must hold joint names and speeds") from None
+    if names != ROTOR_NAMES:
         raise ValueError(f"rotor_cmd must name {', '.join(ROTOR_NAMES)} in that order, "
-                         f"got {list(msg.name)}")
-    speeds = msg.velocity
+                         f"got {list(names)}")
     if len(speeds) != 4:
         raise ValueError(f"rotor_cmd must hold 4 rotor speeds in velocity, got {len(speeds)}")
     for name, value in zip(ROTOR_NAMES, speeds):
-        if not (math.isfinite(value) and value >= 0.0):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
             raise ValueError(f"rotor_cmd {name} speed is {value}: not a finite number >= 0")
-    return gamma_from_rotor_speeds(speeds)
+    gamma = gamma_from_rotor_speeds(speeds)
+    for name, value, g in zip(ROTOR_NAMES, speeds, gamma):
+        if not math.isfinite(g):
+            raise ValueError(f"rotor_cmd {name} speed is {value}: its square overflows")
+    return gamma

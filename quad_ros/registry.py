@@ -36,6 +36,10 @@ from typing import Any, Mapping
 #: ``latched`` reliable and transient local, depth 1: the planned path.
 QOS_KINDS = ("stream", "latched")
 
+#: The ``/diagnostics`` status message of a node's last report, sent when its part
+#: of the scenario is over (the plant's, the estimator's): the bringup waits for it.
+FINAL_REPORT = "scenario complete"
+
 
 @dataclass(frozen=True)
 class Endpoint:

@@ -461,6 +461,12 @@ def test_graph_reproduces_the_core_closed_loop(short_a):
     print(gaps)
     assert all(gap < 1e-9 for gap in gaps.values()), gaps
     assert np.max(np.abs(core.state[:, 0:3] - core.state[0, 0:3])) > 0.1  # it did fly
+    # The same measurements checked and gated alike: the same counts, nothing rejected.
+    counts = short_a.outcome.node_counts[f"{NS}/estimator"]
+    expected = core.extra["estimator_counts"]
+    assert {key: counts[key] for key in expected} == expected
+    assert expected["gps_accepted"] == 31 and expected["imu_specific_force_accepted"] == 300
+    assert not any(v for k, v in counts.items() if "rejected" in k or k == "callback_errors")
 
 
 def padding_only(raw: bytes, canonical: bytes) -> bool:
@@ -503,6 +509,12 @@ def test_other_seed_differs_on_the_noisy_topics_only(short_a, short_other_seed):
 
 
 def test_processes_give_the_same_bytes_as_one_process(short_a, short_processes):
+    # The estimator's last report (/diagnostics, at its final tick) holds the counts
+    # of the whole run, as the node's own counts do in one process.
+    name = f"{NS}/estimator"
+    fused = [k for k in short_a.outcome.node_counts[name] if k.endswith(("_accepted", "_rejected"))]
+    assert {k: short_processes.outcome.node_counts[name][k] for k in fused} == \
+        {k: short_a.outcome.node_counts[name][k] for k in fused}
     assert set(short_processes.raw) == set(short_a.raw)
     for topic, (msgtype, in_process) in short_a.raw.items():
         assert short_processes.raw[topic][0] == msgtype

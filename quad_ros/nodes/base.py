@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import difflib
 import gc
+import math
 import sys
 import time
 from fnmatch import fnmatchcase
@@ -138,6 +139,7 @@ class QuadNode(Node):
         self._resent = (-1, 0.0)
         self._bus_publishers: list[BusPublisher] = []
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._last_logged: dict[str, float] = {}
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._diagnostics_timer = self.create_timer(
             DIAGNOSTICS_PERIOD_S, self._every_second, clock=self._wall)
@@ -254,6 +256,16 @@ class QuadNode(Node):
     def count(self, name: str, by: int = 1) -> None:
         """Add to one of the node's counts."""
         self.counts[name] = self.counts.get(name, 0) + by
+
+    def warn_limited(self, key: str, text: str, period_s: float = 1.0) -> None:
+        """A warning that repeats at most once per ``period_s`` of wall time for
+        each ``key``: the first at once. (rclpy's ``throttle_duration_sec`` limits
+        per line of code: two sensors' rejections would share one budget.)"""
+        now = time.monotonic()
+        if now - self._last_logged.get(key, -math.inf) < period_s:
+            return
+        self._last_logged[key] = now
+        self.get_logger().warning(text)
 
     def _every_second(self) -> None:
         for publisher in self._bus_publishers:

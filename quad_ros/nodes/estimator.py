@@ -23,18 +23,41 @@ predicts, updates in a fixed order (GPS, IMU orientation, IMU specific force,
 gyro) and publishes. The result depends only on the data, never on the order
 of arrival. It needs no ``/clock``: the command of one tick announces the
 next, so a tick that brings no measurement is estimated as soon as it comes.
+
+Every measurement is checked and gated before it is fused
+(:mod:`quad_ros.core.fusion`, the same calls as the no-ROS loop's): one that
+is non-finite, flagged invalid (a ``NavSatFix`` without a fix or with an
+unknown covariance type, an ``Imu`` field whose covariance is marked −1),
+malformed, or whose innovation fails the filter's χ² gate is not fused, and
+the filter predicts through it. So is a message stamped at a tick when its
+sensor is not due (or at no tick at all); one for a tick already estimated is
+dropped. The tick is estimated and published all the same. Counts per
+channel (``gps``, ``imu_orientation``, ``imu_specific_force``, ``gyro``):
+``<channel>_accepted``, ``<channel>_rejected`` and
+``<channel>_rejected_<reason>``; per sensor, ``<sensor>_stale`` and
+``<sensor>_duplicate``. Each rejection reason of each channel is logged at
+once, then at most once a second.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from .. import messages, wire
+from typing import Callable
+
+from .. import messages, registry, wire
+from ..core import fusion
 from ..core.configs import SENSORS, EstimatorConfig, estimator_config, tick_stamp_ns
-from ..core.frames import quaternion_to_euler
-from ..core.sensors import RateSchedule, fix_to_enu
 from .base import QuadNode, run_node
 from .lockstep import MAX_PENDING, TickInbox
+
+#: The topic of each sensor, for the log lines.
+TOPICS = {"gps": "gps/fix", "imu": "imu/data", "gyro": "gyro/data"}
+#: What each channel's update is, for the log lines, and the filter's update it feeds.
+UPDATES = {"gps": "GPS fix", "imu_orientation": "IMU orientation",
+           "imu_specific_force": "IMU specific force", "gyro": "gyro rates"}
+FILTER_UPDATES = {"gps": "position", "imu_orientation": "attitude",
+                  "imu_specific_force": "specific_force", "gyro": "rates"}
 
 class EstimatorNode(QuadNode):
     """Kalman filter node (see module docstring)."""
@@ -45,19 +68,19 @@ class EstimatorNode(QuadNode):
         super().__init__(**kwargs)
         c = self.config
         self.filter = c.make_filter()
-        self.schedules = {name: RateSchedule(rate) for name, rate in c.rates_hz.items()}
         self.inbox = TickInbox(SENSORS)
         #: γ of each command by the stamp of the tick it answers (the first one wins,
         #: as in the plant); an invalid command counts as the last valid one.
         self.commands: dict[int, list[float]] = {}
         self.last_valid_gamma = [0.0] * 4
         self.counts.update(commands_invalid=0)
+        self.counts.update(fusion.new_counts(self.filter.use_specific_force))
         self.tick = 0  # the next tick to estimate
         self._predicted = False  # the prediction to ``tick`` is done
         self._expected = self._due_at(0)
 
         self.publisher = self.advertise("estimate/odom")
-        for sensor, topic in (("gps", "gps/fix"), ("imu", "imu/data"), ("gyro", "gyro/data")):
+        for sensor, topic in TOPICS.items():
             self.listen(topic, lambda m, n=sensor: self._on_input(n, m))
         self.listen("rotor_cmd", self._on_command)
         self.get_logger().info(
@@ -81,12 +104,42 @@ class EstimatorNode(QuadNode):
         c = self.config
         return tick_stamp_ns(tick, c.steps_per_tick, c.physics_dt_s)
 
+    def _due(self, sensor: str, tick: int) -> bool:
+        """Whether ``sensor`` samples at ``tick`` (its rate on the tick grid)."""
+        previous = self.tick_stamp_ns(tick - 1) * 1e-9 if tick > 0 else None
+        return fusion.due_at(self.config.rates_hz[sensor], self.tick_stamp_ns(tick) * 1e-9,
+                             previous)
+
     def _due_at(self, tick: int) -> tuple[str, ...]:
-        """The sensors due at ``tick`` (asked once per tick, in order)."""
-        t = self.tick_stamp_ns(tick) * 1e-9
-        return tuple(name for name in SENSORS if self.schedules[name].due(t))
+        """The sensors due at ``tick``."""
+        return tuple(name for name in SENSORS if self._due(name, tick))
+
+    def _tick_of(self, stamp_ns: Any) -> int | None:
+        """The tick stamped ``stamp_ns``, or ``None`` if no tick is."""
+        if type(stamp_ns) is not int or stamp_ns < 0:
+            return None
+        c = self.config
+        tick = round(stamp_ns / (c.steps_per_tick * c.physics_dt_s * 1e9))
+        return tick if self.tick_stamp_ns(tick) == stamp_ns else None
 
     def _on_input(self, sensor: str, msg: Any) -> None:
+        stamp_ns = msg.stamp_ns
+        done_ns = self.inbox.done_ns
+        if type(stamp_ns) is int and stamp_ns < done_ns:
+            # A tick estimated already, offered again after the next one was done.
+            self.count(f"{sensor}_stale")
+            self.warn_limited(f"{sensor}_stale", f"{TOPICS[sensor]}: dropped a message "
+                              f"stamped {stamp_ns * 1e-9:.3f} s, a tick estimated already")
+            return
+        tick = self._tick_of(stamp_ns)
+        if tick is None or not self._due(sensor, tick):
+            for channel in fusion.channels_of(sensor, self.filter.use_specific_force):
+                self._rejected(sensor, channel, fusion.NOT_DUE,
+                               f"stamped {stamp_ns!r} ns, not a tick when {sensor} is due")
+            return
+        if stamp_ns > done_ns and self.inbox.has(sensor, stamp_ns):
+            self.count(f"{sensor}_duplicate")  # the first message of a tick is the one used
+            return
         if self.new_input(self.inbox, sensor, msg, self.publisher):
             self._process()
 
@@ -96,6 +149,8 @@ class EstimatorNode(QuadNode):
             self.last_valid_gamma = messages.parse_rotor_command(msg)
         except ValueError:
             self.counts["commands_invalid"] += 1
+        if type(msg.stamp_ns) is not int:
+            return  # no tick's command (rotor_cmd from the wire always has one)
         if msg.stamp_ns < self.tick_stamp_ns(self.tick - 1) or msg.stamp_ns in self.commands:
             return  # for a tick predicted already, or a second one for its tick
         self.commands[msg.stamp_ns] = self.last_valid_gamma
@@ -131,24 +186,54 @@ class EstimatorNode(QuadNode):
             self._predicted = False
             self._expected = self._due_at(self.tick)
             self.publisher.publish(record)
+            if stamp_ns == self.config.final_stamp_ns:
+                self.publish_diagnostics(registry.FINAL_REPORT)  # the counts of the whole run
 
     def _update(self, stamp_ns: int, expected: tuple[str, ...],
                 gamma: list[float] | None) -> wire.OdometryRecord:
         f = self.filter
         if "gps" in expected:
             fix = self.inbox.take("gps", stamp_ns)
-            enu = fix_to_enu(fix.latitude, fix.longitude, fix.altitude, self.config.datum)
-            f.update_position(enu, fix.position_covariance)
+            self._fuse("gps", "gps", lambda: fusion.fuse_fix(
+                f, fix.latitude, fix.longitude, fix.altitude, fix.position_covariance,
+                fix.status, fix.position_covariance_type, self.config.datum))
         if "imu" in expected:
             imu = self.inbox.take("imu", stamp_ns)
-            f.update_attitude(quaternion_to_euler(*imu.orientation), imu.orientation_covariance)
+            self._fuse("imu", "imu_orientation", lambda: fusion.fuse_orientation(
+                f, imu.orientation, imu.orientation_covariance))
             if f.use_specific_force and gamma is not None:
-                f.update_specific_force(imu.linear_acceleration, gamma,
-                                        imu.linear_acceleration_covariance)
+                self._fuse("imu", "imu_specific_force", lambda: fusion.fuse_specific_force(
+                    f, imu.linear_acceleration, gamma, imu.linear_acceleration_covariance))
         if "gyro" in expected:
             gyro = self.inbox.take("gyro", stamp_ns)
-            f.update_rates(gyro.angular_velocity, gyro.angular_velocity_covariance)
+            self._fuse("gyro", "gyro", lambda: fusion.fuse_rates(
+                f, gyro.angular_velocity, gyro.angular_velocity_covariance))
         return messages.odometry_from_state(f.x.tolist(), stamp_ns, f.P)
+
+    def _fuse(self, sensor: str, channel: str, fuse: Callable[[], str]) -> None:
+        """One update, counted; whatever goes wrong in it, the tick goes on without it."""
+        try:
+            outcome = fuse()
+        except Exception as error:  # noqa: BLE001 - SPEC §8: no input may stall the graph
+            self.count("callback_errors")
+            self.get_logger().error(
+                f"{TOPICS[sensor]}: {UPDATES[channel]} dropped, {type(error).__name__}: "
+                f"{error}; keeping the last valid state", throttle_duration_sec=1.0)
+            outcome = fusion.ERROR
+        if outcome == fusion.ACCEPTED:
+            fusion.tally(self.counts, channel, outcome)
+        else:
+            self._rejected(sensor, channel, outcome)
+
+    def _rejected(self, sensor: str, channel: str, reason: str, detail: str = "") -> None:
+        fusion.tally(self.counts, channel, reason)
+        if reason == fusion.INNOVATION:
+            gate = self.filter.nis_gates[FILTER_UPDATES[channel]]
+            detail = f"normalised innovation squared {self.filter.last_nis:.3g} > {gate:.3g}"
+        count = self.counts[f"{channel}_rejected_{reason}"]
+        self.warn_limited(f"{channel}_{reason}", (
+            f"{TOPICS[sensor]}: {UPDATES[channel]} rejected: {reason}"
+            f"{f' ({detail})' if detail else ''}, {count} so far; predicting through"))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -270,6 +270,11 @@ class PlantNode(QuadNode):
         if not self.config.lockstep:
             self._take_command(msg)
             return
+        if type(msg.stamp_ns) is not int:  # decoded from the wire it always is
+            self.count("commands_invalid")
+            self.get_logger().error(f"rotor_cmd stamped {msg.stamp_ns!r} answers no tick; "
+                                    "keeping the last valid command", throttle_duration_sec=1.0)
+            return
         expected = self.time_ns()
         if self.finished and msg.stamp_ns == expected and self._answered_ns != expected:
             self._answered_ns = expected  # the final tick's answer: nothing more to do
@@ -319,7 +324,7 @@ class PlantNode(QuadNode):
             self.destroy_timer(self._timer)
             self._timer = None
         self.get_logger().info(f"scenario complete at t = {self.plant.time_s:.3f} s")
-        self.publish_diagnostics("scenario complete")
+        self.publish_diagnostics(registry.FINAL_REPORT)
         self.done = True
         if self.on_finished is not None:
             self.on_finished()
