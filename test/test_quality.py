@@ -217,6 +217,24 @@ def test_noisy_mission_nees_is_inside_its_band(noisy_missions, seed):
     assert figures["nees_inside_pct"] >= 70.0
 
 
+@pytest.mark.parametrize("profile", ["default", "seed"])
+@pytest.mark.parametrize("seed", SEEDS)
+def test_noisy_mission_fuses_every_measurement_through_the_gates(noisy_missions,
+                                                                 seed_profile_noisy, profile,
+                                                                 seed):
+    # The innovation gates (config/default.yaml) refuse nothing a nominal run measures:
+    # every fix, orientation, specific force (from the first command on) and rate is fused.
+    result = (noisy_missions if profile == "default" else seed_profile_noisy)[seed]
+    counts = result.extra["estimator_counts"]
+    print(counts)
+    ticks = len(result.time_s)
+    ticks_per_fix = 10 if profile == "default" else 1  # GPS at 10 Hz, ticks at 100 or 10 Hz
+    assert counts["gps_accepted"] == (ticks - 1) // ticks_per_fix + 1
+    assert counts["imu_orientation_accepted"] == counts["gyro_accepted"] == ticks
+    assert counts["imu_specific_force_accepted"] == ticks - 1
+    assert not any(v for k, v in counts.items() if "rejected" in k), counts
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_noisy_mission_lands_on_target_gently(noisy_missions, seed):
     figures = assert_completes_and_lands(noisy_missions[seed], "mission_noisy", "default")

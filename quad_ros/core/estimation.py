@@ -52,6 +52,7 @@ as the independent reference.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
@@ -500,7 +501,12 @@ class _KalmanEstimator:
             self._nis = math.nan
             return INVALID_COVARIANCE
         y = innovation[:, None]
-        nis = float(innovation.dot(SI).dot(innovation))
+        # On floats: an innovation too large to square gives inf (or nan) without
+        # numpy's overflow warnings, and fails the gate below.
+        values = innovation.tolist()
+        nis = 0.0
+        for row, value in zip(SI.tolist(), values):
+            nis += value * sum(map(operator.mul, row, values))
         self._nis = nis
         # Not `nis > gate`: a NaN (an innovation so large its square overflows) fails too.
         if not nis <= gate:
