@@ -296,11 +296,11 @@ def test_the_plant_takes_any_command_and_counts_each_once(plant, commands):
 #: Records no decoder makes (the local bus carries what a node in this process
 #: publishes): the field of the wrong type, and what they cost.
 GARBAGE = {
-    "names not a list": (dict(name=42), "commands_invalid", 1),
-    "speeds of text": (dict(velocity=("fast",) * 4), "commands_invalid", 1),
-    "speeds none": (dict(velocity=None), "commands_invalid", 1),
-    "stamp of text": (dict(stamp_ns="soon"), "commands_invalid", 0),
-    "stamp a float": (dict(stamp_ns=0.0), "commands_invalid", 0),
+    "names not a list": ({"name": 42}, "commands_invalid", 1),
+    "speeds of text": ({"velocity": ("fast",) * 4}, "commands_invalid", 1),
+    "speeds none": ({"velocity": None}, "commands_invalid", 1),
+    "stamp of text": ({"stamp_ns": "soon"}, "commands_invalid", 0),
+    "stamp a float": ({"stamp_ns": 0.0}, "commands_invalid", 0),
 }
 
 
