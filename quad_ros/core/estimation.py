@@ -504,9 +504,14 @@ class _KalmanEstimator:
         # On floats: an innovation too large to square gives inf (or nan) without
         # numpy's overflow warnings, and fails the gate below.
         values = innovation.tolist()
-        nis = 0.0
-        for row, value in zip(SI.tolist(), values):
-            nis += value * sum(map(operator.mul, row, values))
+        if len(values) == 3:
+            y0, y1, y2 = values
+            (s00, s01, s02), (s10, s11, s12), (s20, s21, s22) = SI.tolist()
+            nis = (y0 * (s00 * y0 + s01 * y1 + s02 * y2) + y1 * (s10 * y0 + s11 * y1 + s12 * y2)
+                   + y2 * (s20 * y0 + s21 * y1 + s22 * y2))
+        else:
+            nis = sum(value * sum(map(operator.mul, row, values))
+                      for row, value in zip(SI.tolist(), values))
         self._nis = nis
         # Not `nis > gate`: a NaN (an innovation so large its square overflows) fails too.
         if not nis <= gate:

@@ -119,7 +119,7 @@ def due_at(rate_hz: float, t_s: float, previous_t_s: float | None) -> bool:
 def _floats(values: Any, length: int) -> list[float] | None:
     """``values`` as ``length`` floats, or ``None`` if they are not that."""
     try:
-        numbers = [float(v) for v in values]
+        numbers = list(map(float, values))
     except (TypeError, ValueError, OverflowError):
         return None
     return numbers if len(numbers) == length else None
@@ -159,6 +159,8 @@ def _check_covariance(covariance: Any) -> tuple[str | None, list[float] | None]:
     diagonal = numbers[0], numbers[4], numbers[8]
     if min(diagonal) < 0.0:
         return INVALID_COVARIANCE, None
+    if not any(numbers[k] for k in (1, 2, 3, 5, 6, 7)):
+        return None, numbers  # diagonal, as every sensor here reports it
     for i, j in ((0, 1), (0, 2), (1, 2)):
         c_ij, c_ji = numbers[3 * i + j], numbers[3 * j + i]
         scale = math.sqrt(diagonal[i] * diagonal[j])

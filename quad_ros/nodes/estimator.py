@@ -41,9 +41,7 @@ once, then at most once a second.
 
 from __future__ import annotations
 
-from typing import Any
-
-from typing import Callable
+from typing import Any, Callable
 
 from .. import messages, registry, wire
 from ..core import fusion
@@ -58,6 +56,7 @@ UPDATES = {"gps": "GPS fix", "imu_orientation": "IMU orientation",
            "imu_specific_force": "IMU specific force", "gyro": "gyro rates"}
 FILTER_UPDATES = {"gps": "position", "imu_orientation": "attitude",
                   "imu_specific_force": "specific_force", "gyro": "rates"}
+
 
 class EstimatorNode(QuadNode):
     """Kalman filter node (see module docstring)."""
