@@ -242,3 +242,26 @@ def test_bad_imu_samples_are_refused_field_by_field_and_the_run_flies_on(rig_wit
     errors = rig.relay.position_errors_m()
     print("largest estimate error, m:", errors.max())
     assert errors.max() < 0.3
+
+
+def test_the_gates_are_parameters_that_take_effect_at_run_time(tmp_path):
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+
+    context = rclpy.Context()
+    rclpy.init(args=["test_gating_nodes"], context=context)
+    node = EstimatorNode(context=context)
+    try:
+        described = node.describe_parameters(["innovation_gate.gps_sd"])[0]
+        assert "standard deviations" in described.description
+        assert described.floating_point_range[0].from_value == 1.0
+        refused = node.set_parameters([Parameter("innovation_gate.gps_sd", value=0.5)])[0]
+        assert not refused.successful and "innovation_gate.gps_sd" in refused.reason
+        x = node.filter.x
+        result = node.set_parameters([Parameter("innovation_gate.gps_sd", value=3.0)])[0]
+        assert result.successful, result.reason
+        assert node.filter.gates.position_sd == 3.0 and node.filter.nis_gates["position"] == \
+            pytest.approx(14.156, abs=1e-3)
+        np.testing.assert_array_equal(node.filter.x, x)  # the estimate carries on
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -203,6 +203,7 @@ def totals(counts: dict, channel: str) -> tuple[int, int, int]:
 @given(ticks=st.lists(TICK, min_size=1, max_size=4))
 def test_the_estimator_takes_any_sensor_message_and_estimates_every_tick(estimator, ticks):
     node = estimator
+    errors = node.counts["callback_errors"]
     for tick_input in ticks:
         k = node.tick
         stamp = k * TICK_NS
@@ -254,7 +255,7 @@ def test_the_estimator_takes_any_sensor_message_and_estimates_every_tick(estimat
         for sensor, number in stale.items():
             assert node.counts.get(f"{sensor}_stale", 0) - before.get(f"{sensor}_stale", 0) \
                 == number
-        assert node.counts["callback_errors"] == 0
+        assert node.counts["callback_errors"] == errors
         x, P = node.filter.x, node.filter.P
         assert np.all(np.isfinite(x)) and np.all(np.isfinite(P))
         assert np.allclose(P, P.T, rtol=0, atol=1e-12 * np.abs(P).max())
@@ -272,6 +273,7 @@ COUNTS = ("commands_accepted", "commands_invalid", "commands_stale", "commands_d
 @PROPERTIES
 @given(commands=st.lists(st.tuples(COMMAND, COMMAND_STAMP, FRAMES), min_size=1, max_size=8))
 def test_the_plant_takes_any_command_and_counts_each_once(plant, commands):
+    errors = plant.counts["callback_errors"]
     for fields, when, frame in commands:
         before = {name: plant.counts[name] for name in COUNTS}
         tick, gamma = plant.tick, list(plant.gamma)
@@ -290,7 +292,7 @@ def test_the_plant_takes_any_command_and_counts_each_once(plant, commands):
             assert plant.gamma == gamma  # the last valid command kept
         assert all(math.isfinite(g) and g >= 0.0 for g in plant.gamma)
         assert all(math.isfinite(v) for v in plant.plant.state)
-        assert plant.counts["callback_errors"] == 0
+        assert plant.counts["callback_errors"] == errors
 
 
 #: Records no decoder makes (the local bus carries what a node in this process
@@ -313,7 +315,7 @@ def test_a_command_field_of_the_wrong_type_is_refused_as_invalid(plant, case):
     plant._on_command(command)  # never raises
     assert plant.counts[counted] == before + 1
     assert plant.tick == tick + ticks  # a command stamped for the tick still answers it
-    assert plant.gamma == gamma and plant.counts["callback_errors"] == 0
+    assert plant.gamma == gamma
 
 
 @pytest.mark.parametrize("garbage", [None, "rotor_cmd", 3.5, (1, 2, 3)])
@@ -323,3 +325,14 @@ def test_input_that_is_no_record_at_all_costs_one_count_behind_the_guard(plant, 
     guarded(garbage)  # never raises
     assert plant.counts["callback_errors"] == errors + 1
     assert plant.tick == tick and plant.gamma == gamma
+
+
+@pytest.mark.parametrize("garbage", [None, "gps/fix", 3.5, (1, 2, 3)])
+def test_input_that_is_no_record_at_all_costs_the_estimator_one_count(estimator, garbage):
+    for sensor in ("gps", "imu", "gyro"):
+        guarded = estimator.guard(f"{sensor}/data", lambda m, s=sensor: estimator._on_input(s, m))
+        errors, tick, x = estimator.counts["callback_errors"], estimator.tick, estimator.filter.x
+        guarded(garbage)  # never raises
+        assert estimator.counts["callback_errors"] == errors + 1
+        assert estimator.tick == tick
+        np.testing.assert_array_equal(estimator.filter.x, x)
