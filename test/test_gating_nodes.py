@@ -35,6 +35,7 @@ import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
 
@@ -244,9 +245,7 @@ def test_bad_imu_samples_are_refused_field_by_field_and_the_run_flies_on(rig_wit
     assert errors.max() < 0.3
 
 
-def test_the_gates_are_parameters_that_take_effect_at_run_time(tmp_path):
-    from rclpy.parameter import Parameter  # noqa: PLC0415
-
+def test_the_gates_are_parameters_that_take_effect_at_run_time():
     context = rclpy.Context()
     rclpy.init(args=["test_gating_nodes"], context=context)
     node = EstimatorNode(context=context)
