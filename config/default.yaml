@@ -108,6 +108,21 @@
   ros__parameters:
     sigma_m: [0.5, 0.5, 0.5]         # standard deviation of the GPS position noise, east, north, up, m
     seed: 1                          # seed of the GPS noise stream, combined with run_seed
+    # Faults (quad_ros/core/faults.py). Each window is [start, end) of sim time,
+    # in s; equal values (the default [0.0, 0.0]) mean no fault.
+    faults:
+      # GPS outage window [start, end), s: each fix in it is sent with status
+      # NO_FIX, a NaN position and covariance type UNKNOWN; [0.0, 0.0]: none.
+      outage_s: [0.0, 0.0]
+      # Stuck GPS window [start, end), s: each fix in it repeats the last fix sent
+      # before it, stamped anew; [0.0, 0.0]: none.
+      stuck_s: [0.0, 0.0]
+      bias_s: [0.0, 0.0]             # GPS bias window [start, end) in which bias_m is added, s; [0.0, 0.0]: none
+      bias_m: [0.0, 0.0, 0.0]        # offset added to each GPS position in the bias window, east, north, up, m
+      # GPS outlier window [start, end), s: every fix in it gets an error of
+      # outlier_m in a random direction; [0.0, 0.0]: none.
+      outliers_s: [0.0, 0.0]
+      outlier_m: 0.0                 # size of the error added to each GPS fix in the outlier window, m
 
 /**/imu:
   ros__parameters:
@@ -116,11 +131,53 @@
     orientation_sigma_rad: 0.01
     specific_force_sigma_mps2: 0.05  # standard deviation of the IMU specific-force noise per body axis, m/s^2
     seed: 2                          # seed of the IMU noise stream, combined with run_seed
+    # Faults (quad_ros/core/faults.py), windows [start, end) of sim time in s,
+    # equal values (the default [0.0, 0.0]) meaning no fault.
+    faults:
+      # IMU outage window [start, end), s: each sample in it is sent with element 0
+      # of the orientation and linear acceleration covariances at -1 (not
+      # provided) and default values; [0.0, 0.0]: none.
+      outage_s: [0.0, 0.0]
+      # Stuck IMU window [start, end), s: each sample in it repeats the last sample
+      # sent before it, stamped anew; [0.0, 0.0]: none.
+      stuck_s: [0.0, 0.0]
+      # IMU bias window [start, end), s, in which orientation_bias_rad and
+      # specific_force_bias_mps2 are added; [0.0, 0.0]: none.
+      bias_s: [0.0, 0.0]
+      # Offset added to the IMU orientation in the bias window, roll, pitch, yaw, rad.
+      orientation_bias_rad: [0.0, 0.0, 0.0]
+      # Offset added to the IMU specific force in the bias window, body x, y, z, m/s^2.
+      specific_force_bias_mps2: [0.0, 0.0, 0.0]
+      # IMU outlier window [start, end), s: every sample in it gets errors of
+      # orientation_outlier_rad and specific_force_outlier_mps2 in random
+      # directions; [0.0, 0.0]: none.
+      outliers_s: [0.0, 0.0]
+      # Size of the error added to each IMU orientation (roll, pitch, yaw) in the
+      # outlier window, rad.
+      orientation_outlier_rad: 0.0
+      # Size of the error added to each IMU specific force in the outlier window, m/s^2.
+      specific_force_outlier_mps2: 0.0
 
 /**/gyro:
   ros__parameters:
     sigma_radps: 0.005               # standard deviation of the gyro noise per body axis, rad/s
     seed: 3                          # seed of the gyro noise stream, combined with run_seed
+    # Faults (quad_ros/core/faults.py), windows [start, end) of sim time in s,
+    # equal values (the default [0.0, 0.0]) meaning no fault.
+    faults:
+      # Gyro outage window [start, end), s: each sample in it is sent with element 0
+      # of the angular velocity covariance at -1 (not provided) and zero rates;
+      # [0.0, 0.0]: none.
+      outage_s: [0.0, 0.0]
+      # Stuck gyro window [start, end), s: each sample in it repeats the last sample
+      # sent before it, stamped anew; [0.0, 0.0]: none.
+      stuck_s: [0.0, 0.0]
+      bias_s: [0.0, 0.0]             # gyro bias window [start, end) in which bias_radps is added, s; [0.0, 0.0]: none
+      bias_radps: [0.0, 0.0, 0.0]    # offset added to each gyro sample in the bias window, body x, y, z, rad/s
+      # Gyro outlier window [start, end), s: every sample in it gets an error of
+      # outlier_radps in a random direction; [0.0, 0.0]: none.
+      outliers_s: [0.0, 0.0]
+      outlier_radps: 0.0             # size of the error added to each gyro sample in the outlier window, rad/s
 
 /**/estimator:
   ros__parameters:

@@ -37,8 +37,12 @@ def _default_out(scenario: str) -> Path:
     return Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{scenario}"
 
 
-def _metrics(result, outcome=None, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+def _metrics(result, outcome=None, extra: dict[str, Any] | None = None,
+             sections: dict[str, Any] | None = None) -> dict[str, Any]:
     figures = result.metrics() if result is not None else {}
+    if sections is not None:  # the faults of the scenario, and the estimate through them
+        from .core.fault_metrics import fault_figures  # noqa: PLC0415
+        figures.update(fault_figures(sections, result))
     if outcome is not None:
         figures["sim_time_s"] = outcome.sim_time_s
         figures["wall_time_s"] = outcome.wall_time_s
@@ -69,6 +73,17 @@ def _summary(figures: dict[str, Any], out: Path) -> None:
                 "estimation_nees_mean", "landing_error_m", "touchdown_speed_mps"):
         value = figures.get(key)
         print(f"  {key}: {'-' if value is None else f'{value:.3f}'}")
+    for sensor, kinds in figures.get("faults", {}).items():
+        for kind, f in kinds.items():
+            line = f"  {sensor} {kind} [{f['window_s'][0]:g}, {f['window_s'][1]:g}) s"
+            if f.get("max_error_m") is not None:
+                recovery = f["recovery_s"]
+                line += (f": max error {f['max_error_m']:.3f} m, 3-sigma band "
+                         f"{'holds' if f['inside_3sigma'] else 'misses'} the truth "
+                         f"(worst {f['max_sigma_ratio']:.2f} sigma), "
+                         + ("not back under 0.2 m within 5 s" if recovery is None
+                            else f"back under 0.2 m {recovery:.2f} s after"))
+            print(line)
     print(f"wrote {out}")
 
 
@@ -86,7 +101,8 @@ def command_run(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
         write_parameter_file(plan, out / "params.yaml")
         result = simulate(plan.sections, seed=plan.seed, duration_s=plan.duration_s)
-        figures = _metrics(result, extra={"profile": args.profile, "mode": "core"})
+        figures = _metrics(result, extra={"profile": args.profile, "mode": "core"},
+                           sections=plan.sections)
         _write_outputs(out, figures, result, not args.no_plots)
         _summary(figures, out)
         return 0
@@ -109,9 +125,11 @@ def command_run(args: argparse.Namespace) -> int:
         "scenario": plan.scenario, "seed": plan.seed,
         "profile": args.profile, "mode": mode, "lockstep": not args.realtime,
         "without": list(plan.without),
-        "message_counts": result.extra["message_counts"] if result else outcome.message_counts})
+        "message_counts": result.extra["message_counts"] if result else outcome.message_counts},
+        sections=plan.sections)
     if len(results) > 1:
-        figures["vehicles"] = {ns: _metrics(r, outcome) for ns, r in results.items()}
+        figures["vehicles"] = {ns: _metrics(r, outcome, sections=plan.sections)
+                               for ns, r in results.items()}
     _write_outputs(out, figures, result, not args.no_plots)
     if outcome.ended:
         print(f"quad-ros: run ended early: {outcome.ended}", file=sys.stderr)

@@ -17,9 +17,10 @@
 One builder per node: the node calls it on its ROS parameters (at start and for
 every change, refusing what raises :class:`ParameterError`), and the no-ROS
 loop (:func:`quad_ros.core.simulation.simulate`) calls the same builders on
-the same files, so the two cannot read a value differently. The sensors and
-the reference have theirs beside their models (``GpsParams.from_params``,
-``trajectory_from_params``, …).
+the same files, so the two cannot read a value differently. The reference
+has its builder beside its model (``trajectory_from_params``); the sensors'
+one (:func:`sensor_config`) joins each sensor's model parameters
+(``GpsParams.from_params`` …) and its faults (:mod:`quad_ros.core.faults`).
 """
 
 from __future__ import annotations
@@ -30,11 +31,14 @@ from typing import Any, Mapping
 from .controller import TrackingController
 from .design import ControllerDesign, design_from_params
 from .estimation import estimator_from_params
+from .faults import FaultySensor, SensorFaults, faults_from_params, with_faults
 from .linearize import hover_trim, linear_dynamics
 from .model import Quadcopter, clamp_inputs
 from .params import (ParameterError, VehicleParams, get_bool, get_float, get_int, get_positive,
                      get_str, get_vector)
-from .sensors import GeodeticDatum
+from .rng import make_rng
+from .sensors import (GeodeticDatum, GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams,
+                      ImuSensor)
 from .wind import WindParams
 
 FEEDBACK_CHOICES = ("estimate", "ground_truth", "open_loop")
@@ -124,6 +128,37 @@ def plant_config(values: Mapping[str, Any]) -> PlantConfig:
         tick_timeout_s=get_float(values, "tick_timeout_s", minimum=0.01, maximum=3600.0),
         own_clock=get_str(values, "clock", choices=("own", "follow")) == "own",
     )
+
+
+# --- the sensors -----------------------------------------------------------------------
+
+#: Each sensor node's parameters and model, by role.
+SENSOR_MODELS: dict[str, tuple[Any, Any]] = {
+    "gps": (GpsParams, GpsSensor), "imu": (ImuParams, ImuSensor), "gyro": (GyroParams, GyroSensor)}
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """What a sensor node runs with: its model's parameters and its faults."""
+
+    role: str
+    params: Any
+    faults: SensorFaults
+
+    def make_sensor(self, run_seed: int, rng: Any = None) -> FaultySensor:
+        """The sensor of one run behind its faults: noise stream ``rng``, or
+        ``make_rng(run_seed, params.seed)``; outlier stream from the same seeds."""
+        model = SENSOR_MODELS[self.role][1]
+        sensor = model(self.params, make_rng(run_seed, self.params.seed) if rng is None else rng)
+        return with_faults(sensor, self.faults, run_seed)
+
+
+def sensor_config(role: str, values: Mapping[str, Any]) -> SensorConfig:
+    """A sensor node's parameters as a :class:`SensorConfig`; raise :class:`ParameterError`."""
+    if role not in SENSOR_MODELS:
+        raise ParameterError(f"unknown sensor '{role}' (one of {', '.join(SENSOR_MODELS)})")
+    return SensorConfig(role, SENSOR_MODELS[role][0].from_params(values),
+                        faults_from_params(role, values))
 
 
 # --- the estimator ---------------------------------------------------------------------

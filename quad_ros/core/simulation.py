@@ -36,12 +36,12 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import metrics
-from .configs import controller_config, estimator_config, plant_config
+from .configs import controller_config, estimator_config, plant_config, sensor_config
 from .frames import quaternion_to_euler
 from .model import as_commanded
 from .params import VehicleParams, get_bool, get_str, load_run_parameters, node_parameters
 from .rng import make_rng
-from .sensors import GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams, ImuSensor, fix_to_enu
+from .sensors import fix_to_enu
 from .trajectory import trajectory_from_params
 from .wind import WindModel
 
@@ -135,12 +135,9 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
     estimator = gps = imu = gyro = None
     if use_estimator:
         estimator = estimator_config(node_parameters(sections, "estimator")).make_filter()
-        gps_params = GpsParams.from_params(node_parameters(sections, "gps"))
-        imu_params = ImuParams.from_params(node_parameters(sections, "imu"))
-        gyro_params = GyroParams.from_params(node_parameters(sections, "gyro"))
-        gps = GpsSensor(gps_params, make_rng(seed, gps_params.seed))
-        imu = ImuSensor(imu_params, make_rng(seed, imu_params.seed))
-        gyro = GyroSensor(gyro_params, make_rng(seed, gyro_params.seed))
+        # Each behind its faults (core/faults.py), as the sensor nodes build them.
+        gps, imu, gyro = (sensor_config(role, node_parameters(sections, role)).make_sensor(seed)
+                          for role in ("gps", "imu", "gyro"))
 
     # Rows collected as Python lists and made arrays once at the end: a row
     # assignment into a numpy array costs about a microsecond each.

@@ -18,7 +18,9 @@ Each samples the ground truth at its own rate (the shared ``<sensor>_rate_hz``)
 with its own noise and its own seeded random stream, and stamps the
 measurement with the sim time of the truth it measured. It acts on each tick
 once; the truth of a tick offered again gets the same measurement again
-(:mod:`quad_ros.nodes.lockstep`).
+(:mod:`quad_ros.nodes.lockstep`). The faults of its ``faults.*`` parameters
+(:mod:`quad_ros.core.faults`) act on what it sends; in an outage it still
+answers each tick it is due at, with a message flagged invalid.
 """
 
 from __future__ import annotations
@@ -26,46 +28,46 @@ from __future__ import annotations
 from typing import Any
 
 from .. import messages, wire
+from ..core.configs import SENSOR_MODELS, SensorConfig, sensor_config
 from ..core.params import VehicleParams, get_int
-from ..core.rng import make_rng
-from ..core.sensors import GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams, ImuSensor
 from .base import QuadNode, run_node
 from .lockstep import TickInbox
 
 
 class _SensorNode(QuadNode):
-    """Common part: a core sensor with a seeded stream, fed by the truth of each tick.
+    """Common part: a core sensor with a seeded stream behind its faults, fed by
+    the truth of each tick.
 
     Subclasses set ``TOPIC`` (what they publish), ``INPUTS`` (the truth topics a
     sample needs, by channel name) and implement ``sample(inputs, stamp_ns)``,
     returning the message record.
     """
 
-    PARAMS: Any = None
-    SENSOR: Any = None
     TOPIC = ""
     INPUTS: dict[str, str] = {"odom": "ground_truth/odom"}
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        params = self.config
-        self.sensor = self.SENSOR(params, make_rng(get_int(self.values, "run_seed", minimum=0),
-                                                   params.seed))
+        self.sensor = self.config.make_sensor(get_int(self.values, "run_seed", minimum=0))
         self.inbox = TickInbox(self.INPUTS)
         self.publisher = self.advertise(self.TOPIC)
         for channel, topic in self.INPUTS.items():
             self.listen(topic, lambda m, c=channel: self._on_input(c, m))
-        self.get_logger().info(f"{params}")
+        self.get_logger().info(f"{self.config.params}; {self.config.faults.describe()}")
 
-    def build(self, values: dict[str, Any]) -> Any:
+    def build(self, values: dict[str, Any]) -> SensorConfig:
         get_int(values, "run_seed", minimum=0)
-        return self.PARAMS.from_params(values)
+        return sensor_config(self.ROLE, values)
 
-    def apply(self, config: Any) -> None:
-        # New noise or rate from the next sample on; the random stream carries on.
+    def apply(self, config: SensorConfig) -> None:
+        # New noise, rate or faults from the next sample on; the random streams
+        # carry on, and so does the sample a stuck sensor holds.
         self.config = config
-        self.sensor = self.SENSOR(config, self.sensor.rng)
+        model = SENSOR_MODELS[self.ROLE][1]
+        self.sensor = self.sensor.reconfigured(model(config.params, self.sensor.rng),
+                                               config.faults)
         self.sensor.schedule.reset(self.inbox.done_ns * 1e-9 + 1e-9)
+        self.get_logger().info(config.faults.describe())
 
     def _on_input(self, channel: str, msg: Any) -> None:
         stamp_ns = msg.stamp_ns
@@ -88,8 +90,6 @@ class GpsNode(_SensorNode):
     """``gps/fix``: ``sensor_msgs/NavSatFix`` around the map datum (WGS84)."""
 
     ROLE = "gps"
-    PARAMS = GpsParams
-    SENSOR = GpsSensor
     TOPIC = "gps/fix"
 
     def sample(self, inputs: dict[str, Any], stamp_ns: int) -> wire.NavSatFixRecord:
@@ -100,8 +100,6 @@ class ImuNode(_SensorNode):
     """``imu/data``: orientation (as an AHRS gives it) and specific force, body frame."""
 
     ROLE = "imu"
-    PARAMS = ImuParams
-    SENSOR = ImuSensor
     TOPIC = "imu/data"
     # Truth and acceleration of one tick arrive in either order.
     INPUTS = {"odom": "ground_truth/odom", "accel": "ground_truth/accel"}
@@ -120,8 +118,6 @@ class GyroNode(_SensorNode):
     """``gyro/data``: body angular rates as ``sensor_msgs/Imu`` (other fields unknown)."""
 
     ROLE = "gyro"
-    PARAMS = GyroParams
-    SENSOR = GyroSensor
     TOPIC = "gyro/data"
 
     def sample(self, inputs: dict[str, Any], stamp_ns: int) -> wire.ImuRecord:
