@@ -283,7 +283,7 @@ def test_a_valid_run_time_parameter_is_applied(context):
         result = node.set_parameters([Parameter("sigma_m", value=[1.0, 2.0, 3.0])])[0]
         assert result.successful, result.reason
         assert list(node.get_parameter("sigma_m").value) == [1.0, 2.0, 3.0]
-        assert node.config.sigma_m == (1.0, 2.0, 3.0)
+        assert node.config.params.sigma_m == (1.0, 2.0, 3.0)
     finally:
         node.destroy_node()
 

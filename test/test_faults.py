@@ -1,0 +1,558 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Sensor faults (SPEC §8): parameters, what each fault does to the samples, the
+sensor nodes' messages, the figures through a fault, and the ``gps_outage``
+scenario's targets in the core loop and through the graph.
+
+Each fault is checked against a sensor without faults on the same seed: the
+two must agree on every sample outside the fault's window, bit for bit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+
+from quad_ros import cli, graph, messages, wire
+from quad_ros.bag import read_bag
+from quad_ros.core.configs import sensor_config, tick_stamp_ns
+from quad_ros.core.fault_metrics import fault_figures, window_metrics
+from quad_ros.core.faults import (FAULTY_SENSORS, SensorFaults, Window,
+                                  faults_from_params, is_invalid)
+from quad_ros.core.frames import quaternion_to_euler
+from quad_ros.core.params import (ParameterError, check_known_keys, load_profile,
+                                  load_run_parameters, node_parameters, scenario_names)
+from quad_ros.core.sensors import (COVARIANCE_TYPE_DIAGONAL_KNOWN, COVARIANCE_TYPE_UNKNOWN,
+                                   STATUS_FIX, STATUS_NO_FIX, GeodeticDatum, fix_to_enu)
+from quad_ros.core.simulation import run_scenario, simulate
+from quad_ros.nodes.intra import LocalBus
+from quad_ros.nodes.sensors import GpsNode, GyroNode, ImuNode
+
+G = 9.8
+DATUM = GeodeticDatum()
+RUN_SEED = 7
+CONTROL_DT_S = 0.01
+#: The window the per-fault tests put their fault in, s.
+WINDOW = (1.0, 2.0)
+#: Seeds of the gps_outage targets.
+TARGET_SEEDS = range(10)
+#: The outage of the gps_outage scenario, s.
+OUTAGE = (40.0, 50.0)
+
+
+# --- a moving vehicle, sampled by the core sensors ------------------------------------
+
+
+def truth(t: float) -> list[float]:
+    """A 12-state that moves, turns and spins, so no two samples are alike."""
+    return [math.sin(t), math.cos(t), 1.0 + 0.1 * t, math.cos(t), -math.sin(t), 0.1,
+            0.1 * math.sin(t), 0.05 * math.cos(t), 0.2 * t,
+            0.1 * math.cos(t), -0.2 * math.cos(t), 0.3 * math.sin(t)]
+
+
+def acceleration(t: float) -> tuple[float, float, float]:
+    return (-math.sin(t), -math.cos(t), 0.0)
+
+
+def values_of(sensor: str, **faults) -> dict:
+    """The sensor's default parameters with ``faults.<key>`` set from ``faults``."""
+    values = load_profile("default", sensor)
+    values.update({f"faults.{key}": value for key, value in faults.items()})
+    return values
+
+
+def measure(sensor, name: str, t: float):
+    x = truth(t)
+    if name == "gps":
+        return sensor.measure(x[0:3])
+    if name == "imu":
+        return sensor.measure(x, acceleration(t), G)
+    return sensor.measure(x)
+
+
+def sample_run(name: str, duration_s: float = 3.0, run_seed: int = RUN_SEED, **faults
+               ) -> dict[int, object]:
+    """``{stamp_ns: sample}`` of the sensor over ``duration_s``, sampled on the control ticks."""
+    sensor = sensor_config(name, values_of(name, **faults)).make_sensor(run_seed)
+    samples = {}
+    for k in range(int(round(duration_s / CONTROL_DT_S)) + 1):
+        t = k * CONTROL_DT_S
+        if sensor.due(t):
+            samples[tick_stamp_ns(k, 10, 0.001)] = measure(sensor, name, t)
+    return samples
+
+
+def fields(sample) -> list[np.ndarray]:
+    """The sample's numbers a bias or an outlier acts on, computed here independently."""
+    if hasattr(sample, "latitude_deg"):
+        return [np.array(fix_to_enu(sample.latitude_deg, sample.longitude_deg,
+                                    sample.altitude_m, DATUM))]
+    if hasattr(sample, "orientation_xyzw"):
+        return [np.array(quaternion_to_euler(*sample.orientation_xyzw)),
+                np.array(sample.specific_force_body_mps2)]
+    return [np.array(sample.rates_body_radps)]
+
+
+def in_window(stamp_ns: int, window=WINDOW) -> bool:
+    return round(window[0] * 1e9) <= stamp_ns < round(window[1] * 1e9)
+
+
+#: Per sensor, a bias and an outlier size of each field (units of the field's key).
+BIAS = {"gps": {"bias_m": [1.0, -2.0, 0.5]},
+        "imu": {"orientation_bias_rad": [0.02, -0.03, 0.05],
+                "specific_force_bias_mps2": [0.3, -0.2, 0.1]},
+        "gyro": {"bias_radps": [0.01, 0.02, -0.03]}}
+OUTLIERS = {"gps": {"outlier_m": 5.0},
+            "imu": {"orientation_outlier_rad": 0.2, "specific_force_outlier_mps2": 3.0},
+            "gyro": {"outlier_radps": 0.5}}
+
+
+# --- parameters ----------------------------------------------------------------------------
+
+
+def test_the_defaults_mean_no_fault_and_only_gps_outage_ships_one():
+    for sensor in FAULTY_SENSORS:
+        faults = faults_from_params(sensor, load_profile("default", sensor))
+        assert not faults.any and faults.windows == {}, sensor
+    for scenario in scenario_names():
+        sections = load_run_parameters(scenario)
+        active = {sensor: faults_from_params(sensor, node_parameters(sections, sensor)).windows
+                  for sensor in FAULTY_SENSORS}
+        expected = ({"gps": {"outage": Window(*OUTAGE)}, "imu": {}, "gyro": {}}
+                    if scenario == "gps_outage" else {s: {} for s in FAULTY_SENSORS})
+        assert active == expected, scenario
+
+
+def test_the_gps_outage_lies_on_the_mission_circle():
+    # The mission flies its circle from 26.3 s to 61.1 s (the segment labelled "circle").
+    from quad_ros.core.trajectory import trajectory_from_params  # noqa: PLC0415
+
+    path = trajectory_from_params(node_parameters(load_run_parameters("gps_outage"), "reference"))
+    for t in OUTAGE:
+        assert path.segments[path.segment_index(t)].label == "circle"
+    assert OUTAGE[1] - OUTAGE[0] == 10.0
+
+
+@pytest.mark.parametrize("sensor, key, value, message", [
+    ("gps", "outage_s", [50.0, 40.0], "the end 40.0 s is before the start 50.0 s"),
+    ("gps", "outage_s", [-1.0, 5.0], "'faults.outage_s[0]' = -1.0 must be >= 0.0"),
+    ("imu", "stuck_s", [1.0], "'faults.stuck_s' must have 2 elements"),
+    ("gyro", "bias_s", [1.0, float("nan")], "'faults.bias_s[1]' must be a finite number"),
+    ("gyro", "outliers_s", "40", "'faults.outliers_s' must be a list of numbers"),
+    ("gps", "bias_m", [1.0, 2.0], "'faults.bias_m' must have 3 elements"),
+    ("imu", "orientation_bias_rad", [0.0, math.inf, 0.0], "'faults.orientation_bias_rad[1]'"),
+    ("imu", "specific_force_outlier_mps2", -1.0,
+     "'faults.specific_force_outlier_mps2' = -1.0 must be >= 0.0"),
+    ("gyro", "outlier_radps", "big", "'faults.outlier_radps' must be a number"),
+])
+def test_a_bad_fault_parameter_is_refused_in_one_line_naming_it(sensor, key, value, message):
+    with pytest.raises(ParameterError) as error:
+        sensor_config(sensor, values_of(sensor, **{key: value}))
+    assert message in str(error.value) and "\n" not in str(error.value)
+
+
+def test_an_unknown_sensor_is_refused():
+    with pytest.raises(ParameterError, match="unknown sensor 'baro'"):
+        faults_from_params("baro", values_of("gps"))
+    with pytest.raises(ParameterError, match="unknown sensor 'baro'"):
+        sensor_config("baro", values_of("gps"))
+    with pytest.raises(ParameterError, match="unknown sensor 'lidar'"):
+        SensorFaults("lidar")
+
+
+def test_fault_keys_of_another_sensor_or_misspelt_are_refused_with_the_right_name():
+    with pytest.raises(ParameterError, match="'faults.bias_radps' in /\\*\\*/gps belongs to "
+                                             "/\\*\\*/gyro"):
+        check_known_keys({"/**/gps": {"faults.bias_radps": [0.1, 0.0, 0.0]}})
+    with pytest.raises(ParameterError, match="did you mean 'faults.outage_s'"):
+        check_known_keys({"/**/imu": {"faults.outage": [1.0, 2.0]}})
+    with pytest.raises(ParameterError, match="belongs to /\\*\\*/gps"):
+        check_known_keys({"/**": {"faults.outage_s": [1.0, 2.0]}})
+
+
+def test_a_window_is_start_included_end_excluded_on_whole_nanoseconds():
+    window = Window(*OUTAGE)
+    assert window.active and window.duration_s == 10.0
+    assert window.contains_ns(40_000_000_000) and window.contains_ns(49_990_000_000)
+    assert not window.contains_ns(39_990_000_000) and not window.contains_ns(50_000_000_000)
+    assert not Window(5.0, 5.0).active and not Window(5.0, 5.0).contains_ns(5_000_000_000)
+    # The core loop's float times and the graph's stamps fall on the same side of a bound.
+    for k in range(10_001):
+        stamp = tick_stamp_ns(k, 10, 0.001)
+        assert window.contains_ns(round(k * CONTROL_DT_S * 1e9)) == window.contains_ns(stamp)
+        assert window.contains_ns(round(stamp * 1e-9 * 1e9)) == window.contains_ns(stamp)
+
+
+# --- what each fault does to the samples ----------------------------------------------------
+
+
+@pytest.mark.parametrize("sensor", FAULTY_SENSORS)
+def test_without_faults_the_sensor_gives_the_clean_samples_bit_for_bit(sensor):
+    from quad_ros.core.configs import SENSOR_MODELS  # noqa: PLC0415
+    from quad_ros.core.rng import make_rng  # noqa: PLC0415
+
+    params_class, model = SENSOR_MODELS[sensor]
+    params = params_class.from_params(values_of(sensor))
+    plain = model(params, make_rng(RUN_SEED, params.seed))
+    faulty = sample_run(sensor)
+    clean = {}
+    for k in range(301):
+        t = k * CONTROL_DT_S
+        if plain.due(t):
+            clean[tick_stamp_ns(k, 10, 0.001)] = measure(plain, sensor, t)
+    assert faulty == clean and len(clean) == {"gps": 31}.get(sensor, 301)
+
+
+def faulty_and_clean(sensor: str, kind: str, **extra):
+    clean = sample_run(sensor)
+    faulty = sample_run(sensor, **{f"{kind}_s": list(WINDOW)}, **extra)
+    assert faulty.keys() == clean.keys()  # an outage still answers every due tick
+    inside = [s for s in clean if in_window(s)]
+    assert len(inside) == {"gps": 10}.get(sensor, 100)  # 1 s of samples at the sensor's rate
+    for stamp in clean:
+        if not in_window(stamp):
+            assert faulty[stamp] == clean[stamp], stamp  # the nominal stream is untouched
+    return faulty, clean, inside
+
+
+@pytest.mark.parametrize("sensor", FAULTY_SENSORS)
+def test_an_outage_sends_the_invalid_markers_at_every_due_tick_of_its_window(sensor):
+    faulty, clean, inside = faulty_and_clean(sensor, "outage")
+    for stamp in inside:
+        sample = faulty[stamp]
+        assert is_invalid(sample) and not is_invalid(clean[stamp])
+        if sensor == "gps":
+            assert sample.status == STATUS_NO_FIX and clean[stamp].status == STATUS_FIX
+            assert all(math.isnan(v) for v in (sample.latitude_deg, sample.longitude_deg,
+                                                sample.altitude_m))
+            assert sample.covariance_type == COVARIANCE_TYPE_UNKNOWN
+            assert clean[stamp].covariance_type == COVARIANCE_TYPE_DIAGONAL_KNOWN
+            assert sample.covariance_enu_m2 == (0.0,) * 9
+        elif sensor == "imu":
+            assert sample.orientation_covariance == (-1.0,) + (0.0,) * 8
+            assert sample.specific_force_covariance == (-1.0,) + (0.0,) * 8
+            assert sample.orientation_xyzw == (0.0, 0.0, 0.0, 1.0)
+            assert sample.specific_force_body_mps2 == (0.0, 0.0, 0.0)
+        else:
+            assert sample.covariance == (-1.0,) + (0.0,) * 8
+            assert sample.rates_body_radps == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("sensor", FAULTY_SENSORS)
+def test_a_stuck_sensor_repeats_its_last_sample_before_the_window(sensor):
+    faulty, clean, inside = faulty_and_clean(sensor, "stuck")
+    last_before = clean[max(s for s in clean if s < inside[0])]
+    assert all(faulty[s] == last_before for s in inside)
+    assert all(clean[s] != last_before for s in inside)  # the vehicle moved on
+
+
+@pytest.mark.parametrize("sensor", FAULTY_SENSORS)
+def test_a_bias_adds_its_offset_to_every_sample_of_its_window(sensor):
+    faulty, clean, inside = faulty_and_clean(sensor, "bias", **BIAS[sensor])
+    offsets = [np.array(v) for v in BIAS[sensor].values()]
+    # The GPS goes through WGS84 and back: a round trip is good to well under a micrometre.
+    tolerance = 1e-6 if sensor == "gps" else 1e-12
+    for stamp in inside:
+        for got, want, offset in zip(fields(faulty[stamp]), fields(clean[stamp]), offsets):
+            np.testing.assert_allclose(got - want, offset, rtol=0, atol=tolerance)
+
+
+@pytest.mark.parametrize("sensor", FAULTY_SENSORS)
+def test_outliers_add_errors_of_their_size_in_random_directions(sensor):
+    faulty, clean, inside = faulty_and_clean(sensor, "outliers", **OUTLIERS[sensor])
+    sizes = list(OUTLIERS[sensor].values())
+    tolerance = 1e-6 if sensor == "gps" else 1e-9
+    directions = []
+    for stamp in inside:
+        for got, want, size in zip(fields(faulty[stamp]), fields(clean[stamp]), sizes):
+            error = got - want
+            assert abs(np.linalg.norm(error) - size) < tolerance
+            directions.append(error / size)
+    directions = np.array(directions)
+    # Random directions: no two alike, spread over the sphere (mean near zero).
+    assert len({tuple(np.round(d, 6)) for d in directions}) == len(directions)
+    assert np.linalg.norm(directions.mean(axis=0)) < 5.0 / math.sqrt(len(directions))
+
+
+def test_outliers_repeat_with_the_seeds_and_change_with_the_run_seed():
+    options = {"outliers_s": list(WINDOW), "outlier_m": 5.0}
+    first, clean = sample_run("gps", **options), sample_run("gps")
+    assert sample_run("gps", **options) == first
+    other, clean_other = (sample_run("gps", run_seed=RUN_SEED + 1, **options),
+                          sample_run("gps", run_seed=RUN_SEED + 1))
+    inside = [s for s in first if in_window(s)]
+    errors = [fields(first[s])[0] - fields(clean[s])[0] for s in inside]
+    errors_other = [fields(other[s])[0] - fields(clean_other[s])[0] for s in inside]
+    assert all(np.linalg.norm(a - b) > 1e-3 for a, b in zip(errors, errors_other))
+
+
+def test_overlapping_faults_outage_first_then_stuck_then_bias():
+    bias = [1.0, 0.0, 0.0]
+    samples = sample_run("gps", outage_s=[1.0, 1.5], stuck_s=[1.2, 2.0], bias_s=[0.5, 2.5],
+                         bias_m=bias)
+    clean = sample_run("gps")
+    held = samples[900_000_000]  # the last fix sent before the outage, biased already
+    np.testing.assert_allclose(fields(held)[0] - fields(clean[900_000_000])[0], bias, atol=1e-6)
+    for stamp, fix in samples.items():
+        if stamp < 500_000_000 or stamp >= 2_500_000_000:
+            assert fix == clean[stamp]
+        elif 1_000_000_000 <= stamp < 1_500_000_000:
+            assert fix.status == STATUS_NO_FIX
+        elif 1_500_000_000 <= stamp < 2_000_000_000:
+            assert fix == held
+        else:  # biased only
+            np.testing.assert_allclose(fields(fix)[0] - fields(clean[stamp])[0], bias, atol=1e-6)
+
+
+def test_a_sensor_stuck_from_its_first_sample_holds_that_one():
+    samples = sample_run("gyro", stuck_s=[0.0, 0.5])
+    first = samples[0]
+    assert all(samples[s] == first for s in samples if s < 500_000_000)
+    assert samples[500_000_000] != first
+
+
+# --- the nodes -------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, args=[])
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+NODES = {"gps": (GpsNode, "gps/fix"), "imu": (ImuNode, "imu/data"),
+         "gyro": (GyroNode, "gyro/data")}
+
+
+def feed(context, sensor: str, ticks: int, overrides: dict) -> tuple[object, list]:
+    """A sensor node on a local bus fed ``ticks`` ticks of :func:`truth`; returns it and
+    the records it published."""
+    node_class, topic = NODES[sensor]
+    bus = LocalBus()
+    node = node_class(context=context, bus=bus, parameter_overrides=[
+        Parameter("run_seed", value=RUN_SEED),
+        *(Parameter(f"faults.{k}", value=v) for k, v in overrides.items())])
+    sent: list = []
+    bus.subscribe(f"/quad/{topic}", sent.append)
+    for k in range(ticks):
+        stamp = tick_stamp_ns(k, 10, 0.001)
+        bus.publish("/quad/ground_truth/odom", messages.odometry_from_state(truth(k * 0.01), stamp))
+        bus.publish("/quad/ground_truth/accel", messages.accel_stamped(acceleration(k * 0.01),
+                                                                       stamp))
+        bus.drain()
+    return node, sent
+
+
+def expected_messages(sensor: str, ticks: int, overrides: dict) -> list:
+    """What the core sensor behind the same faults sends for the truth the node gets
+    (the IMU reads its attitude back from the Odometry's quaternion, as the node does)."""
+    core = sensor_config(sensor, values_of(sensor, **overrides)).make_sensor(RUN_SEED)
+    sent = []
+    for k in range(ticks):
+        stamp = tick_stamp_ns(k, 10, 0.001)
+        odom = messages.odometry_from_state(truth(k * 0.01), stamp)
+        if not core.due(stamp * 1e-9):
+            continue
+        if sensor == "gps":
+            sent.append(messages.navsatfix(core.measure(odom.position), stamp))
+        elif sensor == "imu":
+            sample = core.measure(messages.state_from_odometry(odom), acceleration(k * 0.01), G)
+            sent.append(messages.imu_message(sample, stamp))
+        else:
+            sent.append(messages.gyro_message(core.measure([0.0] * 9 + list(odom.angular)),
+                                              stamp))
+    return sent
+
+
+@pytest.mark.parametrize("sensor", FAULTY_SENSORS)
+def test_a_sensor_node_in_outage_answers_each_due_tick_with_the_core_loops_messages(
+        context, sensor):
+    overrides = {"outage_s": [0.1, 0.25], "bias_s": [0.25, 0.3],
+                 **{k: v for k, v in BIAS[sensor].items()}}
+    node, sent = feed(context, sensor, 41, overrides)
+    try:
+        expected = expected_messages(sensor, 41, overrides)
+        due = {"gps": 5}.get(sensor, 41)  # every due tick answered, in the outage too
+        assert [r.stamp_ns for r in sent] == [r.stamp_ns for r in expected] and len(sent) == due
+        codec = wire.CODECS[{"gps": "sensor_msgs/msg/NavSatFix"}.get(sensor,
+                                                                     "sensor_msgs/msg/Imu")]
+        # Byte for byte (NaN != NaN, so not as records): the node sends the core's samples.
+        assert [codec.encode(r) for r in sent] == [codec.encode(r) for r in expected]
+        lost = [r for r in sent if 100_000_000 <= r.stamp_ns < 250_000_000]
+        assert len(lost) == {"gps": 2}.get(sensor, 15)
+        for record in lost:
+            if sensor == "gps":
+                assert record.status == STATUS_NO_FIX and math.isnan(record.latitude)
+                assert record.position_covariance_type == COVARIANCE_TYPE_UNKNOWN
+            elif sensor == "imu":
+                assert record.orientation_covariance[0] == -1.0
+                assert record.linear_acceleration_covariance[0] == -1.0
+            else:
+                assert record.angular_velocity_covariance[0] == -1.0
+    finally:
+        node.destroy_node()
+
+
+def test_faults_can_be_set_at_run_time_and_a_bad_window_is_refused(context):
+    node, _ = feed(context, "gps", 1, {})
+    try:
+        assert not node.config.faults.any
+        result = node.set_parameters([Parameter("faults.outage_s", value=[12.0, 22.0])])[0]
+        assert result.successful, result.reason
+        assert node.config.faults.outage == Window(12.0, 22.0)
+        assert not node.describe_parameters(["faults.outage_s"])[0].read_only
+        result = node.set_parameters([Parameter("faults.stuck_s", value=[5.0, 4.0])])[0]
+        assert not result.successful and "'faults.stuck_s'" in result.reason
+        assert node.config.faults.stuck == Window()
+    finally:
+        node.destroy_node()
+
+
+# --- the figures through a fault --------------------------------------------------------------
+
+
+def synthetic(error_x, sigma_x):
+    """Truth at rest, estimate off by ``error_x`` along x, σ ``sigma_x`` on each axis."""
+    t = np.arange(0, 1001) * 0.01
+    state = np.zeros((t.size, 12))
+    estimate = state.copy()
+    estimate[:, 0] = error_x(t)
+    covariance = np.tile(np.eye(12), (t.size, 1, 1))
+    for axis in range(3):
+        covariance[:, axis, axis] = sigma_x(t) ** 2
+    return t, state, estimate, covariance
+
+
+def test_window_figures_against_a_known_error():
+    # 0.1 m before; in [2, 4) a ramp to 0.498 m; after it a fall of 0.1 m/s from 0.5005 m,
+    # under 0.2 m from t = 7.01 s on.
+    def error(t):
+        return np.where(t < 2, 0.1, np.where(t < 4, 0.1 + 0.2 * (t - 2),
+                                              np.maximum(0.5005 - 0.1 * (t - 4), 0.05)))
+
+    t, state, estimate, covariance = synthetic(error, lambda t: np.where(t < 4, 0.2, 0.1))
+    figures = window_metrics(t, state, estimate, covariance, Window(2.0, 4.0))
+    assert figures["samples"] == 200
+    assert figures["max_error_m"] == pytest.approx(0.498, abs=1e-9)
+    assert figures["max_sigma_ratio"] == pytest.approx(0.498 / 0.2, abs=1e-9)
+    assert figures["inside_3sigma"] is True
+    assert figures["max_error_after_m"] == pytest.approx(0.5005, abs=1e-9)
+    assert figures["max_sigma_ratio_after"] == pytest.approx(5.005, abs=1e-9)
+    assert figures["inside_3sigma_after"] is False
+    assert figures["recovery_s"] == pytest.approx(3.01, abs=1e-9)
+    assert figures["sigma_start_m"] == figures["sigma_end_m"] == pytest.approx(0.2)
+    # Never back under 0.2 m in the 5 s after: no recovery time.
+    t, state, estimate, covariance = synthetic(lambda t: np.full(t.shape, 0.3),
+                                               lambda t: np.full(t.shape, 0.2))
+    figures = window_metrics(t, state, estimate, covariance, Window(2.0, 4.0))
+    assert figures["recovery_s"] is None and figures["inside_3sigma"] is True
+    # Back under at once and a NaN estimate is outside every band.
+    estimate[:, 0] = 0.1
+    estimate[250, 0] = np.nan
+    figures = window_metrics(t, state, estimate, covariance, Window(2.0, 4.0))
+    assert figures["recovery_s"] == 0.0 and figures["inside_3sigma"] is False
+
+
+def test_a_run_without_faults_has_no_fault_figures():
+    result = run_scenario("mission_noisy", seed=0, duration_s=1.0)
+    assert fault_figures(load_run_parameters("mission_noisy"), result) == {}
+    assert fault_figures(load_run_parameters("gps_outage"), None) == {
+        "faults": {"gps": {"outage": {"window_s": list(OUTAGE)}}}}
+
+
+# --- gps_outage: the targets ----------------------------------------------------------------
+#
+# These need an estimator that predicts through a fix flagged NO_FIX instead of
+# fusing it (SPEC §8).
+
+
+def outage_figures(seed: int) -> tuple[dict, object]:
+    sections = load_run_parameters("gps_outage")
+    result = simulate(sections, seed=seed)
+    return fault_figures(sections, result)["faults"]["gps"]["outage"], result
+
+
+@pytest.fixture(scope="module")
+def outage_runs():
+    return {seed: outage_figures(seed) for seed in TARGET_SEEDS}
+
+
+@pytest.mark.parametrize("seed", TARGET_SEEDS)
+def test_gps_outage_is_flown_on_prediction_and_recovers(outage_runs, seed):
+    figures, result = outage_runs[seed]
+    print(seed, {k: v for k, v in figures.items() if k != "window_s"})
+    assert figures["samples"] == 1000  # 10 s at the control rate
+    assert figures["max_error_m"] < 1.0
+    assert figures["inside_3sigma"] is True  # the 3σ band holds the truth at every sample
+    assert figures["recovery_s"] is not None and figures["recovery_s"] <= 5.0
+    # The position covariance grows through the outage, and once fixes return it
+    # gives back at least three quarters of that growth within 5 s.
+    inside = (result.time_s >= OUTAGE[0] - 1e-9) & (result.time_s < OUTAGE[1] - 1e-9)
+    sigma = np.sqrt(result.covariance[inside][:, [0, 1, 2], [0, 1, 2]])
+    assert np.all(np.diff(sigma, axis=0) >= -1e-12)
+    assert figures["sigma_end_m"] > 1.3 * figures["sigma_start_m"]
+    after = np.flatnonzero(result.time_s >= OUTAGE[1] + 5.0 - 1e-9)[0]
+    sigma_after = np.max(np.sqrt(np.diag(result.covariance[after])[0:3]))
+    growth = figures["sigma_end_m"] - figures["sigma_start_m"]
+    assert sigma_after - figures["sigma_start_m"] < 0.25 * growth
+    assert result.metrics()["landing_error_m"] < 0.2
+
+
+def test_gps_outage_through_the_graph_marks_the_fixes_and_agrees_with_the_core(tmp_path):
+    duration = OUTAGE[1] + 6.0
+    out = tmp_path / "out"
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        code = cli.main(["run", "gps_outage", "--out", str(out), "--quiet", "--no-plots",
+                         "--seed", "0", "--duration", str(duration)])
+    assert code == 0
+    figures = json.loads((out / "metrics.json").read_text())
+    assert figures["ended"] is None and figures["scenario"] == "gps_outage"
+    fixes = {}  # the first of each stamp (a tick offered again repeats its messages)
+    for record in read_bag(out / "bag"):
+        if record.topic == "/quad/gps/fix":
+            stamp = record.message.header.stamp
+            fixes.setdefault(stamp.sec * 1_000_000_000 + stamp.nanosec, record.message)
+    stamps, fixes = list(fixes), list(fixes.values())
+    assert stamps == [k * 100_000_000 for k in range(int(duration * 10) + 1)]
+    for stamp, fix in zip(stamps, fixes):
+        lost = in_window(stamp, OUTAGE)
+        assert (fix.status.status == STATUS_NO_FIX) == lost, stamp
+        assert (fix.position_covariance_type == COVARIANCE_TYPE_UNKNOWN) == lost, stamp
+        assert all(math.isnan(v) for v in (fix.latitude, fix.longitude, fix.altitude)) == lost
+    assert sum(in_window(s, OUTAGE) for s in stamps) == 100
+    # The graph flies what the core loop flies, and reports the same figures.
+    plan = graph.plan_run("gps_outage", seed=0, duration_s=duration)
+    core = simulate(plan.sections, seed=0, duration_s=duration)
+    core_figures = fault_figures(plan.sections, core)["faults"]["gps"]["outage"]
+    graph_figures = figures["faults"]["gps"]["outage"]
+    assert graph_figures.keys() == core_figures.keys()
+    for key, value in core_figures.items():
+        if isinstance(value, float):
+            assert graph_figures[key] == pytest.approx(value, abs=1e-9), key
+        else:
+            assert graph_figures[key] == value, key
+    assert graph_figures["max_error_m"] < 1.0 and graph_figures["inside_3sigma"] is True
+    assert "gps outage [40, 50) s: max error" in stdout.getvalue()
+
