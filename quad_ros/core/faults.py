@@ -266,13 +266,8 @@ class _GyroFields:
         return GyroSample((0.0, 0.0, 0.0), UNKNOWN_COVARIANCE)
 
 
-def invalid_sample(sensor: str) -> Any:
-    """The sample a sensor in outage sends (see the module docstring)."""
-    return {"gps": _GpsFields, "imu": _ImuFields, "gyro": _GyroFields}[sensor].invalid()
-
-
 def is_invalid(sample: Any) -> bool:
-    """Whether a core sample carries the outage markers of :func:`invalid_sample`."""
+    """Whether a core sample carries the outage markers (see the module docstring)."""
     if isinstance(sample, GpsFix):
         return sample.status == STATUS_NO_FIX
     if isinstance(sample, ImuSample):
