@@ -37,9 +37,13 @@ def _default_out(scenario: str) -> Path:
     return Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{scenario}"
 
 
-def _metrics(result, outcome=None, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+def _metrics(result, outcome=None, extra: dict[str, Any] | None = None,
+             sections: dict[str, Any] | None = None) -> dict[str, Any]:
     flown = result is not None and len(result.time_s) > 0
     figures = result.metrics() if flown else {}
+    if sections is not None and flown:  # the faults of the scenario, and the estimate through them
+        from .core.fault_metrics import fault_figures  # noqa: PLC0415
+        figures.update(fault_figures(sections, result))
     if outcome is not None:
         figures["sim_time_s"] = outcome.sim_time_s
         figures["wall_time_s"] = outcome.wall_time_s
@@ -70,6 +74,17 @@ def _summary(figures: dict[str, Any], out: Path) -> None:
                 "estimation_nees_mean", "landing_error_m", "touchdown_speed_mps"):
         value = figures.get(key)
         print(f"  {key}: {'-' if value is None else f'{value:.3f}'}")
+    for sensor, kinds in figures.get("faults", {}).items():
+        for kind, f in kinds.items():
+            line = f"  {sensor} {kind} [{f['window_s'][0]:g}, {f['window_s'][1]:g}) s"
+            if f.get("max_error_m") is not None:
+                recovery = f["recovery_s"]
+                line += (f": max error {f['max_error_m']:.3f} m, 3-sigma band "
+                         f"{'holds' if f['inside_3sigma'] else 'misses'} the truth "
+                         f"(worst {f['max_sigma_ratio']:.2f} sigma), "
+                         + ("not back under 0.2 m within 5 s" if recovery is None
+                            else f"back under 0.2 m {recovery:.2f} s after"))
+            print(line)
     print(f"wrote {out}")
 
 
@@ -93,7 +108,7 @@ def command_run(args: argparse.Namespace) -> int:
             # What the estimator node counts in a graph run: the same checks and gates.
             extra["node_counts"] = {f"{plan.namespace}/estimator":
                                     result.extra["estimator_counts"]}
-        figures = _metrics(result, extra=extra)
+        figures = _metrics(result, extra=extra, sections=plan.sections)
         _write_outputs(out, figures, result, not args.no_plots)
         _summary(figures, out)
         return 0
@@ -118,9 +133,11 @@ def command_run(args: argparse.Namespace) -> int:
         "scenario": plan.scenario, "seed": plan.seed,
         "profile": args.profile, "mode": mode, "lockstep": not args.realtime,
         "without": list(plan.without),
-        "message_counts": result.extra["message_counts"] if result else outcome.message_counts})
+        "message_counts": result.extra["message_counts"] if result else outcome.message_counts},
+        sections=plan.sections)
     if len(results) > 1:
-        figures["vehicles"] = {ns: _metrics(r, outcome) for ns, r in results.items()}
+        figures["vehicles"] = {ns: _metrics(r, outcome, sections=plan.sections)
+                               for ns, r in results.items()}
     try:
         _write_outputs(out, figures, result, not args.no_plots)
     except OSError as error:  # a full disk: the bag is closed, metrics.json may not fit
