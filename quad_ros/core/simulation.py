@@ -35,13 +35,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import metrics
 from .configs import controller_config, estimator_config, plant_config
 from .frames import quaternion_to_euler
 from .model import as_commanded
 from .params import VehicleParams, get_bool, get_str, load_run_parameters, node_parameters
 from .rng import make_rng
 from .sensors import GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams, ImuSensor, fix_to_enu
+from .streaming_metrics import flight_figures
 from .trajectory import trajectory_from_params
 from .wind import WindModel
 
@@ -76,22 +76,24 @@ class SimulationResult:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def metrics(self) -> dict[str, Any]:
-        """The figures of ``metrics.json`` (SPEC §7) for this run."""
-        sim_time = float(self.time_s[-1] - self.time_s[0]) if len(self.time_s) > 1 else 0.0
-        result: dict[str, Any] = {
+        """The figures of ``metrics.json`` (SPEC §7) for this run.
+
+        Computed by the accumulators a run read back from its bag goes through
+        (:mod:`quad_ros.core.streaming_metrics`), so both give the same figures.
+        """
+        figures = flight_figures(
+            self.time_s, self.state, self.reference, self.gamma, self.estimate,
+            self.covariance, gamma_min=self.vehicle.gamma_min,
+            gamma_max=self.vehicle.gamma_max, landing_target_m=self.landing_target_m)
+        sim_time = figures.pop("sim_time_s")
+        return {
             "scenario": self.scenario,
             "seed": self.seed,
             "sim_time_s": sim_time,
             "wall_time_s": self.wall_time_s,
             "real_time_factor": sim_time / self.wall_time_s if self.wall_time_s > 0 else None,
+            **figures,
         }
-        result.update(metrics.tracking_metrics(self.state[:, 0:3], self.reference[:, 0:3]))
-        result.update(metrics.estimation_metrics(self.state, self.estimate, self.covariance))
-        result.update(metrics.landing_metrics(self.time_s, self.state, self.landing_target_m))
-        result["input_saturation_pct"] = metrics.saturation_pct(
-            self.gamma, self.vehicle.gamma_min, self.vehicle.gamma_max)
-        result["final_position_m"] = [float(v) for v in self.state[-1, 0:3]]
-        return result
 
 
 def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,

@@ -1,0 +1,437 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The figures of :mod:`quad_ros.core.metrics`, accumulated chunk by chunk in bounded memory.
+
+:class:`FlightMetrics` takes a run's time series in consecutive chunks of any
+size and gives the figures of ``metrics.json`` that the array functions of
+:mod:`quad_ros.core.metrics` give on the whole arrays: the same definitions,
+equal to rounding (sums are compensated, so they differ from numpy's pairwise
+sums by a few ulps). What it holds does not grow with the run:
+
+- running sums and counts for the RMSEs, the NEES mean and the shares
+  (within 0.15 m, inside the NEES band, rotors at a limit), and the maximum;
+- for the landing figures, the previous sample (to see a contact, the step
+  from z > 0 to z = 0, and the speed before it), the speed before the last
+  contact, and the speed before the first contact since the vehicle was last
+  above the clearance: the last contact and the last climb above it can only
+  move forward in time, so nothing earlier is needed again;
+- for the 95th percentile of the tracking error, which no bounded one-pass
+  summary gives exactly, :class:`ExactQuantiles`: the errors go to an
+  anonymous temporary file (8 bytes a sample, 2.9 MB for an hour at 100 Hz)
+  through a fixed-size buffer, and the order statistics are found by radix
+  selection over that file with a fixed-size histogram.
+
+The no-ROS loop (:meth:`quad_ros.core.simulation.SimulationResult.metrics`)
+and the graph's bag (:mod:`quad_ros.run_metrics`) both compute their figures
+here; the array functions stay the reference the tests hold this against.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from typing import Any, Iterator
+
+import numpy as np
+
+from . import metrics
+
+#: Samples :class:`ExactQuantiles` keeps in memory before writing them out.
+QUANTILE_BUFFER_SAMPLES = 65_536
+
+#: A radix-selection bucket at most this large is read into memory and
+#: partitioned there instead of refined by another pass.
+QUANTILE_CANDIDATES = 65_536
+
+#: Bits of the sort key settled by each histogram pass (4 passes for 64 bits).
+_DIGIT_BITS = 16
+_DIGITS = 1 << _DIGIT_BITS
+_SIGN = np.uint64(1 << 63)
+
+#: z at or below which the vehicle is on the ground, m (as in ``landing_metrics``).
+_GROUND_M = 1e-9
+
+#: Rotor commands this close to a limit count as at the limit (as in ``saturation_pct``).
+_LIMIT_TOLERANCE = 1e-12
+
+
+class CompensatedSum:
+    """A running sum of floats with Neumaier's compensation: error independent of the count."""
+
+    __slots__ = ("_total", "_compensation")
+
+    def __init__(self) -> None:
+        self._total = 0.0
+        self._compensation = 0.0
+
+    def add(self, value: float) -> None:
+        value = float(value)
+        total = self._total + value
+        if abs(self._total) >= abs(value):
+            self._compensation += (self._total - total) + value
+        else:
+            self._compensation += (value - total) + self._total
+        self._total = total
+
+    @property
+    def value(self) -> float:
+        return self._total + self._compensation
+
+
+def _sort_keys(values: np.ndarray) -> np.ndarray:
+    """uint64 keys ordered as the floats are: the sign bit flipped, negatives' bits inverted."""
+    bits = np.ascontiguousarray(values, dtype=np.float64).view(np.uint64)
+    return np.where(bits & _SIGN, ~bits, bits | _SIGN)
+
+
+def _key_value(key: int) -> float:
+    """The float of a sort key (inverse of :func:`_sort_keys`)."""
+    bits = np.uint64(key)
+    bits = bits ^ _SIGN if bits & _SIGN else ~bits
+    return float(np.array([bits], dtype=np.uint64).view(np.float64)[0])
+
+
+class ExactQuantiles:
+    """Exact order statistics and percentiles of a stream of floats, in bounded memory.
+
+    Values are converted to sortable 64-bit keys and kept in a buffer of
+    ``buffer_size``; a full buffer is appended to an anonymous temporary file.
+    :meth:`order_statistic` finds the ``k``-th smallest value by radix
+    selection: each pass over the stored keys counts the next 16 bits of the
+    keys that share the bits settled so far, in a 65 536-bucket histogram, and
+    settles the bucket holding rank ``k``; once that bucket holds at most
+    ``candidates`` keys they are read in and partitioned. At most four passes,
+    and the memory held is the buffer, the histogram and the candidates,
+    whatever the count. NaNs are counted, not stored: a percentile of values
+    with a NaN is NaN, as ``np.percentile`` gives.
+
+    Parameters
+    ----------
+    buffer_size : int
+        Values held in memory before they are written out, ≥ 1.
+    candidates : int
+        Largest bucket partitioned in memory, ≥ 1.
+    """
+
+    def __init__(self, buffer_size: int = QUANTILE_BUFFER_SAMPLES,
+                 candidates: int = QUANTILE_CANDIDATES) -> None:
+        if buffer_size < 1 or candidates < 1:
+            raise ValueError(f"buffer_size ({buffer_size}) and candidates ({candidates}) "
+                             "must be >= 1")
+        self._buffer = np.empty(int(buffer_size), dtype=np.uint64)
+        self._buffered = 0
+        self._candidates = int(candidates)
+        self._file: Any = None
+        self._stored = 0
+        self.nan_count = 0
+
+    @property
+    def count(self) -> int:
+        """Values added, NaNs included."""
+        return self._stored + self._buffered + self.nan_count
+
+    @property
+    def retained(self) -> int:
+        """Values held in memory now (at most ``buffer_size``)."""
+        return self._buffered
+
+    def add(self, values: np.ndarray) -> None:
+        """Append values (any shape; taken flat, in order)."""
+        values = np.asarray(values, dtype=np.float64).ravel()
+        nan = np.isnan(values)
+        if nan.any():
+            self.nan_count += int(np.count_nonzero(nan))
+            values = values[~nan]
+        keys = _sort_keys(values)
+        while keys.size:
+            room = self._buffer.size - self._buffered
+            take = keys[:room]
+            self._buffer[self._buffered:self._buffered + take.size] = take
+            self._buffered += take.size
+            keys = keys[room:]
+            if self._buffered == self._buffer.size:
+                self._spill()
+
+    def _spill(self) -> None:
+        if self._file is None:
+            self._file = tempfile.TemporaryFile(prefix="quad_ros-quantiles-")
+        self._file.seek(0, 2)
+        self._file.write(self._buffer[:self._buffered].tobytes())
+        self._stored += self._buffered
+        self._buffered = 0
+
+    def _chunks(self) -> Iterator[np.ndarray]:
+        """The stored keys, in buffer-sized chunks: the file's, then the buffer's."""
+        if self._file is not None:
+            self._file.seek(0)
+            size = self._buffer.size * 8
+            while data := self._file.read(size):
+                yield np.frombuffer(data, dtype=np.uint64)
+        yield self._buffer[:self._buffered]
+
+    def order_statistic(self, k: int) -> float:
+        """The ``k``-th smallest stored value (0-based; NaNs are not stored)."""
+        stored = self._stored + self._buffered
+        if not 0 <= k < stored:
+            raise IndexError(f"rank {k} out of range for {stored} values")
+        prefix, settled = 0, 0  # the key's top `settled` bits, known so far
+        for shift in range(64 - _DIGIT_BITS, -1, -_DIGIT_BITS):
+            counts = np.zeros(_DIGITS, dtype=np.int64)
+            for keys in self._chunks():
+                if settled:
+                    keys = keys[(keys >> np.uint64(64 - settled)) == np.uint64(prefix)]
+                digits = (keys >> np.uint64(shift)) & np.uint64(_DIGITS - 1)
+                counts += np.bincount(digits.astype(np.intp), minlength=_DIGITS)
+            below = np.cumsum(counts)
+            digit = int(np.searchsorted(below, k, side="right"))
+            k -= int(below[digit - 1]) if digit else 0
+            prefix, settled = (prefix << _DIGIT_BITS) | digit, settled + _DIGIT_BITS
+            if settled < 64 and counts[digit] <= self._candidates:
+                top = np.uint64(prefix)
+                candidates = np.concatenate(
+                    [keys[(keys >> np.uint64(64 - settled)) == top] for keys in self._chunks()])
+                return _key_value(int(np.partition(candidates, k)[k]))
+        return _key_value(prefix)
+
+    def percentile(self, q: float) -> float:
+        """The ``q``-th percentile, as ``np.percentile(values, q)`` (linear interpolation)."""
+        n = self.count
+        if n == 0:
+            raise ValueError("percentile of no values")
+        if self.nan_count:
+            return math.nan
+        # numpy's "linear" method: virtual index q(n − 1), the two order
+        # statistics around it, and its two-sided lerp.
+        virtual = (q / 100) * (n - 1)
+        if virtual >= n - 1:
+            return self.order_statistic(n - 1)
+        previous = max(0, math.floor(virtual))
+        t = virtual - previous
+        a, b = self.order_statistic(previous), self.order_statistic(previous + 1)
+        difference = b - a
+        return b - difference * (1 - t) if t >= 0.5 else a + difference * t
+
+    def close(self) -> None:
+        """Release the temporary file."""
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+class FlightMetrics:
+    """The figures of ``metrics.json`` (SPEC §7) of a run, fed in consecutive chunks.
+
+    Parameters
+    ----------
+    gamma_min, gamma_max : float
+        The rotor command limits (``VehicleParams``).
+    estimator : bool
+        Whether chunks carry an estimate; without, the estimation figures are ``None``.
+    covariance : bool, optional
+        Whether they carry its covariance too (default: with the estimate).
+    quantile_buffer : int
+        In-memory buffer of the tracking-error percentile (:class:`ExactQuantiles`).
+    """
+
+    def __init__(self, gamma_min: float, gamma_max: float, *, estimator: bool,
+                 covariance: bool | None = None,
+                 quantile_buffer: int = QUANTILE_BUFFER_SAMPLES) -> None:
+        self.gamma_min, self.gamma_max = float(gamma_min), float(gamma_max)
+        self.estimator = bool(estimator)
+        self.covariance = self.estimator if covariance is None else bool(covariance)
+        self.samples = 0
+        self._first_time_s: float | None = None
+        self._last_time_s: float | None = None
+        # tracking
+        self._square_error = CompensatedSum()
+        self._max_error = -math.inf
+        self._within = 0
+        self._errors = ExactQuantiles(quantile_buffer)
+        # estimation
+        self._position_square = CompensatedSum()
+        self._velocity_square = CompensatedSum()
+        self._nees = CompensatedSum()
+        self._nees_inside = 0
+        self._nees_low, self._nees_high = metrics.nees_band(metrics.STATE_DOF)
+        # landing: the last sample, and speeds before contacts
+        self._last_state: np.ndarray | None = None
+        self._last_on_ground = False
+        self._last_contact_speed: float | None = None
+        self._been_high = False
+        self._first_contact_since_high: float | None = None
+        # saturation
+        self._at_limit = 0
+        self._commands = 0
+
+    @property
+    def retained(self) -> int:
+        """Samples held in memory now: bounded, whatever the run's length."""
+        return self._errors.retained + (self._last_state is not None)
+
+    def add(self, time_s: np.ndarray, state: np.ndarray, reference_m: np.ndarray,
+            gamma: np.ndarray, estimate: np.ndarray | None = None,
+            covariance: np.ndarray | None = None) -> None:
+        """Take the next ``n`` samples.
+
+        Parameters
+        ----------
+        time_s : (n,) array
+        state : (n, 12) array
+        reference_m : (n, 3) array, the reference position (more columns are ignored)
+        gamma : (n, 4) array
+        estimate : (n, 12) array, with an estimator
+        covariance : (n, 12, 12) array, with a covariance
+        """
+        time_s = np.asarray(time_s, dtype=float)
+        state = np.asarray(state, dtype=float)
+        n = len(time_s)
+        if n == 0:
+            return
+        if state.shape != (n, 12):
+            raise ValueError(f"state of shape {state.shape} for {n} samples: expected ({n}, 12)")
+        if (self.estimator and estimate is None) or (self.covariance and covariance is None):
+            raise ValueError("this run has an estimate (and covariance): give it with each chunk")
+        if self._first_time_s is None:
+            self._first_time_s = float(time_s[0])
+        self._last_time_s = float(time_s[-1])
+        self.samples += n
+        self._add_tracking(state[:, 0:3], np.asarray(reference_m, dtype=float)[:, 0:3])
+        if self.estimator:
+            self._add_estimation(state, np.asarray(estimate, dtype=float),
+                                 None if not self.covariance else covariance)
+        self._add_landing(state)
+        gamma = np.asarray(gamma, dtype=float)
+        self._at_limit += int(np.count_nonzero((gamma <= self.gamma_min + _LIMIT_TOLERANCE)
+                                               | (gamma >= self.gamma_max - _LIMIT_TOLERANCE)))
+        self._commands += gamma.size
+
+    def _add_tracking(self, position: np.ndarray, reference: np.ndarray) -> None:
+        error = np.linalg.norm(position - reference, axis=1)
+        self._square_error.add(np.sum(error ** 2))
+        self._max_error = float(np.maximum(self._max_error, np.max(error)))
+        self._within += int(np.count_nonzero(error <= metrics.TRACKING_BAND_M))
+        self._errors.add(error)
+
+    def _add_estimation(self, state: np.ndarray, estimate: np.ndarray,
+                        covariance: np.ndarray | None) -> None:
+        error = estimate[:, 0:6] - state[:, 0:6]
+        self._position_square.add(np.sum(np.sum(error[:, 0:3] ** 2, axis=1)))
+        self._velocity_square.add(np.sum(np.sum(error[:, 3:6] ** 2, axis=1)))
+        if covariance is not None:
+            nees = metrics.nees_series(state, estimate, covariance)
+            self._nees.add(np.sum(nees))
+            self._nees_inside += int(np.count_nonzero((nees >= self._nees_low)
+                                                      & (nees <= self._nees_high)))
+
+    def _add_landing(self, state: np.ndarray) -> None:
+        """Contacts (z > 0 → z = 0) and climbs above the clearance, carried across chunks."""
+        z = state[:, 2]
+        on_ground = z <= _GROUND_M
+        if self._last_state is None:  # a contact needs a sample before it
+            before, after, velocity_before = on_ground[:-1], on_ground[1:], state[:-1, 3:6]
+            offset = 1
+        else:
+            before = np.r_[self._last_on_ground, on_ground[:-1]]
+            after = on_ground
+            velocity_before = np.vstack([self._last_state[3:6], state[:-1, 3:6]])
+            offset = 0
+        contacts = np.flatnonzero(after & ~before)  # index into velocity_before
+        if contacts.size:
+            self._last_contact_speed = float(np.linalg.norm(velocity_before[contacts[-1]]))
+        high = np.flatnonzero(z > metrics.LANDING_CLEARANCE_M)
+        if high.size:
+            self._been_high = True
+            self._first_contact_since_high = None
+            contacts = contacts[contacts + offset > high[-1]]
+        if self._been_high and self._first_contact_since_high is None and contacts.size:
+            self._first_contact_since_high = float(np.linalg.norm(velocity_before[contacts[0]]))
+        self._last_state = state[-1].copy()
+        self._last_on_ground = bool(on_ground[-1])
+
+    @property
+    def sim_time_s(self) -> float:
+        """Time from the first sample to the last, s (0 for fewer than two)."""
+        if self.samples < 2:
+            return 0.0
+        return float(self._last_time_s - self._first_time_s)
+
+    def figures(self, landing_target_m: np.ndarray) -> dict[str, Any]:
+        """The figures, in the order of ``metrics.json``: tracking, estimation, landing,
+        saturation and the final position.
+
+        Raises
+        ------
+        ValueError
+            Before any sample.
+        """
+        n = self.samples
+        if n == 0:
+            raise ValueError("no samples: no figures")
+        result: dict[str, Any] = {
+            "tracking_rmse_m": math.sqrt(self._square_error.value / n),
+            "tracking_max_error_m": self._max_error,
+            "tracking_p95_m": self._errors.percentile(95),
+            "within_0_15m_pct": 100.0 * (self._within / n),
+            "estimation_rmse_m": None,
+            "velocity_estimation_rmse_mps": None,
+            "estimation_nees_mean": None,
+            "nees_inside_pct": None,
+        }
+        if self.estimator:
+            result["estimation_rmse_m"] = math.sqrt(self._position_square.value / n)
+            result["velocity_estimation_rmse_mps"] = math.sqrt(self._velocity_square.value / n)
+            if self.covariance:
+                result["estimation_nees_mean"] = self._nees.value / n
+                result["nees_inside_pct"] = 100.0 * (self._nees_inside / n)
+        last = self._last_state
+        result["landing_error_m"] = float(
+            np.linalg.norm(last[0:3] - np.asarray(landing_target_m, dtype=float)))
+        result["touchdown_speed_mps"] = (self._last_contact_speed if self._last_on_ground
+                                         else None)
+        result["first_touchdown_speed_mps"] = (self._first_contact_since_high
+                                               if self._been_high else None)
+        result["input_saturation_pct"] = 100.0 * (self._at_limit / self._commands)
+        result["final_position_m"] = [float(v) for v in last[0:3]]
+        return result
+
+    def close(self) -> None:
+        """Release the percentile's temporary file."""
+        self._errors.close()
+
+    def __enter__(self) -> FlightMetrics:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+
+def flight_figures(time_s: np.ndarray, state: np.ndarray, reference_m: np.ndarray,
+                   gamma: np.ndarray, estimate: np.ndarray | None,
+                   covariance: np.ndarray | None, *, gamma_min: float, gamma_max: float,
+                   landing_target_m: np.ndarray, chunk: int = 8192) -> dict[str, Any]:
+    """:class:`FlightMetrics` of whole arrays, fed ``chunk`` samples at a time.
+
+    Returns ``sim_time_s`` followed by :meth:`FlightMetrics.figures`.
+    """
+    with FlightMetrics(gamma_min, gamma_max, estimator=estimate is not None,
+                       covariance=estimate is not None and covariance is not None
+                       ) as accumulator:
+        for start in range(0, len(time_s), chunk):
+            part = slice(start, start + chunk)
+            accumulator.add(time_s[part], state[part], reference_m[part], gamma[part],
+                            None if estimate is None else estimate[part],
+                            None if covariance is None else covariance[part])
+        return {"sim_time_s": accumulator.sim_time_s,
+                **accumulator.figures(landing_target_m)}
