@@ -92,7 +92,7 @@ def command_run(args: argparse.Namespace) -> int:
         _write_outputs(out, figures, result, not args.no_plots)
         _summary(figures, out)
         return 0
-    from .run_metrics import result_from_bag  # noqa: PLC0415
+    from .run_metrics import read_run  # noqa: PLC0415
 
     outcome = run(plan, out, processes=args.processes, progress=not args.quiet,
                   transport=args.transport, watchdog_s=args.watchdog)
@@ -101,10 +101,10 @@ def command_run(args: argparse.Namespace) -> int:
     vehicle = VehicleParams.from_params(node_parameters(plan.sections, "plant"))
     results = {}
     for ns in plan.namespaces:
-        try:
-            results[ns] = result_from_bag(out / "bag", scenario=plan.scenario, seed=plan.seed,
-                                          vehicle=vehicle, namespace=ns,
-                                          wall_time_s=outcome.wall_time_s)
+        try:  # one pass of the bag, in bounded memory: figures and a thinned series to plot
+            results[ns] = read_run(out / "bag", scenario=plan.scenario, seed=plan.seed,
+                                   vehicle=vehicle, namespace=ns,
+                                   wall_time_s=outcome.wall_time_s)
         except (ValueError, OSError) as error:  # nothing flown before the end
             print(f"quad-ros: no figures for {ns}: {error}", file=sys.stderr)
     result = results.get(plan.namespace)
@@ -128,6 +128,31 @@ def command_run(args: argparse.Namespace) -> int:
     if outcome.interrupted or requested():
         return 128 + int(outcome.signal or requested() or 2)
     return 1 if outcome.ended else 0
+
+
+def command_metrics(args: argparse.Namespace) -> int:
+    """Print the figures of a recorded run (``--out`` folder of ``quad-ros run``) as JSON,
+    measured again from its bag in one pass; the folder is left as it is."""
+    from .core.params import (VehicleParams, get_str, load_parameter_file,  # noqa: PLC0415
+                              node_parameters)
+    from .run_metrics import read_run  # noqa: PLC0415
+
+    folder = Path(args.run)
+    shared = node_parameters(load_parameter_file(folder / "params.yaml"), "plant")
+    try:
+        recorded = read_run(folder / "bag", scenario=get_str(shared, "scenario.name"),
+                            seed=int(shared.get("run_seed", 0)),
+                            vehicle=VehicleParams.from_params(shared),
+                            namespace=args.namespace, plot_ticks=2)
+    except (ValueError, OSError) as error:
+        print(f"quad-ros metrics: {error}", file=sys.stderr)
+        return 1
+    figures = recorded.metrics()
+    for key in ("wall_time_s", "real_time_factor"):  # of the flight, not known here
+        del figures[key]
+    figures["message_counts"] = recorded.extra["message_counts"]
+    print(json.dumps(figures, indent=2))
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -158,6 +183,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--watchdog", type=float, default=30.0, metavar="S",
                      help="end the run when no tick completes for S wall seconds (default 30)")
     run.set_defaults(func=command_run)
+    figures = sub.add_parser("metrics", help="measure a recorded run's figures again from its bag")
+    figures.add_argument("run", help="the run's folder (with bag/ and params.yaml)")
+    figures.add_argument("--namespace", default="/quad", help="the vehicle (default /quad)")
+    figures.set_defaults(func=command_metrics)
     for name, helptext, module in (
             ("report", "reproduce the four studies (Q1-Q4) as report.md with figures", "report"),
             ("bench", "measure real-time factors", "bench"),
@@ -207,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args, rest = build_parser().parse_known_args(argv)
         args.rest = rest
-        if rest and args.command == "run":
+        if rest and args.command in ("run", "metrics"):
             build_parser().parse_args(argv)  # the usual error for an unknown option
         from .core.params import ParameterError  # noqa: PLC0415
         from .domain import DomainBusy  # noqa: PLC0415

@@ -12,26 +12,56 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Figures of a graph run, measured from the messages it recorded.
+"""Figures of a graph run, measured from the messages it recorded, in one pass.
 
-The bag is read back (deserialised by rosbags, independently of rclpy) into
-the same time series the core closed loop produces, so one set of metric and
-plot functions serves both. Ticks are matched by header stamp, the command's
-too (``rotor_cmd`` is stamped with the tick it answers); where a tick was
-offered again, the first message of each stamp counts.
+The bag is read back (deserialised by rosbags, independently of rclpy) in
+log-time order and matched into the ticks of the core closed loop, so one
+set of metric and plot functions serves both. Ticks are matched by header
+stamp, the command's too (``rotor_cmd`` is stamped with the tick it
+answers); where a tick was offered again, the first message of each stamp
+counts. A tick counts once it has its reference, its command and (with an
+estimator) its estimate.
+
+Nothing here grows with the run: :class:`TickAligner` holds the ticks whose
+messages are still coming (the lockstep graph records every topic at every
+tick, the messages of one stamp close together), and the figures are
+accumulated as the ticks go by (:mod:`quad_ros.core.streaming_metrics`).
+:func:`read_run` also keeps an evenly thinned copy of the time series for the
+plots; :func:`result_from_bag` keeps every tick, for analyses of short runs.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .bag import read_bag
 from .core.frames import quaternion_to_euler, rotation_matrix
 from .core.params import VehicleParams
-from .core.simulation import SimulationResult
+from .core.streaming_metrics import FlightMetrics
+from .wire import header_stamp_ns
+
+if TYPE_CHECKING:
+    from .core.simulation import SimulationResult
+
+#: The per-vehicle topics a tick is made of, under the vehicle's namespace.
+TRUTH, REFERENCE, COMMAND, WIND, ESTIMATE = (
+    "ground_truth/odom", "reference", "rotor_cmd", "wind", "estimate/odom")
+_PARTS = (TRUTH, REFERENCE, COMMAND, WIND, ESTIMATE)
+
+#: Ticks of ground truth a tick waits for its other messages (10 s at 100 Hz):
+#: in lockstep they come before the next tick's; a tick still lacking one
+#: then is given up, as one whose command never came.
+ALIGN_WINDOW_TICKS = 1000
+
+#: Ticks the figures are accumulated in at a time.
+_CHUNK_TICKS = 1024
+
+#: Most ticks :func:`read_run` keeps for the plots (they draw at most 4000 points).
+PLOT_TICKS = 4000
 
 
 def _stamp_ns(msg: Any) -> int:
@@ -65,76 +95,396 @@ def covariance_of(msg: Any, state: np.ndarray) -> np.ndarray:
     return P
 
 
-def result_from_bag(bag_path: str | Path, *, scenario: str, seed: int, vehicle: VehicleParams,
-                    namespace: str = "/quad", wall_time_s: float = 0.0) -> SimulationResult:
-    """Rebuild the run's time series from its bag, one sample per tick of ground truth."""
-    messages = read_bag(bag_path)
-    by_topic: dict[str, list[Any]] = {}
-    for record in messages:
-        by_topic.setdefault(record.topic, []).append(record.message)
-    counts = {topic: len(items) for topic, items in by_topic.items()}
-    for topic, items in by_topic.items():
-        if items and hasattr(items[0], "header"):
-            by_topic[topic] = list(_first_per_stamp(items))
+def _reference_of(msg: Any) -> np.ndarray | None:
+    """The setpoint's position and velocity (NaN beyond), or None for a point-less message."""
+    if not len(msg.points) or not len(msg.points[0].transforms) \
+            or not len(msg.points[0].velocities):
+        return None
+    point = msg.points[0]
+    t, v = point.transforms[0].translation, point.velocities[0].linear
+    reference = np.full(12, np.nan)
+    reference[0:6] = [t.x, t.y, t.z, v.x, v.y, v.z]
+    return reference
 
-    truth = by_topic.get(f"{namespace}/ground_truth/odom", [])
-    if not truth:
-        raise ValueError(f"{bag_path}: no ground truth recorded")
-    stamps = [_stamp_ns(m) for m in truth]
-    n = len(truth)
-    state = np.array([state_of(m) for m in truth])
 
-    reference = np.full((n, 12), np.nan)
-    ref_by_stamp = {_stamp_ns(m): m for m in by_topic.get(f"{namespace}/reference", [])}
-    for k, stamp in enumerate(stamps):
-        msg = ref_by_stamp.get(stamp)
-        if msg is not None:
-            point = msg.points[0]
-            t, v = point.transforms[0].translation, point.velocities[0].linear
-            reference[k, 0:6] = [t.x, t.y, t.z, v.x, v.y, v.z]
-    gamma = np.full((n, 4), np.nan)
-    commands = {_stamp_ns(m): m for m in by_topic.get(f"{namespace}/rotor_cmd", [])}
-    for k, stamp in enumerate(stamps):
-        msg = commands.get(stamp)
-        if msg is not None and len(msg.velocity) == 4:
-            gamma[k] = np.asarray(msg.velocity, dtype=float) ** 2
-    wind = np.zeros((n, 3))
-    wind_by_stamp = {_stamp_ns(m): m for m in by_topic.get(f"{namespace}/wind", [])}
-    for k, stamp in enumerate(stamps):
-        msg = wind_by_stamp.get(stamp)
-        if msg is not None:
-            wind[k] = [msg.vector.x, msg.vector.y, msg.vector.z]
+def _gamma_of(msg: Any) -> np.ndarray | None:
+    """γ = ω² of a four-rotor command, or None for another length."""
+    if len(msg.velocity) != 4:
+        return None
+    return np.asarray(msg.velocity, dtype=float) ** 2
 
-    estimate = covariance = None
-    estimates = {_stamp_ns(m): m for m in by_topic.get(f"{namespace}/estimate/odom", [])}
-    if estimates:
-        estimate = np.full((n, 12), np.nan)
-        covariance = np.tile(np.eye(12), (n, 1, 1))
-        for k, stamp in enumerate(stamps):
-            msg = estimates.get(stamp)
-            if msg is not None:
-                estimate[k] = state_of(msg)
-                covariance[k] = covariance_of(msg, estimate[k])
-    time_s = np.array(stamps, dtype=float) * 1e-9
-    complete = ~np.isnan(reference[:, 0]) & ~np.isnan(gamma[:, 0])
-    if estimate is not None:
-        complete &= ~np.isnan(estimate[:, 0])
-    keep = np.flatnonzero(complete)
-    landing = reference[keep[-1], 0:3] if keep.size else state[-1, 0:3]
-    pick = (lambda a: None if a is None else a[keep])
-    return SimulationResult(
-        scenario=scenario, seed=seed, time_s=time_s[keep], state=state[keep],
-        reference=reference[keep], gamma=gamma[keep], wind_mps=wind[keep],
-        estimate=pick(estimate), covariance=pick(covariance), vehicle=vehicle,
-        landing_target_m=np.asarray(landing), wall_time_s=wall_time_s,
+
+class Tick:
+    """One tick's messages as recorded (CDR bytes, the first of each topic), decoded on demand."""
+
+    __slots__ = ("stamp_ns", "raw", "_store", "_decoded")
+
+    def __init__(self, stamp_ns: int, store: Any) -> None:
+        self.stamp_ns = stamp_ns
+        self.raw: dict[str, tuple[str, bytes]] = {}
+        self._store = store
+        self._decoded: dict[str, Any] = {}
+
+    def _message(self, part: str) -> Any:
+        msgtype, data = self.raw[part]
+        return self._store.deserialize_cdr(data, msgtype)
+
+    @property
+    def time_s(self) -> float:
+        return float(self.stamp_ns) * 1e-9
+
+    @property
+    def state(self) -> np.ndarray:
+        if TRUTH not in self._decoded:
+            self._decoded[TRUTH] = state_of(self._message(TRUTH))
+        return self._decoded[TRUTH]
+
+    @property
+    def reference(self) -> np.ndarray | None:
+        """(12,) with NaN beyond the position and velocity; None if missing or unusable."""
+        if REFERENCE not in self._decoded:
+            self._decoded[REFERENCE] = (_reference_of(self._message(REFERENCE))
+                                        if REFERENCE in self.raw else None)
+        return self._decoded[REFERENCE]
+
+    @property
+    def gamma(self) -> np.ndarray | None:
+        if COMMAND not in self._decoded:
+            self._decoded[COMMAND] = (_gamma_of(self._message(COMMAND))
+                                      if COMMAND in self.raw else None)
+        return self._decoded[COMMAND]
+
+    @property
+    def wind_mps(self) -> np.ndarray:
+        """The true wind, zero where none was recorded."""
+        if WIND not in self._decoded:
+            vector = self._message(WIND).vector if WIND in self.raw else None
+            self._decoded[WIND] = (np.zeros(3) if vector is None
+                                   else np.array([vector.x, vector.y, vector.z]))
+        return self._decoded[WIND]
+
+    @property
+    def estimate(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(state, covariance) of the estimate, or None if missing."""
+        if ESTIMATE not in self._decoded:
+            estimate = None
+            if ESTIMATE in self.raw:
+                msg = self._message(ESTIMATE)
+                x = state_of(msg)
+                estimate = (x, covariance_of(msg, x))
+            self._decoded[ESTIMATE] = estimate
+        return self._decoded[ESTIMATE]
+
+
+class TickAligner:
+    """Groups a bag's messages, in log-time order, into ticks by header stamp, in bounded memory.
+
+    A tick is opened by its ground truth and goes out, in the order the ground
+    truth came, once every expected topic has given it a message, or once
+    ``window`` newer ticks are waiting behind it. Messages that come before
+    their tick's ground truth wait as orphans (at most ``window`` stamps).
+    The first message of each topic and stamp counts; a message for a stamp
+    at or before the last tick out is a repeat and is dropped. Ground-truth
+    stamps increase: the plant is the clock.
+
+    Parameters
+    ----------
+    expected : set of str
+        The parts (``TRUTH``, ``REFERENCE``, ...) the bag has messages of.
+    store : rosbags Typestore
+        Deserialises the CDR bytes.
+    window : int
+        Ticks a tick waits for its messages, ≥ 1.
+    """
+
+    def __init__(self, expected: set[str], store: Any, window: int = ALIGN_WINDOW_TICKS) -> None:
+        if window < 1:
+            raise ValueError(f"window must be >= 1, got {window}")
+        self.expected = frozenset(expected)
+        self.window = int(window)
+        self._store = store
+        self._pending: dict[int, Tick] = {}   # ticks with ground truth, in arrival order
+        self._orphans: dict[int, Tick] = {}   # stamps whose ground truth has not come yet
+        self._last_out: int | None = None
+
+    @property
+    def retained(self) -> int:
+        """Ticks held now: at most ``2 × window``."""
+        return len(self._pending) + len(self._orphans)
+
+    def add(self, part: str, msgtype: str, data: bytes) -> Iterator[Tick]:
+        """Take one message of a part; yields the ticks that are now complete or given up."""
+        stamp = _header_stamp(self._store, msgtype, data)
+        if self._last_out is not None and stamp <= self._last_out:
+            return
+        if part == TRUTH:
+            if stamp in self._pending:
+                return
+            tick = self._orphans.pop(stamp, None) or Tick(stamp, self._store)
+            self._pending[stamp] = tick
+        else:
+            tick = self._pending.get(stamp) or self._orphans.get(stamp)
+            if tick is None:
+                tick = self._orphans[stamp] = Tick(stamp, self._store)
+                if len(self._orphans) > self.window:
+                    del self._orphans[next(iter(self._orphans))]
+        tick.raw.setdefault(part, (msgtype, bytes(data)))
+        yield from self._ready()
+
+    def _ready(self) -> Iterator[Tick]:
+        while self._pending:
+            stamp, tick = next(iter(self._pending.items()))
+            if not (tick.raw.keys() >= self.expected or len(self._pending) > self.window):
+                return
+            yield self._out(stamp)
+
+    def _out(self, stamp: int) -> Tick:
+        tick = self._pending.pop(stamp)
+        self._last_out = stamp
+        for old in [s for s in self._orphans if s <= stamp]:
+            del self._orphans[old]
+        return tick
+
+    def finish(self) -> Iterator[Tick]:
+        """Every tick still waiting, in order (the end of the bag)."""
+        while self._pending:
+            yield self._out(next(iter(self._pending)))
+        self._orphans.clear()
+
+
+def _header_stamp(store: Any, msgtype: str, data: bytes) -> int:
+    """The header stamp of a message's CDR bytes, ns (little-endian read, else deserialised)."""
+    stamp = header_stamp_ns(data)
+    return _stamp_ns(store.deserialize_cdr(data, msgtype)) if stamp is None else stamp
+
+
+def read_ticks(bag_path: str | Path, namespace: str = "/quad",
+               counts: dict[str, int] | None = None,
+               window: int = ALIGN_WINDOW_TICKS) -> Iterator[Tick]:
+    """The complete ticks of one vehicle in a bag, in order, in one pass.
+
+    A tick is complete with its ground truth, a reference with a point, a
+    four-rotor command and, if the bag has estimates, its estimate.
+
+    Parameters
+    ----------
+    bag_path : str or Path
+    namespace : str
+        The vehicle's namespace.
+    counts : dict, optional
+        Filled with the number of messages of every topic in the bag (repeats included).
+    window : int
+        See :class:`TickAligner`.
+
+    Raises
+    ------
+    ValueError
+        If the bag has no ground truth for the namespace.
+    """
+    from rosbags.rosbag2 import Reader  # noqa: PLC0415
+
+    from .bag import typestore  # noqa: PLC0415
+
+    store = typestore()
+    parts = {f"{namespace}/{part}": part for part in _PARTS}
+    counts = {} if counts is None else counts
+    with Reader(bag_path) as reader:
+        expected = {parts[c.topic] for c in reader.connections
+                    if c.topic in parts and c.msgcount > 0}
+        if TRUTH not in expected:
+            raise ValueError(f"{bag_path}: no ground truth recorded")
+        aligner = TickAligner(expected, store, window)
+        with_estimate = ESTIMATE in expected
+        for connection, _, data in reader.messages():
+            topic = connection.topic
+            counts[topic] = counts.get(topic, 0) + 1
+            part = parts.get(topic)
+            if part is not None:
+                for tick in aligner.add(part, connection.msgtype, data):
+                    if _complete(tick, with_estimate):
+                        yield tick
+        for tick in aligner.finish():
+            if _complete(tick, with_estimate):
+                yield tick
+
+
+def _complete(tick: Tick, with_estimate: bool) -> bool:
+    return (TRUTH in tick.raw and tick.reference is not None and tick.gamma is not None
+            and (not with_estimate or ESTIMATE in tick.raw))
+
+
+@dataclass
+class RecordedRun:
+    """A run read back from its bag by :func:`read_run`.
+
+    :meth:`metrics` gives the figures over every tick. The time series (the
+    attributes of :class:`~quad_ros.core.simulation.SimulationResult` the
+    plots read) are an evenly thinned copy: every ``stride``-th tick and the
+    last, at most :data:`PLOT_TICKS`; figures computed from them would not be
+    the run's.
+    """
+
+    scenario: str
+    seed: int
+    time_s: np.ndarray
+    state: np.ndarray
+    reference: np.ndarray
+    gamma: np.ndarray
+    wind_mps: np.ndarray
+    estimate: np.ndarray | None
+    covariance: np.ndarray | None
+    vehicle: VehicleParams
+    landing_target_m: np.ndarray
+    figures: dict[str, Any]
+    ticks: int
+    stride: int
+    wall_time_s: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def metrics(self) -> dict[str, Any]:
+        """The figures of ``metrics.json`` (SPEC §7), as ``SimulationResult.metrics`` has them."""
+        sim_time = self.figures["sim_time_s"]
+        return {
+            "scenario": self.scenario,
+            "seed": self.seed,
+            "sim_time_s": sim_time,
+            "wall_time_s": self.wall_time_s,
+            "real_time_factor": sim_time / self.wall_time_s if self.wall_time_s > 0 else None,
+            **{k: v for k, v in self.figures.items() if k != "sim_time_s"},
+        }
+
+
+class _Thinned:
+    """Every ``stride``-th tick and the latest; the stride doubles whenever ``capacity``
+    ticks are held, so they stay evenly spread over the run."""
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = max(2, int(capacity))
+        self.stride = 1
+        self.rows: list[tuple[int, tuple]] = []  # (tick index, row)
+        self._latest: tuple[int, Tick] | None = None
+        self._count = 0
+
+    def add(self, tick: Tick, with_estimate: bool) -> None:
+        index = self._count
+        self._count += 1
+        self._latest = (index, tick)  # decoded only if it stays the last
+        if index % self.stride == 0:
+            self.rows.append((index, _row(tick, with_estimate)))
+            if len(self.rows) >= self.capacity:
+                self.rows = self.rows[::2]  # the multiples of twice the stride
+                self.stride *= 2
+
+    def series(self, with_estimate: bool) -> list[tuple]:
+        rows = [row for _, row in self.rows]
+        if self._latest is not None and (not self.rows or self.rows[-1][0] != self._latest[0]):
+            rows.append(_row(self._latest[1], with_estimate))
+        return rows
+
+
+def _row(tick: Tick, with_estimate: bool, with_wind: bool = True) -> tuple:
+    estimate = tick.estimate if with_estimate else None
+    return (tick.time_s, tick.state, tick.reference, tick.gamma,
+            tick.wind_mps if with_wind else None,
+            None if estimate is None else estimate[0], None if estimate is None else estimate[1])
+
+
+def read_run(bag_path: str | Path, *, scenario: str, seed: int, vehicle: VehicleParams,
+             namespace: str = "/quad", wall_time_s: float = 0.0,
+             plot_ticks: int = PLOT_TICKS, window: int = ALIGN_WINDOW_TICKS) -> RecordedRun:
+    """A run's figures over every tick, and a thinned copy of its series, in one pass of its bag.
+
+    Memory stays bounded whatever the run's length: the aligner's window, the
+    accumulators, one chunk of ticks and at most ``plot_ticks`` + 1 thinned ticks
+    (``plot_ticks`` ≥ 2: the first and the last at least).
+
+    Raises
+    ------
+    ValueError
+        If the bag has no ground truth for the namespace, or no complete tick.
+    """
+    counts: dict[str, int] = {}
+    accumulator: FlightMetrics | None = None
+    thinned = _Thinned(plot_ticks)
+    chunk: list[tuple] = []
+    last_reference = None
+    ticks = 0
+    try:
+        for tick in read_ticks(bag_path, namespace, counts, window):
+            if accumulator is None:
+                with_estimate = ESTIMATE in tick.raw
+                accumulator = FlightMetrics(vehicle.gamma_min, vehicle.gamma_max,
+                                            estimator=with_estimate)
+            chunk.append(_row(tick, with_estimate, with_wind=False))
+            thinned.add(tick, with_estimate)
+            last_reference = tick.reference
+            ticks += 1
+            if len(chunk) == _CHUNK_TICKS:
+                _accumulate(accumulator, chunk, with_estimate)
+                chunk = []
+        if accumulator is None:
+            raise ValueError(f"{bag_path}: no complete tick recorded for {namespace}")
+        _accumulate(accumulator, chunk, with_estimate)
+        landing = last_reference[0:3].copy()
+        figures = {"sim_time_s": accumulator.sim_time_s, **accumulator.figures(landing)}
+    finally:
+        if accumulator is not None:
+            accumulator.close()
+    series = _columns(thinned.series(with_estimate), with_estimate)
+    return RecordedRun(
+        scenario=scenario, seed=seed, **series, vehicle=vehicle, landing_target_m=landing,
+        figures=figures, ticks=ticks, stride=thinned.stride, wall_time_s=wall_time_s,
         extra={"message_counts": counts})
 
 
-def _first_per_stamp(messages: list[Any]):
-    """The messages of a topic, each stamp once (the first), in order."""
-    seen: set[int] = set()
-    for msg in messages:
-        stamp = _stamp_ns(msg)
-        if stamp not in seen:
-            seen.add(stamp)
-            yield msg
+def _accumulate(accumulator: FlightMetrics, rows: list[tuple], with_estimate: bool) -> None:
+    if rows:
+        columns = _columns(rows, with_estimate)
+        accumulator.add(columns["time_s"], columns["state"], columns["reference"],
+                        columns["gamma"], columns["estimate"], columns["covariance"])
+
+
+def _columns(rows: list[tuple], with_estimate: bool) -> dict[str, Any]:
+    """Rows of :func:`_row` as the arrays of a ``SimulationResult``."""
+    n = len(rows)
+    return {
+        "time_s": np.array([r[0] for r in rows], dtype=float),
+        "state": np.array([r[1] for r in rows], dtype=float).reshape(n, 12),
+        "reference": np.array([r[2] for r in rows], dtype=float).reshape(n, 12),
+        "gamma": np.array([r[3] for r in rows], dtype=float).reshape(n, 4),
+        "wind_mps": (np.array([r[4] for r in rows], dtype=float).reshape(n, 3)
+                     if n == 0 or rows[0][4] is not None else np.zeros((n, 3))),
+        "estimate": (np.array([r[5] for r in rows], dtype=float).reshape(n, 12)
+                     if with_estimate else None),
+        "covariance": (np.array([r[6] for r in rows], dtype=float).reshape(n, 12, 12)
+                       if with_estimate else None),
+    }
+
+
+def result_from_bag(bag_path: str | Path, *, scenario: str, seed: int, vehicle: VehicleParams,
+                    namespace: str = "/quad", wall_time_s: float = 0.0) -> SimulationResult:
+    """Every complete tick of a run as the time series of the core loop (memory grows
+    with the run: for analyses of short runs; :func:`read_run` for the figures).
+
+    Raises
+    ------
+    ValueError
+        If the bag has no ground truth for the namespace, or no complete tick.
+    """
+    # The closed loop's module imports the controller design (python-control):
+    # seconds, and not needed for the figures alone.
+    from .core.simulation import SimulationResult  # noqa: PLC0415
+
+    counts: dict[str, int] = {}
+    rows = []
+    with_estimate = False
+    for tick in read_ticks(bag_path, namespace, counts):
+        with_estimate = ESTIMATE in tick.raw
+        rows.append(_row(tick, with_estimate))
+    if not rows:
+        raise ValueError(f"{bag_path}: no complete tick recorded for {namespace}")
+    series = _columns(rows, with_estimate)
+    return SimulationResult(
+        scenario=scenario, seed=seed, **series, vehicle=vehicle,
+        landing_target_m=series["reference"][-1, 0:3].copy(), wall_time_s=wall_time_s,
+        extra={"message_counts": counts})
