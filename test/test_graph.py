@@ -51,7 +51,8 @@ from quad_ros.bag import bag_info, read_bag, typestore
 from quad_ros.core.linearize import hover_trim, linear_dynamics
 from quad_ros.core.params import VehicleParams, node_parameters
 from quad_ros.core.simulation import run_scenario
-from quad_ros.run_metrics import result_from_bag, state_of
+from quad_ros.core import metrics
+from quad_ros.run_metrics import covariance_of, read_run, result_from_bag, state_of
 
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE = VehicleParams()
@@ -641,6 +642,49 @@ def test_quad_ros_run_writes_bag_metrics_params_and_plots(noisy):
     for plot in plots:
         assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and plot.stat().st_size > 10_000
     assert "mission_noisy (seed 0)" in noisy.stdout
+
+
+def test_metrics_json_equals_the_array_figures_of_every_recorded_tick(noisy):
+    """What ``quad-ros run`` streams from the bag equals the array functions on the
+    run's ticks, rebuilt here from the whole bag in memory by stamp lookups."""
+    truth = noisy.messages(f"{NS}/ground_truth/odom")
+    parts = {name: {stamp_ns(m): m for m in noisy.messages(f"{NS}/{name}")}
+             for name in ("reference", "rotor_cmd", "estimate/odom")}
+    ticks = [m for m in truth if all(stamp_ns(m) in by_stamp for by_stamp in parts.values())]
+    assert len(ticks) == noisy.plan.ticks
+    stamps = [stamp_ns(m) for m in ticks]
+    time_s = np.array(stamps, dtype=float) * 1e-9
+    state = np.array([state_of(m) for m in ticks])
+    points = [parts["reference"][s].points[0] for s in stamps]
+    reference = np.array([[p.transforms[0].translation.x, p.transforms[0].translation.y,
+                           p.transforms[0].translation.z] for p in points])
+    gamma = np.array([np.asarray(parts["rotor_cmd"][s].velocity) ** 2 for s in stamps])
+    estimates = [parts["estimate/odom"][s] for s in stamps]
+    estimate = np.array([state_of(m) for m in estimates])
+    covariance = np.array([covariance_of(m, x) for m, x in zip(estimates, estimate)])
+    vehicle = VehicleParams.from_params(node_parameters(noisy.plan.sections, "plant"))
+    expected = {
+        **metrics.tracking_metrics(state[:, 0:3], reference),
+        **metrics.estimation_metrics(state, estimate, covariance),
+        **metrics.landing_metrics(time_s, state, reference[-1]),
+        "input_saturation_pct": metrics.saturation_pct(gamma, vehicle.gamma_min,
+                                                       vehicle.gamma_max),
+    }
+    written = json.loads((noisy.out / "metrics.json").read_text())
+    for key, value in expected.items():
+        assert written[key] == pytest.approx(value, rel=1e-9, abs=1e-300), key
+    assert written["final_position_m"] == pytest.approx(list(state[-1, 0:3]), rel=1e-12)
+
+    # The series kept for the plots: evenly thinned, the first and last tick kept.
+    recorded = read_run(noisy.bag, scenario="mission_noisy", seed=0, vehicle=vehicle,
+                        plot_ticks=100)
+    assert recorded.ticks == len(ticks) and 50 <= len(recorded.time_s) <= 101
+    index = np.rint(recorded.time_s / noisy.plan.control_period_s).astype(int)
+    assert index[0] == 0 and recorded.time_s[-1] == time_s[-1]
+    assert set(np.diff(index[:-1])) == {recorded.stride}
+    assert np.array_equal(recorded.state, state[index])
+    figures = recorded.metrics()
+    assert all(figures[key] == written[key] for key in expected), "thinning changed a figure"
 
 
 # --- Ctrl-C ------------------------------------------------------------------------------
