@@ -35,17 +35,15 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .core.frames import quaternion_to_euler, rotation_matrix
 from .core.params import VehicleParams
+from .core.simulation import SimulationResult
 from .core.streaming_metrics import FlightMetrics
 from .wire import header_stamp_ns
-
-if TYPE_CHECKING:
-    from .core.simulation import SimulationResult
 
 #: The per-vehicle topics a tick is made of, under the vehicle's namespace.
 TRUTH, REFERENCE, COMMAND, WIND, ESTIMATE = (
@@ -471,10 +469,6 @@ def result_from_bag(bag_path: str | Path, *, scenario: str, seed: int, vehicle: 
     ValueError
         If the bag has no ground truth for the namespace, or no complete tick.
     """
-    # The closed loop's module imports the controller design (python-control):
-    # seconds, and not needed for the figures alone.
-    from .core.simulation import SimulationResult  # noqa: PLC0415
-
     counts: dict[str, int] = {}
     rows = []
     with_estimate = False
