@@ -120,12 +120,24 @@ def window_metrics(time_s: np.ndarray, state: np.ndarray, estimate: np.ndarray,
     return result
 
 
+def fault_spans(sections: Mapping[str, Mapping[str, Any]]) -> list[tuple[float, float]]:
+    """The sim-time spans :func:`fault_figures` reads: each fault window with the
+    :data:`RECOVERY_WINDOW_S` after it, ``[start, end)`` in s."""
+    return [(window.start_s, window.end_s + RECOVERY_WINDOW_S)
+            for sensor in FAULTY_SENSORS
+            for window in faults_from_params(sensor, node_parameters(sections, sensor))
+            .windows.values()]
+
+
 def fault_figures(sections: Mapping[str, Mapping[str, Any]], result: Any) -> dict[str, Any]:
     """``{"faults": {sensor: {kind: window_metrics}}}`` for the faults of a run's
     parameters, or ``{}`` when it has none.
 
-    ``result`` is a :class:`quad_ros.core.simulation.SimulationResult` (from the
-    core loop or a bag); without an estimate each entry holds the window only.
+    ``result`` holds ``time_s``, ``state``, ``estimate`` and ``covariance`` of
+    every tick in :func:`fault_spans` at least: a
+    :class:`quad_ros.core.simulation.SimulationResult` of the core loop, or the
+    ``kept`` columns of a run read from its bag. Without an estimate each entry
+    holds the window only.
     """
     figures: dict[str, Any] = {}
     for sensor in FAULTY_SENSORS:
