@@ -63,6 +63,9 @@ LINEAR_PLANT = "plant_linear"
 LINEAR_REMAPS = ("/clock:=linear/clock", "ground_truth/odom:=linear/ground_truth/odom",
                  "ground_truth/accel:=linear/ground_truth/accel", "wind:=linear/wind")
 
+#: Wall seconds the bringup waits, once the graph is connected, for every node to
+#: say its publishers have their readers (``--processes``).
+MATCHED_WAIT_S = 5.0
 #: Wall seconds without a new tick after which a run is ended (``--watchdog``).
 WATCHDOG_S = 30.0
 #: Bus deliveries between two turns of the executor (a lockstep tick is ~25).
@@ -613,6 +616,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
     latest: dict[str, int] = {}
     tick_wall: list[float] = []
     node_counts: dict[str, dict[str, int]] = {}
+    matched: set[str] = set()  # the nodes whose publishers have all their readers
     final_reports: set[str] = set()
     try:
         for name, command in commands.items():
@@ -631,6 +635,9 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
                 node_counts[status.name] = counts
                 if status.message == registry.FINAL_REPORT:
                     final_reports.add(status.name)
+                if any(item.key == registry.MATCHED_KEY and item.value == "yes"
+                       for item in status.values):
+                    matched.add(status.name)
 
         watcher.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 100)
         clients = [watcher.create_client(Trigger, name) for name in start_services]
@@ -641,12 +648,19 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
         executor.add_node(watcher)
         executor.add_node(recorder)
         deadline = time.perf_counter() + watchdog_s
+        connected_at = None
         while True:
             missing = graph_connected(watcher, plan)
-            ready = (not missing and recorder_connected(recorder, plan)
-                     and all(client.service_is_ready() for client in clients))
-            if ready:
-                break
+            connected = (not missing and recorder_connected(recorder, plan)
+                         and all(client.service_is_ready() for client in clients))
+            if connected:
+                # Seen from here the graph is whole; each node must also have matched
+                # its own peers (discovery is per pair), or tick 0 would be offered
+                # again and again. A node of the user's (--without) may never say so.
+                connected_at = connected_at or time.perf_counter()
+                if (set(commands) <= matched
+                        or time.perf_counter() - connected_at > MATCHED_WAIT_S):
+                    break
             executor.spin_once(timeout_sec=0.05)
             stop.check()
             _refuse_foreign_plants(watcher, plan)

@@ -39,6 +39,10 @@ QOS_KINDS = ("stream", "latched")
 #: The ``/diagnostics`` status message of a node's last report, sent when its part
 #: of the scenario is over (the plant's, the estimator's): the bringup waits for it.
 FINAL_REPORT = "scenario complete"
+#: The ``/diagnostics`` key saying whether every publisher of a node has the
+#: readers the default graph has of it (``yes``/``no``): the bringup of
+#: ``--processes`` starts the plant once every node says ``yes``.
+MATCHED_KEY = "publishers_matched"
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -39,7 +40,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from quad_ros import cli, graph, messages, wire
+from quad_ros import cli, graph, messages, registry, wire
 from quad_ros.core.params import VehicleParams
 from quad_ros.nodes.controller import ControllerNode
 from quad_ros.nodes.plant import PlantNode
@@ -391,3 +392,46 @@ def test_quad_ros_run_with_a_bad_option_says_why_in_one_line(tmp_path, capfd, ca
     one_line_error((code, captured.out, captured.err), "quad-ros: error: ", named)
     assert code == 2
     assert not (tmp_path / "out" / "bag").exists()
+
+
+# --- readiness -------------------------------------------------------------------------------
+
+
+def test_a_node_says_its_publishers_are_matched_only_once_its_readers_are_there(tmp_path):
+    # mission_noisy: the three sensors read the plant's ground truth. Nobody reads
+    # it yet, nor commands the plant: it names what it waits for, and says on
+    # /diagnostics that it is not matched; once they come, it says it is.
+    params = graph.write_parameter_file(graph.plan_run("mission_noisy"), tmp_path / "p.yaml")
+    context = rclpy.Context()
+    rclpy.init(args=["matched", "--ros-args", "--params-file", str(params)], context=context)
+    plant = PlantNode(context=context)
+    reports = []
+    probe = Node("diagnostics_probe", context=context)
+    probe.create_subscription(DiagnosticArray, "/diagnostics", reports.append, 100)
+    executor = SingleThreadedExecutor(context=context)
+    for node in (plant, probe):
+        executor.add_node(node)
+    try:
+        missing = plant.unmatched()
+        assert "/quad/ground_truth/odom (0 of 3)" in missing
+        assert "/quad/rotor_cmd (no publisher)" in missing
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.01)
+        assert not plant.publishers_matched
+        reader = Node("readers", namespace="quad", context=context)
+        executor.add_node(reader)
+        for publisher in plant._bus_publishers:
+            for _ in range(plant.expected_readers(publisher)):
+                reader.create_subscription(publisher.codec.msg_class(), publisher.topic_name,
+                                           lambda _message: None, QOS)
+        reader.create_publisher(JointState, "rotor_cmd", 10)
+        deadline = time.perf_counter() + 30.0
+        while not any(item.key == registry.MATCHED_KEY and item.value == "yes"
+                      for report in reports for status in report.status
+                      if status.name == "/quad/plant" for item in status.values):
+            assert time.perf_counter() < deadline, plant.unmatched()
+            executor.spin_once(timeout_sec=0.01)
+        assert plant.publishers_matched and plant.unmatched() == []
+    finally:
+        executor.shutdown(timeout_sec=0)
+        rclpy.try_shutdown(context=context)

@@ -79,6 +79,8 @@ QOS = {"stream": STREAM_QOS, "latched": LATCHED_QOS}
 #: per offer, offers being at least a tick timeout apart (wall seconds).
 RESEND_GAP_S = 0.1
 
+#: Wall seconds between two looks at whether every publisher has its readers.
+MATCHED_POLL_S = 0.02
 #: Wall seconds between two ``/diagnostics`` reports of a node.
 DIAGNOSTICS_PERIOD_S = 1.0
 
@@ -138,11 +140,17 @@ class QuadNode(Node):
         self._latest_stamp_ns = -1
         self._resent = (-1, 0.0)
         self._bus_publishers: list[BusPublisher] = []
+        self._listened: list[Any] = []  # the subscriptions of the registry's topics
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_logged: dict[str, float] = {}
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._diagnostics_timer = self.create_timer(
             DIAGNOSTICS_PERIOD_S, self._every_second, clock=self._wall)
+        #: Every publisher has the readers the default graph has of it (see
+        #: :meth:`expected_readers`); said on ``/diagnostics`` as it becomes true.
+        self.publishers_matched = False
+        self._matched_timer = self.create_timer(MATCHED_POLL_S, self._poll_matched,
+                                                clock=self._wall)
 
     # --- topics: from the registry entry ------------------------------------------
 
@@ -167,6 +175,43 @@ class QuadNode(Node):
         self._bus_publishers.append(publisher)
         return publisher
 
+    def expected_readers(self, publisher: BusPublisher) -> int:
+        """How many subscriptions ``publisher`` has in the default graph: those of
+        the registry's other nodes of a vehicle (the estimation ones when the
+        scenario flies the estimate) on its topic. Endpoints that depend on another
+        node's parameters are not counted, nor any recorder."""
+        estimation = bool(self.values.get("scenario.estimator", True))
+        return sum(
+            1 for role, entry in registry.NODES.items()
+            if entry.per_vehicle and role != self.ROLE and (estimation or not entry.estimation)
+            for endpoint in entry.subscribes
+            if endpoint.when is None
+            and self.resolve_topic_name(endpoint.topic) == publisher.topic_name)
+
+    def unmatched_publishers(self) -> list[str]:
+        """``topic (n of m)`` of each publisher short of its :meth:`expected_readers`."""
+        missing = []
+        for publisher in self._bus_publishers:
+            have, want = publisher.get_subscription_count(), self.expected_readers(publisher)
+            if have < want:
+                missing.append(f"{publisher.topic_name} ({have} of {want})")
+        return missing
+
+    def unmatched(self) -> list[str]:
+        """What this node still waits for from discovery: publishers short of their
+        readers, and subscriptions with no publisher yet (a reader's own view covers
+        the endpoints that depend on its parameters, which a publisher cannot count)."""
+        return self.unmatched_publishers() + [
+            f"{subscription.topic_name} (no publisher)" for subscription in self._listened
+            if subscription.get_publisher_count() == 0]
+
+    def _poll_matched(self) -> None:
+        # Matching is the middleware's discovery: a few seconds at most, then this stops.
+        if not self.unmatched():
+            self.publishers_matched = True
+            self.destroy_timer(self._matched_timer)
+            self.publish_diagnostics()
+
     def listen(self, topic: str, callback: Callable[[Any], None]) -> Any:
         """Subscribe to ``topic`` as the registry lists it; ``callback`` gets each
         record, from the local bus and from publishers outside alike.
@@ -178,8 +223,10 @@ class QuadNode(Node):
         """
         endpoint = self._endpoint(self.entry.subscribes, topic)
         codec = wire.CODECS[endpoint.type_name]
-        return self.listen_raw(endpoint.resolve(self.get_namespace()), codec, callback,
-                               QOS[endpoint.qos])
+        subscription = self.listen_raw(endpoint.resolve(self.get_namespace()), codec, callback,
+                                       QOS[endpoint.qos])
+        self._listened.append(subscription)
+        return subscription
 
     def listen_raw(self, name: str, codec: wire.Codec, callback: Callable[[Any], None],
                    qos: QoSProfile = STREAM_QOS) -> Any:
@@ -282,7 +329,9 @@ class QuadNode(Node):
             level=DiagnosticStatus.WARN if refused else DiagnosticStatus.OK,
             name=self.get_fully_qualified_name(), hardware_id=self.ROLE,
             message=message or (f"{refused} inputs refused" if refused else "ok"),
-            values=[KeyValue(key=k, value=str(v)) for k, v in sorted(self.counts.items())])
+            values=[KeyValue(key=k, value=str(v)) for k, v in sorted(self.counts.items())]
+            + [KeyValue(key=registry.MATCHED_KEY,
+                        value="yes" if self.publishers_matched else "no")])
         report = DiagnosticArray(status=[status])
         report.header.stamp = self._clock.now().to_msg()
         self._diagnostics.publish(report)

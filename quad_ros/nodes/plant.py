@@ -101,7 +101,6 @@ class PlantNode(QuadNode):
         self._timer = None
         self._ready_timer = None
         if c.autostart:
-            self._expected = self._expected_readers()
             self._ready_since = 0.0
             self._ready_timer = self.create_timer(READY_POLL_S, self._start_when_ready,
                                                   clock=self._wall)
@@ -147,24 +146,6 @@ class PlantNode(QuadNode):
         response.message = "started" if response.success else "already started"
         return response
 
-    def _expected_readers(self) -> dict[Any, int]:
-        """How many subscriptions each of this plant's publishers has in the default
-        graph (the registry's nodes of a vehicle, the estimation ones when the
-        scenario flies the estimate; endpoints that depend on another node's
-        parameters are not counted)."""
-        estimation = bool(self.values.get("scenario.estimator", True))
-        wanted = {}
-        for publisher in (self.odom_pub, self.accel_pub, self.wind_pub, self.clock_pub):
-            if publisher is None:
-                continue
-            wanted[publisher] = sum(
-                1 for role, entry in registry.NODES.items()
-                if entry.per_vehicle and role != "plant" and (estimation or not entry.estimation)
-                for endpoint in entry.subscribes
-                if endpoint.when is None
-                and self.resolve_topic_name(endpoint.topic) == publisher.topic_name)
-        return wanted
-
     def _start_when_ready(self) -> None:
         """Autostart: tick 0 goes out once a command publisher is connected and every
         reader the default graph has of this plant's topics; after AUTOSTART_WAIT_S
@@ -173,9 +154,7 @@ class PlantNode(QuadNode):
         if self.command_sub.get_publisher_count() == 0:
             return
         self._ready_since = self._ready_since or time.perf_counter()
-        missing = [f"{publisher.topic_name} ({publisher.get_subscription_count()} of {count})"
-                   for publisher, count in self._expected.items()
-                   if publisher.get_subscription_count() < count]
+        missing = self.unmatched_publishers()
         if missing and time.perf_counter() - self._ready_since < AUTOSTART_WAIT_S:
             return
         if missing:
