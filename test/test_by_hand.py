@@ -95,27 +95,40 @@ def test_nodes_started_by_hand_start_at_once_and_the_plant_ends_the_run(tmp_path
     overlay = tmp_path / "short.yaml"
     overlay.write_text("/**:\n  ros__parameters:\n    scenario:\n      duration_s: 20.0\n")
     roles = [role for role in registry.VEHICLE_ROLES]
+    # As a user starts them, one terminal after another: the last one (the plant,
+    # which then starts the flight) comes once the others run.
+    last = "plant"
     probe = Probe()
     children = {}
+
+    def start(role: str) -> None:
+        entry = registry.NODES[role]
+        code = f"import sys; from {entry.module} import {entry.function}; " \
+               f"sys.exit({entry.function}())"
+        children[role] = subprocess.Popen(
+            [sys.executable, "-c", code, "--ros-args", "--params-file",
+             str(config_path("default")), "--params-file", str(overlay),
+             "-r", "__ns:=/quad"],
+            cwd=ROOT, env=child_env(), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE, text=True)
+
     try:
         for role in roles:
-            entry = registry.NODES[role]
-            code = f"import sys; from {entry.module} import {entry.function}; " \
-                   f"sys.exit({entry.function}())"
-            children[role] = subprocess.Popen(
-                [sys.executable, "-c", code, "--ros-args", "--params-file",
-                 str(config_path("default")), "--params-file", str(overlay),
-                 "-r", "__ns:=/quad"],
-                cwd=ROOT, env=child_env(), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                stderr=subprocess.PIPE, text=True)
-        wanted = {f"/quad/{role}" for role in roles}
-        probe.spin_until(lambda: probe.nodes() >= wanted, 90.0, "every node")
+            if role != last:
+                start(role)
+        others = {f"/quad/{role}" for role in roles if role != last}
+        probe.spin_until(lambda: probe.nodes() >= others, 90.0, "the first nodes")
+        last_started = time.perf_counter()
+        start(last)
+        probe.spin_until(lambda: f"/quad/{last}" in probe.nodes(), 90.0, "the last node")
         all_up = time.perf_counter()
         probe.spin_until(lambda: probe.t > 0.0, 30.0, "the first step")
-        # The issue asks for 2 s; what is left here is the middleware's discovery of
-        # the last node by the others (the plant starts once they are matched),
-        # measured 1.6-2.9 s on this kind of machine.
-        assert time.perf_counter() - all_up < 3.5
+        moved = time.perf_counter()
+        # What is left once the last node is up is the middleware's discovery of it
+        # by the others (the plant starts once its peers are matched).
+        assert moved - all_up < 3.5
+        print(f"first step {moved - last_started:.2f} s after the last node was started, "
+              f"{moved - all_up:.2f} s after every node was seen")
         probe.spin_until(lambda: probe.t >= 20.0 - 1e-9, 120.0, "the end of the scenario")
         plant = children["plant"]
         _, stderr = plant.communicate(timeout=60)

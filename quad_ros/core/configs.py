@@ -26,11 +26,9 @@ one (:func:`sensor_config`) joins each sensor's model parameters
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 from .controller import TrackingController
-from .design import ControllerDesign, design_from_params
-from .estimation import estimator_from_params
 from .faults import FaultySensor, SensorFaults, faults_from_params, with_faults
 from .linearize import hover_trim, linear_dynamics
 from .model import Quadcopter, clamp_inputs
@@ -40,6 +38,9 @@ from .rng import make_rng
 from .sensors import (GeodeticDatum, GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams,
                       ImuSensor)
 from .wind import WindParams
+
+if TYPE_CHECKING:
+    from .design import ControllerDesign
 
 FEEDBACK_CHOICES = ("estimate", "ground_truth", "open_loop")
 #: The sensors the estimator fuses, in its update order.
@@ -181,12 +182,18 @@ class EstimatorConfig:
 
     def make_filter(self, state=None):
         """The filter (the kind and tuning of ``values``), at ``state`` or the initial one."""
+        from .estimation import estimator_from_params  # noqa: PLC0415
+
         return estimator_from_params(self.vehicle, self.values, self.dt_s,
                                      self.initial_state if state is None else state)
 
 
 def estimator_config(values: Mapping[str, Any]) -> EstimatorConfig:
     """The estimator's parameters as an :class:`EstimatorConfig`; raise :class:`ParameterError`."""
+    # Imported here, as the design below: scipy.linalg takes half a second to import,
+    # and the plant and the sensors, which import this module, need neither.
+    from .estimation import estimator_from_params  # noqa: PLC0415
+
     vehicle = VehicleParams.from_params(values)
     steps, physics_dt = _timing(values)
     dt = steps * physics_dt
@@ -221,6 +228,8 @@ class ControllerConfig:
 
 def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     """The controller's parameters as a :class:`ControllerConfig`; raise :class:`ParameterError`."""
+    from .design import design_from_params  # noqa: PLC0415
+
     vehicle = VehicleParams.from_params(values)
     steps, physics_dt = _timing(values)
     design = design_from_params(vehicle, values, steps * physics_dt)
