@@ -312,7 +312,7 @@ def _complete(tick: Tick, with_estimate: bool) -> bool:
 
 
 @dataclass
-class RecordedRun:
+class RecordedRun(SimulationResult):
     """A run read back from its bag by :func:`read_run`.
 
     :meth:`metrics` gives the figures over every tick. The time series (the
@@ -322,37 +322,16 @@ class RecordedRun:
     the run's.
     """
 
-    scenario: str
-    seed: int
-    time_s: np.ndarray
-    state: np.ndarray
-    reference: np.ndarray
-    gamma: np.ndarray
-    wind_mps: np.ndarray
-    estimate: np.ndarray | None
-    covariance: np.ndarray | None
-    vehicle: VehicleParams
-    landing_target_m: np.ndarray
-    figures: dict[str, Any]
-    ticks: int
-    stride: int
-    wall_time_s: float = 0.0
-    extra: dict[str, Any] = field(default_factory=dict)
+    figures: dict[str, Any] = field(default_factory=dict)
+    ticks: int = 0
+    stride: int = 1
     #: Every tick inside the spans asked for (``keep_s`` of :func:`read_run`), not
     #: thinned: ``time_s``, ``state``, ``estimate`` and ``covariance`` columns.
     kept: dict[str, Any] | None = None
 
-    def metrics(self) -> dict[str, Any]:
-        """The figures of ``metrics.json`` (SPEC §7), as ``SimulationResult.metrics`` has them."""
-        sim_time = self.figures["sim_time_s"]
-        return {
-            "scenario": self.scenario,
-            "seed": self.seed,
-            "sim_time_s": sim_time,
-            "wall_time_s": self.wall_time_s,
-            "real_time_factor": sim_time / self.wall_time_s if self.wall_time_s > 0 else None,
-            **{k: v for k, v in self.figures.items() if k != "sim_time_s"},
-        }
+    def flight_figures(self) -> dict[str, Any]:
+        """The figures accumulated over every tick while the bag was read."""
+        return dict(self.figures)
 
 
 class _Thinned:

@@ -224,30 +224,28 @@ def fuse_orientation(kalman: Any, quaternion_xyzw: Any, covariance_rad2: Any) ->
     return kalman.update_attitude(quaternion_to_euler(*quaternion), covariance)
 
 
+def _vector_and_covariance(values: Any, covariance: Any
+                           ) -> tuple[str | None, list[float] | None, list[float] | None]:
+    """A 3-vector reading and its 3×3 covariance checked: (reason or ``None``, both)."""
+    if _marked_unknown(covariance):
+        return UNKNOWN_COVARIANCE, None, None
+    reason, vector = _check_values(values, 3)
+    if reason:
+        return reason, None, None
+    reason, checked = _check_covariance(covariance)
+    return reason, vector, checked
+
+
 def fuse_specific_force(kalman: Any, force_body_mps2: Any, gamma: Sequence[float],
                         covariance_m2ps4: Any) -> str:
     """An accelerometer's specific force (body frame, m/s²) and covariance,
     (m/s²)², fused at the inputs ``gamma`` applied since the last tick (a valid
     command: the caller's)."""
-    if _marked_unknown(covariance_m2ps4):
-        return UNKNOWN_COVARIANCE
-    reason, force = _check_values(force_body_mps2, 3)
-    if reason:
-        return reason
-    reason, covariance = _check_covariance(covariance_m2ps4)
-    if reason:
-        return reason
-    return kalman.update_specific_force(force, gamma, covariance)
+    reason, force, covariance = _vector_and_covariance(force_body_mps2, covariance_m2ps4)
+    return reason or kalman.update_specific_force(force, gamma, covariance)
 
 
 def fuse_rates(kalman: Any, rates_body_radps: Any, covariance_rad2ps2: Any) -> str:
     """A gyro's body rates (rad/s) and covariance, (rad/s)², fused as a rate update."""
-    if _marked_unknown(covariance_rad2ps2):
-        return UNKNOWN_COVARIANCE
-    reason, rates = _check_values(rates_body_radps, 3)
-    if reason:
-        return reason
-    reason, covariance = _check_covariance(covariance_rad2ps2)
-    if reason:
-        return reason
-    return kalman.update_rates(rates, covariance)
+    reason, rates, covariance = _vector_and_covariance(rates_body_radps, covariance_rad2ps2)
+    return reason or kalman.update_rates(rates, covariance)

@@ -76,16 +76,20 @@ class SimulationResult:
     wall_time_s: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
 
+    def flight_figures(self) -> dict[str, Any]:
+        """``sim_time_s`` and the tracking, estimation and landing figures."""
+        return flight_figures(
+            self.time_s, self.state, self.reference, self.gamma, self.estimate,
+            self.covariance, gamma_min=self.vehicle.gamma_min,
+            gamma_max=self.vehicle.gamma_max, landing_target_m=self.landing_target_m)
+
     def metrics(self) -> dict[str, Any]:
         """The figures of ``metrics.json`` (SPEC §7) for this run.
 
         Computed by the accumulators a run read back from its bag goes through
         (:mod:`quad_ros.core.streaming_metrics`), so both give the same figures.
         """
-        figures = flight_figures(
-            self.time_s, self.state, self.reference, self.gamma, self.estimate,
-            self.covariance, gamma_min=self.vehicle.gamma_min,
-            gamma_max=self.vehicle.gamma_max, landing_target_m=self.landing_target_m)
+        figures = self.flight_figures()
         sim_time = figures.pop("sim_time_s")
         return {
             "scenario": self.scenario,
