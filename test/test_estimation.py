@@ -34,7 +34,8 @@ from scipy.linalg import expm
 from scipy.stats import chi2
 
 from quad_ros.core import estimation as est
-from quad_ros.core.frames import rotation_matrix
+from quad_ros.core.frames import rotation_matrix, wrap_angle
+from quad_ros.core.metrics import nees_series
 from quad_ros.core.model import derivative, rk4_step
 from quad_ros.core.params import ParameterError, VehicleParams, load_profile
 
@@ -105,6 +106,12 @@ def random_covariance(rng, size, scale):
     return scale * (root @ root.T / size + 0.2 * np.eye(size))
 
 
+def nees_of(x_true, x_est, P):
+    """The package's NEES of one 12-state estimate."""
+    return float(nees_series(np.asarray(x_true)[None], np.asarray(x_est)[None],
+                             np.asarray(P)[None])[0])
+
+
 def mean_nees_band(dof, runs, probability=0.95):
     """Band of the mean of `runs` NEES values of `dof` degrees of freedom."""
     tail = (1 - probability) / 2
@@ -158,9 +165,9 @@ def test_nees_known_value_and_wrapped_yaw():
     x_est = np.zeros(12)
     x_true = np.zeros(12)
     x_true[3] = 1.0
-    assert est.nees(x_true, x_est, P) == pytest.approx(0.25)
+    assert nees_of(x_true, x_est, P) == pytest.approx(0.25)
     x_true[8], x_est[8] = math.pi - 0.01, -math.pi + 0.01  # 0.02 rad apart across ±π
-    assert est.nees(x_true, x_est, P) == pytest.approx(0.25 + 0.02 ** 2 / 4)
+    assert nees_of(x_true, x_est, P) == pytest.approx(0.25 + 0.02 ** 2 / 4)
 
 
 def test_predict_is_the_discrete_model_with_clamped_inputs():
@@ -305,11 +312,11 @@ def test_filter_is_filterpy_on_a_random_sequence(seed):
             update(z, R.reshape(9))  # a ROS covariance field
             ref.update(z[:, None], R=R, H=rows)
         elif kind == 3:
-            # Reported in [−π, π) as an AHRS does; the innovation is the wrapped difference.
+            # Reported in (−π, π] as an AHRS does; the innovation is the wrapped difference.
             innovation = rng.normal(scale=0.05, size=3)
-            z = est.wrap_angles(ref.x[6:9, 0] + innovation)
+            z = wrap_angle(ref.x[6:9, 0] + innovation)
             kf.update_attitude(z, R)
-            ref.update((ref.x[6:9, 0] + est.wrap_angles(z - ref.x[6:9, 0]))[:, None], R=R,
+            ref.update((ref.x[6:9, 0] + wrap_angle(z - ref.x[6:9, 0]))[:, None], R=R,
                        H=est.ATTITUDE_ROWS)
         elif kind == 4:
             gamma = rng.uniform(0.5, 1.0, 4)
@@ -445,7 +452,7 @@ def run_linear_monte_carlo(use_specific_force, seed=10):
                 f = C_f @ truth + D_f @ (gamma - U0) + f_hover + roots["f"] @ rng.standard_normal(3)
                 kf.update_specific_force(f, gamma, R_FORCE)
             x, P = kf.x, kf.P
-            nees[run, k] = est.nees(truth, x, P)
+            nees[run, k] = nees_of(truth, x, P)
             error = truth[3:6] - x[3:6]
             velocity_error[run, k] = error
             velocity_nees[run, k] = error @ np.linalg.solve(P[3:6, 3:6], error)
@@ -549,8 +556,8 @@ def run_nonlinear_monte_carlo(seed=20):
                         f.update_specific_force(z, gamma, R)
                     else:
                         getattr(f, f"update_{name}")(z, R)
-            ekf_nees[run, k] = est.nees(truth, filters[0].x, filters[0].P)
-            kf_nees[run, k] = est.nees(truth, filters[1].x, filters[1].P)
+            ekf_nees[run, k] = nees_of(truth, filters[0].x, filters[0].P)
+            kf_nees[run, k] = nees_of(truth, filters[1].x, filters[1].P)
     return ekf_nees, kf_nees, attitude_peak
 
 

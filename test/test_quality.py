@@ -35,7 +35,6 @@ import numpy as np
 import pytest
 
 from quad_ros.core import metrics
-from quad_ros.core.estimation import nees as nees_of_one
 from quad_ros.core.params import load_run_parameters, node_parameters
 from quad_ros.core.simulation import run_scenario
 from quad_ros.core.trajectory import trajectory_from_params
@@ -43,10 +42,6 @@ from quad_ros.core.trajectory import trajectory_from_params
 SEEDS = range(5)
 LANDING_TARGET_M = np.array([2.5, 2.5, 0.0])
 
-#: Odometry carries the pose (x, y, z, roll, pitch, yaw) and the twist (linear,
-#: angular) covariances only: the graph's NEES sees P without the blocks between.
-POSE = np.array([0, 1, 2, 6, 7, 8])
-TWIST = np.array([3, 4, 5, 9, 10, 11])
 
 
 def mission_duration_s(scenario, profile):
@@ -83,7 +78,7 @@ def seed_profile_mission():
 def graph_covariance(P):
     """P (N, 12, 12) with only the pose and twist blocks an Odometry message keeps."""
     kept = np.zeros_like(P)
-    for block in (POSE, TWIST):
+    for block in (metrics.POSE_INDEX, metrics.TWIST_INDEX):
         kept[:, block[:, None], block[None, :]] = P[:, block[:, None], block[None, :]]
     return kept
 
@@ -129,18 +124,6 @@ def test_nees_band_of_a_mean_narrows_around_the_dof():
 def test_nees_band_rejects_bad_arguments(kwargs):
     with pytest.raises(ValueError):
         metrics.nees_band(**kwargs)
-
-
-def test_nees_series_is_the_estimators_nees_with_the_yaw_wrapped():
-    rng = np.random.default_rng(3)
-    root = rng.normal(size=(6, 12, 12))
-    P = root @ np.transpose(root, (0, 2, 1)) / 12 + 0.05 * np.eye(12)
-    state = rng.normal(size=(6, 12))
-    estimate = state + rng.normal(scale=0.2, size=(6, 12))
-    state[0, 8], estimate[0, 8] = np.pi - 0.01, -np.pi + 0.01  # a 0.02 rad yaw error
-    series = metrics.nees_series(state, estimate, P)
-    expected = [nees_of_one(state[k], estimate[k], P[k]) for k in range(6)]
-    np.testing.assert_allclose(series, expected, rtol=1e-12)
 
 
 def test_nees_inside_pct_is_the_confidence_for_a_consistent_filter():

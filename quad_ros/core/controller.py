@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+from .frames import wrap_angle
 from .model import clamp_inputs
 from .params import VehicleParams
 
@@ -106,6 +107,6 @@ class TrackingController:
                 gamma_ff: float) -> list[float]:
         """``γ = γ_ff − K (x − r)`` clamped to the limits; the yaw error is wrapped."""
         error = [state[i] - reference[i] for i in range(12)]
-        error[8] = (error[8] + math.pi) % (2.0 * math.pi) - math.pi
+        error[8] = wrap_angle(error[8])
         gamma = [gamma_ff - sum(k * e for k, e in zip(row, error)) for row in self.gain]
         return clamp_inputs(gamma, self.params)

@@ -59,7 +59,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 from scipy.linalg import expm
 
-from .frames import rotation_matrix, world_to_body
+from .frames import rotation_matrix, world_to_body, wrap_angle
 from .model import INPUT_SIZE, STATE_SIZE, clamp_inputs, derivative, nonlinear_rk4
 from .params import ParameterError, VehicleParams, get_bool, get_float, get_str
 
@@ -104,16 +104,6 @@ MEASUREMENT_MATRIX = np.vstack([POSITION_ROWS, ATTITUDE_ROWS, RATE_ROWS])
 MEASUREMENT_MATRIX.flags.writeable = False
 
 
-def wrap_angles(angles: np.ndarray) -> np.ndarray:
-    """Angles in rad wrapped to [−π, π), elementwise; same shape as ``angles``."""
-    return (angles + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def _wrap(angle_rad: float) -> float:
-    """:func:`wrap_angles` of one float (Python's float ``%`` is numpy's)."""
-    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def _inverse(S: np.ndarray) -> np.ndarray | None:
     """``S⁻¹`` of an innovation covariance (m, m), or ``None`` when ``S`` is not
     positive definite (or not finite): then no update can use it.
@@ -138,28 +128,6 @@ def _inverse(S: np.ndarray) -> np.ndarray | None:
         return np.linalg.inv(S)
     except np.linalg.LinAlgError:
         return None
-
-
-def nees(x_true: Sequence[float], x_est: Sequence[float], P: Any) -> float:
-    """Normalised estimation error squared ``eᵀ P⁻¹ e``, ``e = x_true − x_est``.
-
-    Parameters
-    ----------
-    x_true, x_est : array_like, shape (n,)
-        True and estimated state. For the 12-state vector the attitude error
-        is wrapped to [−π, π), so a yaw of π − ε against −π + ε is an error of 2ε.
-    P : array_like, shape (n, n)
-        Covariance of the estimate.
-
-    Returns
-    -------
-    float
-        χ²-distributed with n degrees of freedom when the filter is consistent.
-    """
-    error = np.asarray(x_true, dtype=float) - np.asarray(x_est, dtype=float)
-    if error.shape == (STATE_SIZE,):
-        error[ATTITUDE] = wrap_angles(error[ATTITUDE])
-    return float(error @ np.linalg.solve(np.asarray(P, dtype=float), error))
 
 
 # --- innovation gates --------------------------------------------------------------
@@ -575,7 +543,7 @@ class _KalmanEstimator:
         """AHRS update: ZYX Euler angles (3,) in rad; ``R`` (3, 3) in rad². Returns
         :data:`ACCEPTED` or why it was skipped (``gates.attitude_sd``).
 
-        The innovation is wrapped to [−π, π): a yaw measured at −π + ε with the
+        The innovation is wrapped to (−π, π]: a yaw measured at −π + ε with the
         estimate at π − ε is an innovation of 2ε. The state itself is not
         wrapped, so the yaw estimate stays continuous for the controller.
         Every attitude has two ZYX triples, (φ, θ, ψ) and (φ + π, π − θ, ψ + π);
@@ -586,9 +554,10 @@ class _KalmanEstimator:
         roll, pitch, yaw = _vector(euler_rad, 3, "euler_rad").tolist()
         roll0, pitch0, yaw0 = self._x[ATTITUDE, 0].tolist()
         # On three floats: numpy's per-call cost would be most of the time here.
-        near = (_wrap(roll - roll0), _wrap(pitch - pitch0), _wrap(yaw - yaw0))
-        far = (_wrap(roll + math.pi - roll0), _wrap(pitch + (math.pi - 2.0 * pitch) - pitch0),
-               _wrap(yaw + math.pi - yaw0))
+        near = (wrap_angle(roll - roll0), wrap_angle(pitch - pitch0), wrap_angle(yaw - yaw0))
+        far = (wrap_angle(roll + math.pi - roll0),
+               wrap_angle(pitch + (math.pi - 2.0 * pitch) - pitch0),
+               wrap_angle(yaw + math.pi - yaw0))
         nearer = far if sum(v * v for v in far) < sum(v * v for v in near) else near
         return self._correct(np.array(nearer), ATTITUDE_ROWS, _covariance(R, 3), ATTITUDE,
                              self.nis_gates["attitude"])

@@ -25,7 +25,11 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+import numpy as np
+
 Matrix3 = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+
+_TWO_PI = 2.0 * math.pi
 
 
 def rotation_matrix(phi: float, theta: float, psi: float) -> Matrix3:
@@ -77,6 +81,22 @@ def quaternion_to_euler(x: float, y: float, z: float, w: float) -> tuple[float, 
     return phi, theta, psi
 
 
-def wrap_angle(angle: float) -> float:
-    """An angle in rad wrapped to [−π, π)."""
-    return (angle + math.pi) % (2 * math.pi) - math.pi
+def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
+    """An angle in rad wrapped to (−π, π], the range of ``atan2(sin a, cos a)``.
+
+    The one angle wrap of the package: Euler-angle errors, innovations and
+    feedback errors all go through it. A float gives a float (plain float math
+    for the estimator's per-update calls), an array an array of the same shape,
+    elementwise. An angle already in (−π, π] comes back unchanged, bit for bit,
+    so wrapping a small error costs it no precision; −π and every odd multiple
+    of π map to +π.
+    """
+    if isinstance(angle, (float, int)):  # numpy's float64 is a float
+        if -math.pi < angle <= math.pi:
+            return float(angle)
+        wrapped = (angle + math.pi) % _TWO_PI - math.pi  # in [−π, π): Python's % is floored
+        return math.pi if wrapped == -math.pi else wrapped
+    angle = np.asarray(angle, dtype=float)
+    wrapped = (angle + math.pi) % _TWO_PI - math.pi
+    wrapped = np.where(wrapped == -math.pi, math.pi, wrapped)
+    return np.where((angle > -math.pi) & (angle <= math.pi), angle, wrapped)

@@ -25,6 +25,8 @@ from typing import Any
 import numpy as np
 from scipy.stats import chi2
 
+from .frames import wrap_angle
+
 #: The tracking band of the quality targets, m.
 TRACKING_BAND_M = 0.15
 
@@ -33,6 +35,15 @@ STATE_DOF = 12
 
 #: Confidence of the NEES bands of the quality targets.
 NEES_CONFIDENCE = 0.95
+
+#: Euler angles (φ, θ, ψ) of the 12-state vector: their errors are wrapped.
+ATTITUDE_INDEX = np.array([6, 7, 8])
+#: Pose (p, Θ) and twist (ṗ, ω) entries of the 12-state vector: the two blocks of
+#: the covariance a ``nav_msgs/Odometry`` carries, without the cross terms between.
+POSE_INDEX = np.array([0, 1, 2, 6, 7, 8])
+TWIST_INDEX = np.array([3, 4, 5, 9, 10, 11])
+for _index in (ATTITUDE_INDEX, POSE_INDEX, TWIST_INDEX):
+    _index.flags.writeable = False
 
 #: A landing starts when the vehicle was last this high, m: contacts after it
 #: belong to the final landing, hops of a resting vehicle included.
@@ -89,17 +100,41 @@ def nees_band(dof: int, confidence: float = NEES_CONFIDENCE, samples: int = 1
     return (float(chi2.ppf(tail, total)) / samples, float(chi2.ppf(1.0 - tail, total)) / samples)
 
 
-def nees_series(state: np.ndarray, estimate: np.ndarray, covariance: np.ndarray) -> np.ndarray:
-    """NEES ``eᵀP⁻¹e`` of every sample, ``e = x̂ − x`` with the yaw error wrapped, shape (N,).
+def nees_series(state: np.ndarray, estimate: np.ndarray, covariance: np.ndarray,
+                index: np.ndarray | None = None) -> np.ndarray:
+    """NEES ``eᵀP⁻¹e`` of every sample, ``e = x̂ − x`` with the Euler-angle errors wrapped.
+
+    The one NEES of the package: metrics.json, the report and the tests use it.
 
     Parameters
     ----------
     state, estimate : (N, 12) arrays
+        True and estimated 12-state vectors; the errors of φ, θ, ψ are wrapped
+        to (−π, π] (:func:`quad_ros.core.frames.wrap_angle`), so a yaw of π − ε
+        against −π + ε is an error of 2ε.
     covariance : (N, 12, 12) array
+        Covariance of each estimate.
+    index : array of int, optional
+        Entries of the state to judge (e.g. :data:`POSE_INDEX`): the error and the
+        marginal covariance of those entries, ``len(index)`` degrees of freedom.
+        All 12 by default.
+
+    Returns
+    -------
+    (N,) array
+        χ²-distributed with ``len(index)`` degrees of freedom for a consistent filter.
     """
     error = np.asarray(estimate, dtype=float) - np.asarray(state, dtype=float)
-    error[:, 8] = (error[:, 8] + np.pi) % (2 * np.pi) - np.pi
-    solved = np.linalg.solve(np.asarray(covariance, dtype=float), error[:, :, None])[:, :, 0]
+    covariance = np.asarray(covariance, dtype=float)
+    if error.ndim != 2 or error.shape[1] != 12 or covariance.shape != (len(error), 12, 12):
+        raise ValueError(f"need (N, 12) states and (N, 12, 12) covariances, got "
+                         f"{error.shape} and {covariance.shape}")
+    error[:, ATTITUDE_INDEX] = wrap_angle(error[:, ATTITUDE_INDEX])
+    if index is not None:
+        index = np.asarray(index)
+        error = error[:, index]
+        covariance = covariance[:, index[:, None], index[None, :]]
+    solved = np.linalg.solve(covariance, error[:, :, None])[:, :, 0]
     return np.einsum("ni,ni->n", error, solved)
 
 
@@ -149,8 +184,7 @@ def estimation_metrics(state: np.ndarray, estimate: np.ndarray | None,
     if estimate is None:
         return {"estimation_rmse_m": None, "velocity_estimation_rmse_mps": None,
                 "estimation_nees_mean": None, "nees_inside_pct": None}
-    error = np.asarray(estimate) - np.asarray(state)
-    error[:, 8] = (error[:, 8] + np.pi) % (2 * np.pi) - np.pi
+    error = np.asarray(estimate) - np.asarray(state)  # position and velocity: nothing to wrap
     result: dict[str, Any] = {
         "estimation_rmse_m": float(np.sqrt(np.mean(np.sum(error[:, 0:3] ** 2, axis=1)))),
         "velocity_estimation_rmse_mps": float(np.sqrt(np.mean(np.sum(error[:, 3:6] ** 2, axis=1)))),

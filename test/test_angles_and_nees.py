@@ -1,0 +1,123 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""One angle wrap, one NEES, one χ² band, each against independent values.
+
+The wrap against ``atan2(sin a, cos a)``; the NEES against an explicit inverse
+with the angles wrapped by ``atan2``; the band against scipy's χ² distribution
+function.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from quad_ros.core import metrics
+from quad_ros.core.frames import wrap_angle
+
+
+def atan2_wrap(angle):
+    return np.arctan2(np.sin(angle), np.cos(angle))
+
+
+# --- the angle wrap: (−π, π] ------------------------------------------------------------
+
+
+def test_wrap_angle_is_atan2_of_sin_and_cos_on_a_grid():
+    # Multiples of π/8 from −8π to 8π (edges included, exactly as floats give
+    # them), with the points just beside them and a fine grid between.
+    eighths = np.arange(-64, 65) * (math.pi / 8)
+    grid = np.concatenate([eighths, np.nextafter(eighths, np.inf),
+                           np.nextafter(eighths, -np.inf), np.linspace(-25.0, 25.0, 20_001)])
+    wrapped = wrap_angle(grid)
+    assert wrapped.shape == grid.shape
+    assert np.all((wrapped > -math.pi) & (wrapped <= math.pi))
+    reference = atan2_wrap(grid)
+    # On the circle they are the same angle everywhere ...
+    assert np.max(np.abs(np.sin(wrapped - reference))) < 1e-13
+    assert np.all(np.cos(wrapped - reference) > 0.0)
+    # ... and the same number away from the cut at ±π, where atan2 may give
+    # either sign for an odd multiple of π rounded to a float.
+    away = np.abs(reference) < math.pi - 1e-9
+    np.testing.assert_allclose(wrapped[away], reference[away], rtol=0, atol=1e-13)
+    # One float at a time gives the same numbers, as floats.
+    singles = [wrap_angle(float(a)) for a in grid[::37]]
+    assert all(type(v) is float for v in singles)
+    np.testing.assert_array_equal(singles, wrapped[::37])
+
+
+def test_wrap_angle_maps_the_cut_to_plus_pi_and_keeps_angles_in_range_exactly():
+    for odd_multiple in (math.pi, -math.pi, 3 * math.pi, -3 * math.pi, 5 * math.pi):
+        assert wrap_angle(odd_multiple) == math.pi, odd_multiple
+    assert wrap_angle(2 * math.pi) == 0.0 and wrap_angle(-2 * math.pi) == 0.0
+    inside = [math.nextafter(-math.pi, 0.0), -1.0, -1e-300, 0.0, 1e-20, 2.5, math.pi]
+    for angle in inside:
+        assert wrap_angle(angle) == angle  # bit for bit: a small error keeps its digits
+    np.testing.assert_array_equal(wrap_angle(np.array(inside)), inside)
+    assert wrap_angle(7.0) == pytest.approx(7.0 - 2 * math.pi, abs=1e-15)
+    assert wrap_angle(-7.0) == pytest.approx(2 * math.pi - 7.0, abs=1e-15)
+    assert wrap_angle(np.zeros((2, 3)) + 4.0).shape == (2, 3)
+
+
+# --- the NEES ---------------------------------------------------------------------------
+
+
+def test_nees_series_is_the_quadratic_form_with_wrapped_angles():
+    rng = np.random.default_rng(3)
+    n = 8
+    root = rng.normal(size=(n, 12, 12))
+    P = root @ np.transpose(root, (0, 2, 1)) / 12 + 0.05 * np.eye(12)
+    state = rng.normal(size=(n, 12))
+    estimate = state + rng.normal(scale=0.2, size=(n, 12))
+    state[0, 8], estimate[0, 8] = math.pi - 0.01, -math.pi + 0.01  # yaw 0.02 rad apart
+    estimate[1, 6] += 2 * math.pi  # roll off by a whole turn and a little
+    estimate[2, 7] -= 4 * math.pi  # pitch by two turns
+    error = estimate - state
+    error[:, 6:9] = atan2_wrap(error[:, 6:9])
+    expected = [e @ np.linalg.inv(p) @ e for e, p in zip(error, P)]
+    np.testing.assert_allclose(metrics.nees_series(state, estimate, P), expected, rtol=1e-10)
+    assert metrics.nees_series(state, estimate, P)[0] == pytest.approx(
+        (error[0] @ np.linalg.inv(P[0]) @ error[0]), rel=1e-10)
+    # A block: the error of its entries against their marginal covariance.
+    for index in (metrics.POSE_INDEX, metrics.TWIST_INDEX, np.array([3, 4, 5])):
+        block = [e[index] @ np.linalg.inv(p[np.ix_(index, index)]) @ e[index]
+                 for e, p in zip(error, P)]
+        np.testing.assert_allclose(metrics.nees_series(state, estimate, P, index), block,
+                                   rtol=1e-10)
+
+
+def test_nees_series_refuses_other_shapes():
+    with pytest.raises(ValueError, match="12"):
+        metrics.nees_series(np.zeros((3, 6)), np.zeros((3, 6)), np.tile(np.eye(6), (3, 1, 1)))
+    with pytest.raises(ValueError, match="12"):
+        metrics.nees_series(np.zeros((3, 12)), np.zeros((3, 12)), np.eye(12))
+
+
+# --- the χ² band ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("dof", [1, 3, 6, 12])
+@pytest.mark.parametrize("confidence", [0.9, 0.95, 0.99])
+@pytest.mark.parametrize("samples", [1, 5, 40, 1000])
+def test_nees_band_holds_the_confidence_of_the_chi_square_of_the_sum(dof, confidence, samples):
+    # The mean of `samples` values is χ²(dof·samples)/samples: each end leaves
+    # (1 − confidence)/2 outside, by scipy's distribution function.
+    low, high = metrics.nees_band(dof, confidence, samples)
+    tail = (1.0 - confidence) / 2.0
+    assert chi2.cdf(low * samples, dof * samples) == pytest.approx(tail, rel=1e-9)
+    assert chi2.sf(high * samples, dof * samples) == pytest.approx(tail, rel=1e-9)
