@@ -12,11 +12,13 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""One angle wrap, one NEES, one χ² band, each against independent values.
+"""One angle wrap, one NEES, one χ² band, one consistency check, each against independent values.
 
 The wrap against ``atan2(sin a, cos a)``; the NEES against an explicit inverse
 with the angles wrapped by ``atan2``; the band against scipy's χ² distribution
-function.
+function; the autocorrelation time against the AR(1) closed form; the
+consistency check against simulated filters whose covariance is right, too
+large and too small.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.signal import lfilter
 from scipy.stats import chi2
 
 from quad_ros.core import metrics
@@ -121,3 +124,74 @@ def test_nees_band_holds_the_confidence_of_the_chi_square_of_the_sum(dof, confid
     tail = (1.0 - confidence) / 2.0
     assert chi2.cdf(low * samples, dof * samples) == pytest.approx(tail, rel=1e-9)
     assert chi2.sf(high * samples, dof * samples) == pytest.approx(tail, rel=1e-9)
+
+
+# --- one run's consistency ----------------------------------------------------------------
+
+
+def ar1(rng, rho, shape):
+    """Unit-variance AR(1) series along axis 0: x_k = ρ x_{k−1} + √(1 − ρ²) w_k, stationary
+    from the first sample (x_{−1} drawn from N(0, 1))."""
+    start = rho * rng.standard_normal((1, *shape[1:]))
+    return lfilter([math.sqrt(1.0 - rho * rho)], [1.0, -rho], rng.standard_normal(shape),
+                   axis=0, zi=start)[0]
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.5, 0.9, 0.98])
+def test_integrated_autocorrelation_time_is_the_ar1_closed_form(rho):
+    # The estimate's relative spread is about √(2(2M + 1)/N) for a window of M
+    # lags: 0.1 for ρ = 0.98 (τ = 99, M ≈ 500) over 2·10⁵ samples, 3.5 % over 8 series.
+    rng = np.random.default_rng(11)
+    n = 200_000
+    series = [ar1(rng, rho, (n,)) for _ in range(8)]
+    taus = [metrics.integrated_autocorrelation_time(x) for x in series]
+    assert np.mean(taus) == pytest.approx((1 + rho) / (1 - rho), rel=0.12)
+    counts = [metrics.effective_sample_count(x) for x in series]
+    assert np.mean(counts) == pytest.approx(n * (1 - rho) / (1 + rho), rel=0.15)
+
+
+def test_autocorrelation_of_a_constant_series_and_bad_input():
+    assert metrics.integrated_autocorrelation_time(np.full(100, 3.0)) == 1.0
+    assert metrics.effective_sample_count(np.full(100, 3.0)) == 100
+    with pytest.raises(ValueError):
+        metrics.integrated_autocorrelation_time(np.zeros((10, 2)))
+
+
+def test_consistency_check_passes_a_right_covariance_and_fails_a_wrong_one():
+    # Filters whose errors are correlated over about 100 samples, as a 100 Hz
+    # estimate is over a second: 12 whitened AR(1) components, ρ = 0.99 (the
+    # NEES decorrelates over τ ≈ 100 samples), 10⁴ samples a run, 200 runs.
+    rng = np.random.default_rng(5)
+    verdicts = {"right": [], "1.5x too large": [], "1.5x too small": []}
+    one_sample = metrics.nees_band(12)
+    held_by_one_sample_band = 0
+    effective = []
+    for _ in range(200):
+        errors = ar1(rng, 0.99, (10_000, 12))
+        nees = np.sum(errors ** 2, axis=1)  # P = I: eᵀP⁻¹e
+        right = metrics.nees_consistency(nees)
+        verdicts["right"].append(right.verdict)
+        cautious = metrics.nees_consistency(nees / 1.5)
+        verdicts["1.5x too large"].append(cautious.verdict)
+        verdicts["1.5x too small"].append(metrics.nees_consistency(nees * 1.5).verdict)
+        held_by_one_sample_band += one_sample[0] <= cautious.mean <= one_sample[1]
+        effective.append(right.effective_samples)
+    share = {k: {v: np.mean(np.array(x) == v) for v in set(x)} for k, x in verdicts.items()}
+    print(share, np.percentile(effective, [5, 50, 95]))
+    assert 80 <= np.median(effective) <= 125  # N/τ = 10⁴(1 − ρ²)/(1 + ρ²) = 100.5
+    # 95 % nominal; the estimated τ runs a little short for a series this long.
+    assert share["right"].get("consistent", 0.0) >= 0.88
+    assert share["1.5x too large"].get("cautious", 0.0) >= 0.99
+    assert share["1.5x too small"].get("overconfident", 0.0) >= 0.99
+    # The one-sample band [4.40, 23.34] cannot tell: it holds every cautious mean.
+    assert held_by_one_sample_band == 200
+
+
+def test_consistency_figures_of_a_known_series():
+    nees = np.r_[np.full(50, 2.0), np.full(40, 12.0), np.full(10, 30.0)]
+    check = metrics.nees_consistency(nees)
+    assert (check.dof, check.samples) == (12, 100)
+    assert check.mean == pytest.approx((100 + 480 + 300) / 100)
+    assert (check.below_pct, check.inside_pct, check.above_pct) == (50.0, 40.0, 10.0)
+    assert check.mean_band == metrics.nees_band(12, samples=check.effective_samples)
+    assert check.covariance_ratio == pytest.approx(12 / check.mean)

@@ -20,6 +20,7 @@ functions serve the no-ROS closed loop and the recorded messages of the graph.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -44,6 +45,9 @@ POSE_INDEX = np.array([0, 1, 2, 6, 7, 8])
 TWIST_INDEX = np.array([3, 4, 5, 9, 10, 11])
 for _index in (ATTITUDE_INDEX, POSE_INDEX, TWIST_INDEX):
     _index.flags.writeable = False
+
+#: Window of the integrated autocorrelation time, in multiples of itself (Sokal's c).
+AUTOCORRELATION_WINDOW = 5.0
 
 #: A landing starts when the vehicle was last this high, m: contacts after it
 #: belong to the final landing, hops of a resting vehicle included.
@@ -76,18 +80,19 @@ def nees_band(dof: int, confidence: float = NEES_CONFIDENCE, samples: int = 1
 
     Notes
     -----
-    **Which band the quality target uses.** The target "mean NEES inside its
-    95 % χ² band" of one run is checked against ``nees_band(12, 0.95,
-    samples=1)`` = [4.404, 23.337]: the run's time average is treated as one
-    draw. The samples of one run are not independent draws: the estimation
-    error keeps its sign for seconds while the filter runs at 100 Hz, so the
-    time average of a consistent filter's NEES spreads nearly as widely as a
-    single value, and the band of the mean of all N samples ([11.90, 12.10]
-    for the 10 000 samples of a mission) would reject
-    consistent filters. Independent runs (different seeds) are independent
-    draws: the mean over M runs goes with ``samples=M`` ([8.10, 16.66] for
-    5 runs). ``nees_inside_pct`` of :func:`estimation_metrics` counts the
-    samples inside the one-sample band; it is near 95 % for a consistent filter.
+    **Which band judges what.** ``samples=1`` is the band of one NEES value:
+    a consistent filter puts about ``100·confidence`` % of its samples in it
+    (:func:`nees_inside_pct`). It is not a test of a run's time average: the
+    samples of one run are correlated (the estimation error keeps its sign for
+    seconds while the filter runs at 100 Hz), and a mean of 10⁴ of them can
+    hardly leave [4.40, 23.34] even when the covariance is off by a factor of
+    two. Nor is ``samples=N`` for the N samples of a run: that assumes them
+    independent, and [11.90, 12.10] for 10⁴ samples would reject consistent
+    filters. Independent runs (seeds) are independent draws: the mean over M
+    runs at one instant (ANEES) goes with ``samples=M`` ([8.10, 16.66] for
+    5 runs). One run's time average goes with ``samples`` = its effective
+    number of independent samples, N/τ (:func:`effective_sample_count`):
+    :func:`nees_consistency`.
     """
     if isinstance(dof, bool) or int(dof) != dof or dof < 1:
         raise ValueError(f"dof must be a whole number >= 1, got {dof!r}")
@@ -150,6 +155,114 @@ def nees_inside_pct(nees: np.ndarray, dof: int = STATE_DOF,
     return float(100.0 * np.mean((nees >= low) & (nees <= high)))
 
 
+def integrated_autocorrelation_time(series: np.ndarray,
+                                    window: float = AUTOCORRELATION_WINDOW) -> float:
+    """Integrated autocorrelation time ``τ = 1 + 2 Σ_{k≥1} ρ_k`` of a series, in samples.
+
+    The variance of the mean of N correlated samples is ``τ·σ²/N``: the series
+    carries as much information as N/τ independent samples. ``ρ_k`` is the
+    sample autocorrelation at lag k (by FFT); the sum runs to the first lag M
+    with ``M ≥ window·τ(M)`` (Sokal's automatic window), where the noise of the
+    far lags would outgrow their contribution. 1 for an uncorrelated series,
+    ``(1 + a)/(1 − a)`` for an AR(1) process ``x_k = a·x_{k−1} + w_k``; a
+    constant series gives 1.
+    """
+    x = np.asarray(series, dtype=float)
+    if x.ndim != 1 or x.size < 2:
+        raise ValueError(f"need a 1-D series of at least 2 samples, got shape {x.shape}")
+    n = x.size
+    x = x - x.mean()
+    spectrum = np.fft.rfft(x, 2 * n)  # zero-padded: a linear, not circular, correlation
+    autocovariance = np.fft.irfft(spectrum * np.conj(spectrum), 2 * n)[:n]
+    if not autocovariance[0] > 0.0:
+        return 1.0
+    tau = 2.0 * np.cumsum(autocovariance / autocovariance[0]) - 1.0  # τ(M), M = 0 … n − 1
+    reached = np.flatnonzero(np.arange(n) >= window * tau)
+    return float(tau[reached[0]] if reached.size else tau[-1])
+
+
+def effective_sample_count(series: np.ndarray, tau: float | None = None) -> int:
+    """Number of independent samples a correlated series is worth: N/τ rounded down, in [1, N].
+
+    ``tau``: the series' :func:`integrated_autocorrelation_time`, when already known.
+    """
+    n = len(series)
+    tau = integrated_autocorrelation_time(series) if tau is None else tau
+    return int(min(n, max(1, n // tau)))
+
+
+@dataclass(frozen=True)
+class NeesConsistency:
+    """The consistency check of one run's NEES series (:func:`nees_consistency`).
+
+    Attributes
+    ----------
+    dof : int
+        Degrees of freedom of one NEES value.
+    samples : int
+        Length of the series.
+    mean : float
+        Time average of the NEES; ``dof`` for a consistent filter.
+    autocorrelation_time_samples : float
+        :func:`integrated_autocorrelation_time` of the series.
+    effective_samples : int
+        :func:`effective_sample_count`: independent samples the series is worth.
+    mean_band : (float, float)
+        ``nees_band(dof, confidence, effective_samples)``: where the time
+        average of a consistent filter lies with probability ``confidence``.
+    inside_pct, below_pct, above_pct : float
+        Shares of the samples inside, under and over the one-sample band
+        ``nees_band(dof, confidence)``; about ``100·confidence`` inside for a
+        consistent filter.
+    verdict : str
+        ``consistent`` (mean inside ``mean_band``), ``cautious`` (under it: the
+        covariance is larger than the errors) or ``overconfident`` (over it).
+    """
+
+    dof: int
+    samples: int
+    mean: float
+    autocorrelation_time_samples: float
+    effective_samples: int
+    mean_band: tuple[float, float]
+    inside_pct: float
+    below_pct: float
+    above_pct: float
+    verdict: str
+
+    @property
+    def covariance_ratio(self) -> float:
+        """``dof / mean``: about how many times too large the covariance is (1 if consistent)."""
+        return self.dof / self.mean if self.mean > 0.0 else float("inf")
+
+
+def nees_consistency(nees: np.ndarray, dof: int = STATE_DOF,
+                     confidence: float = NEES_CONFIDENCE) -> NeesConsistency:
+    """Judge one run's NEES series: its time average against the band of its effective samples.
+
+    The criterion: the time average lies in ``nees_band(dof, confidence,
+    samples=N/τ)``, τ the series' integrated autocorrelation time; the band of
+    a mean of ``N/τ`` independent χ²(dof) values, which has the variance
+    ``2·dof·τ/N`` of the correlated time average. The share of samples inside
+    the one-sample band comes with it (about ``100·confidence`` % for a
+    consistent filter). See :func:`nees_band` for why neither the one-sample
+    band nor the band of all N samples judges a time average.
+    """
+    nees = np.asarray(nees, dtype=float)
+    low, high = nees_band(dof, confidence)
+    tau = integrated_autocorrelation_time(nees)
+    effective = effective_sample_count(nees, tau)
+    band = nees_band(dof, confidence, samples=effective)
+    mean = float(nees.mean())
+    verdict = "cautious" if mean < band[0] else "overconfident" if mean > band[1] else "consistent"
+    return NeesConsistency(
+        dof=int(dof), samples=int(nees.size), mean=mean, autocorrelation_time_samples=tau,
+        effective_samples=effective, mean_band=band,
+        inside_pct=float(100.0 * np.mean((nees >= low) & (nees <= high))),
+        below_pct=float(100.0 * np.mean(nees < low)),
+        above_pct=float(100.0 * np.mean(nees > high)), verdict=verdict)
+
+
 def tracking_metrics(position_m: np.ndarray, reference_m: np.ndarray) -> dict[str, float]:
     """RMSE, maximum, 95th percentile and share within 0.15 m of ``|p − p_ref|``.
 
@@ -170,10 +283,10 @@ def estimation_metrics(state: np.ndarray, estimate: np.ndarray | None,
                        covariance: np.ndarray | None) -> dict[str, Any]:
     """Position and velocity estimate RMSE, and the full-state NEES (``None`` without estimator).
 
-    ``estimation_nees_mean`` is the time average of the 12-dof NEES: the quality
-    target wants it inside ``nees_band(12)`` = [4.404, 23.337] (see
-    :func:`nees_band` for why one run counts as one draw). ``nees_inside_pct``
-    is the share of samples inside that same one-sample band, about 95 % for a
+    ``estimation_nees_mean`` is the time average of the 12-dof NEES, 12 for a
+    consistent filter (:func:`nees_consistency` judges it against the band of
+    its effective samples). ``nees_inside_pct`` is the share of samples inside
+    the one-sample band ``nees_band(12)`` = [4.404, 23.337], about 95 % for a
     consistent filter.
 
     Parameters
