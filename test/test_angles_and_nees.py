@@ -18,20 +18,26 @@ The wrap against ``atan2(sin a, cos a)``; the NEES against an explicit inverse
 with the angles wrapped by ``atan2``; the band against scipy's χ² distribution
 function; the autocorrelation time against the AR(1) closed form; the
 consistency check against simulated filters whose covariance is right, too
-large and too small.
+large and too small. The last test reads the package's source: no other wrap,
+NEES or χ² band is left anywhere in it.
 """
 
 from __future__ import annotations
 
+import ast
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.signal import lfilter
 from scipy.stats import chi2
 
+import quad_ros
 from quad_ros.core import metrics
 from quad_ros.core.frames import wrap_angle
+
+PACKAGE = Path(quad_ros.__file__).parent
 
 
 def atan2_wrap(angle):
@@ -195,3 +201,90 @@ def test_consistency_figures_of_a_known_series():
     assert (check.below_pct, check.inside_pct, check.above_pct) == (50.0, 40.0, 10.0)
     assert check.mean_band == metrics.nees_band(12, samples=check.effective_samples)
     assert check.covariance_ratio == pytest.approx(12 / check.mean)
+
+
+# --- one of each, and no other --------------------------------------------------------------
+
+#: Where each may be written: (module, function) of the package.
+WRAP_AT = {("core/frames.py", "wrap_angle")}
+NEES_FUNCTIONS = {("core/metrics.py", name) for name in
+                  ("nees_band", "nees_series", "nees_inside_pct", "nees_consistency",
+                   "NeesConsistency")}
+#: χ² quantiles: the band, and the innovation gates' one-sided threshold.
+CHI2_AT = {("core/metrics.py", "nees_band"), ("core/estimation.py", "gate_threshold")}
+#: Names that take χ² quantiles or distribution values from scipy.
+CHI2_NAMES = {"chi2", "chdtri", "chdtr", "chdtrc", "gammaincinv", "gammaincc"}
+
+
+def _source_name(node: ast.AST) -> str:
+    return ast.unparse(node).lower()
+
+
+def findings(path: Path) -> list[tuple[str, str, str]]:
+    """(kind, enclosing function, code) of every wrap, NEES or χ² quantile in ``path``."""
+    tree = ast.parse(path.read_text())
+    found = []
+
+    def visit(node: ast.AST, function: str) -> None:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            name = node.name.lower()
+            if "wrap" in name and not name.endswith("wrapper"):
+                found.append(("wrap", node.name, f"def {node.name}"))
+            if "nees" in name and not name.endswith("_figure"):  # a figure draws, not computes
+                found.append(("nees", node.name, f"def {node.name}"))
+            if "chi2" in name or "chi_square" in name:
+                found.append(("chi2", node.name, f"def {node.name}"))
+            function = node.name
+        if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mod):
+            divisor = _source_name(node.right)
+            if "pi" in divisor or "tau" in divisor:
+                found.append(("wrap", function, ast.unparse(node)))
+        if isinstance(node, ast.Call):
+            callee = _source_name(node.func)
+            arguments = [_source_name(a) for a in node.args]
+            if callee.split(".")[-1] in ("atan2", "arctan2") and len(arguments) == 2 and \
+                    "sin(" in arguments[0] and "cos(" in arguments[1]:
+                found.append(("wrap", function, ast.unparse(node)))
+            if callee.split(".")[-1] in ("remainder", "mod", "fmod") and \
+                    any("pi" in a for a in arguments):
+                found.append(("wrap", function, ast.unparse(node)))
+            if "einsum" in callee and arguments and arguments[0].replace(" ", "") in (
+                    "'ni,ni->n'", "'ni,nij,nj->n'", "'i,ij,j'"):
+                found.append(("nees", function, ast.unparse(node)))
+            if callee.split(".")[0] in CHI2_NAMES or callee.split(".")[-1] in CHI2_NAMES:
+                found.append(("chi2", function, ast.unparse(node)))
+        for child in ast.iter_child_nodes(node):
+            visit(child, function)
+
+    visit(tree, "<module>")
+    return found
+
+
+def test_findings_see_the_copies_the_package_used_to_have(tmp_path):
+    # The check itself, on the forms the package wrote before there was one of each.
+    source = tmp_path / "copies.py"
+    source.write_text(
+        "import math\nimport numpy as np\nfrom scipy.stats import chi2\n"
+        "def step(e):\n    e[8] = (e[8] + math.pi) % (2.0 * math.pi) - math.pi\n"
+        "def gap(a):\n    return np.arctan2(np.sin(a), np.cos(a))\n"
+        "def nees_series(e, s):\n    return np.einsum('ni,ni->n', e, s)\n"
+        "def chi2_band(dof):\n    return chi2.ppf(0.025, dof), chi2.ppf(0.975, dof)\n"
+        "def _wrap(a):\n    return math.remainder(a, 2 * math.pi)\n")
+    kinds = [(kind, function) for kind, function, _ in findings(source)]
+    assert kinds.count(("wrap", "step")) == 1
+    assert ("wrap", "gap") in kinds and ("wrap", "_wrap") in kinds
+    assert ("nees", "nees_series") in kinds and kinds.count(("chi2", "chi2_band")) == 3
+
+
+def test_one_wrap_one_nees_one_chi_square_band_in_the_package():
+    misplaced = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        module = path.relative_to(PACKAGE).as_posix()
+        for kind, function, code in findings(path):
+            allowed = {"wrap": WRAP_AT, "nees": NEES_FUNCTIONS, "chi2": CHI2_AT}[kind]
+            if (module, function) not in allowed:
+                misplaced.append(f"{module}: {function}: {kind}: {code}")
+    assert not misplaced, "\n".join(misplaced)
+    # And the allowed ones are where they are said to be.
+    for module, function in WRAP_AT | CHI2_AT:
+        assert any(f == function for _, f, _ in findings(PACKAGE / module)), (module, function)

@@ -24,7 +24,10 @@ import numpy as np
 import pytest
 
 from quad_ros import report
+from quad_ros.analysis.analytic import free_fall_analytic
+from quad_ros.core import metrics
 from quad_ros.core.params import ParameterError, VehicleParams, scenario_names
+from quad_ros.report.sections import METRIC_COLUMNS
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 IMAGE_LINK = re.compile(r"!\[[^\]]*\]\(([^)\s]+)\)")
@@ -93,7 +96,7 @@ def test_metrics_table_has_numbers_for_every_scenario(quick):
     for name in scenario_names():
         assert name in rows, name
         cells = rows[name]
-        assert len(cells) == len(report.METRIC_COLUMNS)
+        assert len(cells) == len(METRIC_COLUMNS)
         float(cells[0])  # tracking RMSE
         float(cells[-1])  # real-time factor
     noisy = rows["mission_noisy"]
@@ -120,7 +123,7 @@ def test_printed_numbers(quick):
 def test_free_fall_curve_solves_the_drag_equation():
     vehicle = VehicleParams()
     t = np.linspace(0.0, 1.0, 2001)
-    z = report.free_fall_analytic(t, 5.0, vehicle)
+    z = free_fall_analytic(t, 5.0, vehicle)
     h = t[1] - t[0]
     velocity = np.gradient(z, h)
     acceleration = np.gradient(velocity, h)
@@ -130,7 +133,7 @@ def test_free_fall_curve_solves_the_drag_equation():
 
 
 def test_nees_band_and_blocks():
-    low, high = report.chi2_band(6)
+    low, high = metrics.nees_band(6)
     assert low == pytest.approx(1.2373, abs=1e-3) and high == pytest.approx(14.449, abs=1e-2)
     state = np.zeros((1, 12))
     estimate = np.zeros((1, 12))
@@ -138,8 +141,8 @@ def test_nees_band_and_blocks():
     estimate[0, 8] = 2 * np.pi + 0.1  # a yaw error of 0.1 once wrapped
     covariance = np.eye(12)[None] * 1.0
     covariance[0, 8, 8] = 0.01
-    pose = report.nees_series(state, estimate, covariance, report.POSE_INDEX)
-    twist = report.nees_series(state, estimate, covariance, report.TWIST_INDEX)
+    pose = metrics.nees_series(state, estimate, covariance, metrics.POSE_INDEX)
+    twist = metrics.nees_series(state, estimate, covariance, metrics.TWIST_INDEX)
     assert pose[0] == pytest.approx(4.0 + 1.0)
     assert twist[0] == pytest.approx(0.0)
 

@@ -1,0 +1,159 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``quad-ros report``: fly the studies' runs, analyse them, draw and write the report.
+
+:func:`write_report` flies every run (:mod:`.runs`), then writes each section
+(:mod:`.sections`, with :mod:`quad_ros.analysis` for the numbers computed
+offline and :mod:`.figures` for the report's own figures) into ``report.md``
+and ``report.json``. Only the standard library is imported up front, so
+``quad-ros report --help`` is instant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from .document import REPORT_FILE
+
+
+def default_order() -> list[str]:
+    """Every shipped scenario, the studies' order first."""
+    from ..core.params import scenario_names  # noqa: PLC0415
+
+    studies = ["hover", "free_fall", "yaw_spin", "linear_vs_nonlinear", "mission",
+               "mission_noisy"]
+    names = scenario_names()
+    return [n for n in studies if n in names] + [n for n in names if n not in studies]
+
+
+def write_report(out: Path, *, seed: int = 0, quick: bool = False) -> Path:
+    """Fly the studies through the graph and write ``out/report.md`` with ``out/figures/``.
+
+    Parameters
+    ----------
+    out : Path
+        Output folder (created if missing; files in it are replaced).
+    seed : int
+        Run seed of every flight.
+    quick : bool
+        Every run shortened to a few seconds, the ``seed``-profile table skipped
+        (every section and figure is still written).
+
+    Returns
+    -------
+    Path
+        The ``report.md`` written.
+    """
+    # The report's modules pull in numpy, matplotlib and the graph: only when it runs.
+    from ..analysis.filter_cost import filter_costs_isolated  # noqa: PLC0415
+    from ..core.params import load_run_parameters, node_parameters  # noqa: PLC0415
+    from ..core.wind import WindParams  # noqa: PLC0415
+    from . import sections  # noqa: PLC0415
+    from .document import Document  # noqa: PLC0415
+    from .runs import QUICK_DURATION_S, Runner, set_parameter  # noqa: PLC0415
+
+    started = time.perf_counter()
+    out = Path(out)
+    doc = Document(out)
+    data: dict[str, Any] = {"seed": seed, "quick": quick}
+
+    def log(line: str) -> None:
+        print(f"quad-ros report: {line}", file=sys.stderr, flush=True)
+
+    large_error = sections.LARGE_ERROR
+    with tempfile.TemporaryDirectory(prefix="quad_ros_report_") as scratch:
+        runner = Runner(Path(scratch), seed, quick, log)
+        flights = {name: runner.fly(name) for name in default_order()}
+        large = runner.fly("linear_vs_nonlinear",
+                           label=f"linear_vs_nonlinear, γ1 + {large_error:g}",
+                           change=set_parameter("/**/controller", "open_loop_offset",
+                                                [large_error, 0.0, 0.0, 0.0]))
+        placed = runner.fly("mission", label="mission, pole placement",
+                            change=set_parameter("/**/controller", "method", "place"))
+        ekf = runner.fly("mission_noisy", label="mission_noisy, EKF",
+                         change=set_parameter("/**/estimator", "filter", "ekf"))
+        seed_flights = [] if quick else [runner.fly(name, profile="seed")
+                                         for name in default_order()]
+    runs_wall = time.perf_counter() - started
+    noisy = flights["mission_noisy"]
+    log("figures and tables")
+
+    sections.q1(doc, flights["hover"], flights["free_fall"], flights["yaw_spin"], data)
+    links = {"operating_point": sections.q2(doc, flights["linear_vs_nonlinear"], large,
+                                            flights["hover"], data)}
+    sections.q3(doc, flights["mission"], placed, data)
+    links["nees"] = sections.q4(doc, noisy, load_run_parameters("mission_noisy", "seed"), data)
+    costs = filter_costs_isolated(noisy.vehicle, node_parameters(noisy.plan.sections, "estimator"),
+                                  noisy.plan.control_period_s, quick)
+    sections.filters(doc, noisy, ekf, costs, data)
+    default_rows = [*flights.values(), large, placed, ekf]
+    sections.every_scenario(doc, default_rows, seed_flights, noisy)
+    sections.corrections(doc, links, noisy.vehicle,
+                         WindParams.from_params(node_parameters(noisy.plan.sections, "plant")))
+
+    total = time.perf_counter() - started
+    data.update(wall_time_s=total, runs_wall_time_s=runs_wall, runs=runner.count,
+                metrics={"default": [f.metrics for f in default_rows],
+                         "seed": [f.metrics for f in seed_flights]})
+    duration = ("every run shortened to at most "
+                f"{QUICK_DURATION_S:g} s of sim time (quick mode)" if quick
+                else "every run at its full duration")
+    lines = (sections.header(runner.count, seed, duration, total, default_rows) + doc.lines
+             + sections.footer(seed, quick))
+    path = out / REPORT_FILE
+    path.write_text("\n".join(lines))
+    (out / "report.json").write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+    log(f"wrote {path} in {total:.0f} s")
+    return path
+
+
+def _json_default(value: Any) -> Any:
+    import numpy as np  # noqa: PLC0415
+
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+# --- command line -----------------------------------------------------------------------
+
+
+def add_report_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Options of ``quad-ros report``."""
+    parser.add_argument("--out", default="report",
+                        help="output folder for report.md and figures/ (default: report)")
+    parser.add_argument("--seed", type=int, default=0, help="run seed of every flight (default 0)")
+    parser.add_argument("--quick", action="store_true",
+                        help="shorten every run to a few seconds and skip the seed-profile table")
+    return parser
+
+
+def cli_report(args: argparse.Namespace) -> int:
+    """``quad-ros report``: write the report; print where."""
+    from ..core.params import ParameterError  # noqa: PLC0415
+
+    if args.seed < 0:
+        raise ParameterError(f"--seed must be >= 0, got {args.seed}")
+    path = write_report(Path(args.out), seed=args.seed, quick=args.quick)
+    print(f"wrote {path}")
+    return 0

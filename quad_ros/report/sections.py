@@ -1,0 +1,487 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The report's sections, each written from its flights: Q1–Q4, EKF against KF, the corrections.
+
+Each function adds its Markdown (and figures) to a
+:class:`~quad_ros.report.document.Document` and its numbers to ``data``
+(written as ``report.json``). The numbers computed offline come from
+:mod:`quad_ros.analysis`; the NEES and its bands from :mod:`quad_ros.core.metrics`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from .. import plots
+from ..analysis.analytic import free_fall_analytic, yaw_acceleration
+from ..analysis.linear_models import designs, model_gap, seed_operating_point
+from ..core import metrics
+from ..core.metrics import TRACKING_BAND_M
+from ..core.params import VehicleParams, node_parameters
+from .document import Document, fmt, sci, table
+from .figures import (body_frames_figure, divergence_figure, eigenvalue_figure, free_fall_figure,
+                      gust_ramp_figure, linear_vs_nonlinear_figure, nees_figure,
+                      operating_point_figure, wind_force_figure, yaw_spin_figure)
+from .runs import Flight
+
+#: Columns of the metrics tables: (metrics.json key, heading, format).
+METRIC_COLUMNS = (
+    ("tracking_rmse_m", "tracking RMSE [m]", "{:.3f}"),
+    ("tracking_p95_m", "p95 [m]", "{:.3f}"),
+    ("within_0_15m_pct", f"within {TRACKING_BAND_M:g} m [%]", "{:.1f}"),
+    ("estimation_rmse_m", "estimation RMSE [m]", "{:.3f}"),
+    ("estimation_nees_mean", "NEES mean", "{:.2f}"),
+    ("landing_error_m", "landing error [m]", "{:.3f}"),
+    ("touchdown_speed_mps", "touchdown speed [m/s]", "{:.3f}"),
+    ("input_saturation_pct", "saturation [%]", "{:.1f}"),
+    ("real_time_factor", "real-time factor", "{:.1f}"),
+)
+#: The large error on γ1 of Q2 (the small one, 0.01, is the scenario's own).
+LARGE_ERROR = 0.5
+#: The source's control period (its ``c2d(sysa, 0.1, 'zoh')``), s.
+SEED_CONTROL_PERIOD_S = 0.1
+
+
+def metrics_table(flights: Sequence[Flight]) -> list[str]:
+    """Markdown table of the metrics.json figures of each flight."""
+    rows = [[f"`{f.label}`", *(fmt(f.metrics.get(key), pattern)
+                               for key, _, pattern in METRIC_COLUMNS)] for f in flights]
+    return table(["scenario", *(heading for _, heading, _ in METRIC_COLUMNS)], rows)
+
+
+def q1(doc: Document, hover: Flight, fall: Flight, spin: Flight, data: dict) -> None:
+    v = fall.vehicle
+    doc.add("## Q1: the nonlinear model: hover, free fall, yaw spin", "",
+            "Three open-loop runs of the node graph from rest at 5 m (plant at 1 kHz, RK4; "
+            "the controller plays fixed inputs), read back from their bags.", "")
+    # hover
+    drift = float(np.max(np.linalg.norm(hover.result.state[:, 0:3]
+                                        - hover.result.state[0, 0:3], axis=1)))
+    tilt = float(np.max(np.abs(hover.result.state[:, 6:12])))
+    data["hover_max_drift_m"] = drift
+    doc.add("### Hover", "",
+            f"Every γ_i = mg/(4k) = {v.hover_gamma:.4g}: thrust balances gravity, the torques "
+            f"cancel. Over {hover.result.time_s[-1]:g} s the vehicle moves at most "
+            f"**{sci(drift)} m** and no angle or rate exceeds {sci(tilt)}.", "")
+    doc.figure(plots.states_figure(hover.result), "q1_hover_states.png",
+               "Hover: position, Euler angles and body rates against time")
+    # free fall
+    r = fall.result
+    z0 = float(r.state[0, 2])
+    analytic = free_fall_analytic(r.time_s, z0, v)
+    valid = (analytic > 0.0) & (r.state[:, 2] > 0.0)
+    error = float(np.max(np.abs(r.state[valid, 2] - analytic[valid])))
+    contact = np.flatnonzero(r.state[:, 2] <= 0.0)
+    landed = f"{r.time_s[contact[0]]:.2f} s" if contact.size else "after the run"
+    data["free_fall_max_error_m"] = error
+    doc.add("### Free fall", "",
+            "Rotors off (γ = 0). With linear drag only (no wind, the course template's model), "
+            "z̈ = −g − (k_d/m)ż has the closed form",
+            "", "    z(t) = z0 − (mg/k_d)·t + (m²g/k_d²)·(1 − exp(−k_d·t/m))", "",
+            f"Terminal speed mg/k_d = {v.mass_kg * v.gravity_mps2 / v.linear_drag_nspm:.2f} m/s. "
+            f"The vehicle reaches the ground at {landed} and rests there. "
+            f"Free-fall max error against the analytic curve while airborne "
+            f"({int(valid.sum())} samples): **{error:.1e} m**.", "")
+    doc.figure(free_fall_figure(r, analytic, valid), "q1_free_fall.png",
+               "Free fall: flown height against the analytic solution, and the error")
+    doc.figure(plots.states_figure(r), "q1_free_fall_states.png",
+               "Free fall: position, Euler angles and body rates against time")
+    # yaw spin
+    s = spin.result
+    psi_ddot = yaw_acceleration(s.gamma[0], v)
+    psi = np.unwrap(s.state[:, 8])
+    psi_error = float(np.max(np.abs(psi - 0.5 * psi_ddot * s.time_s ** 2)))
+    z_drift = float(np.max(np.abs(s.state[:, 2] - s.state[0, 2])))
+    data.update(yaw_spin_max_error_rad=psi_error, yaw_spin_height_drift_m=z_drift)
+    g = s.gamma[0]
+    doc.add("### Yaw spin at constant altitude", "",
+            f"γ1 = γ3 = {g[0]:.3f}, γ2 = γ4 = {g[1]:.3f}: the same total thrust, no roll or "
+            f"pitch torque, a yaw torque 2b·0.5 = {v.yaw_torque_coefficient:g} N·m, so "
+            f"ψ̈ = {psi_ddot:g} rad/s² and ψ = ψ̈·t²/2. Max |ψ − ψ̈t²/2| = **{sci(psi_error)} "
+            f"rad** over {s.time_s[-1]:g} s; the height moves by at most {sci(z_drift)} m.", "")
+    doc.figure(yaw_spin_figure(s, psi_ddot), "q1_yaw_spin.png",
+               "Yaw spin: ψ against t²/2, the height, and the error to the analytic yaw")
+    doc.figure(plots.states_figure(s), "q1_yaw_spin_states.png",
+               "Yaw spin: position, Euler angles and body rates against time")
+    doc.figure(body_frames_figure([hover.result, r, s]), "q1_3d.png",
+               "Q1 in 3D: path and body axes of hover, free fall and yaw spin")
+
+
+def q2(doc: Document, small: Flight, large: Flight, hover: Flight, data: dict) -> str:
+    """Q2 section; returns the link of the operating-point figure (cited by the corrections)."""
+    v = small.vehicle
+    doc.add("## Q2: linearisation at hover; linear against nonlinear", "",
+            "The `linear_vs_nonlinear` scenario runs two plants in one graph on the same "
+            "`rotor_cmd`: the nonlinear model on `/quad/ground_truth/odom` and its Jacobian "
+            "linearisation at hover (`model: linear`) on `/quad/linear/ground_truth/odom`. "
+            "The inputs are the hover inputs with an error on γ1: 0.01 (the scenario) and "
+            f"{LARGE_ERROR:g} (the controller's `open_loop_offset` changed before the run).", "")
+    rows, summary = [], {}
+    for flight in (small, large):
+        t, nl, lin = flight.result.time_s, flight.result.state, flight.twin
+        dp, da = model_gap(nl, lin)
+        error = flight.plan.sections["/**/controller"]["open_loop_offset"][0]
+        moved_nl = float(np.linalg.norm(nl[-1, 0:3] - nl[0, 0:3]))
+        moved_lin = float(np.linalg.norm(lin[-1, 0:3] - lin[0, 0:3]))
+        summary[error] = (float(t[-1]), moved_nl, moved_lin, float(dp[-1]), nl[-1], lin[-1])
+        data[f"q2_gamma1_plus_{error:g}"] = {
+            "distance_nonlinear_m": moved_nl, "distance_linear_m": moved_lin,
+            "final_position_gap_m": float(dp[-1]), "final_angle_gap_rad": float(da[-1])}
+        rows.append([f"γ1 + {error:g}", f"{t[-1]:g}", f"{moved_nl:.3f}", f"{moved_lin:.3f}",
+                     sci(float(dp[-1])), f"{100.0 * dp[-1] / max(moved_nl, 1e-12):.1f}",
+                     sci(float(da[-1]))])
+    doc.add(*table(["inputs", "time [s]", "distance from start, nonlinear [m]",
+                     "distance from start, linear [m]", "position gap [m]",
+                     "gap / distance [%]", "Euler angle gap [rad]"], rows))
+    t_end, nl_small, lin_small, gap_small, _, _ = summary[min(summary)]
+    _, nl_large, lin_large, gap_large, x_nl, x_lin = summary[max(summary)]
+    pace = 100.0 * (lin_small - nl_small) / max(nl_small, 1e-12)
+    mostly = (" What separates them is where they go, not how fast: the gap is far larger "
+              "than the difference in distance." if gap_small > 10 * abs(lin_small - nl_small)
+              else "")
+    doc.add(f"With the small error both models drift the same way and end {gap_small * 1e3:.2f} mm "
+            f"apart after {t_end:g} s. The source says the linear model leaves the equilibrium "
+            f"more slowly. Here the linear model's distance from the start differs from the "
+            f"nonlinear plant's by {pace:+.2g} % ({lin_small:.5f} m against {nl_small:.5f} m)."
+            f"{mostly} The linear model is exact to first order in the deviation, so the gap is "
+            "of higher order and grows much faster than the deviation itself (the log plot "
+            "below).", "",
+            f"With the large error the vehicle leaves the neighbourhood of hover within seconds: "
+            f"it ends at roll {x_nl[6]:.2f} rad, pitch {x_nl[7]:.2f} rad, yaw {x_nl[8]:.2f} rad "
+            f"in the nonlinear plant. The linear model at ψ = 0 maps roll to a y force and pitch "
+            "to an x force, and nothing couples them: through the Euler kinematics the growing "
+            f"yaw rate turns roll into pitch in the nonlinear plant (x = {x_nl[0]:.2f} m), while "
+            f"the linear one keeps θ = {x_lin[7]:.2g} and x = {x_lin[0]:.2g} m. It also keeps the "
+            f"whole thrust vertical (no cos φ cos θ): the two end {gap_large:.2f} m apart.", "")
+    doc.figure(linear_vs_nonlinear_figure([small, large]), "q2_linear_vs_nonlinear.png",
+               "Nonlinear (solid) and linear (dashed) responses, side by side")
+    doc.figure(divergence_figure([small, large]), "q2_divergence.png",
+               "Divergence between the linear and nonlinear models against time")
+    # The source's operating point, offline.
+    dt = small.plan.control_period_s
+    ticks = len(hover.result.time_s)
+    offline = seed_operating_point(v, hover.result.state[0], dt, ticks)
+    z_seed = float(offline["seed"][-1, 2])
+    z_true = float(hover.result.state[-1, 2])
+    data.update(seed_model_height_m=z_seed, true_hover_height_m=z_true,
+                reachability_rank_at_gamma_0=offline["rank_seed"])
+    doc.add("### What the source's operating point gives", "",
+            "The source linearises at γ_i = 0, which is not an equilibrium: f(x0, 0) has "
+            f"z̈ = −g. Computed offline with the core (`linearize.jacobians` at the hover state "
+            f"with γ = 0, discretised at {dt:g} s, used as the source writes it, ẋ = A x + B γ "
+            "with no −g offset), fed the hover inputs from rest at 5 m:", "",
+            f"- the source's model predicts a height of **{z_seed:.1f} m** after "
+            f"{offline['time_s'][-1]:g} s, climbing at the terminal speed mg/k_d, where the "
+            f"nonlinear plant (graph run `hover`) stays at **{z_true:.3f} m**: its B·γ has "
+            "nothing to balance;",
+            "- at γ = 0 the thrust is zero, so tilting produces no horizontal force: the "
+            "∂p̈/∂Θ block of A is zero (at hover it holds ±g, which the source writes into its "
+            "A anyway, inconsistent with its own operating point). x and y then cannot be "
+            f"reached: the reachability matrix has rank **{offline['rank_seed']}** of 12 "
+            f"(at hover: {offline['rank_hover']}).", "")
+    return doc.figure(operating_point_figure(hover.result, offline), "q2_operating_point.png",
+                      "Height under hover inputs: nonlinear plant, hover linearisation, and the "
+                      "source's γ = 0 model (offline)")
+
+
+def q3(doc: Document, mission: Flight, placed: Flight, data: dict) -> None:
+    v = mission.vehicle
+    controller = node_parameters(mission.plan.sections, "controller")
+    dt = mission.plan.control_period_s
+    here = designs(v, controller, dt)
+    seed = designs(v, controller, SEED_CONTROL_PERIOD_S)
+    lqr = here["lqr"]
+    data["reachability_rank"] = lqr.rank
+    data["spectral_radius"] = {m: (d.spectral_radius if not isinstance(d, str) else None)
+                               for m, d in here.items()}
+    doc.add("## Q3: discrete full-state feedback on ground truth", "",
+            f"The controller node discretises the hover model by zero-order hold at its period "
+            f"({dt:g} s), checks reachability and computes K with `control.dlqr` (the default) "
+            "or `control.place` (`method: place`, the 12 poles of the YAML); "
+            "γ = γ_hover − K(x − r), clamped to the input limits, with thrust and attitude "
+            "feed-forward from the setpoint. The designs below are computed with the core from "
+            "the same parameters the node reads.", "",
+            f"Reachability: rank of [Bd, Ad·Bd, …, Ad¹¹·Bd] = **{lqr.rank}** of 12 at {dt:g} s "
+            "(reachable).", "")
+    rows = []
+    moduli = {m: (np.sort(np.abs(d.eigenvalues))[::-1] if not isinstance(d, str) else None)
+              for m, d in here.items()}
+    for i in range(12):
+        row = [str(i + 1)]
+        for method in ("lqr", "place"):
+            row.append("–" if moduli[method] is None else f"{moduli[method][i]:.4f}")
+        rows.append(row)
+    rows.append(["slowest time constant −dt/ln|z| [s]",
+                 *("–" if moduli[m] is None else f"{-dt / math.log(moduli[m][0]):.2f}"
+                   for m in ("lqr", "place"))])
+    doc.add(*table(["", f"LQR |z| at {dt:g} s", f"pole placement |z| at {dt:g} s"], rows))
+    lines = []
+    for method, design in seed.items():
+        name = "LQR" if method == "lqr" else "pole placement"
+        if isinstance(design, str):
+            lines.append(f"- {name}: no design ({design})")
+        else:
+            lines.append(f"- {name}: rank {design.rank}, spectral radius "
+                         f"{design.spectral_radius:.4f}")
+    doc.add(f"At the source's period {SEED_CONTROL_PERIOD_S:g} s, with the same weights and "
+            "poles:", "", *lines, "")
+    doc.figure(eigenvalue_figure(here), "q3_eigenvalues.png",
+               "Closed-loop eigenvalues of both designs in the z-plane")
+    doc.add("### The mission on ground truth", "",
+            "The course path (climb to 5 m, hold, a vertical circle of radius 2.5 m, move to "
+            "(2.5, 2.5, 2.5), descend at 0.1 m/s and land), flown with the controller reading "
+            "`ground_truth/odom`:", "")
+    doc.add(*metrics_table([mission, placed]))
+    doc.figure(plots.trajectory_figure(mission.result), "q3_mission_3d.png",
+               "Q3 mission (LQR on ground truth): reference and flown path in 3D")
+    doc.figure(plots.errors_figure(mission.result), "q3_mission_errors.png",
+               "Q3 mission: tracking error against time")
+
+
+def sensor_table(sections_default: dict, sections_seed: dict | None) -> list[str]:
+    def one(sections):
+        gps = node_parameters(sections, "gps")
+        imu = node_parameters(sections, "imu")
+        gyro = node_parameters(sections, "gyro")
+        sigma = gps["sigma_m"]
+        return {
+            "gps": (f"{gps['gps_rate_hz']:g}", f"{sigma[0]:g}, {sigma[1]:g}, {sigma[2]:g} m"),
+            "orientation": (f"{imu['imu_rate_hz']:g}", f"{imu['orientation_sigma_rad']:g} rad"),
+            "force": (f"{imu['imu_rate_hz']:g}", f"{imu['specific_force_sigma_mps2']:g} m/s²"),
+            "gyro": (f"{gyro['gyro_rate_hz']:g}", f"{gyro['sigma_radps']:g} rad/s"),
+        }
+    here = one(sections_default)
+    seed = one(sections_seed) if sections_seed is not None else None
+    what = {
+        "gps": ("GPS (`gps`)", "position p, ENU (C rows 1–3)",
+                "`sensor_msgs/NavSatFix` on `gps/fix`"),
+        "orientation": ("IMU (`imu`)", "orientation Θ, as an AHRS gives it (C rows 4–6)",
+                        "`sensor_msgs/Imu` on `imu/data`"),
+        "force": ("IMU (`imu`)", "specific force, body frame (optional update)",
+                  "`sensor_msgs/Imu` on `imu/data`"),
+        "gyro": ("gyro (`gyro`)", "body rates ω (C rows 7–9)",
+                 "`sensor_msgs/Imu` on `gyro/data` (rates only)"),
+    }
+    rows = []
+    for key, (node, measured, message) in what.items():
+        row = [node, measured, here[key][0], here[key][1]]
+        if seed is not None:
+            row += [seed[key][0], seed[key][1]]
+        rows.append(row + [message])
+    rows.append(["–", "velocity ṗ: **not measured**, from the filter", "–", "–",
+                 *(["–", "–"] if seed is not None else []), "–"])
+    headings = ["sensor", "measures", "rate [Hz]", "noise σ"]
+    if seed is not None:
+        headings += ["rate, `seed` [Hz]", "σ, `seed`"]
+    return table(headings + ["message"], rows, align="l" * len(headings + ["message"]))
+
+
+def q4(doc: Document, noisy: Flight, seed_sections: dict, data: dict) -> str:
+    """Q4 section; returns the link of the NEES figure (cited by the corrections)."""
+    r = noisy.result
+    wind = node_parameters(noisy.plan.sections, "plant")
+    doc.add("## Q4: noisy partial measurements, wind, Kalman filter", "",
+            "The controller now reads `estimate/odom`: a linear Kalman filter (filterpy's "
+            "equations, with filterpy as the tests' reference) on the ZOH hover model, with "
+            "the 9×12 C of the source (position, attitude, rates) and the IMU's specific "
+            "force as a fourth, optional update. Each sensor is its own node with its own "
+            "rate, noise and seed. Sensors of the `default` profile (this "
+            "section's runs) and of the `seed` profile, from the YAML files:", "")
+    doc.add(*sensor_table(noisy.plan.sections, seed_sections))
+    doc.add("### Wind", "",
+            "v_wind = v_const + v_gradient(t) + v_random(t), world frame, and "
+            "F_wind = ½ρC_D A|v_rel|v_rel with v_rel = v_wind − ṗ: constant "
+            f"{tuple(wind['wind.constant_mps'])} m/s, a gust ramping to "
+            f"{tuple(wind['wind.gradient_max_mps'])} m/s between "
+            f"{wind['wind.gradient_t0_s']:g} and {wind['wind.gradient_t1_s']:g} s and back by "
+            f"{wind['wind.gradient_t2_s']:g} s, random part v_a(U(0,1) − ½)·sin(2πt + φ) with "
+            f"v_a = {tuple(wind['wind.random_amplitude_mps'])} m/s. Drawn from the recorded "
+            "`/quad/wind`:", "")
+    doc.figure(plots.wind_figure(r), "q4_wind.png", "Wind velocity recorded on /quad/wind")
+    doc.add("### Estimate against truth", "",
+            f"Position estimation RMSE **{fmt(noisy.metrics['estimation_rmse_m'])} m** "
+            f"(GPS σ {node_parameters(noisy.plan.sections, 'gps')['sigma_m'][0]:g} m per axis); "
+            "the velocity is never measured and comes out of the filter with an RMSE of "
+            f"**{fmt(noisy.metrics['velocity_estimation_rmse_mps'])} m/s**.", "")
+    doc.figure(plots.estimate_figure(r), "q4_estimate.png",
+               "Estimate against truth with the ±3σ band: position and (unmeasured) velocity")
+    pose = metrics.nees_series(r.state, r.estimate, r.covariance, metrics.POSE_INDEX)
+    twist = metrics.nees_series(r.state, r.estimate, r.covariance, metrics.TWIST_INDEX)
+    band = metrics.nees_band(6)
+    inside = {name: metrics.nees_inside_pct(x, 6) for name, x in (("pose", pose), ("twist", twist))}
+    data["nees"] = {"pose_mean": float(pose.mean()), "twist_mean": float(twist.mean()),
+                    "pose_inside_pct": inside["pose"], "twist_inside_pct": inside["twist"],
+                    "band_6dof": list(band), "block_diagonal_12dof_mean":
+                        noisy.metrics["estimation_nees_mean"]}
+    doc.add("### Consistency: NEES", "",
+            "The recorded `nav_msgs/Odometry` carries the pose (p, Θ) and twist (ṗ, ω) blocks of "
+            "the covariance, not the cross terms between them. The NEES here is therefore "
+            "computed over the pose (6 dof) and over the twist (6 dof) separately: each uses "
+            "the exact marginal covariance of its block, so neither is an approximation. "
+            "A consistent filter's per-sample NEES then falls in the two-sided 95 % χ² "
+            f"interval for 6 dof, [{band[0]:.2f}, {band[1]:.2f}], 95 % of the time, with mean 6.",
+            "", *table(["block", "dof", "NEES mean", "samples in the 95 % band [%]"], [
+                ["pose (p, Θ)", "6", f"{pose.mean():.2f}", f"{inside['pose']:.1f}"],
+                ["twist (ṗ, ω)", "6", f"{twist.mean():.2f}", f"{inside['twist']:.1f}"],
+                ["all 12, block-diagonal P (the `estimation_nees_mean` of metrics.json)", "12",
+                 fmt(noisy.metrics["estimation_nees_mean"], "{:.2f}"), "–"]]))
+    nees_link = doc.figure(nees_figure(r, pose, twist, band), "q4_nees.png",
+                           "NEES of pose and twist against time, with the 95 % χ² band")
+    doc.add("### The noisy mission", "", *metrics_table([noisy]))
+    doc.figure(plots.trajectory_figure(r), "q4_mission_3d.png",
+               "Q4 mission on the estimate, with wind: reference, flown path and estimate in 3D")
+    doc.figure(plots.errors_figure(r), "q4_mission_errors.png",
+               "Q4 mission: tracking error against time")
+    return nees_link
+
+
+def filters(doc: Document, kf: Flight, ekf: Flight, costs: dict, data: dict) -> None:
+    doc.add("## EKF against the linear Kalman filter", "",
+            "The same `mission_noisy` run with the estimator switched to the extended Kalman "
+            "filter (`filter: ekf`: RK4 prediction of the nonlinear model in still air, "
+            "covariance through e^(A(x̂, γ)·dt), the same updates):", "")
+    rows = []
+    for name, flight in (("linear KF (hover model)", kf), ("EKF (nonlinear model)", ekf)):
+        m = flight.metrics
+        rows.append([name, fmt(m["tracking_rmse_m"]), fmt(m["estimation_rmse_m"]),
+                     fmt(m.get("velocity_estimation_rmse_mps")),
+                     fmt(m["estimation_nees_mean"], "{:.2f}"),
+                     fmt(m["real_time_factor"], "{:.1f}")])
+    doc.add(*table(["filter", "tracking RMSE [m]", "estimation RMSE [m]",
+                     "velocity RMSE [m/s]", "NEES mean (12 dof)", "graph real-time factor"], rows))
+    sections = kf.plan.sections
+    control = 1.0 / kf.plan.control_period_s
+    shared = node_parameters(sections, "estimator")
+    per_tick = {
+        "update_position": shared["gps_rate_hz"] / control,
+        "update_attitude": shared["imu_rate_hz"] / control,
+        "update_specific_force": shared["imu_rate_hz"] / control,
+        "update_rates": shared["gyro_rate_hz"] / control,
+        "predict": 1.0,
+    }
+    steps = ("predict", "update_position", "update_attitude", "update_specific_force",
+             "update_rates")
+    rows = []
+    for name, label in (("kf", "linear KF"), ("ekf", "EKF")):
+        c = costs[name]
+        tick = sum(c[s] * per_tick[s] for s in steps)
+        data.setdefault("filter_cost_us", {})[name] = {**c, "per_tick": tick}
+        rows.append([label, *(f"{c[s]:.1f}" for s in steps), f"{tick:.1f}"])
+    doc.add("Cost per call of each filter step, µs: a micro-benchmark of the core filters "
+            "(`predict` and `update_*` of `quad_ros.core.estimation`, called directly, median "
+            "of repeated batches, in a separate process with BLAS limited to one thread, on the "
+            "machine that wrote this report). \"Per tick\" weighs each update by how often "
+            f"it comes at the {control:g} Hz control rate (GPS {shared['gps_rate_hz']:g} Hz, "
+            f"IMU {shared['imu_rate_hz']:g} Hz, gyro {shared['gyro_rate_hz']:g} Hz).", "",
+            *table(["filter", "predict", "GPS update", "attitude update",
+                     "specific-force update", "rate update", "per tick"], rows))
+
+
+def every_scenario(doc: Document, default_rows: list[Flight], seed_flights: list[Flight],
+                   noisy: Flight) -> None:
+    """The metrics of every run, ``default`` then ``seed`` profile (none in quick mode)."""
+    doc.add("## Every scenario's metrics", "",
+            "The figures of each run's `metrics.json`, measured from the recorded messages "
+            "(tracking against the reference's setpoint; estimation against ground truth; NEES "
+            "over all 12 states with the block-diagonal covariance the Odometry carries; "
+            "saturation: share of rotor commands at a limit; real-time factor: sim time over "
+            "wall time of the graph run, in one process). For the open-loop runs (hover, free "
+            "fall, yaw spin, linear against nonlinear) the reference is a hover setpoint, so "
+            "their tracking figures only say how far they went.", "",
+            "### `default` profile", "", *metrics_table(default_rows),
+            "### `seed` profile", "",
+            "The source's own choices: control period 0.1 s and zero-mean unit-variance noise on "
+            "every measured channel (GPS 1 m, orientation 1 rad, specific force 1 m/s², rates "
+            "1 rad/s), each sensor sampled once per control period.", "")
+    if not seed_flights:
+        doc.add("*Skipped in quick mode.*", "")
+        return
+    doc.add(*metrics_table(seed_flights))
+    seeded = {f.label: f.metrics for f in seed_flights}
+    if "mission_noisy" in seeded:
+        m, d = seeded["mission_noisy"], noisy.metrics
+        doc.add(f"On this profile `mission_noisy` tracks with an RMSE of "
+                f"{fmt(m['tracking_rmse_m'], '{:.2f}')} m ({fmt(d['tracking_rmse_m'])} m on "
+                f"`default`), its estimate is off by "
+                f"{fmt(m['estimation_rmse_m'], '{:.2f}')} m "
+                f"RMS ({fmt(d['estimation_rmse_m'])} m), and the rotor commands sit at a "
+                f"limit {fmt(m['input_saturation_pct'], '{:.0f}')} % of the time.", "")
+
+
+def corrections(doc: Document, links: dict[str, str], vehicle: VehicleParams,
+                 wind) -> None:
+    force = doc.save(wind_force_figure(vehicle), "fix_wind_force.png")
+    gust = doc.save(gust_ramp_figure(wind), "fix_gust_ramp.png")
+    c = vehicle.wind_drag_factor
+    doc.add("## What the source got wrong, and what this does", "",
+            f"1. **Operating point.** Q2 linearises at γ_i = 0, which is not an equilibrium "
+            f"(z̈ = −g there). Here the operating point is the hover equilibrium γ_i = mg/(4k) "
+            f"= {vehicle.hover_gamma:.4g}. At γ = 0 the model predicts a climb under hover "
+            "inputs and loses the tilt-to-force coupling, so x and y are not reachable "
+            "(Q2 above).", "",
+            f"   ![the source's operating point against hover]({links['operating_point']})", "",
+            "2. **Wind force.** The source adds the vehicle and wind velocities and squares the "
+            "vector, ½ρ(v + v_wind)²AC_D, a force that always points the same way and grows when "
+            "the vehicle moves with the wind. Here F = ½ρC_D A|v_rel|v_rel with "
+            "v_rel = v_wind − ṗ: it vanishes when the vehicle moves with the air and opposes it "
+            "when it outruns the wind.", "",
+            f"   ![wind force law]({force})", "",
+            "3. **Air density units.** ρ = 1.225 kg/m³, not kg m². With C_D = "
+            f"{vehicle.drag_coefficient:g} and A = {vehicle.frontal_area_m2:g} m², ½ρC_D A = "
+            f"{c:.3g} kg/m: a 1 m/s relative wind pushes with {1e3 * c:.2f} mN.", "",
+            "4. **Kalman gain.** The source's gain L = P⁻Cᵀ(HP⁻Hᵀ + R)⁻¹ mixes two matrices H and "
+            "C for one measurement model, and its state update uses the predicted state without "
+            "a hat. Here there is one matrix C (9×12, plus the specific-force rows when used): "
+            "L = P⁻Cᵀ(CP⁻Cᵀ + R)⁻¹, x̂ ← x̂⁻ + L(y − C x̂⁻), P ← (I − LC)P⁻ (Joseph form). The "
+            "NEES of Q4 is what shows the covariance this produces is the filter's actual "
+            "error.", "",
+            f"   ![NEES]({links['nees']})", "",
+            "5. **Gust down-ramp.** The source writes the gust's fall as v_max(t − t1)/(t1 − t2), "
+            "which starts at 0 at t1, reaches −v_max at t2 and then jumps back to 0. Here it "
+            "ramps back from v_max to 0 as v_max(t2 − t)/(t2 − t1).", "",
+            f"   ![gust ramp]({gust})", "")
+
+
+def header(runs: int, seed: int, duration: str, wall_time_s: float,
+           default_rows: list[Flight]) -> list[str]:
+    """Title, what the report is, contents, and the headline table."""
+    return [
+        "# quad_ros: the four studies, reproduced", "",
+        "The four studies (Q1–Q4) of the course report this project starts from, run again "
+        f"through the ROS 2 node graph in lockstep sim time: {runs} runs, seed {seed}, "
+        f"{duration}, generated by `quad-ros report` in {wall_time_s:.0f} s of wall time. Every "
+        "number and figure below comes from the messages the runs recorded, unless it says "
+        "*offline*, computed with the numerical core from the same parameter files.", "",
+        "Contents: [Q1](#q1-the-nonlinear-model-hover-free-fall-yaw-spin) · "
+        "[Q2](#q2-linearisation-at-hover-linear-against-nonlinear) · "
+        "[Q3](#q3-discrete-full-state-feedback-on-ground-truth) · "
+        "[Q4](#q4-noisy-partial-measurements-wind-kalman-filter) · "
+        "[EKF against KF](#ekf-against-the-linear-kalman-filter) · "
+        "[metrics](#every-scenarios-metrics) · "
+        "[corrections](#what-the-source-got-wrong-and-what-this-does)", "",
+        "## Headline: every scenario, `default` profile", "", *metrics_table(default_rows),
+    ]
+
+
+def footer(seed: int, quick: bool) -> list[str]:
+    """How to write the report again, or fly one of its runs."""
+    return ["## Reproduce", "",
+            f"    quad-ros report --out DIR --seed {seed}{' --quick' if quick else ''}", "",
+            "or any single run, e.g. `quad-ros run mission_noisy --seed "
+            f"{seed}` (add `--profile seed` for the source's choices). The numbers of this "
+            "report are also in `report.json` next to it.", ""]
