@@ -26,7 +26,8 @@ import pytest
 from quad_ros import report
 from quad_ros.analysis.analytic import free_fall_analytic
 from quad_ros.core import metrics
-from quad_ros.core.params import ParameterError, VehicleParams, scenario_names
+from quad_ros.core.params import (ParameterError, VehicleParams, load_run_parameters,
+                                  node_parameters, scenario_names)
 from quad_ros.report.sections import METRIC_COLUMNS
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -145,6 +146,25 @@ def test_nees_band_and_blocks():
     twist = metrics.nees_series(state, estimate, covariance, metrics.TWIST_INDEX)
     assert pose[0] == pytest.approx(4.0 + 1.0)
     assert twist[0] == pytest.approx(0.0)
+
+
+def test_yaw_spin_text_gives_the_torque_of_the_parameters(quick):
+    # τ_z = b(γ1 − γ2 + γ3 − γ4) from the yaw_spin scenario's own files: hover inputs
+    # plus the controller's open-loop offsets, b and I_zz of the plant.
+    _, text = quick
+    sections = load_run_parameters("yaw_spin")
+    vehicle = VehicleParams.from_params(node_parameters(sections, "plant"))
+    controller = node_parameters(sections, "controller")
+    gamma = [controller["open_loop_hover_scale"] * vehicle.hover_gamma + d
+             for d in controller["open_loop_offset"]]
+    torque = vehicle.yaw_torque_coefficient * (gamma[0] - gamma[1] + gamma[2] - gamma[3])
+    assert torque == pytest.approx(0.4)  # b = 0.2 N·m, four offsets of ±0.5
+    found = re.search(r"a yaw torque b\(γ1 − γ2 \+ γ3 − γ4\) = ([0-9.]+) N·m .*?"
+                      r"ψ̈ = τ_z/I_zz = ([0-9.]+) rad/s²", text)
+    assert found, "no yaw torque in the yaw spin section"
+    assert float(found.group(1)) == pytest.approx(torque, rel=1e-3)
+    assert float(found.group(2)) == pytest.approx(torque / vehicle.inertia_kgm2[2], rel=1e-3)
+    assert "2b·0.5" not in text
 
 
 def test_command_line_options():

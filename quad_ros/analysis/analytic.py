@@ -34,7 +34,12 @@ def free_fall_analytic(t_s: np.ndarray, z0_m: float, vehicle: VehicleParams) -> 
     return z0_m - (m * g / kd) * t + (m * m * g / (kd * kd)) * (1.0 - np.exp(-kd * t / m))
 
 
-def yaw_acceleration(gamma: Sequence[float], vehicle: VehicleParams) -> float:
-    """ψ̈ = b(γ1 − γ2 + γ3 − γ4)/I_zz of a level vehicle at rest, rad/s²."""
+def yaw_torque(gamma: Sequence[float], vehicle: VehicleParams) -> float:
+    """τ_z = b(γ1 − γ2 + γ3 − γ4), N·m: rotors 1 and 3 turn one way, 2 and 4 the other."""
     g1, g2, g3, g4 = gamma
-    return vehicle.yaw_torque_coefficient * (g1 - g2 + g3 - g4) / vehicle.inertia_kgm2[2]
+    return vehicle.yaw_torque_coefficient * (g1 - g2 + g3 - g4)
+
+
+def yaw_acceleration(gamma: Sequence[float], vehicle: VehicleParams) -> float:
+    """ψ̈ = τ_z/I_zz of a level vehicle at rest, rad/s² (:func:`yaw_torque`)."""
+    return yaw_torque(gamma, vehicle) / vehicle.inertia_kgm2[2]

@@ -28,7 +28,7 @@ from typing import Sequence
 import numpy as np
 
 from .. import plots
-from ..analysis.analytic import free_fall_analytic, yaw_acceleration
+from ..analysis.analytic import free_fall_analytic, yaw_acceleration, yaw_torque
 from ..analysis.linear_models import designs, model_gap, seed_operating_point
 from ..core import metrics
 from ..core.metrics import TRACKING_BAND_M
@@ -103,17 +103,21 @@ def q1(doc: Document, hover: Flight, fall: Flight, spin: Flight, data: dict) -> 
                "Free fall: position, Euler angles and body rates against time")
     # yaw spin
     s = spin.result
+    torque = yaw_torque(s.gamma[0], v)
     psi_ddot = yaw_acceleration(s.gamma[0], v)
     psi = np.unwrap(s.state[:, 8])
     psi_error = float(np.max(np.abs(psi - 0.5 * psi_ddot * s.time_s ** 2)))
     z_drift = float(np.max(np.abs(s.state[:, 2] - s.state[0, 2])))
-    data.update(yaw_spin_max_error_rad=psi_error, yaw_spin_height_drift_m=z_drift)
+    data.update(yaw_spin_max_error_rad=psi_error, yaw_spin_height_drift_m=z_drift,
+                yaw_spin_torque_nm=torque, yaw_spin_acceleration_radps2=psi_ddot)
     g = s.gamma[0]
     doc.add("### Yaw spin at constant altitude", "",
             f"γ1 = γ3 = {g[0]:.3f}, γ2 = γ4 = {g[1]:.3f}: the same total thrust, no roll or "
-            f"pitch torque, a yaw torque 2b·0.5 = {v.yaw_torque_coefficient:g} N·m, so "
-            f"ψ̈ = {psi_ddot:g} rad/s² and ψ = ψ̈·t²/2. Max |ψ − ψ̈t²/2| = **{sci(psi_error)} "
-            f"rad** over {s.time_s[-1]:g} s; the height moves by at most {sci(z_drift)} m.", "")
+            f"pitch torque, a yaw torque b(γ1 − γ2 + γ3 − γ4) = {torque:g} N·m "
+            f"(b = {v.yaw_torque_coefficient:g} N·m), so ψ̈ = τ_z/I_zz = {psi_ddot:g} rad/s² "
+            f"(I_zz = {v.inertia_kgm2[2]:g} kg·m²) and ψ = ψ̈·t²/2. Max |ψ − ψ̈t²/2| = "
+            f"**{sci(psi_error)} rad** over {s.time_s[-1]:g} s; the height moves by at most "
+            f"{sci(z_drift)} m.", "")
     doc.figure(yaw_spin_figure(s, psi_ddot), "q1_yaw_spin.png",
                "Yaw spin: ψ against t²/2, the height, and the error to the analytic yaw")
     doc.figure(plots.states_figure(s), "q1_yaw_spin_states.png",
