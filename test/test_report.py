@@ -167,6 +167,24 @@ def test_yaw_spin_text_gives_the_torque_of_the_parameters(quick):
     assert "2b·0.5" not in text
 
 
+def test_consistency_section_judges_the_time_average(quick):
+    # The table's verdict is the time average against the band of its effective
+    # samples, and report.json carries the same figures.
+    path, text = quick
+    rows = _table_rows(text, "### Consistency: NEES")
+    data = json.loads((path.parent / "report.json").read_text())["nees"]["consistency"]
+    for key, row in zip(("pose", "twist", "all_12"), rows.values()):
+        check = data[key]
+        dof, mean, effective = int(row[0]), float(row[1]), int(row[3])
+        low, high = (float(v) for v in row[4].strip("[]").split(", "))
+        assert dof == check["dof"] == (12 if key == "all_12" else 6)
+        assert mean == pytest.approx(check["mean"], abs=0.01)
+        assert effective == check["effective_samples"] >= 1
+        assert (low, high) == pytest.approx(metrics.nees_band(dof, samples=effective), abs=0.01)
+        verdict = "cautious" if mean < low else "overconfident" if mean > high else "consistent"
+        assert row[5] == check["verdict"] == verdict
+
+
 def test_command_line_options():
     parser = report.add_report_arguments(argparse.ArgumentParser())
     args = parser.parse_args([])

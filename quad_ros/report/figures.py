@@ -29,6 +29,7 @@ import numpy as np
 
 from .. import plots
 from ..analysis.linear_models import model_gap
+from ..core.metrics import NeesConsistency
 from ..core.params import VehicleParams
 from .runs import Flight
 
@@ -213,24 +214,35 @@ def eigenvalue_figure(design_set: dict[str, Any]):
     return fig
 
 
-def nees_figure(result, pose: np.ndarray, twist: np.ndarray, band: tuple[float, float]):
-    """Per-sample NEES of pose and twist (6 dof each) with the 95 % χ² band, log scale."""
-    fig, rows = plots._rows(2, (10, 7.5))
+def nees_figure(result, blocks: Sequence[tuple[str, np.ndarray, NeesConsistency]],
+                band: tuple[float, float]):
+    """Per-sample NEES of each block against time, log scale, with both 95 % χ² bands.
+
+    ``blocks``: (name, NEES series, its :func:`~quad_ros.core.metrics.nees_consistency`);
+    ``band``: the one-sample band of their degrees of freedom. Drawn: the samples
+    against the one-sample band, a 1 s moving mean, and the time average
+    against the band of a mean of the series' effective samples.
+    """
+    fig, rows = plots._rows(len(blocks), (10, 3.75 * len(blocks)))
     t = result.time_s
     period = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     window = max(1, int(round(1.0 / period)))
-    for ax, values, name in zip(rows, (pose, twist), ("pose (p, Θ)", "twist (ṗ, ω)")):
-        inside = 100.0 * np.mean((values >= band[0]) & (values <= band[1]))
-        ax.fill_between(t, band[0], band[1], color="tab:green", alpha=0.2, lw=0,
-                        label=f"95 % χ² band, 6 dof [{band[0]:.2f}, {band[1]:.2f}]")
+    for ax, (name, values, check) in zip(rows, blocks):
+        ax.fill_between(t, band[0], band[1], color="tab:green", alpha=0.15, lw=0,
+                        label=f"95 % χ² band of one sample, {check.dof} dof "
+                              f"[{band[0]:.2f}, {band[1]:.2f}]")
+        ax.fill_between(t, *check.mean_band, color="tab:green", alpha=0.35, lw=0,
+                        label=f"95 % band of the time average, N/τ = {check.effective_samples} "
+                              f"samples [{check.mean_band[0]:.2f}, {check.mean_band[1]:.2f}]")
         ax.semilogy(t, values, color="0.35", lw=0.5,
-                    label=f"NEES per sample ({inside:.0f} % inside)")
+                    label=f"NEES per sample ({check.inside_pct:.0f} % inside)")
         kernel = np.ones(window)
         smooth = (np.convolve(values, kernel, mode="same")
                   / np.convolve(np.ones_like(values), kernel, mode="same"))
-        ax.semilogy(t, smooth, color="black", lw=1.5,
-                    label=f"1 s moving mean (mean {values.mean():.2f})")
-        ax.axhline(6.0, color="tab:green", ls="--", lw=1.0, label="expected 6")
+        ax.semilogy(t, smooth, color="black", lw=1.5, label="1 s moving mean")
+        ax.axhline(check.mean, color="tab:red", lw=1.5,
+                   label=f"time average {check.mean:.2f} ({check.verdict})")
+        ax.axhline(check.dof, color="tab:green", ls="--", lw=1.0, label=f"expected {check.dof}")
         ax.set_ylabel(f"NEES, {name}")
     rows[-1].set_xlabel("time [s]")
     plots._finish(fig, rows, plots._title(result, "NEES of the estimate against truth"),

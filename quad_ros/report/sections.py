@@ -22,6 +22,7 @@ Each function adds its Markdown (and figures) to a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Sequence
 
@@ -324,28 +325,76 @@ def q4(doc: Document, noisy: Flight, seed_sections: dict, data: dict) -> str:
             f"**{fmt(noisy.metrics['velocity_estimation_rmse_mps'])} m/s**.", "")
     doc.figure(plots.estimate_figure(r), "q4_estimate.png",
                "Estimate against truth with the ±3σ band: position and (unmeasured) velocity")
-    pose = metrics.nees_series(r.state, r.estimate, r.covariance, metrics.POSE_INDEX)
-    twist = metrics.nees_series(r.state, r.estimate, r.covariance, metrics.TWIST_INDEX)
+    period_s = noisy.plan.control_period_s
+    blocks = {"pose": ("pose (p, Θ)", metrics.POSE_INDEX),
+              "twist": ("twist (ṗ, ω)", metrics.TWIST_INDEX),
+              "all_12": ("all 12, block-diagonal P (`estimation_nees_mean` of metrics.json)",
+                         np.arange(metrics.STATE_DOF))}
+    series = {key: metrics.nees_series(r.state, r.estimate, r.covariance, index)
+              for key, (_, index) in blocks.items()}
+    checks = {key: metrics.nees_consistency(series[key], len(index))
+              for key, (_, index) in blocks.items()}
     band = metrics.nees_band(6)
-    inside = {name: metrics.nees_inside_pct(x, 6) for name, x in (("pose", pose), ("twist", twist))}
-    data["nees"] = {"pose_mean": float(pose.mean()), "twist_mean": float(twist.mean()),
-                    "pose_inside_pct": inside["pose"], "twist_inside_pct": inside["twist"],
-                    "band_6dof": list(band), "block_diagonal_12dof_mean":
-                        noisy.metrics["estimation_nees_mean"]}
+    data["nees"] = {"pose_mean": checks["pose"].mean, "twist_mean": checks["twist"].mean,
+                    "pose_inside_pct": checks["pose"].inside_pct,
+                    "twist_inside_pct": checks["twist"].inside_pct, "band_6dof": list(band),
+                    "block_diagonal_12dof_mean": noisy.metrics["estimation_nees_mean"],
+                    "consistency": {key: {**dataclasses.asdict(c),
+                                          "autocorrelation_time_s": c.autocorrelation_time_samples
+                                          * period_s, "covariance_ratio": c.covariance_ratio}
+                                    for key, c in checks.items()}}
+    rows = []
+    for key, (name, _) in blocks.items():
+        c = checks[key]
+        rows.append([name, str(c.dof), f"{c.mean:.2f}",
+                     f"{c.autocorrelation_time_samples * period_s:.2f}", str(c.effective_samples),
+                     f"[{c.mean_band[0]:.2f}, {c.mean_band[1]:.2f}]", c.verdict,
+                     f"{c.inside_pct:.1f}", f"{c.below_pct:.1f} / {c.above_pct:.1f}"])
+    full = checks["all_12"]
+    held = all(metrics.nees_band(c.dof)[0] <= c.mean <= metrics.nees_band(c.dof)[1]
+               for c in checks.values())
+    verdicts = {c.verdict for c in checks.values()}
+    if verdicts == {"consistent"}:
+        finding = "Every block's time average lies inside its band: the filter is consistent."
+    else:
+        finding = ("Judged so, the time averages are "
+                   + ", ".join(f"{c.mean / c.dof:.2f} ({key.replace('_', ' ')})"
+                               for key, c in checks.items())
+                   + " of their degrees of freedom: "
+                   + ("the filter is cautious, its covariance about "
+                      f"{full.covariance_ratio:.1f} times what its errors call for (dof/mean "
+                      "over the 12 states). " if full.verdict == "cautious" else
+                      f"the 12-state average is {full.verdict}. ")
+                   + (f"The one-sample band holds every one of these averages: as a test of "
+                      f"the mean it cannot see this; per sample it shows "
+                      f"{full.inside_pct:.0f} % of the 12-state NEES inside it, not 95 %."
+                      if held else f"{full.inside_pct:.0f} % of the 12-state samples lie in "
+                      "the one-sample band, not 95 %."))
     doc.add("### Consistency: NEES", "",
             "The recorded `nav_msgs/Odometry` carries the pose (p, Θ) and twist (ṗ, ω) blocks of "
             "the covariance, not the cross terms between them. The NEES here is therefore "
             "computed over the pose (6 dof) and over the twist (6 dof) separately: each uses "
-            "the exact marginal covariance of its block, so neither is an approximation. "
-            "A consistent filter's per-sample NEES then falls in the two-sided 95 % χ² "
-            f"interval for 6 dof, [{band[0]:.2f}, {band[1]:.2f}], 95 % of the time, with mean 6.",
-            "", *table(["block", "dof", "NEES mean", "samples in the 95 % band [%]"], [
-                ["pose (p, Θ)", "6", f"{pose.mean():.2f}", f"{inside['pose']:.1f}"],
-                ["twist (ṗ, ω)", "6", f"{twist.mean():.2f}", f"{inside['twist']:.1f}"],
-                ["all 12, block-diagonal P (the `estimation_nees_mean` of metrics.json)", "12",
-                 fmt(noisy.metrics["estimation_nees_mean"], "{:.2f}"), "–"]]))
-    nees_link = doc.figure(nees_figure(r, pose, twist, band), "q4_nees.png",
-                           "NEES of pose and twist against time, with the 95 % χ² band")
+            "the exact marginal covariance of its block, so neither is an approximation. Over "
+            "all 12 states it uses the block-diagonal covariance (the figure of metrics.json).",
+            "",
+            "Two checks, both at 95 %. Per sample: a consistent filter's NEES falls in the "
+            f"two-sided χ² interval, [{band[0]:.2f}, {band[1]:.2f}] for 6 dof, 95 % of the "
+            "time. Over the run: its time average is the dof, but the samples are correlated "
+            "(the estimation error keeps its sign for seconds), so the N samples of the run "
+            "count as N/τ independent ones, τ the integrated autocorrelation time of the NEES "
+            "series; a consistent filter's time average lies in the band of a mean of N/τ "
+            "independent χ² values, χ²(dof·N/τ)/(N/τ). The one-sample interval is no test of "
+            "a time average (a mean of thousands of samples hardly leaves it, even with the "
+            "covariance off by a factor of two), and the band of all N samples taken as "
+            "independent would reject consistent filters.", "",
+            *table(["block", "dof", "time average", "τ [s]", "N/τ",
+                    "95 % band of the time average", "verdict",
+                    "samples in the one-sample band [%]", "under / over it [%]"], rows),
+            finding, "")
+    nees_link = doc.figure(
+        nees_figure(r, [(blocks[k][0], series[k], checks[k]) for k in ("pose", "twist")], band),
+        "q4_nees.png", "NEES of pose and twist against time, with the 95 % χ² bands of one "
+        "sample and of the time average")
     doc.add("### The noisy mission", "", *metrics_table([noisy]))
     doc.figure(plots.trajectory_figure(r), "q4_mission_3d.png",
                "Q4 mission on the estimate, with wind: reference, flown path and estimate in 3D")
@@ -452,7 +501,7 @@ def corrections(doc: Document, links: dict[str, str], vehicle: VehicleParams,
             "C for one measurement model, and its state update uses the predicted state without "
             "a hat. Here there is one matrix C (9×12, plus the specific-force rows when used): "
             "L = P⁻Cᵀ(CP⁻Cᵀ + R)⁻¹, x̂ ← x̂⁻ + L(y − C x̂⁻), P ← (I − LC)P⁻ (Joseph form). The "
-            "NEES of Q4 is what shows the covariance this produces is the filter's actual "
+            "NEES of Q4 holds the covariance this produces against the filter's actual "
             "error.", "",
             f"   ![NEES]({links['nees']})", "",
             "5. **Gust down-ramp.** The source writes the gust's fall as v_max(t − t1)/(t1 − t2), "
