@@ -24,7 +24,11 @@ import numpy as np
 import pytest
 
 from quad_ros import report
-from quad_ros.core.params import ParameterError, VehicleParams, scenario_names
+from quad_ros.analysis.analytic import free_fall_analytic
+from quad_ros.core import metrics
+from quad_ros.core.params import (ParameterError, VehicleParams, load_run_parameters,
+                                  node_parameters, scenario_names)
+from quad_ros.report.sections import METRIC_COLUMNS
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 IMAGE_LINK = re.compile(r"!\[[^\]]*\]\(([^)\s]+)\)")
@@ -93,7 +97,7 @@ def test_metrics_table_has_numbers_for_every_scenario(quick):
     for name in scenario_names():
         assert name in rows, name
         cells = rows[name]
-        assert len(cells) == len(report.METRIC_COLUMNS)
+        assert len(cells) == len(METRIC_COLUMNS)
         float(cells[0])  # tracking RMSE
         float(cells[-1])  # real-time factor
     noisy = rows["mission_noisy"]
@@ -120,7 +124,7 @@ def test_printed_numbers(quick):
 def test_free_fall_curve_solves_the_drag_equation():
     vehicle = VehicleParams()
     t = np.linspace(0.0, 1.0, 2001)
-    z = report.free_fall_analytic(t, 5.0, vehicle)
+    z = free_fall_analytic(t, 5.0, vehicle)
     h = t[1] - t[0]
     velocity = np.gradient(z, h)
     acceleration = np.gradient(velocity, h)
@@ -130,7 +134,7 @@ def test_free_fall_curve_solves_the_drag_equation():
 
 
 def test_nees_band_and_blocks():
-    low, high = report.chi2_band(6)
+    low, high = metrics.nees_band(6)
     assert low == pytest.approx(1.2373, abs=1e-3) and high == pytest.approx(14.449, abs=1e-2)
     state = np.zeros((1, 12))
     estimate = np.zeros((1, 12))
@@ -138,10 +142,47 @@ def test_nees_band_and_blocks():
     estimate[0, 8] = 2 * np.pi + 0.1  # a yaw error of 0.1 once wrapped
     covariance = np.eye(12)[None] * 1.0
     covariance[0, 8, 8] = 0.01
-    pose = report.nees_series(state, estimate, covariance, report.POSE_INDEX)
-    twist = report.nees_series(state, estimate, covariance, report.TWIST_INDEX)
+    pose = metrics.nees_series(state, estimate, covariance, metrics.POSE_INDEX)
+    twist = metrics.nees_series(state, estimate, covariance, metrics.TWIST_INDEX)
     assert pose[0] == pytest.approx(4.0 + 1.0)
     assert twist[0] == pytest.approx(0.0)
+
+
+def test_yaw_spin_text_gives_the_torque_of_the_parameters(quick):
+    # τ_z = b(γ1 − γ2 + γ3 − γ4) from the yaw_spin scenario's own files: hover inputs
+    # plus the controller's open-loop offsets, b and I_zz of the plant.
+    _, text = quick
+    sections = load_run_parameters("yaw_spin")
+    vehicle = VehicleParams.from_params(node_parameters(sections, "plant"))
+    controller = node_parameters(sections, "controller")
+    gamma = [controller["open_loop_hover_scale"] * vehicle.hover_gamma + d
+             for d in controller["open_loop_offset"]]
+    torque = vehicle.yaw_torque_coefficient * (gamma[0] - gamma[1] + gamma[2] - gamma[3])
+    assert torque == pytest.approx(0.4)  # b = 0.2 N·m, four offsets of ±0.5
+    found = re.search(r"a yaw torque b\(γ1 − γ2 \+ γ3 − γ4\) = ([0-9.]+) N·m .*?"
+                      r"ψ̈ = τ_z/I_zz = ([0-9.]+) rad/s²", text)
+    assert found, "no yaw torque in the yaw spin section"
+    assert float(found.group(1)) == pytest.approx(torque, rel=1e-3)
+    assert float(found.group(2)) == pytest.approx(torque / vehicle.inertia_kgm2[2], rel=1e-3)
+    assert "2b·0.5" not in text
+
+
+def test_consistency_section_judges_the_time_average(quick):
+    # The table's verdict is the time average against the band of its effective
+    # samples, and report.json carries the same figures.
+    path, text = quick
+    rows = _table_rows(text, "### Consistency: NEES")
+    data = json.loads((path.parent / "report.json").read_text())["nees"]["consistency"]
+    for key, row in zip(("pose", "twist", "all_12"), rows.values()):
+        check = data[key]
+        dof, mean, effective = int(row[0]), float(row[1]), int(row[3])
+        low, high = (float(v) for v in row[4].strip("[]").split(", "))
+        assert dof == check["dof"] == (12 if key == "all_12" else 6)
+        assert mean == pytest.approx(check["mean"], abs=0.01)
+        assert effective == check["effective_samples"] >= 1
+        assert (low, high) == pytest.approx(metrics.nees_band(dof, samples=effective), abs=0.01)
+        verdict = "cautious" if mean < low else "overconfident" if mean > high else "consistent"
+        assert row[5] == check["verdict"] == verdict
 
 
 def test_command_line_options():
