@@ -52,7 +52,7 @@ import yaml
 
 from . import registry, stop
 from .core.params import (ParameterError, get_bool, get_float, get_str, get_vector,
-                          load_run_parameters, node_parameters)
+                          load_run_parameters, merge_sections, node_parameters)
 from .core.trajectory import trajectory_from_params
 
 #: The folder holding this ``quad_ros`` package: node processes import the same code.
@@ -177,14 +177,17 @@ class RunPlan:
 def plan_run(scenario: str, *, seed: int | None = None, profile: str = "default",
              duration_s: float | None = None, realtime: bool = False,
              realtime_factor: float | None = None, vehicles: int = 1,
-             without: tuple[str, ...] = ()) -> RunPlan:
+             without: tuple[str, ...] = (),
+             overrides: dict[str, dict[str, Any]] | None = None) -> RunPlan:
     """Resolve a scenario into parameters and nodes; raise ParameterError for bad input.
 
     With ``vehicles`` > 1 the vehicles are ``/quad1`` … ``/quadN``, each with its
     own nodes, starting ``vehicle_spacing_m`` apart along x and flying the path
     moved by as much, each with its own noise (run seed + 1000·(i − 1)), all on
     one shared clock. ``without`` leaves roles of the vehicle graph to the
-    user's own nodes.
+    user's own nodes. ``overrides`` (``{section: {key: value}}``, as a parameter
+    file reads) is laid over the scenario's parameters before anything is derived
+    from them, as one more ``--params-file`` would be (``quad-ros sweep --set``).
     """
     for role in without:
         if role not in registry.VEHICLE_ROLES or role == "plant":
@@ -193,7 +196,7 @@ def plan_run(scenario: str, *, seed: int | None = None, profile: str = "default"
                                  f"(one of {choices})")
     if vehicles < 1:
         raise ParameterError(f"--vehicles must be at least 1, got {vehicles}")
-    sections = load_run_parameters(scenario, profile)
+    sections = merge_sections(load_run_parameters(scenario, profile), overrides or {})
     shared = sections.setdefault("/**", {})
     if seed is not None:
         shared["run_seed"] = seed
