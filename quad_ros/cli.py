@@ -161,6 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
     for name, helptext, module in (
             ("report", "reproduce the four studies (Q1-Q4) as report.md with figures", "report"),
             ("bench", "measure real-time factors", "bench"),
+            ("sweep", "run a scenario over many seeds and parameter values on Dask", "sweep"),
             # What ros2 topic and ros2 bag do, where there is no ros2 command.
             ("topics", "list the graph's topics and types", "graph_tools"),
             ("echo", "print a topic's messages", "graph_tools"),
@@ -175,6 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
 #: (adds the options, runs the command), by command.
 _COMMANDS = {"report": ("add_report_arguments", "cli_report"),
              "bench": ("add_bench_arguments", "cli_bench"),
+             "sweep": ("add_sweep_arguments", "cli_sweep"),
              "topics": ("add_topics_arguments", "cli_topics"),
              "echo": ("add_echo_arguments", "cli_echo"),
              "record": ("add_record_arguments", "cli_record"),
