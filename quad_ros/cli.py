@@ -37,9 +37,17 @@ def _default_out(scenario: str) -> Path:
     return Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{scenario}"
 
 
-def _metrics(result, outcome=None, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+def _metrics(result, outcome=None, extra: dict[str, Any] | None = None,
+             sections: dict[str, Any] | None = None) -> dict[str, Any]:
     flown = result is not None and len(result.time_s) > 0
     figures = result.metrics() if flown else {}
+    if sections is not None and flown:  # the faults of the scenario, and the estimate through them
+        from types import SimpleNamespace  # noqa: PLC0415
+
+        from .core.fault_metrics import fault_figures  # noqa: PLC0415
+        # A run read from its bag keeps every tick of the fault windows apart.
+        kept = getattr(result, "kept", None)
+        figures.update(fault_figures(sections, SimpleNamespace(**kept) if kept else result))
     if outcome is not None:
         figures["sim_time_s"] = outcome.sim_time_s
         figures["wall_time_s"] = outcome.wall_time_s
@@ -70,6 +78,17 @@ def _summary(figures: dict[str, Any], out: Path) -> None:
                 "estimation_nees_mean", "landing_error_m", "touchdown_speed_mps"):
         value = figures.get(key)
         print(f"  {key}: {'-' if value is None else f'{value:.3f}'}")
+    for sensor, kinds in figures.get("faults", {}).items():
+        for kind, f in kinds.items():
+            line = f"  {sensor} {kind} [{f['window_s'][0]:g}, {f['window_s'][1]:g}) s"
+            if f.get("max_error_m") is not None:
+                recovery = f["recovery_s"]
+                line += (f": max error {f['max_error_m']:.3f} m, 3-sigma band "
+                         f"{'holds' if f['inside_3sigma'] else 'misses'} the truth "
+                         f"(worst {f['max_sigma_ratio']:.2f} sigma), "
+                         + ("not back under 0.2 m within 5 s" if recovery is None
+                            else f"back under 0.2 m {recovery:.2f} s after"))
+            print(line)
     print(f"wrote {out}")
 
 
@@ -88,11 +107,17 @@ def command_run(args: argparse.Namespace) -> int:
         prepare_output_folder(out)
         write_parameter_file(plan, out / "params.yaml")
         result = simulate(plan.sections, seed=plan.seed, duration_s=plan.duration_s)
-        figures = _metrics(result, extra={"profile": args.profile, "mode": "core"})
+        extra: dict[str, Any] = {"profile": args.profile, "mode": "core"}
+        if "estimator_counts" in result.extra:
+            # What the estimator node counts in a graph run: the same checks and gates.
+            extra["node_counts"] = {f"{plan.namespace}/estimator":
+                                    result.extra["estimator_counts"]}
+        figures = _metrics(result, extra=extra, sections=plan.sections)
         _write_outputs(out, figures, result, not args.no_plots)
         _summary(figures, out)
         return 0
-    from .run_metrics import result_from_bag  # noqa: PLC0415
+    from .core.fault_metrics import fault_spans  # noqa: PLC0415
+    from .run_metrics import read_run  # noqa: PLC0415
 
     outcome = run(plan, out, processes=args.processes, progress=not args.quiet,
                   transport=args.transport, watchdog_s=args.watchdog)
@@ -101,10 +126,11 @@ def command_run(args: argparse.Namespace) -> int:
     vehicle = VehicleParams.from_params(node_parameters(plan.sections, "plant"))
     results = {}
     for ns in plan.namespaces:
-        try:
-            results[ns] = result_from_bag(out / "bag", scenario=plan.scenario, seed=plan.seed,
-                                          vehicle=vehicle, namespace=ns,
-                                          wall_time_s=outcome.wall_time_s)
+        try:  # one pass of the bag, in bounded memory: figures and a thinned series to plot
+            results[ns] = read_run(out / "bag", scenario=plan.scenario, seed=plan.seed,
+                                   vehicle=vehicle, namespace=ns,
+                                   wall_time_s=outcome.wall_time_s,
+                                   keep_s=fault_spans(plan.sections))
         except (ValueError, OSError) as error:  # nothing flown before the end
             print(f"quad-ros: no figures for {ns}: {error}", file=sys.stderr)
     result = results.get(plan.namespace)
@@ -113,9 +139,11 @@ def command_run(args: argparse.Namespace) -> int:
         "scenario": plan.scenario, "seed": plan.seed,
         "profile": args.profile, "mode": mode, "lockstep": not args.realtime,
         "without": list(plan.without),
-        "message_counts": result.extra["message_counts"] if result else outcome.message_counts})
+        "message_counts": result.extra["message_counts"] if result else outcome.message_counts},
+        sections=plan.sections)
     if len(results) > 1:
-        figures["vehicles"] = {ns: _metrics(r, outcome) for ns, r in results.items()}
+        figures["vehicles"] = {ns: _metrics(r, outcome, sections=plan.sections)
+                               for ns, r in results.items()}
     try:
         _write_outputs(out, figures, result, not args.no_plots)
     except OSError as error:  # a full disk: the bag is closed, metrics.json may not fit
@@ -128,6 +156,34 @@ def command_run(args: argparse.Namespace) -> int:
     if outcome.interrupted or requested():
         return 128 + int(outcome.signal or requested() or 2)
     return 1 if outcome.ended else 0
+
+
+def command_metrics(args: argparse.Namespace) -> int:
+    """Print the figures of a recorded run (``--out`` folder of ``quad-ros run``) as JSON,
+    measured again from its bag in one pass; the folder is left as it is."""
+    from .core.params import (VehicleParams, get_str, load_parameter_file,  # noqa: PLC0415
+                              node_parameters)
+    from .core.fault_metrics import fault_spans  # noqa: PLC0415
+    from .run_metrics import read_run  # noqa: PLC0415
+
+    folder = Path(args.run)
+    sections = load_parameter_file(folder / "params.yaml")
+    shared = node_parameters(sections, "plant")
+    try:
+        recorded = read_run(folder / "bag", scenario=get_str(shared, "scenario.name"),
+                            seed=int(shared.get("run_seed", 0)),
+                            vehicle=VehicleParams.from_params(shared),
+                            namespace=args.namespace, plot_ticks=2,
+                            keep_s=fault_spans(sections))
+    except (ValueError, OSError) as error:
+        print(f"quad-ros metrics: {error}", file=sys.stderr)
+        return 1
+    figures = _metrics(recorded, sections=sections)
+    for key in ("wall_time_s", "real_time_factor"):  # of the flight, not known here
+        del figures[key]
+    figures["message_counts"] = recorded.extra["message_counts"]
+    print(json.dumps(figures, indent=2))
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -158,6 +214,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--watchdog", type=float, default=30.0, metavar="S",
                      help="end the run when no tick completes for S wall seconds (default 30)")
     run.set_defaults(func=command_run)
+    figures = sub.add_parser("metrics", help="measure a recorded run's figures again from its bag")
+    figures.add_argument("run", help="the run's folder (with bag/ and params.yaml)")
+    figures.add_argument("--namespace", default="/quad", help="the vehicle (default /quad)")
+    figures.set_defaults(func=command_metrics)
     for name, helptext, module in (
             ("report", "reproduce the four studies (Q1-Q4) as report.md with figures", "report"),
             ("bench", "measure real-time factors", "bench"),
@@ -209,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args, rest = build_parser().parse_known_args(argv)
         args.rest = rest
-        if rest and args.command == "run":
+        if rest and args.command in ("run", "metrics"):
             build_parser().parse_args(argv)  # the usual error for an unknown option
         from .core.params import ParameterError  # noqa: PLC0415
         from .domain import DomainBusy  # noqa: PLC0415

@@ -35,13 +35,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import metrics
-from .configs import controller_config, estimator_config, plant_config
-from .frames import quaternion_to_euler
+from . import fusion
+from .configs import controller_config, estimator_config, plant_config, sensor_config
 from .model import as_commanded
 from .params import VehicleParams, get_bool, get_str, load_run_parameters, node_parameters
 from .rng import make_rng
-from .sensors import GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams, ImuSensor, fix_to_enu
+from .streaming_metrics import flight_figures
 from .trajectory import trajectory_from_params
 from .wind import WindModel
 
@@ -59,6 +58,8 @@ class SimulationResult:
     gamma : (N, 4) rotor commands applied over the next period.
     wind_mps : (N, 3) true wind velocity, world frame.
     estimate, covariance : (N, 12) and (N, 12, 12), or ``None`` without estimator.
+    extra : ``estimator_counts`` (the estimator node's fusion counts, see
+        :func:`quad_ros.core.fusion.tally`, when there is an estimator), design figures.
     """
 
     scenario: str
@@ -76,22 +77,24 @@ class SimulationResult:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def metrics(self) -> dict[str, Any]:
-        """The figures of ``metrics.json`` (SPEC §7) for this run."""
-        sim_time = float(self.time_s[-1] - self.time_s[0]) if len(self.time_s) > 1 else 0.0
-        result: dict[str, Any] = {
+        """The figures of ``metrics.json`` (SPEC §7) for this run.
+
+        Computed by the accumulators a run read back from its bag goes through
+        (:mod:`quad_ros.core.streaming_metrics`), so both give the same figures.
+        """
+        figures = flight_figures(
+            self.time_s, self.state, self.reference, self.gamma, self.estimate,
+            self.covariance, gamma_min=self.vehicle.gamma_min,
+            gamma_max=self.vehicle.gamma_max, landing_target_m=self.landing_target_m)
+        sim_time = figures.pop("sim_time_s")
+        return {
             "scenario": self.scenario,
             "seed": self.seed,
             "sim_time_s": sim_time,
             "wall_time_s": self.wall_time_s,
             "real_time_factor": sim_time / self.wall_time_s if self.wall_time_s > 0 else None,
+            **figures,
         }
-        result.update(metrics.tracking_metrics(self.state[:, 0:3], self.reference[:, 0:3]))
-        result.update(metrics.estimation_metrics(self.state, self.estimate, self.covariance))
-        result.update(metrics.landing_metrics(self.time_s, self.state, self.landing_target_m))
-        result["input_saturation_pct"] = metrics.saturation_pct(
-            self.gamma, self.vehicle.gamma_min, self.vehicle.gamma_max)
-        result["final_position_m"] = [float(v) for v in self.state[-1, 0:3]]
-        return result
 
 
 def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
@@ -133,14 +136,14 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
 
     use_estimator = get_bool(shared, "scenario.estimator") or feedback == "estimate"
     estimator = gps = imu = gyro = None
+    counts: dict[str, int] = {}
     if use_estimator:
-        estimator = estimator_config(node_parameters(sections, "estimator")).make_filter()
-        gps_params = GpsParams.from_params(node_parameters(sections, "gps"))
-        imu_params = ImuParams.from_params(node_parameters(sections, "imu"))
-        gyro_params = GyroParams.from_params(node_parameters(sections, "gyro"))
-        gps = GpsSensor(gps_params, make_rng(seed, gps_params.seed))
-        imu = ImuSensor(imu_params, make_rng(seed, imu_params.seed))
-        gyro = GyroSensor(gyro_params, make_rng(seed, gyro_params.seed))
+        estimator_cfg = estimator_config(node_parameters(sections, "estimator"))
+        estimator = estimator_cfg.make_filter()
+        counts = fusion.new_counts(estimator.use_specific_force)
+        # Each behind its faults (core/faults.py), as the sensor nodes build them.
+        gps, imu, gyro = (sensor_config(role, node_parameters(sections, role)).make_sensor(seed)
+                          for role in ("gps", "imu", "gyro"))
 
     # Rows collected as Python lists and made arrays once at the end: a row
     # assignment into a numpy array costs about a microsecond each.
@@ -157,7 +160,7 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
                 estimator.predict(gamma)
             # The command applied since the last tick (none before the first).
             _update_estimator(estimator, gps, imu, gyro, t, x, plant.acceleration_mps2,
-                              vehicle, gamma if k > 0 else None)
+                              vehicle, gamma if k > 0 else None, estimator_cfg.datum, counts)
         setpoint = reference.sample(t)
         r, gamma_ff = controller.reference(setpoint.position_m, setpoint.velocity_mps,
                                            setpoint.acceleration_mps2, setpoint.yaw_rad)
@@ -190,28 +193,34 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         covariance=np.array(covariances, dtype=float) if estimator else None,
         vehicle=vehicle, landing_target_m=np.asarray(reference.sample(reference.duration_s).position_m),
         extra={"reachability_rank": design.rank,
-               "spectral_radius": float(design.spectral_radius)},
+               "spectral_radius": float(design.spectral_radius),
+               **({"estimator_counts": counts} if estimator else {})},
     )
     result.wall_time_s = time.perf_counter() - started
     return result
 
 
-def _update_estimator(estimator, gps, imu, gyro, t, x, acceleration, vehicle, gamma) -> None:
-    """Feed the estimator every measurement due at ``t``, in the estimator node's order."""
+def _update_estimator(estimator, gps, imu, gyro, t, x, acceleration, vehicle, gamma, datum,
+                      counts) -> None:
+    """Feed the estimator every measurement due at ``t``, checked and gated as the
+    estimator node does (:mod:`quad_ros.core.fusion`), in its order, and count them."""
     if gps.due(t):
         fix = gps.measure(x[0:3])
-        enu = fix_to_enu(fix.latitude_deg, fix.longitude_deg, fix.altitude_m, gps.params.datum)
-        estimator.update_position(enu, fix.covariance_enu_m2)
+        fusion.tally(counts, "gps", fusion.fuse_fix(
+            estimator, fix.latitude_deg, fix.longitude_deg, fix.altitude_m,
+            fix.covariance_enu_m2, fix.status, fix.covariance_type, datum))
     if imu.due(t):
         sample = imu.measure(x, acceleration, vehicle.gravity_mps2)
-        estimator.update_attitude(quaternion_to_euler(*sample.orientation_xyzw),
-                                  sample.orientation_covariance)
+        fusion.tally(counts, "imu_orientation", fusion.fuse_orientation(
+            estimator, sample.orientation_xyzw, sample.orientation_covariance))
         if estimator.use_specific_force and gamma is not None:
-            estimator.update_specific_force(sample.specific_force_body_mps2, gamma,
-                                            sample.specific_force_covariance)
+            fusion.tally(counts, "imu_specific_force", fusion.fuse_specific_force(
+                estimator, sample.specific_force_body_mps2, gamma,
+                sample.specific_force_covariance))
     if gyro.due(t):
         sample = gyro.measure(x)
-        estimator.update_rates(sample.rates_body_radps, sample.covariance)
+        fusion.tally(counts, "gyro", fusion.fuse_rates(estimator, sample.rates_body_radps,
+                                                       sample.covariance))
 
 
 def run_scenario(name: str, seed: int = 0, profile: str = "default",
