@@ -92,6 +92,16 @@ def _summary(figures: dict[str, Any], out: Path) -> None:
     print(f"wrote {out}")
 
 
+def core_figures(plan, result, profile: str) -> dict[str, Any]:
+    """``metrics.json`` of a run of the core loop (``quad-ros run --core``, ``quad-ros
+    sweep --core``)."""
+    extra: dict[str, Any] = {"profile": profile, "mode": "core"}
+    if "estimator_counts" in result.extra:
+        # What the estimator node counts in a graph run: the same checks and gates.
+        extra["node_counts"] = {f"{plan.namespace}/estimator": result.extra["estimator_counts"]}
+    return _metrics(result, extra=extra, sections=plan.sections)
+
+
 def command_run(args: argparse.Namespace) -> int:
     """Fly one scenario through the node graph (or the core loop with ``--core``)."""
     from .core.params import VehicleParams, node_parameters  # noqa: PLC0415
@@ -107,12 +117,7 @@ def command_run(args: argparse.Namespace) -> int:
         prepare_output_folder(out)
         write_parameter_file(plan, out / "params.yaml")
         result = simulate(plan.sections, seed=plan.seed, duration_s=plan.duration_s)
-        extra: dict[str, Any] = {"profile": args.profile, "mode": "core"}
-        if "estimator_counts" in result.extra:
-            # What the estimator node counts in a graph run: the same checks and gates.
-            extra["node_counts"] = {f"{plan.namespace}/estimator":
-                                    result.extra["estimator_counts"]}
-        figures = _metrics(result, extra=extra, sections=plan.sections)
+        figures = core_figures(plan, result, args.profile)
         _write_outputs(out, figures, result, not args.no_plots)
         _summary(figures, out)
         return 0

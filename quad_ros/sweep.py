@@ -328,26 +328,27 @@ def run_one(job: Mapping[str, Any]) -> dict[str, Any]:
 
 def _run_core(job: Mapping[str, Any]) -> dict[str, Any]:
     from .analysis.consistency import series_to_arrays  # noqa: PLC0415
-    from .cli import _metrics  # noqa: PLC0415
+    from .cli import core_figures  # noqa: PLC0415
     from .core.simulation import simulate  # noqa: PLC0415
     from .graph import plan_run  # noqa: PLC0415
 
     plan = plan_run(job["scenario"], seed=job["seed"], profile=job["profile"],
                     duration_s=job["duration_s"], overrides=job["overrides"])
     result = simulate(plan.sections, seed=plan.seed, duration_s=plan.duration_s)
-    figures = _metrics(result, extra={"profile": job["profile"], "mode": "core"})
+    figures = core_figures(plan, result, job["profile"])
     return {"figures": figures, "series": series_to_arrays(run_series(result))}
 
 
 def run_series(result: Any) -> dict[str, Any]:
-    """The consistency series of a run: NEES per block, and the NIS of each sensor
-    where the run carries them (``result.extra["nis"]``: ``{sensor: (dof,
-    time_s, values)}``)."""
+    """The consistency series of a run: NEES per block over every tick, and the NIS
+    of each fusion channel where the run carries them (the core loop's
+    ``result.extra["nis"]``: ``{channel: (dof, time_s, values)}``; the graph's
+    estimator does not publish its innovations)."""
     from .analysis.consistency import Series, nees_of_run  # noqa: PLC0415
 
     series = nees_of_run(result.time_s, result.state, result.estimate, result.covariance)
-    for sensor, (dof, time_s, values) in sorted(result.extra.get("nis", {}).items()):
-        series[f"nis.{sensor}"] = Series(int(dof), time_s, values)
+    for channel, (dof, time_s, values) in sorted(result.extra.get("nis", {}).items()):
+        series[f"nis.{channel}"] = Series(int(dof), time_s, values)
     return series
 
 
@@ -395,26 +396,32 @@ def _child_main() -> int:
 
     stop.install()
     job = json.loads(sys.stdin.read())
+    from types import SimpleNamespace  # noqa: PLC0415
+
+    from .analysis.consistency import nees_of_run, series_to_arrays  # noqa: PLC0415
     from .cli import _metrics  # noqa: PLC0415
     from .core.params import VehicleParams, node_parameters  # noqa: PLC0415
     from .graph import plan_run, run  # noqa: PLC0415
-    from .run_metrics import result_from_bag  # noqa: PLC0415
-    from .analysis.consistency import series_to_arrays  # noqa: PLC0415
+    from .run_metrics import read_run  # noqa: PLC0415
 
     plan = plan_run(job["scenario"], seed=job["seed"], profile=job["profile"],
                     duration_s=job["duration_s"], overrides=job["overrides"])
     folder = Path(job["folder"])
     outcome = run(plan, folder, progress=False)
     vehicle = VehicleParams.from_params(node_parameters(plan.sections, "plant"))
-    result = result_from_bag(folder / "bag", scenario=plan.scenario, seed=plan.seed,
-                             vehicle=vehicle, namespace=plan.namespace,
-                             wall_time_s=outcome.wall_time_s)
-    figures = _metrics(result, outcome, {
+    # One pass of the bag, as quad-ros run reads it, keeping every tick for the NEES.
+    recorded = read_run(folder / "bag", scenario=plan.scenario, seed=plan.seed,
+                        vehicle=vehicle, namespace=plan.namespace,
+                        wall_time_s=outcome.wall_time_s,
+                        keep_s=[(0.0, plan.duration_s + 1.0)])
+    figures = _metrics(recorded, outcome, {
         "scenario": plan.scenario, "seed": plan.seed, "profile": job["profile"],
-        "mode": "in_process (bus)", "lockstep": True,
-        "message_counts": result.extra["message_counts"],
-        "ros_domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0"))})
-    write_run(folder, figures, series_to_arrays(run_series(result)))
+        "mode": "in_process (bus)", "lockstep": True, "without": [],
+        "message_counts": recorded.extra["message_counts"],
+        "ros_domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0"))}, sections=plan.sections)
+    every = SimpleNamespace(**recorded.kept)
+    series = nees_of_run(every.time_s, every.state, every.estimate, every.covariance)
+    write_run(folder, figures, series_to_arrays(series))
     return 0
 
 

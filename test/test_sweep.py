@@ -183,6 +183,28 @@ def test_anees_of_the_sweep_is_the_average_of_its_runs_nees(core_sweep):
                 block_summary = combo["consistency"][f"nees.{block}"]
                 assert block_summary["inside_pct"] == pytest.approx(inside)
                 assert block_summary["runs"] == 3 and block_summary["steps"] == 501
+    # ANIS: one NIS per update whose innovation the filter computed, fused or gated.
+    for combo in summary["combinations"]:
+        channels = {"gps", "imu_orientation", "gyro"} | (
+            {"imu_specific_force"} if combo["values"][SETTING] == "true" else set())
+        assert {n for n in combo["consistency"] if n.startswith("nis.")} == \
+            {f"nis.{c}" for c in channels}
+        for seed in SEEDS:
+            folder = core_sweep / "runs" / combo["folder"] / f"seed-{seed}"
+            counts = json.loads((folder / "metrics.json").read_text())["node_counts"][
+                "/quad/estimator"]
+            with np.load(folder / "consistency.npz") as run:
+                for channel in channels:
+                    values = run[f"nis.{channel}.values"]
+                    assert int(run[f"nis.{channel}.dof"]) == 3
+                    assert values.size == counts[f"{channel}_accepted"] + counts.get(
+                        f"{channel}_rejected_innovation", 0)
+                    assert np.all(values >= 0.0)
+                gps_time = run["nis.gps.time_s"]
+                assert gps_time.size == 51 and np.allclose(np.diff(gps_time), 0.1)
+        # The sensors' noise is what the filter assumes: the ANIS near its 3 dof.
+        for channel in channels:
+            assert 2.0 < combo["consistency"][f"nis.{channel}"]["mean"] < 4.5, channel
     # The block NEES of one sample is the NEES of that block's marginal.
     from quad_ros.core.simulation import run_scenario  # noqa: PLC0415
 

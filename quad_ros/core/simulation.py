@@ -36,6 +36,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import fusion
+from .estimation import ACCEPTED, INNOVATION
 from .configs import controller_config, estimator_config, plant_config, sensor_config
 from .model import as_commanded
 from .params import VehicleParams, get_bool, get_str, load_run_parameters, node_parameters
@@ -59,7 +60,10 @@ class SimulationResult:
     wind_mps : (N, 3) true wind velocity, world frame.
     estimate, covariance : (N, 12) and (N, 12, 12), or ``None`` without estimator.
     extra : ``estimator_counts`` (the estimator node's fusion counts, see
-        :func:`quad_ros.core.fusion.tally`, when there is an estimator), design figures.
+        :func:`quad_ros.core.fusion.tally`, when there is an estimator), ``nis``
+        (``{channel: (dof, time_s, values)}``: the normalised innovation squared of
+        every update whose innovation the filter computed, fused or gated, per
+        channel of :data:`quad_ros.core.fusion.CHANNELS`), design figures.
     """
 
     scenario: str
@@ -137,6 +141,7 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
     use_estimator = get_bool(shared, "scenario.estimator") or feedback == "estimate"
     estimator = gps = imu = gyro = None
     counts: dict[str, int] = {}
+    nis: dict[str, tuple[list[float], list[float]]] = {}
     if use_estimator:
         estimator_cfg = estimator_config(node_parameters(sections, "estimator"))
         estimator = estimator_cfg.make_filter()
@@ -160,7 +165,8 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
                 estimator.predict(gamma)
             # The command applied since the last tick (none before the first).
             _update_estimator(estimator, gps, imu, gyro, t, x, plant.acceleration_mps2,
-                              vehicle, gamma if k > 0 else None, estimator_cfg.datum, counts)
+                              vehicle, gamma if k > 0 else None, estimator_cfg.datum, counts,
+                              nis)
         setpoint = reference.sample(t)
         r, gamma_ff = controller.reference(setpoint.position_m, setpoint.velocity_mps,
                                            setpoint.acceleration_mps2, setpoint.yaw_rad)
@@ -194,33 +200,51 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         vehicle=vehicle, landing_target_m=np.asarray(reference.sample(reference.duration_s).position_m),
         extra={"reachability_rank": design.rank,
                "spectral_radius": float(design.spectral_radius),
-               **({"estimator_counts": counts} if estimator else {})},
+               **({"estimator_counts": counts,
+                   "nis": {channel: (NIS_DOF, np.array(times), np.array(values))
+                           for channel, (times, values) in nis.items()}} if estimator else {})},
     )
     result.wall_time_s = time.perf_counter() - started
     return result
 
 
+#: Values each fusion channel measures (position, Euler angles, specific force,
+#: rates: three each): the degrees of freedom of its NIS.
+NIS_DOF = 3
+
+#: Outcomes of a fusion after which the filter's ``last_nis`` is that update's: it
+#: computed the innovation (and fused it, or refused it at the gate).
+_WITH_NIS = (ACCEPTED, INNOVATION)
+
+
 def _update_estimator(estimator, gps, imu, gyro, t, x, acceleration, vehicle, gamma, datum,
-                      counts) -> None:
+                      counts, nis) -> None:
     """Feed the estimator every measurement due at ``t``, checked and gated as the
-    estimator node does (:mod:`quad_ros.core.fusion`), in its order, and count them."""
+    estimator node does (:mod:`quad_ros.core.fusion`), in its order, count them and
+    note each update's NIS in ``nis`` (``{channel: (times, values)}``)."""
+    def done(channel: str, outcome: str) -> None:
+        fusion.tally(counts, channel, outcome)
+        if outcome in _WITH_NIS:
+            times, values = nis.setdefault(channel, ([], []))
+            times.append(t)
+            values.append(estimator.last_nis)
+
     if gps.due(t):
         fix = gps.measure(x[0:3])
-        fusion.tally(counts, "gps", fusion.fuse_fix(
+        done("gps", fusion.fuse_fix(
             estimator, fix.latitude_deg, fix.longitude_deg, fix.altitude_m,
             fix.covariance_enu_m2, fix.status, fix.covariance_type, datum))
     if imu.due(t):
         sample = imu.measure(x, acceleration, vehicle.gravity_mps2)
-        fusion.tally(counts, "imu_orientation", fusion.fuse_orientation(
+        done("imu_orientation", fusion.fuse_orientation(
             estimator, sample.orientation_xyzw, sample.orientation_covariance))
         if estimator.use_specific_force and gamma is not None:
-            fusion.tally(counts, "imu_specific_force", fusion.fuse_specific_force(
+            done("imu_specific_force", fusion.fuse_specific_force(
                 estimator, sample.specific_force_body_mps2, gamma,
                 sample.specific_force_covariance))
     if gyro.due(t):
         sample = gyro.measure(x)
-        fusion.tally(counts, "gyro", fusion.fuse_rates(estimator, sample.rates_body_radps,
-                                                       sample.covariance))
+        done("gyro", fusion.fuse_rates(estimator, sample.rates_body_radps, sample.covariance))
 
 
 def run_scenario(name: str, seed: int = 0, profile: str = "default",
