@@ -319,11 +319,23 @@ def run_one(job: Mapping[str, Any]) -> dict[str, Any]:
     run's folder as the worker sees it: graph runs write their bag there).
 
     Returns ``{"figures": metrics.json's content, "series": the NEES (and NIS)
-    series as :func:`~quad_ros.analysis.consistency.series_to_arrays` arrays}``.
+    series as :func:`~quad_ros.analysis.consistency.series_to_arrays` arrays,
+    "cpu_s": the CPU time the run took}``.
     """
-    if job["core"]:
-        return _run_core(job)
-    return _run_graph(job)
+    import resource  # noqa: PLC0415
+
+    def cpu_s() -> float:
+        # The worker's own CPU, and its children's (a graph run's process) once waited for.
+        own = resource.getrusage(resource.RUSAGE_SELF)
+        children = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+    before = cpu_s()
+    result = _run_core(job) if job["core"] else _run_graph(job)
+    # A worker running several tasks at once counts their CPU together: exact with
+    # the local cluster's single-threaded workers, approximate elsewhere.
+    result["cpu_s"] = cpu_s() - before
+    return result
 
 
 def _run_core(job: Mapping[str, Any]) -> dict[str, Any]:
@@ -446,7 +458,7 @@ def write_run(folder: Path, figures: Mapping[str, Any], series: Mapping[str, Any
     import numpy as np  # noqa: PLC0415
 
     folder.mkdir(parents=True, exist_ok=True)
-    _write_atomically(folder / SERIES_FILE, lambda file: np.savez(file, **series))
+    _write_atomically(folder / SERIES_FILE, lambda file: np.savez_compressed(file, **series))
     text = json.dumps(figures, indent=2) + "\n"
     _write_atomically(folder / METRICS_FILE, lambda file: file.write(text.encode()))
 
@@ -585,7 +597,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, client=None, workers: int | None = 
             record(job, *read_run(runs_dir / job.key))
 
     started = time.perf_counter()
-    failed, busy_s, cluster_size = 0, 0.0, None
+    failed, busy_s, cluster_size, cpu = 0, 0.0, None, []
     if todo:
         own = client is None
         cluster = None
@@ -593,7 +605,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, client=None, workers: int | None = 
             client, cluster = _client(workers, scheduler)
         try:
             cluster_size = workers_of(client)
-            failed, busy_s = _execute(client, spec, todo, runs_dir, record, progress)
+            failed, busy_s = _execute(client, spec, todo, runs_dir, record, progress, cpu)
         finally:
             if own:
                 client.close()
@@ -607,16 +619,21 @@ def run_sweep(spec: SweepSpec, out: Path, *, client=None, workers: int | None = 
     summary.update(executed=len(todo), skipped=skipped, failed=failed, throughput={
         "runs": len(todo), "wall_time_s": wall, "running_s": busy_s,
         "cluster": cluster_size,
-        "runs_per_min": 60.0 * len(todo) / busy_s if todo and busy_s > 0 else None})
+        "runs_per_min": 60.0 * len(todo) / busy_s if todo and busy_s > 0 else None,
+        # CPU per run, and the cores the runs had on average: runs/min is about
+        # 60 x cores / cpu_s_per_run, whatever limits the cores.
+        "cpu_s_per_run": sum(cpu) / len(cpu) if cpu else None,
+        "cores_used": sum(cpu) / busy_s if cpu and busy_s > 0 else None})
     write_outputs(out, spec, combos, ordered, summary, consistency, plots)
     return SweepOutcome(ordered, summary, len(todo), skipped, failed, wall)
 
 
 def _execute(client, spec: SweepSpec, todo: list[Job], runs_dir: Path, record,
-             progress: bool) -> tuple[int, float]:
+             progress: bool, cpu: list[float]) -> tuple[int, float]:
     """Run ``todo`` on the cluster, a bounded window in flight; each result is written
-    and recorded as it arrives. Returns the number of runs that failed and the wall
-    time from the first submission to the last result, s."""
+    and recorded as it arrives, its CPU time appended to ``cpu``. Returns the number
+    of runs that failed and the wall time from the first submission to the last
+    result, s."""
     from distributed import as_completed  # noqa: PLC0415
     from tqdm import tqdm  # noqa: PLC0415
 
@@ -654,6 +671,7 @@ def _execute(client, spec: SweepSpec, todo: list[Job], runs_dir: Path, record,
             else:
                 write_run(runs_dir / job.key, result["figures"], result["series"])
                 record(job, result["figures"], result["series"])
+                cpu.append(result["cpu_s"])
             future.release()
             for following in itertools.islice(pending, max(0, window() - len(in_flight))):
                 submit(following)
@@ -763,12 +781,17 @@ def _no_nan(value: Any) -> Any:
 
 def _print_summary(outcome: SweepOutcome, out: Path) -> None:
     summary = outcome.summary
-    rate = summary["throughput"]["runs_per_min"]
+    throughput = summary["throughput"]
+    rate = ""
+    if throughput["runs_per_min"]:
+        rate = f", {throughput['runs_per_min']:.1f} runs/min"
+    if throughput["cpu_s_per_run"] is not None:
+        rate += (f" ({throughput['cpu_s_per_run']:.1f} CPU s a run, "
+                 f"{throughput['cores_used']:.2f} cores busy)")
     print(f"{summary['scenario']} ({summary['mode']}): {summary['runs']} runs, "
           f"{outcome.executed} run now, {outcome.skipped} finished before, "
           f"{outcome.failed} failed, {summary['ended']} ended early; "
-          f"{outcome.wall_time_s:.1f} s"
-          + (f", {rate:.1f} runs/min" if rate else ""))
+          f"{outcome.wall_time_s:.1f} s{rate}")
     for combo in summary["combinations"]:
         name = ", ".join(f"{k}={v}" for k, v in combo["values"].items()) or "all runs"
         print(f"  {name} ({combo['runs']} runs):")

@@ -172,7 +172,7 @@ def test_anees_of_the_sweep_is_the_average_of_its_runs_nees(core_sweep):
                     with np.load(folder / "consistency.npz") as run:
                         series.append(run[f"nees.{block}.values"])
                         assert int(run[f"nees.{block}.dof"]) == dof
-                average = np.mean(series, axis=0)
+                average = np.mean(np.array(series, dtype=float), axis=0)
                 name = f"{combo['folder']}/nees.{block}"
                 assert np.allclose(sweep_arrays[f"{name}.average"], average, rtol=1e-12)
                 assert np.all(sweep_arrays[f"{name}.runs"] == 3)
@@ -397,6 +397,7 @@ def test_a_graph_sweep_gives_the_figures_of_the_core_loop(cluster, tmp_path):
         with np.load(graph_out / "runs" / graph_row["run"] / "consistency.npz") as g, \
                 np.load(core_out / "runs" / core_row["run"] / "consistency.npz") as c:
             for block in ("pose", "twist"):
+                # Single precision on disk: one rounding step apart at most.
                 assert np.allclose(g[f"nees.{block}.values"], c[f"nees.{block}.values"],
-                                   rtol=1e-7, atol=1e-9)
+                                   rtol=3e-7, atol=1e-9)
                 assert np.allclose(g[f"nees.{block}.time_s"], c[f"nees.{block}.time_s"])

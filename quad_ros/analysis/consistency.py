@@ -234,11 +234,17 @@ class Consistency:
 
 def series_to_arrays(series: Mapping[str, Series]) -> dict[str, np.ndarray]:
     """One run's series as arrays for ``numpy.savez`` (``<name>.time_s``, ``.values``,
-    ``.dof``); :func:`series_from_arrays` reads them back."""
+    ``.dof``); :func:`series_from_arrays` reads them back.
+
+    The values are single precision (7 digits, far finer than a χ² band): half the
+    bytes a run sends to the client and keeps on disk, 10 000 runs of a 100 s
+    mission being some 10 GB in double. Done here, at the source, so a run read
+    back from its folder adds exactly what it added when it came from its worker.
+    """
     arrays = {}
     for name, one in series.items():
         arrays[f"{name}.time_s"] = np.asarray(one.time_s, dtype=float)
-        arrays[f"{name}.values"] = np.asarray(one.values, dtype=float)
+        arrays[f"{name}.values"] = np.asarray(one.values, dtype=np.float32)
         arrays[f"{name}.dof"] = np.array(int(one.dof))
     return arrays
 
