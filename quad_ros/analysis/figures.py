@@ -155,7 +155,7 @@ def write_consistency_plots(folder: Path, combos: Sequence[Any],
                 axes.legend(fontsize="small", loc="upper left")
         figure.axes[-1].set_xlabel("time [s]")
         figure.suptitle(_combination_name(combo.labels), fontsize="small")
-        figure.tight_layout()
+        figure.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.25 / figure.get_figheight()))
         written.append(_save(figure, folder / f"anees_{combo.slug}.png"))
     return written
 
