@@ -92,6 +92,9 @@ RESERVED = {"run_seed": "the seeds come from --seeds",
             "scenario.duration_s": "the duration comes from --duration",
             "scenario.name": "the scenario is the command's argument"}
 
+#: Numbers of a row that say which run it is, not how it went: no statistics of them.
+NOT_FIGURES = ("seed", "ros_domain_id")
+
 #: Longest readable folder name for a combination of values.
 MAX_SLUG = 96
 
@@ -702,7 +705,7 @@ def summarise(spec: SweepSpec, combos: list[Combination], rows: list[dict[str, A
     from .analysis.statistics import describe_rows, numeric_columns  # noqa: PLC0415
 
     ok = [row for row in rows if row["status"] == "ok"]
-    columns = numeric_columns(ok, exclude=["seed", *(s.key for s in spec.settings)])
+    columns = numeric_columns(ok, exclude=[*NOT_FIGURES, *(s.key for s in spec.settings)])
     by_parameter = {}
     for setting in spec.settings:
         by_parameter[setting.key] = {
