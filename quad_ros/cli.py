@@ -92,6 +92,16 @@ def _summary(figures: dict[str, Any], out: Path) -> None:
     print(f"wrote {out}")
 
 
+def core_figures(plan, result, profile: str) -> dict[str, Any]:
+    """``metrics.json`` of a run of the core loop (``quad-ros run --core``, ``quad-ros
+    sweep --core``)."""
+    extra: dict[str, Any] = {"profile": profile, "mode": "core"}
+    if "estimator_counts" in result.extra:
+        # What the estimator node counts in a graph run: the same checks and gates.
+        extra["node_counts"] = {f"{plan.namespace}/estimator": result.extra["estimator_counts"]}
+    return _metrics(result, extra=extra, sections=plan.sections)
+
+
 def command_run(args: argparse.Namespace) -> int:
     """Fly one scenario through the node graph (or the core loop with ``--core``)."""
     from .core.params import VehicleParams, node_parameters  # noqa: PLC0415
@@ -107,12 +117,7 @@ def command_run(args: argparse.Namespace) -> int:
         prepare_output_folder(out)
         write_parameter_file(plan, out / "params.yaml")
         result = simulate(plan.sections, seed=plan.seed, duration_s=plan.duration_s)
-        extra: dict[str, Any] = {"profile": args.profile, "mode": "core"}
-        if "estimator_counts" in result.extra:
-            # What the estimator node counts in a graph run: the same checks and gates.
-            extra["node_counts"] = {f"{plan.namespace}/estimator":
-                                    result.extra["estimator_counts"]}
-        figures = _metrics(result, extra=extra, sections=plan.sections)
+        figures = core_figures(plan, result, args.profile)
         _write_outputs(out, figures, result, not args.no_plots)
         _summary(figures, out)
         return 0
@@ -221,6 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
     for name, helptext, module in (
             ("report", "reproduce the four studies (Q1-Q4) as report.md with figures", "report"),
             ("bench", "measure real-time factors", "bench"),
+            ("sweep", "run a scenario over many seeds and parameter values on Dask", "sweep"),
             # What ros2 topic and ros2 bag do, where there is no ros2 command.
             ("topics", "list the graph's topics and types", "graph_tools"),
             ("echo", "print a topic's messages", "graph_tools"),
@@ -235,6 +241,7 @@ def build_parser() -> argparse.ArgumentParser:
 #: (adds the options, runs the command), by command.
 _COMMANDS = {"report": ("add_report_arguments", "cli_report"),
              "bench": ("add_bench_arguments", "cli_bench"),
+             "sweep": ("add_sweep_arguments", "cli_sweep"),
              "topics": ("add_topics_arguments", "cli_topics"),
              "echo": ("add_echo_arguments", "cli_echo"),
              "record": ("add_record_arguments", "cli_record"),

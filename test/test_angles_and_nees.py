@@ -209,7 +209,8 @@ def test_consistency_figures_of_a_known_series():
 WRAP_AT = {("core/frames.py", "wrap_angle")}
 NEES_FUNCTIONS = {("core/metrics.py", name) for name in
                   ("nees_band", "nees_series", "nees_inside_pct", "nees_consistency",
-                   "NeesConsistency")}
+                   "NeesConsistency")} | {
+    ("analysis/consistency.py", "nees_of_run")}  # a run's blocks, each by nees_series
 #: χ² quantiles: the band, and the innovation gates' one-sided threshold.
 CHI2_AT = {("core/metrics.py", "nees_band"), ("core/estimation.py", "gate_threshold")}
 #: Names that take χ² quantiles or distribution values from scipy.

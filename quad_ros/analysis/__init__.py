@@ -12,10 +12,14 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Offline analysis with the numerical core: closed forms, linear models, filter costs.
+"""Offline analysis with the numerical core.
 
-Nothing here runs the graph or draws: the report (:mod:`quad_ros.report`) and
-the tests call these on the parameters and on recorded time series. The
-per-sample figures shared with the nodes (angle wrap, NEES, χ² band) live in
-the core (:mod:`quad_ros.core.frames`, :mod:`quad_ros.core.metrics`).
+- one run's closed forms, linear models and filter costs (``analytic``,
+  ``linear_models``, ``filter_cost``), for the report and the tests;
+- what many runs say together (``consistency``: ANEES and ANIS with their χ²
+  bounds; ``statistics``; ``figures``: the plots of a sweep, ``quad-ros sweep``).
+
+Nothing here runs the graph. The per-sample figures shared with the nodes
+(angle wrap, NEES, χ² band) live in the core (:mod:`quad_ros.core.frames`,
+:mod:`quad_ros.core.metrics`).
 """
