@@ -97,7 +97,7 @@ def node_launchers() -> list[str]:
 DATA_FILES = [
     ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
     (f"share/{PACKAGE}", ["package.xml"]),
-    (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+    (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
     (f"share/{PACKAGE}/config/scenarios", sorted(glob("config/scenarios/*.yaml"))),
 ]
 if any(command in sys.argv[1:] for command in WHEEL_COMMANDS):

@@ -790,8 +790,11 @@ def run(plan: RunPlan, out: Path, *, processes: bool = False, progress: bool = T
     :class:`~quad_ros.run_folder.OutputFolderError` when ``out`` cannot take the
     run: both before anything is written.
     """
+    from .dds import use_discovery_profile  # noqa: PLC0415
     from .domain import DomainClaim  # noqa: PLC0415
     from .run_folder import prepare_output_folder  # noqa: PLC0415
+
+    use_discovery_profile()  # this process's participant and the nodes'
 
     # Signals are raised between two spins, never inside a callback (quad_ros.stop).
     with DomainClaim(), stop.deferred():

@@ -45,6 +45,8 @@ from rclpy.node import Node, NodeNameNonExistentError
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 import yaml
 
+from .dds import use_discovery_profile
+
 #: Seconds between two looks at the graph while waiting for a topic.
 POLL_S = 0.05
 #: Seconds the graph must stay unchanged before discovery counts as settled.
@@ -423,6 +425,7 @@ class _RosContext:
     def __init__(self, context: rclpy.context.Context | None) -> None:
         self.owned = context is None and not rclpy.ok()
         if self.owned:
+            use_discovery_profile()
             rclpy.init()
         self.context = context or rclpy.get_default_context()
 

@@ -118,7 +118,7 @@ def test_nodes_started_by_hand_start_at_once_and_the_plant_ends_the_run(tmp_path
                 start(role)
         others = {f"/quad/{role}" for role in roles if role != last}
         probe.spin_until(lambda: probe.nodes() >= others, 90.0, "the first nodes")
-        last_started = time.perf_counter()
+        last_started, last_started_wall = time.perf_counter(), time.time()
         start(last)
         probe.spin_until(lambda: f"/quad/{last}" in probe.nodes(), 90.0, "the last node")
         all_up = time.perf_counter()
@@ -127,13 +127,18 @@ def test_nodes_started_by_hand_start_at_once_and_the_plant_ends_the_run(tmp_path
         # What is left once the last node is up is the middleware's discovery of it
         # by the others (the plant starts once its peers are matched).
         assert moved - all_up < 3.5
-        print(f"first step {moved - last_started:.2f} s after the last node was started, "
-              f"{moved - all_up:.2f} s after every node was seen")
+        print(f"the probe saw the first step {moved - last_started:.2f} s after the last "
+              f"node was started, {moved - all_up:.2f} s after it saw every node")
         probe.spin_until(lambda: probe.t >= 20.0 - 1e-9, 120.0, "the end of the scenario")
         plant = children["plant"]
         _, stderr = plant.communicate(timeout=60)
         assert plant.returncode == 0, stderr[-2000:]
         assert "scenario complete at t = 20.000 s" in stderr
+        # The plant's own log line (wall-clock stamp): no probe's discovery in it.
+        started = next(line for line in stderr.splitlines() if line.endswith("]: started"))
+        started_wall = float(started.split("]")[1].strip(" ["))
+        print(f"the plant started {started_wall - last_started_wall:.2f} s after it was "
+              f"launched, the last node")
         assert "Traceback" not in stderr
         assert probe.t == pytest.approx(20.0)
     finally:

@@ -55,12 +55,13 @@ class ParameterError(ValueError):
 
 
 def config_path(name: str) -> Path:
-    """Path of a shipped parameter file (``default`` or ``seed`` profile, or a file name).
+    """Path of a shipped configuration file (``default`` or ``seed`` profile, or a file
+    name: a parameter file, or the middleware profile ``fastdds_discovery.xml``).
 
     Looks beside the source tree first, then in the share folder of the prefix
     the package is installed in, then in the interpreter's.
     """
-    file_name = name if name.endswith(".yaml") else f"{name}.yaml"
+    file_name = name if Path(name).suffix in (".yaml", ".xml") else f"{name}.yaml"
     candidates = [CONFIG_DIR / file_name]
     # Installed: <prefix>/lib/pythonX.Y/site-packages/quad_ros/core/params.py next to
     # <prefix>/share/quad_ros/config/ (a colcon install prefix or a venv).

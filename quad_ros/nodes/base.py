@@ -53,6 +53,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.time import Time
 
 from .. import registry, wire
+from ..dds import use_discovery_profile
 from ..core.params import (ParameterError, check_known_keys, config_path, load_parameter_file,
                            node_parameters)
 from .intra import BusPublisher, LocalBus

@@ -48,6 +48,7 @@ from rclpy.parameter import Parameter
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from ..bag import BagStopped, BagWriter, typestore
+from ..dds import use_discovery_profile
 from ..graph_tools import compatible_qos, import_message_type, make_executor, spin_until
 from ..wire import header_stamp_ns
 
