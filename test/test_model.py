@@ -24,9 +24,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from quad_ros.core.frames import rotation_matrix
-from quad_ros.core.model import (Quadcopter, clamp_inputs, derivative, nonlinear_rk4,
-                                 rk4_step)
+from quad_ros.core.model import (Contact, Quadcopter, clamp_inputs, contact_in_step, derivative,
+                                 nonlinear_rk4, rk4_step)
 from quad_ros.core.params import VehicleParams, load_profile
+from quad_ros.core.wind import WindModel, WindParams
 
 DT = 1e-3  # physics step of the default profile, s
 
@@ -109,6 +110,84 @@ def test_free_fall_follows_linear_drag_solution_then_rests(params):
     assert quad.resting
     assert x[3:6] == [0.0, 0.0, 0.0]
     assert quad.acceleration_mps2 == (0.0, 0.0, 0.0)
+
+
+def free_fall_impact(z0: float, p: VehicleParams) -> tuple[float, float]:
+    """(time s, speed m/s) at which a body falling from rest at z0 under gravity and
+    linear drag meets z = 0: the root of z(t), by bisection, and ż there."""
+    low, high = 0.0, 10.0
+    for _ in range(200):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if free_fall_height(mid, z0, p) > 0.0 else (low, mid)
+    t = 0.5 * (low + high)
+    kd_m = p.linear_drag_nspm / p.mass_kg
+    return t, p.gravity_mps2 / kd_m * (1.0 - math.exp(-kd_m * t))
+
+
+def test_free_fall_meets_the_ground_at_the_closed_form_instant_and_speed(params):
+    # The contact is found inside the 1 ms step that crosses z = 0, not at its end
+    # (7.8 mm further down at this speed) nor at a control tick.
+    t_impact, v_impact = free_fall_impact(5.0, params)
+    assert t_impact == pytest.approx(1.13744, abs=1e-5) and v_impact == pytest.approx(7.8135,
+                                                                                       abs=1e-4)
+    quad = Quadcopter(params, at_height(5.0))
+    for _ in range(300):
+        quad.advance([0.0] * 4, DT, 10)
+    contacts = quad.take_contacts()
+    assert len(contacts) == 1, contacts  # and it rests: no second contact
+    (contact,) = contacts
+    assert contact.time_s == pytest.approx(t_impact, abs=1e-9)
+    assert contact.speed_mps == pytest.approx(v_impact, abs=1e-6)
+    assert contact.velocity_mps[0:2] == (0.0, 0.0)
+    assert quad.take_contacts() == []  # taken once
+
+
+def test_contact_in_step_solves_the_crossing_of_a_cubic():
+    # z(t) = 0.01 − 2t − 4t² over a step of 10 ms: zero at t = 4.7214 ms; ż = −2 − 8t.
+    def z(t):
+        return 0.01 - 2.0 * t - 4.0 * t * t
+
+    dt = 0.01
+    start = at_height(z(0.0), vz=-2.0, vx=1.0)
+    end = at_height(z(dt), vz=-2.0 - 8.0 * dt, vx=1.5)
+    contact = contact_in_step(start, end, 3.0, dt)
+    root = (-2.0 + math.sqrt(4.0 + 16.0 * 0.01)) / 8.0
+    assert isinstance(contact, Contact)
+    assert contact.time_s == pytest.approx(3.0 + root, abs=1e-12)
+    assert contact.velocity_mps[2] == pytest.approx(-2.0 - 8.0 * root, abs=1e-12)
+    assert contact.velocity_mps[0] == pytest.approx(1.0 + 0.5 * root / dt, abs=1e-12)
+
+
+def test_a_resting_vehicle_makes_no_contacts_and_one_that_lands_makes_one(params):
+    resting = Quadcopter(params)
+    falling = Quadcopter(params, at_height(0.02, vz=-0.1))
+    for _ in range(100):
+        resting.advance([0.7] * 4, DT, 10)   # below the weight: stays at rest
+        falling.advance([0.7] * 4, DT, 10)
+    assert resting.take_contacts() == [] and resting.state == [0.0] * 12
+    (contact,) = falling.take_contacts()
+    assert 0.0 < contact.time_s < 0.2 and contact.velocity_mps[2] < -0.1
+    assert falling.state == [0.0] * 12 and falling.resting
+
+
+def test_acceleration_is_under_the_wind_of_its_instant_at_every_redraw(params):
+    # The random wind is drawn again every 0.1 s. The acceleration published with
+    # the state at a tick must be that of the wind published with it (the new
+    # draw), not of the last physics step's (the previous draw).
+    wind = WindModel.seeded(WindParams(enabled=True, random_amplitude_mps=(2.0, 2.0, 1.0)), 0)
+    quad = Quadcopter(params, at_height(5.0, vx=0.5))
+    rng = np.random.default_rng(1)
+    checked = redraws = mismatches = 0
+    for tick in range(1, 1001):
+        gamma = list(rng.uniform(0.6, 0.9, 4))
+        quad.advance(gamma, DT, 10, wind.velocity)
+        expected = tuple(derivative(quad.state, clamp_inputs(gamma, params), params,
+                                    wind.velocity(quad.time_s))[3:6])
+        checked += 1
+        redraws += tick % 10 == 0
+        mismatches += quad.acceleration_mps2 != expected
+    assert checked == 1000 and redraws == 100
+    assert mismatches == 0
 
 
 def test_free_fall_with_still_air_drag(params):
@@ -340,7 +419,12 @@ def test_advance_is_a_loop_of_steps(params):
         assert x == stepped.state == advanced.state
         assert (advanced.time_s, advanced.steps, advanced.resting) == \
             (stepped.time_s, stepped.steps, stepped.resting)
-        assert advanced.acceleration_mps2 == stepped.acceleration_mps2
+        assert advanced.take_contacts() == stepped.take_contacts()
+        # The acceleration at the period's end under the wind of that instant (one
+        # step is given only the wind of its start).
+        expected = (0.0, 0.0, 0.0) if advanced.resting else tuple(derivative(
+            x, clamp_inputs(gamma, params), params, wind(advanced.time_s))[3:6])
+        assert advanced.acceleration_mps2 == expected
         rested.append(advanced.resting)
     assert rested == [True, True, False, False]  # lands, rests, takes off
     # No wind function: no air model, as step(..., None).

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from math import cos, sin, sqrt
-from typing import Callable, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 from .params import VehicleParams
 
@@ -222,6 +222,55 @@ def nonlinear_rk4(params: VehicleParams) -> Stepper:
     return step
 
 
+class Contact(NamedTuple):
+    """The vehicle meeting the ground: the instant and the velocity it arrives with.
+
+    Found within the physics step that crossed z = 0 (:func:`contact_in_step`),
+    not at a step's end: a 1 kHz step of a 7.8 m/s fall covers 7.8 mm.
+    """
+
+    time_s: float
+    velocity_mps: tuple[float, float, float]
+
+    @property
+    def speed_mps(self) -> float:
+        """The impact speed, m/s."""
+        vx, vy, vz = self.velocity_mps
+        return math.sqrt(vx * vx + vy * vy + vz * vz)
+
+
+#: Bisection steps of :func:`contact_in_step`: the fraction of the step to 2⁻⁶⁰.
+_CONTACT_BISECTIONS = 60
+
+
+def contact_in_step(start: Sequence[float], end: Sequence[float], t_s: float,
+                    dt: float) -> Contact:
+    """When and how fast the vehicle met the ground in a step from ``start`` (z > 0)
+    at ``t_s`` to ``end`` (z ≤ 0, before the ground put it back), ``dt`` seconds.
+
+    The height within the step is the cubic Hermite interpolant of the heights and
+    vertical velocities at its two ends (the free-fall z(t) to about 1e-13 m at
+    1 kHz); its zero, found by bisection, is the instant of contact. The velocity
+    there is interpolated linearly between the two ends (to about 1e-7 m/s: the
+    acceleration changes little within a step).
+    """
+    z0, vz0, z1, vz1 = start[2], start[5] * dt, end[2], end[5] * dt
+    low, high = 0.0, 1.0  # the height is > 0 at low, <= 0 at high
+    for _ in range(_CONTACT_BISECTIONS):
+        s = 0.5 * (low + high)
+        s2 = s * s
+        s3 = s2 * s
+        z = ((2.0 * s3 - 3.0 * s2 + 1.0) * z0 + (s3 - 2.0 * s2 + s) * vz0
+             + (3.0 * s2 - 2.0 * s3) * z1 + (s3 - s2) * vz1)
+        if z > 0.0:
+            low = s
+        else:
+            high = s
+    s = high
+    velocity = tuple(start[i] + s * (end[i] - start[i]) for i in (3, 4, 5))
+    return Contact(t_s + s * dt, velocity)  # type: ignore[arg-type]
+
+
 def clamp_inputs(gamma: Sequence[float], params: VehicleParams) -> list[float]:
     """γ clamped to ``[gamma_min, gamma_max]`` (a squared speed is never negative)."""
     lo, hi = params.gamma_min, params.gamma_max
@@ -273,6 +322,8 @@ class Quadcopter:
         self.time_s = 0.0
         self.steps = 0
         self.resting = False
+        #: Each time the vehicle met the ground, in order (see :meth:`take_contacts`).
+        self.contacts: list[Contact] = []
         self._acceleration: tuple[float, float, float] | None = ZERO3
         self._last_inputs: tuple[Sequence[float], Sequence[float] | None] = ((0.0,) * 4, None)
 
@@ -303,7 +354,12 @@ class Quadcopter:
         """
         gamma = clamp_inputs(gamma, self._params)
         x = self._stepper(self.state, gamma, dt, wind_mps)
-        self.resting = x[2] <= 0.0 and self._ground(x, gamma)
+        if x[2] <= 0.0:
+            if self.state[2] > 0.0:
+                self.contacts.append(contact_in_step(self.state, x, self.steps * dt, dt))
+            self.resting = self._ground(x, gamma)
+        else:
+            self.resting = False
         self.state = x
         self.steps += 1
         # Integer step count times dt keeps time exact over long runs.
@@ -331,8 +387,14 @@ class Quadcopter:
         for _ in range(steps):
             if wind is not None:
                 wind_mps = wind(t)
+            start = x
             x = stepper(x, gamma, dt, wind_mps)
-            resting = x[2] <= 0.0 and self._ground(x, gamma)
+            if x[2] <= 0.0:
+                if start[2] > 0.0:
+                    self.contacts.append(contact_in_step(start, x, t, dt))
+                resting = self._ground(x, gamma)
+            else:
+                resting = False
             count += 1
             t = count * dt
         self.state = x
@@ -341,8 +403,16 @@ class Quadcopter:
         self.resting = resting
         if steps > 0:
             self._acceleration = ZERO3 if resting else None
-            self._last_inputs = (gamma, wind_mps)
+            # The acceleration at the new time is that of the wind at the new time,
+            # the wind the plant publishes with it: at a redraw of the random wind
+            # the last step's wind is the previous draw's.
+            self._last_inputs = (gamma, None if wind is None else wind(t))
         return x
+
+    def take_contacts(self) -> list[Contact]:
+        """The contacts with the ground since the last call, in time order (and forget them)."""
+        contacts, self.contacts = self.contacts, []
+        return contacts
 
     def _ground(self, x: list[float], gamma: Sequence[float]) -> bool:
         """Put a state at or below z = 0 on the ground (in place); whether it rests there."""
