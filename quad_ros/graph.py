@@ -61,7 +61,8 @@ PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 #: The second plant of ``linear_vs_nonlinear``: same commands, linear model, own topics.
 LINEAR_PLANT = "plant_linear"
 LINEAR_REMAPS = ("/clock:=linear/clock", "ground_truth/odom:=linear/ground_truth/odom",
-                 "ground_truth/accel:=linear/ground_truth/accel", "wind:=linear/wind")
+                 "ground_truth/accel:=linear/ground_truth/accel", "wind:=linear/wind",
+                 "ground_truth/touchdown:=linear/ground_truth/touchdown")
 
 #: Wall seconds without a new tick after which a run is ended (``--watchdog``).
 WATCHDOG_S = 30.0

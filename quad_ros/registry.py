@@ -128,6 +128,8 @@ NODES: dict[str, NodeEntry] = {entry.role: entry for entry in (
             Endpoint("ground_truth/odom", ODOMETRY, per_tick=True),
             Endpoint("ground_truth/accel", "geometry_msgs/msg/AccelStamped", per_tick=True),
             Endpoint("wind", "geometry_msgs/msg/Vector3Stamped", per_tick=True),
+            # Each contact with the ground: the velocity at impact, stamped with its instant.
+            Endpoint("ground_truth/touchdown", "geometry_msgs/msg/Vector3Stamped"),
         ),
         subscribes=(
             Endpoint("rotor_cmd", JOINT_STATE),

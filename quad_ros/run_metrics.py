@@ -50,6 +50,14 @@ TRUTH, REFERENCE, COMMAND, WIND, ESTIMATE = (
     "ground_truth/odom", "reference", "rotor_cmd", "wind", "estimate/odom")
 _PARTS = (TRUTH, REFERENCE, COMMAND, WIND, ESTIMATE)
 
+#: The plant's contacts with the ground: not one per tick, each stamped with its
+#: own instant; a tick takes the first one since the tick before it.
+TOUCHDOWN = "ground_truth/touchdown"
+
+#: The contact of a tick that had none.
+NO_CONTACT = np.full(4, np.nan)
+NO_CONTACT.flags.writeable = False
+
 #: Ticks of ground truth a tick waits for its other messages (10 s at 100 Hz):
 #: in lockstep they come before the next tick's; a tick still lacking one
 #: then is given up, as one whose command never came.
@@ -113,13 +121,19 @@ def _gamma_of(msg: Any) -> np.ndarray | None:
 
 
 class Tick:
-    """One tick's messages as recorded (CDR bytes, the first of each topic), decoded on demand."""
+    """One tick's messages as recorded (CDR bytes, the first of each topic), decoded on demand.
 
-    __slots__ = ("stamp_ns", "raw", "_store", "_decoded")
+    ``contact``: the plant's first contact with the ground since the tick before,
+    (time s, world velocity m/s), :data:`NO_CONTACT` without one, ``None`` when
+    the bag does not record the plant's contacts.
+    """
+
+    __slots__ = ("stamp_ns", "raw", "contact", "_store", "_decoded")
 
     def __init__(self, stamp_ns: int, store: Any) -> None:
         self.stamp_ns = stamp_ns
         self.raw: dict[str, tuple[str, bytes]] = {}
+        self.contact: np.ndarray | None = None
         self._store = store
         self._decoded: dict[str, Any] = {}
 
@@ -262,7 +276,10 @@ def read_ticks(bag_path: str | Path, namespace: str = "/quad",
     """The complete ticks of one vehicle in a bag, in order, in one pass.
 
     A tick is complete with its ground truth, a reference with a point, a
-    four-rotor command and, if the bag has estimates, its estimate.
+    four-rotor command and, if the bag has estimates, its estimate. When the bag
+    records the plant's contacts with the ground (:data:`TOUCHDOWN`), each tick
+    carries the first one stamped after the tick before it and by its own stamp
+    (:attr:`Tick.contact`; one that came late goes with the next tick out).
 
     Parameters
     ----------
@@ -285,25 +302,63 @@ def read_ticks(bag_path: str | Path, namespace: str = "/quad",
 
     store = typestore()
     parts = {f"{namespace}/{part}": part for part in _PARTS}
+    touchdown = f"{namespace}/{TOUCHDOWN}"
     counts = {} if counts is None else counts
     with Reader(bag_path) as reader:
         expected = {parts[c.topic] for c in reader.connections
                     if c.topic in parts and c.msgcount > 0}
         if TRUTH not in expected:
             raise ValueError(f"{bag_path}: no ground truth recorded")
+        contacts = _Contacts(store) if any(
+            c.topic == touchdown for c in reader.connections) else None
         aligner = TickAligner(expected, store, window)
         with_estimate = ESTIMATE in expected
         for connection, _, data in reader.messages():
             topic = connection.topic
             counts[topic] = counts.get(topic, 0) + 1
+            if topic == touchdown and contacts is not None:
+                contacts.add(connection.msgtype, data)
+                continue
             part = parts.get(topic)
             if part is not None:
                 for tick in aligner.add(part, connection.msgtype, data):
                     if _complete(tick, with_estimate):
-                        yield tick
+                        yield _with_contact(tick, contacts)
         for tick in aligner.finish():
             if _complete(tick, with_estimate):
-                yield tick
+                yield _with_contact(tick, contacts)
+
+
+class _Contacts:
+    """The plant's contacts read so far and not yet given to a tick (a few at most:
+    each comes just before the tick that follows it), the first of each stamp."""
+
+    def __init__(self, store: Any) -> None:
+        self._store = store
+        self._pending: list[tuple[int, np.ndarray]] = []
+        self._last_ns = -1
+
+    def add(self, msgtype: str, data: bytes) -> None:
+        stamp = _header_stamp(self._store, msgtype, data)
+        if stamp <= self._last_ns:
+            return  # offered again with its tick, or out of order: one per instant
+        self._last_ns = stamp
+        vector = self._store.deserialize_cdr(data, msgtype).vector
+        self._pending.append((stamp, np.array([stamp * 1e-9, vector.x, vector.y, vector.z])))
+
+    def take(self, stamp_ns: int) -> np.ndarray:
+        """The first contact stamped at or before ``stamp_ns``; those are then done."""
+        due = [contact for stamp, contact in self._pending if stamp <= stamp_ns]
+        if not due:
+            return NO_CONTACT
+        self._pending = [(stamp, c) for stamp, c in self._pending if stamp > stamp_ns]
+        return due[0]
+
+
+def _with_contact(tick: Tick, contacts: _Contacts | None) -> Tick:
+    if contacts is not None:
+        tick.contact = contacts.take(tick.stamp_ns)
+    return tick
 
 
 def _complete(tick: Tick, with_estimate: bool) -> bool:
@@ -387,7 +442,8 @@ def _row(tick: Tick, with_estimate: bool, with_wind: bool = True) -> tuple:
     estimate = tick.estimate if with_estimate else None
     return (tick.time_s, tick.state, tick.reference, tick.gamma,
             tick.wind_mps if with_wind else None,
-            None if estimate is None else estimate[0], None if estimate is None else estimate[1])
+            None if estimate is None else estimate[0], None if estimate is None else estimate[1],
+            tick.contact)
 
 
 def read_run(bag_path: str | Path, *, scenario: str, seed: int, vehicle: VehicleParams,
@@ -420,7 +476,8 @@ def read_run(bag_path: str | Path, *, scenario: str, seed: int, vehicle: Vehicle
             if accumulator is None:
                 with_estimate = ESTIMATE in tick.raw
                 accumulator = FlightMetrics(vehicle.gamma_min, vehicle.gamma_max,
-                                            estimator=with_estimate)
+                                            estimator=with_estimate,
+                                            contacts=tick.contact is not None)
             chunk.append(_row(tick, with_estimate, with_wind=False))
             if spans_ns:
                 stamp_ns = round(tick.time_s * 1e9)
@@ -441,6 +498,7 @@ def read_run(bag_path: str | Path, *, scenario: str, seed: int, vehicle: Vehicle
         if accumulator is not None:
             accumulator.close()
     series = _columns(thinned.series(with_estimate), with_estimate)
+    del series["contacts"]  # in the figures already; the plots do not draw them
     return RecordedRun(
         scenario=scenario, seed=seed, **series, vehicle=vehicle, landing_target_m=landing,
         figures=figures, ticks=ticks, stride=thinned.stride, wall_time_s=wall_time_s,
@@ -452,7 +510,8 @@ def _accumulate(accumulator: FlightMetrics, rows: list[tuple], with_estimate: bo
     if rows:
         columns = _columns(rows, with_estimate)
         accumulator.add(columns["time_s"], columns["state"], columns["reference"],
-                        columns["gamma"], columns["estimate"], columns["covariance"])
+                        columns["gamma"], columns["estimate"], columns["covariance"],
+                        columns["contacts"])
 
 
 def _columns(rows: list[tuple], with_estimate: bool) -> dict[str, Any]:
@@ -469,6 +528,8 @@ def _columns(rows: list[tuple], with_estimate: bool) -> dict[str, Any]:
                      if with_estimate else None),
         "covariance": (np.array([r[6] for r in rows], dtype=float).reshape(n, 12, 12)
                        if with_estimate else None),
+        "contacts": (np.array([r[7] for r in rows], dtype=float).reshape(n, 4)
+                     if n and rows[0][7] is not None else None),
     }
 
 

@@ -158,8 +158,10 @@ def test_streamed_figures_of_a_known_flight():
     assert figures["estimation_rmse_m"] == pytest.approx(0.5, rel=1e-12)
     assert figures["velocity_estimation_rmse_mps"] == 0.0
     assert figures["input_saturation_pct"] == 25.0
-    assert figures["touchdown_speed_mps"] == pytest.approx(0.01, rel=1e-12)       # the hop
-    assert figures["first_touchdown_speed_mps"] == pytest.approx(0.3, rel=1e-12)  # the landing
+    # The landing's impact, not the hop after it (nor a contact at the start).
+    assert figures["touchdown_speed_mps"] == pytest.approx(0.3, rel=1e-12)
+    assert figures["touchdown_time_s"] == pytest.approx(time_s[n // 2], rel=1e-12)
+    assert figures["first_touchdown_speed_mps"] == pytest.approx(0.3, rel=1e-12)
     assert figures["landing_error_m"] == 0.0 and figures["final_position_m"] == [0.0, 0.0, 0.0]
     nees = streamed(time_s, state, reference, gamma, estimate_nees, covariance, target, [n])
     assert nees["estimation_nees_mean"] == pytest.approx((12 + 48) / 2, rel=1e-12)
@@ -194,14 +196,69 @@ def test_without_estimate_the_estimation_figures_are_none():
         assert figures[key] is None
 
 
-def test_a_flight_that_never_climbs_has_no_first_touchdown():
+def test_a_flight_that_never_climbs_has_no_touchdown():
     time_s, state, reference, gamma, *_ = known_flight(100)
     state[:, 2] = np.where(np.arange(100) % 10 == 5, 1e-3, 0.0)  # hops only, below 0.1 m
     expected = metrics.landing_metrics(time_s, state, np.zeros(3))
     figures = streamed(time_s, state, reference, gamma, None, None, np.zeros(3), [3])
-    assert expected["first_touchdown_speed_mps"] is None
-    assert figures["first_touchdown_speed_mps"] is None
-    assert figures["touchdown_speed_mps"] == expected["touchdown_speed_mps"] == 0.0
+    for key in ("touchdown_speed_mps", "touchdown_time_s", "first_touchdown_speed_mps"):
+        assert expected[key] is None and figures[key] is None, key
+
+
+def flight_with_contacts(n=400):
+    """A flight with the plant's contacts: a hop at take-off (below 0.1 m), a climb
+    to 1 m, a landing between samples 299 and 300 at (0.05, 0, −0.11) m/s, then a
+    contact the samples never show (a hop within one period)."""
+    time_s, state, reference, gamma, *_ = known_flight(n)
+    z = np.zeros(n)
+    z[5:8] = 1e-3                                     # the take-off hop
+    z[20:300] = np.r_[np.linspace(0.0, 1.0, 140), np.linspace(1.0, 0.01, 140)]
+    state[:, 2] = z
+    contacts = np.full((n, 4), np.nan)
+    contacts[8] = (time_s[7] + 0.004, 0.0, 0.0, -0.02)
+    contacts[300] = (time_s[299] + 0.0061, 0.05, 0.0, -0.11)
+    contacts[350] = (time_s[349] + 0.002, 0.0, 0.0, -0.001)
+    return time_s, state, reference, gamma, contacts
+
+
+@pytest.mark.parametrize("sizes", [[1], [7, 2], [299, 1], [400]], ids=str)
+def test_touchdown_is_the_plants_first_contact_after_the_last_climb(sizes):
+    time_s, state, reference, gamma, contacts = flight_with_contacts()
+    expected = metrics.landing_metrics(time_s, state, np.zeros(3), contacts)
+    assert expected["touchdown_speed_mps"] == pytest.approx(math.hypot(0.05, 0.11), rel=1e-12)
+    assert expected["touchdown_time_s"] == pytest.approx(time_s[299] + 0.0061, rel=1e-12)
+    assert expected["first_touchdown_speed_mps"] == expected["touchdown_speed_mps"]
+    with FlightMetrics(GAMMA_MIN, GAMMA_MAX, estimator=False, contacts=True) as accumulator:
+        start, k = 0, 0
+        while start < len(time_s):
+            part = slice(start, start + sizes[k % len(sizes)])
+            accumulator.add(time_s[part], state[part], reference[part], gamma[part],
+                            contacts=contacts[part])
+            start, k = part.stop, k + 1
+        figures = accumulator.figures(np.zeros(3))
+    assert_same_figures(figures, expected)
+    # Without the plant's contacts the samples give the landing a control period
+    # early, at the speed of the sample before it.
+    from_samples = metrics.landing_metrics(time_s, state, np.zeros(3))
+    assert from_samples["touchdown_time_s"] == pytest.approx(time_s[300], rel=1e-12)
+
+
+def test_a_flight_that_ends_in_the_air_has_an_impact_but_no_touchdown():
+    time_s, state, reference, gamma, contacts = flight_with_contacts()
+    state[-1, 2] = 0.02  # lifted off again at the end
+    for figures in (metrics.landing_metrics(time_s, state, np.zeros(3), contacts),
+                    flight_figures(time_s, state, reference, gamma, None, None,
+                                   gamma_min=GAMMA_MIN, gamma_max=GAMMA_MAX,
+                                   landing_target_m=np.zeros(3), contacts=contacts)):
+        assert figures["touchdown_speed_mps"] is None and figures["touchdown_time_s"] is None
+        assert figures["first_touchdown_speed_mps"] == pytest.approx(math.hypot(0.05, 0.11))
+
+
+def test_chunks_without_the_contacts_of_a_run_that_has_them_are_refused():
+    time_s, state, reference, gamma, _ = flight_with_contacts()
+    with FlightMetrics(GAMMA_MIN, GAMMA_MAX, estimator=False, contacts=True) as accumulator:
+        with pytest.raises(ValueError, match="contacts"):
+            accumulator.add(time_s[:10], state[:10], reference[:10], gamma[:10])
 
 
 def test_no_samples_no_figures():

@@ -64,6 +64,13 @@ def tick_stamp_ns(tick: int, steps_per_tick: int, physics_dt_s: float) -> int:
     return int(round(tick * steps_per_tick * physics_dt_s * 1e9))
 
 
+def contact_stamp_ns(time_s: float, tick_ns: int) -> int:
+    """The stamp of a contact with the ground at ``time_s`` (s), reported with the
+    tick stamped ``tick_ns`` that follows it: whole nanoseconds, never after that tick.
+    The plant stamps its touchdowns with it, the no-ROS loop its contacts."""
+    return min(int(round(time_s * 1e9)), tick_ns)
+
+
 def open_loop_inputs(vehicle: VehicleParams, values: Mapping[str, Any]) -> list[float]:
     """Fixed inputs ``γ_i = scale·mg/(4k) + offset_i`` of the open-loop scenarios (Q1, Q2)."""
     scale = get_float(values, "open_loop_hover_scale", minimum=0.0)

@@ -164,38 +164,50 @@ def estimation_metrics(state: np.ndarray, estimate: np.ndarray | None,
     return result
 
 
-def landing_metrics(time_s: np.ndarray, state: np.ndarray, target_m: np.ndarray
-                    ) -> dict[str, float | None]:
-    """Landing error from the target, and the speed at touchdown.
+def landing_metrics(time_s: np.ndarray, state: np.ndarray, target_m: np.ndarray,
+                    contacts: np.ndarray | None = None) -> dict[str, float | None]:
+    """Landing error from the target, and the touchdown: the impact of the final landing.
 
-    ``touchdown_speed_mps``: the last sample where the vehicle goes from z > 0
-    to z = 0; its speed is that of the sample before contact. ``None`` when
-    the vehicle does not end on the ground. A vehicle resting under a
-    fluctuating thrust lifts off by fractions of a millimetre and sets down
-    again, so the last contact is often one of those hops and not the landing.
+    The touchdown is the first contact with the ground after the vehicle was last
+    higher than :data:`LANDING_CLEARANCE_M` (0.1 m): the final descent's impact,
+    not a contact at take-off (a mission starts on the ground) nor anything after
+    it. ``contacts`` (N, 4), the plant's contacts at physics resolution: row ``i``
+    the first after sample ``i − 1`` and by sample ``i``, as (time s, world
+    velocity m/s), NaN where there was none. Without them the contact is found in
+    the samples: the first sample at z = 0 after one above it, at the speed of the
+    sample before (up to a control period before the impact: a free fall from 5 m
+    meets the ground at 7.81 m/s, its last 100 Hz sample shows 7.78).
 
-    ``first_touchdown_speed_mps``: the speed before the first contact after
-    the vehicle was last higher than :data:`LANDING_CLEARANCE_M` (0.1 m): the
-    impact of the final landing, hops after it ignored. ``None`` when there is
-    no such contact.
+    - ``touchdown_speed_mps``, ``touchdown_time_s``: its speed and instant; ``None``
+      when the vehicle does not end on the ground, or never flew above the clearance.
+    - ``first_touchdown_speed_mps``: its speed, whether or not the vehicle ends on
+      the ground.
     """
     z = state[:, 2]
     on_ground = z <= 1e-9
     result: dict[str, float | None] = {
         "landing_error_m": float(np.linalg.norm(state[-1, 0:3] - np.asarray(target_m))),
         "touchdown_speed_mps": None,
+        "touchdown_time_s": None,
         "first_touchdown_speed_mps": None,
     }
-    contacts = np.flatnonzero(on_ground[1:] & ~on_ground[:-1]) + 1
-    if contacts.size and on_ground[-1]:
-        before = contacts[-1] - 1
-        result["touchdown_speed_mps"] = float(np.linalg.norm(state[before, 3:6]))
+    if contacts is not None:
+        contacts = np.asarray(contacts, dtype=float)
+        found = np.flatnonzero(np.isfinite(contacts[:, 0]))
+        times, velocities = contacts[found, 0], contacts[found, 1:4]
+    else:
+        found = np.flatnonzero(on_ground[1:] & ~on_ground[:-1]) + 1
+        times, velocities = np.asarray(time_s)[found], state[found - 1, 3:6]
     high = np.flatnonzero(z > LANDING_CLEARANCE_M)
-    if high.size:
-        landing = contacts[contacts > high[-1]]
-        if landing.size:
-            result["first_touchdown_speed_mps"] = float(
-                np.linalg.norm(state[landing[0] - 1, 3:6]))
+    if not high.size:
+        return result
+    after = np.flatnonzero(found > high[-1])
+    if after.size:
+        speed = float(np.linalg.norm(velocities[after[0]]))
+        result["first_touchdown_speed_mps"] = speed
+        if on_ground[-1]:
+            result["touchdown_speed_mps"] = speed
+            result["touchdown_time_s"] = float(times[after[0]])
     return result
 
 

@@ -36,7 +36,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import fusion
-from .configs import controller_config, estimator_config, plant_config, sensor_config
+from .configs import (contact_stamp_ns, controller_config, estimator_config, plant_config,
+                      sensor_config, tick_stamp_ns)
 from .model import as_commanded
 from .params import VehicleParams, get_bool, get_str, load_run_parameters, node_parameters
 from .rng import make_rng
@@ -58,6 +59,9 @@ class SimulationResult:
     gamma : (N, 4) rotor commands applied over the next period.
     wind_mps : (N, 3) true wind velocity, world frame.
     estimate, covariance : (N, 12) and (N, 12, 12), or ``None`` without estimator.
+    contacts : (N, 4): the plant's first contact with the ground after sample ``k − 1``
+        and by sample ``k`` (time s, world velocity m/s at impact), NaN where there
+        was none; ``None`` when not known (see :func:`quad_ros.core.metrics.landing_metrics`).
     extra : ``estimator_counts`` (the estimator node's fusion counts, see
         :func:`quad_ros.core.fusion.tally`, when there is an estimator), design figures.
     """
@@ -73,6 +77,7 @@ class SimulationResult:
     covariance: np.ndarray | None
     vehicle: VehicleParams
     landing_target_m: np.ndarray
+    contacts: np.ndarray | None = None
     wall_time_s: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -85,7 +90,8 @@ class SimulationResult:
         figures = flight_figures(
             self.time_s, self.state, self.reference, self.gamma, self.estimate,
             self.covariance, gamma_min=self.vehicle.gamma_min,
-            gamma_max=self.vehicle.gamma_max, landing_target_m=self.landing_target_m)
+            gamma_max=self.vehicle.gamma_max, landing_target_m=self.landing_target_m,
+            contacts=self.contacts)
         sim_time = figures.pop("sim_time_s")
         return {
             "scenario": self.scenario,
@@ -148,6 +154,9 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
     # Rows collected as Python lists and made arrays once at the end: a row
     # assignment into a numpy array costs about a microsecond each.
     states, references, gammas, winds, estimates, covariances = [], [], [], [], [], []
+    # The plant's contacts with the ground, as its node publishes them (stamped in
+    # whole nanoseconds): row k the first one of the period that ends at tick k.
+    contacts = np.full((ticks, 4), np.nan)
 
     gamma = fixed_gamma
     wind_at = wind.velocity if wind_on else None
@@ -183,6 +192,10 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
 
         # Without wind the plant has no air model (the course template, Q1–Q3).
         plant.advance(gamma, dt, ratio, wind_at)
+        touched = plant.take_contacts()
+        if touched and k + 1 < ticks:
+            stamp_ns = contact_stamp_ns(touched[0].time_s, tick_stamp_ns(k + 1, ratio, dt))
+            contacts[k + 1] = (stamp_ns * 1e-9, *touched[0].velocity_mps)
     result = SimulationResult(
         scenario=scenario, seed=seed, time_s=np.arange(ticks) * control_dt,
         state=np.array(states, dtype=float).reshape(ticks, 12),
@@ -192,6 +205,7 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         estimate=np.array(estimates, dtype=float) if estimator else None,
         covariance=np.array(covariances, dtype=float) if estimator else None,
         vehicle=vehicle, landing_target_m=np.asarray(reference.sample(reference.duration_s).position_m),
+        contacts=contacts,
         extra={"reachability_rank": design.rank,
                "spectral_radius": float(design.spectral_radius),
                **({"estimator_counts": counts} if estimator else {})},

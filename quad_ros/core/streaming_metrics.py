@@ -22,11 +22,10 @@ sums by a few ulps). What it holds does not grow with the run:
 
 - running sums and counts for the RMSEs, the NEES mean and the shares
   (within 0.15 m, inside the NEES band, rotors at a limit), and the maximum;
-- for the landing figures, the previous sample (to see a contact, the step
-  from z > 0 to z = 0, and the speed before it), the speed before the last
-  contact, and the speed before the first contact since the vehicle was last
-  above the clearance: the last contact and the last climb above it can only
-  move forward in time, so nothing earlier is needed again;
+- for the landing figures, the previous sample (to see a contact in the
+  samples, the step from z > 0 to z = 0, and the speed before it) and the first
+  contact since the vehicle was last above the clearance: the last climb above
+  it can only move forward in time, so nothing earlier is needed again;
 - for the 95th percentile of the tracking error, which no bounded one-pass
   summary gives exactly, :class:`ExactQuantiles`: the errors go to an
   anonymous temporary file (8 bytes a sample, 2.9 MB for an hour at 100 Hz)
@@ -241,16 +240,21 @@ class FlightMetrics:
         Whether chunks carry an estimate; without, the estimation figures are ``None``.
     covariance : bool, optional
         Whether they carry its covariance too (default: with the estimate).
+    contacts : bool
+        Whether chunks carry the plant's contacts with the ground (the touchdown
+        figures at physics resolution, see :func:`quad_ros.core.metrics.landing_metrics`);
+        without, the touchdown is found in the samples.
     quantile_buffer : int
         In-memory buffer of the tracking-error percentile (:class:`ExactQuantiles`).
     """
 
     def __init__(self, gamma_min: float, gamma_max: float, *, estimator: bool,
-                 covariance: bool | None = None,
+                 covariance: bool | None = None, contacts: bool = False,
                  quantile_buffer: int = QUANTILE_BUFFER_SAMPLES) -> None:
         self.gamma_min, self.gamma_max = float(gamma_min), float(gamma_max)
         self.estimator = bool(estimator)
         self.covariance = self.estimator if covariance is None else bool(covariance)
+        self.contacts = bool(contacts)
         self.samples = 0
         self._first_time_s: float | None = None
         self._last_time_s: float | None = None
@@ -265,12 +269,11 @@ class FlightMetrics:
         self._nees = CompensatedSum()
         self._nees_inside = 0
         self._nees_low, self._nees_high = metrics.nees_band(metrics.STATE_DOF)
-        # landing: the last sample, and speeds before contacts
+        # landing: the last sample, and the first contact since the last climb
         self._last_state: np.ndarray | None = None
         self._last_on_ground = False
-        self._last_contact_speed: float | None = None
         self._been_high = False
-        self._first_contact_since_high: float | None = None
+        self._touchdown: tuple[float, float] | None = None  # (time s, speed m/s)
         # saturation
         self._at_limit = 0
         self._commands = 0
@@ -282,7 +285,7 @@ class FlightMetrics:
 
     def add(self, time_s: np.ndarray, state: np.ndarray, reference_m: np.ndarray,
             gamma: np.ndarray, estimate: np.ndarray | None = None,
-            covariance: np.ndarray | None = None) -> None:
+            covariance: np.ndarray | None = None, contacts: np.ndarray | None = None) -> None:
         """Take the next ``n`` samples.
 
         Parameters
@@ -293,6 +296,9 @@ class FlightMetrics:
         gamma : (n, 4) array
         estimate : (n, 12) array, with an estimator
         covariance : (n, 12, 12) array, with a covariance
+        contacts : (n, 4) array, with the plant's contacts: row ``i`` the first contact
+            after sample ``i − 1`` and by sample ``i`` (time s, world velocity m/s),
+            NaN where there was none
         """
         time_s = np.asarray(time_s, dtype=float)
         state = np.asarray(state, dtype=float)
@@ -303,6 +309,8 @@ class FlightMetrics:
             raise ValueError(f"state of shape {state.shape} for {n} samples: expected ({n}, 12)")
         if (self.estimator and estimate is None) or (self.covariance and covariance is None):
             raise ValueError("this run has an estimate (and covariance): give it with each chunk")
+        if self.contacts and contacts is None:
+            raise ValueError("this run has the plant's contacts: give them with each chunk")
         if self._first_time_s is None:
             self._first_time_s = float(time_s[0])
         self._last_time_s = float(time_s[-1])
@@ -311,7 +319,8 @@ class FlightMetrics:
         if self.estimator:
             self._add_estimation(state, np.asarray(estimate, dtype=float),
                                  None if not self.covariance else covariance)
-        self._add_landing(state)
+        self._add_landing(time_s, state, None if not self.contacts else
+                          np.asarray(contacts, dtype=float).reshape(n, 4))
         gamma = np.asarray(gamma, dtype=float)
         self._at_limit += int(np.count_nonzero((gamma <= self.gamma_min + _LIMIT_TOLERANCE)
                                                | (gamma >= self.gamma_max - _LIMIT_TOLERANCE)))
@@ -335,28 +344,33 @@ class FlightMetrics:
             self._nees_inside += int(np.count_nonzero((nees >= self._nees_low)
                                                       & (nees <= self._nees_high)))
 
-    def _add_landing(self, state: np.ndarray) -> None:
-        """Contacts (z > 0 → z = 0) and climbs above the clearance, carried across chunks."""
+    def _add_landing(self, time_s: np.ndarray, state: np.ndarray,
+                     contacts: np.ndarray | None) -> None:
+        """Contacts and climbs above the clearance, carried across chunks."""
         z = state[:, 2]
         on_ground = z <= _GROUND_M
-        if self._last_state is None:  # a contact needs a sample before it
-            before, after, velocity_before = on_ground[:-1], on_ground[1:], state[:-1, 3:6]
-            offset = 1
+        if contacts is not None:
+            found = np.flatnonzero(np.isfinite(contacts[:, 0]))
+            times = contacts[found, 0]
+            speeds = np.linalg.norm(contacts[found, 1:4], axis=1)
         else:
-            before = np.r_[self._last_on_ground, on_ground[:-1]]
-            after = on_ground
-            velocity_before = np.vstack([self._last_state[3:6], state[:-1, 3:6]])
-            offset = 0
-        contacts = np.flatnonzero(after & ~before)  # index into velocity_before
-        if contacts.size:
-            self._last_contact_speed = float(np.linalg.norm(velocity_before[contacts[-1]]))
+            # A contact in the samples: on the ground after a sample above it (the
+            # first sample of all has none before it); the speed is the one before.
+            before = np.r_[self._last_on_ground if self._last_state is not None else True,
+                           on_ground[:-1]]
+            found = np.flatnonzero(on_ground & ~before)
+            previous = np.full(3, np.nan) if self._last_state is None else self._last_state[3:6]
+            velocity_before = np.vstack([previous, state[:-1, 3:6]])
+            times = time_s[found]
+            speeds = np.linalg.norm(velocity_before[found], axis=1)
         high = np.flatnonzero(z > metrics.LANDING_CLEARANCE_M)
         if high.size:
             self._been_high = True
-            self._first_contact_since_high = None
-            contacts = contacts[contacts + offset > high[-1]]
-        if self._been_high and self._first_contact_since_high is None and contacts.size:
-            self._first_contact_since_high = float(np.linalg.norm(velocity_before[contacts[0]]))
+            self._touchdown = None
+            after = found > high[-1]
+            times, speeds = times[after], speeds[after]
+        if self._been_high and self._touchdown is None and times.size:
+            self._touchdown = (float(times[0]), float(speeds[0]))
         self._last_state = state[-1].copy()
         self._last_on_ground = bool(on_ground[-1])
 
@@ -398,10 +412,11 @@ class FlightMetrics:
         last = self._last_state
         result["landing_error_m"] = float(
             np.linalg.norm(last[0:3] - np.asarray(landing_target_m, dtype=float)))
-        result["touchdown_speed_mps"] = (self._last_contact_speed if self._last_on_ground
-                                         else None)
-        result["first_touchdown_speed_mps"] = (self._first_contact_since_high
-                                               if self._been_high else None)
+        touchdown = self._touchdown
+        landed = touchdown is not None and self._last_on_ground
+        result["touchdown_speed_mps"] = touchdown[1] if landed else None
+        result["touchdown_time_s"] = touchdown[0] if landed else None
+        result["first_touchdown_speed_mps"] = None if touchdown is None else touchdown[1]
         result["input_saturation_pct"] = 100.0 * (self._at_limit / self._commands)
         result["final_position_m"] = [float(v) for v in last[0:3]]
         return result
@@ -420,18 +435,21 @@ class FlightMetrics:
 def flight_figures(time_s: np.ndarray, state: np.ndarray, reference_m: np.ndarray,
                    gamma: np.ndarray, estimate: np.ndarray | None,
                    covariance: np.ndarray | None, *, gamma_min: float, gamma_max: float,
-                   landing_target_m: np.ndarray, chunk: int = 8192) -> dict[str, Any]:
-    """:class:`FlightMetrics` of whole arrays, fed ``chunk`` samples at a time.
+                   landing_target_m: np.ndarray, contacts: np.ndarray | None = None,
+                   chunk: int = 8192) -> dict[str, Any]:
+    """:class:`FlightMetrics` of whole arrays, fed ``chunk`` samples at a time
+    (``contacts``: the plant's, as :meth:`FlightMetrics.add` takes them, or ``None``).
 
     Returns ``sim_time_s`` followed by :meth:`FlightMetrics.figures`.
     """
     with FlightMetrics(gamma_min, gamma_max, estimator=estimate is not None,
-                       covariance=estimate is not None and covariance is not None
-                       ) as accumulator:
+                       covariance=estimate is not None and covariance is not None,
+                       contacts=contacts is not None) as accumulator:
         for start in range(0, len(time_s), chunk):
             part = slice(start, start + chunk)
             accumulator.add(time_s[part], state[part], reference_m[part], gamma[part],
                             None if estimate is None else estimate[part],
-                            None if covariance is None else covariance[part])
+                            None if covariance is None else covariance[part],
+                            None if contacts is None else contacts[part])
         return {"sim_time_s": accumulator.sim_time_s,
                 **accumulator.figures(landing_target_m)}

@@ -15,8 +15,11 @@
 """The plant: the simulated vehicle, the wind, and the sim-time authority.
 
 Publishes ``/clock``, ``ground_truth/odom``, ``ground_truth/accel`` (world
-acceleration, what the IMU model needs) and ``wind`` at every control tick;
-subscribes to ``rotor_cmd`` (``sensor_msgs/JointState``, rotor speeds, stamped
+acceleration, what the IMU model needs, under the wind ``wind`` shows) and
+``wind`` at every control tick, and ``ground_truth/touchdown`` with the tick
+that follows each contact with the ground (the world velocity at impact,
+stamped with the instant of contact, found within the physics step:
+:func:`quad_ros.core.model.contact_in_step`); subscribes to ``rotor_cmd`` (``sensor_msgs/JointState``, rotor speeds, stamped
 with the tick it answers). ``~/start`` (``std_srvs/Trigger``) starts it; with
 ``autostart`` it starts by itself once a command publisher and a reader of the
 ground truth are connected.
@@ -46,7 +49,7 @@ from nav_msgs.msg import Path
 from std_srvs.srv import Trigger
 
 from .. import messages, registry, wire
-from ..core.configs import PlantConfig, plant_config, tick_stamp_ns
+from ..core.configs import PlantConfig, contact_stamp_ns, plant_config, tick_stamp_ns
 from ..core.rng import make_rng
 from ..core.wind import WindModel
 from .base import LATCHED_QOS, QuadNode, run_node
@@ -86,6 +89,7 @@ class PlantNode(QuadNode):
         self.odom_pub = self.advertise("ground_truth/odom")
         self.accel_pub = self.advertise("ground_truth/accel")
         self.wind_pub = self.advertise("wind")
+        self.touchdown_pub = self.advertise("ground_truth/touchdown")
         self.command_sub = self.listen("rotor_cmd", self._on_command)
         if not c.own_clock:
             # Several vehicles: a shared clock node publishes /clock once every
@@ -229,10 +233,14 @@ class PlantNode(QuadNode):
         stamp = self.time_ns()
         t = self.plant.time_s
         self.follow_stamp(stamp)
+        # The contacts with the ground since the last tick, when they happened.
+        outgoing = [(self.touchdown_pub, messages.vector3_stamped(
+            contact.velocity_mps, contact_stamp_ns(contact.time_s, stamp)))
+            for contact in self.plant.take_contacts()]
         # The truth first: the sensors, and after them the estimator and the
         # controller, are the lockstep round's critical path; the /clock tick's
         # readers (reference, recorder) can come after.
-        outgoing = [
+        outgoing += [
             (self.odom_pub, messages.odometry_from_state(self.plant.state, stamp)),
             (self.accel_pub, messages.accel_stamped(self.plant.acceleration_mps2, stamp)),
         ]
