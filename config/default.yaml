@@ -187,6 +187,15 @@
     # false: GPS position, IMU orientation and gyro rates only.
     use_specific_force: true
     clamp_to_ground: true            # keep the estimate at z >= 0: the vehicle never goes below the ground
+    # Ground contact: the filter knows when the vehicle rests on the ground (its
+    # height, velocity, roll, pitch and rates held at zero, the accelerometer reading
+    # the ground's support): from the start when it starts there, and from when its
+    # rotors idle near the ground, until their thrust can lift it again.
+    ground_contact:
+      enabled: true                  # use the ground contact model; false: the filter always assumes flight
+      # Estimated height at or below which idle rotors (every rotor at gamma_min)
+      # mean the vehicle rests on the ground, m.
+      height_m: 0.1
     # Process noise: white-noise densities on each state group's derivative, the
     # standard deviation of the random walk each drives in one second (unit/sqrt(Hz)).
     # Q per period is the exact integral through the hover dynamics (Van Loan).
@@ -223,11 +232,11 @@
     innovation_gate:
       gps_sd: 5.0                    # gate of the GPS position update, in standard deviations
       orientation_sd: 5.0            # gate of the IMU orientation update, in standard deviations
-      # Gate of the IMU specific-force update, in standard deviations. Wider than
-      # the others: the filter's model knows no ground, and a vehicle resting on it
-      # reads the ground's support as specific force (NIS up to about 140 in the
-      # shipped runs, about 11.5 standard deviations).
-      specific_force_sd: 15.0
+      # Gate of the IMU specific-force update, in standard deviations. The filter
+      # knows when the vehicle rests on the ground (ground_contact), where the
+      # accelerometer reads the ground's support; in flight the wind it does not
+      # model keeps the NIS under about 25 in the shipped runs.
+      specific_force_sd: 5.0
       gyro_sd: 5.0                   # gate of the gyro rate update, in standard deviations
 
 /**/controller:
@@ -245,14 +254,41 @@
     open_loop_offset: [0.0, 0.0, 0.0, 0.0]
     # Add thrust and attitude from the setpoint's acceleration to the feedback.
     use_feed_forward: true
+    # Landing (quad_ros/core/controller.py). The vehicle meets the ground where its
+    # estimate is wrong by, centimetres before or after the setpoint does; from that
+    # first contact on, the thrust must not lift it again.
+    landing:
+      # Height reference below a setpoint resting on the ground, m: the vehicle is
+      # pushed onto the ground instead of hovering a hair above it.
+      press_m: 0.05
+      # Height (of the setpoint or of the feedback) below which a descending setpoint
+      # (and one resting on the ground) keeps the collective thrust between
+      # weight - k_d * max_descent_speed_mps and the weight, m: the vehicle never
+      # climbs back wherever the ground comes, nor sinks faster than
+      # max_descent_speed_mps. Above the estimate's height error (a few cm): the
+      # vehicle may touch down before its setpoint does.
+      descent_height_m: 0.3
+      # Fastest descent of the landing band, m/s: its lowest thrust is the weight
+      # less the linear drag at this speed, which that drag then balances.
+      max_descent_speed_mps: 0.12
+      # Estimated height at or below which, with the setpoint resting on the ground,
+      # the vehicle may count as landed, m.
+      touchdown_height_m: 0.05
+      # Estimated vertical speed (either way) at or below which, with the setpoint
+      # resting on the ground, the vehicle may count as landed, m/s.
+      touchdown_speed_mps: 0.1
+      # How long the estimate must look landed, with the setpoint on the ground,
+      # before the rotors idle, s: time for a vehicle still in the air to come
+      # down at max_descent_speed_mps from the estimate's height error.
+      touchdown_hold_s: 1.0
     # LQR state weights, the diagonal of Q (12: position, velocity, Euler angles,
     # body rates), for method lqr. The height weight is lower than the horizontal
     # ones: the landing presses the height reference 5 cm below the ground, and when
     # the estimate reaches the ground before the vehicle does, that press is pure
-    # downward push (z gain x 5 cm): 1.0 m/s^2 with a weight of 10, 0.3 m/s^2 with 1,
-    # so a vehicle still 5 cm up meets the ground at about 0.18 m/s instead of
-    # 0.32 m/s. In flight the height error comes from the estimate, not from this
-    # gain (on ground truth the mission's rmse stays 0.024 m).
+    # downward push (z gain x 5 cm): 1.0 m/s^2 with a weight of 10, 0.3 m/s^2 with 1
+    # (the landing band then holds the descent to landing.max_descent_speed_mps).
+    # In flight the height error comes from the estimate, not from this gain (on
+    # ground truth the mission's rmse stays 0.024 m).
     q_diag: [10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.1, 0.1, 0.1]
     r_diag: [1.0, 1.0, 1.0, 1.0]     # LQR input weights, the diagonal of R (4 rotors), for method lqr
     # Closed-loop poles for method place: 12 distinct poles in the discrete

@@ -17,7 +17,8 @@
 import numpy as np
 import pytest
 
-from quad_ros.core.controller import TrackingController, feed_forward
+from quad_ros.core.controller import (DESCENT, FLYING, ON_GROUND, LandingSettings,
+                                     TrackingController, feed_forward)
 from quad_ros.core.model import derivative
 from quad_ros.core.params import VehicleParams
 
@@ -79,3 +80,93 @@ def test_without_feed_forward_the_reference_is_level_hover():
 def test_gain_shape_is_checked():
     with pytest.raises(ValueError, match="4x12"):
         TrackingController(VEHICLE, np.zeros((4, 11)))
+
+
+# --- landing ------------------------------------------------------------------------------
+
+WEIGHT_N = VEHICLE.mass_kg * VEHICLE.gravity_mps2
+LANDING = LandingSettings(press_m=0.05, descent_height_m=0.3, max_descent_speed_mps=0.12,
+                          touchdown_height_m=0.05, touchdown_speed_mps=0.1, touchdown_hold_s=0.5)
+ON_THE_GROUND = ([2.5, 2.5, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.0)
+
+
+def lander(k=None):
+    """A controller at 10 Hz with height and vertical-speed gains, and a roll gain
+    that differs between rotors 1 and 3 (a roll torque)."""
+    if k is None:
+        k = np.zeros((4, 12))
+        k[:, 2] = k[:, 5] = 0.1
+        k[0, 6], k[2, 6] = 0.1, -0.1
+    return TrackingController(VEHICLE, k, landing=LANDING, period_s=0.1)
+
+
+def thrust_n(gamma):
+    return VEHICLE.thrust_coefficient * sum(gamma)
+
+
+def test_in_flight_track_is_the_law():
+    controller = lander(gain())
+    state = list(np.random.default_rng(2).normal(scale=0.1, size=12) + [0, 0, 5, *[0] * 9])
+    gamma, r = controller.track(state, [0, 0, 5], [0.2, 0, 0], [0, 0.1, 0], 0.0)
+    assert r == controller.reference([0, 0, 5], [0.2, 0, 0], [0, 0.1, 0], 0.0)[0]
+    assert gamma == controller.command(state, *controller.reference(
+        [0, 0, 5], [0.2, 0, 0], [0, 0.1, 0], 0.0))
+    assert controller.landing_phase([0, 0, 5], [0.2, 0, 0], [0, 0.1, 0], 5.0) == FLYING
+
+
+def test_low_descent_keeps_the_thrust_between_the_drag_at_v_max_and_the_weight():
+    controller = lander()
+    setpoint = ([0, 0, 0.2], [0, 0, -0.1], [0, 0, 0], 0.0)
+    assert controller.landing_phase(*setpoint[:3], 0.25) == DESCENT
+    low = WEIGHT_N - VEHICLE.linear_drag_nspm * 0.12
+    for dz, expected in ((-1.0, 0.999 * WEIGHT_N), (1.0, low)):
+        state = [0, 0, 0.2 + dz, 0, 0, -0.1, 0.1] + [0.0] * 5  # rolled 0.1 rad
+        unbounded = controller.command(state, *controller.reference(*setpoint))
+        gamma, _ = controller.track(state, *setpoint)
+        assert (thrust_n(unbounded) - expected) * dz < 0  # the law wanted more (or less)
+        assert thrust_n(gamma) == pytest.approx(expected, rel=1e-12)
+        # Every rotor moved alike: the torques stay.
+        np.testing.assert_allclose(np.diff(gamma), np.diff(unbounded), atol=1e-12)
+
+
+def test_a_descent_is_in_the_band_once_the_setpoint_or_the_feedback_is_low():
+    controller = lander()
+    setpoint = ([0, 0, 0.5], [0, 0, -0.1], [0, 0, 0])
+    assert controller.landing_phase(*setpoint, 0.31) == FLYING
+    assert controller.landing_phase(*setpoint, 0.29) == DESCENT
+    assert controller.landing_phase([0, 0, 0.29], [0, 0, -0.1], [0, 0, 0], 0.5) == DESCENT
+    assert controller.landing_phase([0, 0, 0.2], [0, 0, 0.1], [0, 0, 0], 0.0) == FLYING  # climbs
+
+
+def test_rotors_idle_once_the_estimate_has_looked_landed_for_the_hold():
+    controller = lander()
+    landed_estimate = [2.5, 2.5, 0.01, 0, 0, -0.05] + [0.0] * 6
+    assert controller.landing_phase(*ON_THE_GROUND[:3], 0.01) == ON_GROUND
+    # Pressed onto the ground (the reference 5 cm below it), thrust in the band.
+    gamma, r = controller.track(landed_estimate, *ON_THE_GROUND)
+    assert r[2] == -0.05 and 0 < thrust_n(gamma) < WEIGHT_N and not controller.landed
+    # 0.5 s at 10 Hz: the fifth tick of a landed-looking estimate idles the rotors ...
+    for _ in range(3):
+        controller.track(landed_estimate, *ON_THE_GROUND)
+    assert not controller.landed
+    # ... unless the estimate stops looking landed, which starts the hold again.
+    controller.track([2.5, 2.5, 0.2] + [0.0] * 9, *ON_THE_GROUND)
+    for tick in range(5):
+        gamma, _ = controller.track(landed_estimate, *ON_THE_GROUND)
+        assert controller.landed == (tick == 4)
+    assert gamma == [VEHICLE.gamma_min] * 4
+    # Landed, it stays idle whatever the estimate does, until the setpoint leaves.
+    gamma, _ = controller.track([2.5, 2.5, 0.3, 0, 0, 0.2] + [0.0] * 6, *ON_THE_GROUND)
+    assert gamma == [VEHICLE.gamma_min] * 4
+    gamma, _ = controller.track(landed_estimate, [2.5, 2.5, 1e-6], [0, 0, 0.01], [0, 0, 0.1],
+                                0.0)
+    assert not controller.landed and thrust_n(gamma) > 0
+
+
+def test_a_retuned_controller_carries_the_landing_on():
+    controller = lander()
+    for _ in range(5):
+        controller.track([2.5, 2.5, 0.0] + [0.0] * 9, *ON_THE_GROUND)
+    retuned = lander()
+    retuned.carry_on_from(controller)
+    assert retuned.landed and retuned.track([0.0] * 12, *ON_THE_GROUND)[0] == [0.0] * 4

@@ -405,6 +405,96 @@ def test_estimate_stays_above_the_ground():
     assert clamped.x[2] == 0.0 and clamped.x[5] == 0.0
 
 
+# --- ground contact ---------------------------------------------------------------------------
+
+HELD = [2, 3, 4, 5, 6, 7, 9, 10, 11]  # height, velocity, roll, pitch, rates
+GROUND_HEIGHT_M = 0.1
+WEIGHT_GAMMA = VEHICLE.mass_kg * VEHICLE.gravity_mps2 / VEHICLE.thrust_coefficient / 4
+
+
+def ground_aware(kind, x0, P=P0):
+    if kind == "kf":
+        return est.HoverKalmanFilter(AD, BD, U0, Q, P, x0, vehicle=VEHICLE, clamp_to_ground=True,
+                                     ground_height_m=GROUND_HEIGHT_M)
+    return est.ExtendedKalmanFilter(VEHICLE, DT, Q, P, x0, clamp_to_ground=True,
+                                    ground_height_m=GROUND_HEIGHT_M)
+
+
+@pytest.mark.parametrize("kind", ["kf", "ekf"])
+def test_on_the_ground_the_filter_holds_the_rest_until_the_thrust_exceeds_the_weight(kind):
+    # Starting on the ground (the prior's height is 0), with rotors that do not lift
+    # the vehicle, the plant holds it at rest: so does the filter.
+    x0 = np.r_[1.0, 2.0, 0.0, 0.3, 0.0, -0.2, 0.05, -0.05, 0.4, 0.1, 0.1, 0.1]
+    f = ground_aware(kind, x0)
+    assert f.on_ground
+    for _ in range(50):
+        f.predict(np.full(4, 0.99 * WEIGHT_GAMMA))
+    x, P = f.x, f.P
+    assert f.on_ground and np.all(x[HELD] == 0.0)
+    np.testing.assert_array_equal(x[[0, 1, 8]], x0[[0, 1, 8]])
+    # The held states are known to one period's process noise, the rest grows with it.
+    np.testing.assert_allclose(P[np.ix_(HELD, HELD)], Q[np.ix_(HELD, HELD)], rtol=1e-12)
+    np.testing.assert_allclose(P[0, 0], P0[0, 0] + 50 * Q[0, 0], rtol=1e-9)
+    # A thrust above the weight lifts it: the flight model from there.
+    gamma = np.full(4, 1.01 * WEIGHT_GAMMA)
+    f.predict(gamma)
+    assert not f.on_ground
+    if kind == "kf":
+        np.testing.assert_allclose(f.x, AD @ x + BD @ (gamma - U0), atol=1e-12)
+    assert f.x[5] > 0.0  # climbing
+
+
+@pytest.mark.parametrize("kind", ["kf", "ekf"])
+def test_idle_rotors_near_the_ground_mean_landed_and_high_up_a_fall(kind):
+    near = ground_aware(kind, np.r_[0.0, 0.0, 0.05, 0.0, 0.0, -0.1, np.zeros(6)])
+    high = ground_aware(kind, np.r_[0.0, 0.0, 2.0, np.zeros(9)])
+    assert not near.on_ground and not high.on_ground
+    for f in (near, high):
+        f.predict(np.full(4, WEIGHT_GAMMA))  # not idle: nothing changes
+        assert not f.on_ground
+        f.predict(np.zeros(4))
+    assert near.on_ground and near.x[2] == 0.0 and near.x[5] == 0.0
+    assert not high.on_ground and high.x[5] < -0.09  # falling at g
+    off = est.HoverKalmanFilter(AD, BD, U0, Q, P0, np.zeros(12), vehicle=VEHICLE)
+    assert not off.on_ground  # without ground_height_m the filter always assumes flight
+
+
+@pytest.mark.parametrize("kind", ["kf", "ekf"])
+def test_at_rest_the_accelerometer_reads_the_grounds_support(kind):
+    # Rotors idle: in flight the model would predict no specific force at all; at
+    # rest the accelerometer reads g, up.
+    gate = est.InnovationGates(specific_force_sd=5.0)
+    resting = est.HoverKalmanFilter(AD, BD, U0, Q, P0, np.zeros(12), vehicle=VEHICLE,
+                                    gates=gate, ground_height_m=GROUND_HEIGHT_M) \
+        if kind == "kf" else est.ExtendedKalmanFilter(VEHICLE, DT, Q, P0, np.zeros(12),
+                                                      gates=gate, ground_height_m=GROUND_HEIGHT_M)
+    flying = est.HoverKalmanFilter(AD, BD, U0, Q, P0, np.zeros(12), vehicle=VEHICLE, gates=gate)
+    resting.predict(np.zeros(4))
+    flying.predict(np.zeros(4))
+    reading = np.array([0.01, -0.02, VEHICLE.gravity_mps2 + 0.03])
+    # h = g·[−θ, φ, 1] at level: S = R + g² diag(P_θθ, P_φφ, 0) (roll and pitch uncorrelated).
+    P = resting.P
+    S = R_FORCE + 9.8 ** 2 * np.array([[P[7, 7], -P[7, 6], 0], [-P[6, 7], P[6, 6], 0], [0, 0, 0]])
+    innovation = reading - [0, 0, VEHICLE.gravity_mps2]
+    assert resting.update_specific_force(reading, np.zeros(4), R_FORCE) == est.ACCEPTED
+    assert resting.last_nis == pytest.approx(float(innovation @ np.linalg.solve(S, innovation)),
+                                             rel=1e-9)
+    assert flying.update_specific_force(reading, np.zeros(4), R_FORCE) == est.INNOVATION
+
+
+def test_resting_specific_force_jacobian_matches_finite_differences():
+    x = np.r_[np.zeros(6), 0.3, -0.2, 1.0, np.zeros(3)]
+    jacobian = est.resting_specific_force_jacobian(x, VEHICLE)
+    for i in range(12):
+        step = np.zeros(12)
+        step[i] = 1e-6
+        column = (est.resting_specific_force(x + step, VEHICLE)
+                  - est.resting_specific_force(x - step, VEHICLE)) / 2e-6
+        np.testing.assert_allclose(jacobian[:, i], column, atol=1e-8)
+    level = est.resting_specific_force(np.zeros(12), VEHICLE)
+    np.testing.assert_array_equal(level, [0.0, 0.0, VEHICLE.gravity_mps2])
+
+
 # --- consistency on the linear system -------------------------------------------------------
 
 RUNS = 40
@@ -620,6 +710,8 @@ def test_default_profile_builds_the_hover_filter():
     ("process_sigma.rate_radps2", float("nan")),
     ("initial_sigma.position_m", 0.0),
     ("initial_sigma.attitude_rad", None),  # missing
+    ("ground_contact.enabled", "yes"),
+    ("ground_contact.height_m", -0.1),
 ])
 @pytest.mark.parametrize("kind", ["kf", "ekf"])
 def test_bad_parameters_raise_naming_the_key(key, value, kind):

@@ -85,10 +85,11 @@ def test_a_gate_in_standard_deviations_is_the_chi_square_quantile_of_that_probab
 
 def test_the_default_gates_and_what_they_pass():
     f = default_filter()
+    # The specific force as narrow as the others: the filter knows the ground.
     assert f.gates == est.InnovationGates(position_sd=5.0, attitude_sd=5.0,
-                                          specific_force_sd=15.0, rates_sd=5.0)
+                                          specific_force_sd=5.0, rates_sd=5.0)
     assert f.nis_gates["position"] == pytest.approx(31.812, abs=1e-3)
-    assert f.nis_gates["specific_force"] == pytest.approx(235.897, abs=1e-3)
+    assert f.nis_gates["specific_force"] == pytest.approx(31.812, abs=1e-3)
     assert est.gate_threshold(40.0, 3) == math.inf  # past ~38 σ: no gate at all
 
 

@@ -24,6 +24,10 @@ figures too. Targets:
   estimate rmse at most 0.15 m, mean NEES inside its 95 % χ² band
   (``metrics.nees_band(12)``, one run counted as one draw), landing within
   0.15 m of (2.5, 2.5, 0) at no more than 0.15 m/s.
+- Landing (both missions): from the first contact of the final descent on,
+  the vehicle never leaves the ground and the rotors end idle; once landed,
+  the filter's NEES is inside the band of the three states the ground leaves
+  unknown (both profiles).
 - ``seed`` profile (control at 10 Hz, unit-variance noise on every channel):
   both missions fly to the end and land.
 
@@ -158,7 +162,7 @@ def test_nees_inside_pct_is_the_confidence_for_a_consistent_filter():
     assert metrics.nees_inside_pct(consistent * 2) < 80.0
 
 
-def test_first_touchdown_is_the_landing_impact_not_a_later_hop():
+def test_touchdown_is_the_landing_impact_not_a_later_hop():
     z = np.r_[0.0, 0.0, np.linspace(0.0, 2.0, 20)[1:], np.linspace(2.0, 0.02, 20), 0.0,
               0.0, 3e-4, 0.0, 0.0]
     state = np.zeros((len(z), 12))
@@ -167,8 +171,9 @@ def test_first_touchdown_is_the_landing_impact_not_a_later_hop():
     impact = len(z) - 5  # the first sample at z = 0 after the descent
     state[impact - 1, 5] = -0.12
     figures = metrics.landing_metrics(np.arange(len(z)) * 0.1, state, np.zeros(3))
+    assert figures["touchdown_speed_mps"] == pytest.approx(0.12)
+    assert figures["touchdown_time_s"] == pytest.approx(impact * 0.1)
     assert figures["first_touchdown_speed_mps"] == pytest.approx(0.12)
-    assert figures["touchdown_speed_mps"] == pytest.approx(0.01)  # the last contact: the hop
 
 
 # --- Q3: the mission on ground truth, default profile --------------------------------------
@@ -244,6 +249,72 @@ def test_noisy_mission_lands_on_target_gently(noisy_missions, seed):
     assert figures["landing_error_m"] <= 0.15
     assert figures["first_touchdown_speed_mps"] <= 0.15
     assert figures["touchdown_speed_mps"] is not None and figures["touchdown_speed_mps"] <= 0.15
+
+
+# --- landing: the impact, then at rest ----------------------------------------------------
+
+
+def final_contact(result):
+    """Index and row of the plant's first contact after the vehicle was last above 0.1 m."""
+    last_high = np.flatnonzero(result.state[:, 2] > metrics.LANDING_CLEARANCE_M)[-1]
+    touched = last_high + 1 + np.flatnonzero(np.isfinite(result.contacts[last_high + 1:, 0]))
+    return touched[0], result.contacts[touched[0]]
+
+
+def idle_from(result):
+    """The first tick whose command idles every rotor, after take-off."""
+    idle = np.all(result.gamma <= result.vehicle.gamma_min, axis=1) & (result.time_s > 1.0)
+    return int(np.flatnonzero(idle)[0])
+
+
+@pytest.mark.parametrize("scenario", ["mission", "mission_noisy"])
+@pytest.mark.parametrize("seed", SEEDS)
+def test_after_the_first_contact_the_vehicle_rests_and_the_rotors_idle(missions, noisy_missions,
+                                                                      scenario, seed):
+    result = (missions if scenario == "mission" else noisy_missions)[seed]
+    k, contact = final_contact(result)
+    # Never off the ground again, at any sample, and no second contact.
+    assert np.all(result.state[k:, 2] == 0.0)
+    assert np.all(result.state[k:, 3:6] == 0.0)
+    assert not np.isfinite(result.contacts[k + 1:, 0]).any()
+    # touchdown_speed_mps is that contact's, at its instant.
+    figures = result.metrics()
+    assert figures["touchdown_speed_mps"] == pytest.approx(np.linalg.norm(contact[1:4]),
+                                                           rel=1e-15)
+    assert figures["touchdown_time_s"] == contact[0]
+    assert result.time_s[k - 1] < contact[0] <= result.time_s[k]
+    # The controller finds it landed and idles the rotors, on the ground already.
+    idle = idle_from(result)
+    assert idle > k and np.all(result.gamma[idle:] == result.vehicle.gamma_min)
+    print(scenario, seed, {"touchdown_mps": round(figures["touchdown_speed_mps"], 4),
+                           "t_contact": round(contact[0], 4), "t_idle": result.time_s[idle]})
+
+
+def nees_after_landing(result):
+    """Mean NEES of the ticks after the first idle command: the filter knows the ground."""
+    idle = idle_from(result)
+    return float(np.mean(metrics.nees_series(result.state[idle + 1:], result.estimate[idle + 1:],
+                                             result.covariance[idle + 1:])))
+
+
+@pytest.mark.parametrize("profile", ["default", "seed"])
+@pytest.mark.parametrize("seed", SEEDS)
+def test_landed_filter_nees_is_inside_the_band_of_what_the_ground_leaves_unknown(
+        noisy_missions, seed_profile_noisy, profile, seed):
+    # On the ground nine of the twelve states (height, velocity, roll, pitch, rates)
+    # are held at zero, in truth and in the filter: the NEES is that of the other
+    # three (x, y, yaw), χ² with 3 dof. Its one-run band, as nees_band(12) is for
+    # the flight: [0.216, 9.348]. Before it knew the ground the seed profile's NEES
+    # after landing was in the ten thousands (rates the ground had stopped).
+    result = (noisy_missions if profile == "default" else seed_profile_noisy)[seed]
+    idle = idle_from(result)
+    # The estimate holds the vehicle on the ground: height and velocity within
+    # 0.1 mm and 0.1 mm/s of zero (the GPS and the accelerometer barely move them).
+    assert np.max(np.abs(result.estimate[idle + 1:, 2:6])) < 1e-4
+    low, high = metrics.nees_band(3)
+    mean = nees_after_landing(result)
+    print(profile, seed, "NEES after landing", mean, "ticks", len(result.time_s) - idle - 1)
+    assert low <= mean <= high
 
 
 # --- the seed profile: 10 Hz, unit-variance noise ------------------------------------------

@@ -121,6 +121,29 @@ def test_q1_free_fall_scenario_follows_the_analytic_curve():
     assert np.all(run.gamma == 0.0)
 
 
+def free_fall_impact(z0=5.0, p=VEHICLE):
+    """(time s, speed m/s) of the closed-form fall meeting z = 0: the root of z(t)
+    by bisection, and |ż| = (mg/k_d)(1 − e^{−k_d t/m}) there."""
+    low, high = 0.0, 5.0
+    for _ in range(200):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if free_fall_height(mid, z0, p) > 0.0 else (low, mid)
+    t = 0.5 * (low + high)
+    m, g, kd = p.mass_kg, p.gravity_mps2, p.linear_drag_nspm
+    return t, m * g / kd * (1.0 - math.exp(-kd * t / m))
+
+
+def test_q1_free_fall_touches_down_at_the_closed_form_speed_and_instant():
+    # 7.8135 m/s at 1.13744 s, between two 100 Hz samples (the last one before the
+    # ground shows 7.78 m/s): the figure is the impact, not the last sample.
+    t_impact, v_impact = free_fall_impact()
+    figures = run_scenario("free_fall").metrics()
+    print({k: figures[k] for k in ("touchdown_speed_mps", "touchdown_time_s")})
+    assert figures["touchdown_speed_mps"] == pytest.approx(v_impact, abs=1e-3)
+    assert figures["touchdown_time_s"] == pytest.approx(t_impact, abs=1e-4)
+    assert figures["touchdown_speed_mps"] == pytest.approx(7.8135, abs=1e-4)
+
+
 def test_q1_hover_scenario_stays_put():
     run = run_scenario("hover")
     assert np.max(np.abs(run.state - run.state[0])) < 1e-9

@@ -10,6 +10,11 @@
 /**/controller:
   ros__parameters:
     feedback: ground_truth
+    landing:
+      # On ground truth the height is exact: the landing band (thrust at most the
+      # weight) need only start 5 mm up, a tenth of a second before the contact,
+      # so the vehicle flares down with its setpoint until then.
+      descent_height_m: 0.005
 /**/reference:
   ros__parameters:
     trajectory: mission

@@ -28,7 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from .controller import TrackingController
+from .controller import LandingSettings, TrackingController
 from .design import ControllerDesign, design_from_params
 from .estimation import estimator_from_params
 from .faults import FaultySensor, SensorFaults, faults_from_params, with_faults
@@ -226,14 +226,27 @@ class ControllerConfig:
     open_loop_gamma: list[float]
 
 
+def landing_settings(values: Mapping[str, Any]) -> LandingSettings:
+    """The controller's ``landing.*`` parameters; raise :class:`ParameterError`."""
+    return LandingSettings(
+        press_m=get_float(values, "landing.press_m", minimum=0.0),
+        descent_height_m=get_float(values, "landing.descent_height_m", minimum=0.0),
+        max_descent_speed_mps=get_positive(values, "landing.max_descent_speed_mps"),
+        touchdown_height_m=get_float(values, "landing.touchdown_height_m", minimum=0.0),
+        touchdown_speed_mps=get_float(values, "landing.touchdown_speed_mps", minimum=0.0),
+        touchdown_hold_s=get_float(values, "landing.touchdown_hold_s", minimum=0.0))
+
+
 def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     """The controller's parameters as a :class:`ControllerConfig`; raise :class:`ParameterError`."""
     vehicle = VehicleParams.from_params(values)
     steps, physics_dt = _timing(values)
-    design = design_from_params(vehicle, values, steps * physics_dt)
+    period = steps * physics_dt
+    design = design_from_params(vehicle, values, period)
     return ControllerConfig(
         feedback=get_str(values, "feedback", choices=FEEDBACK_CHOICES),
         design=design,
-        law=TrackingController(vehicle, design.K, get_bool(values, "use_feed_forward")),
+        law=TrackingController(vehicle, design.K, get_bool(values, "use_feed_forward"),
+                               landing_settings(values), period),
         open_loop_gamma=open_loop_inputs(vehicle, values),
     )

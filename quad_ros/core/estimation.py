@@ -31,6 +31,17 @@ velocity (``σ_f·m/k_d`` ≈ 0.075 m/s per sample with the defaults).
 Measurement covariances are arguments of each update, because in the running
 system they arrive with every message.
 
+Ground contact (``ground_height_m``). The plant holds a vehicle at rest on the
+ground (SPEC §2: height, velocity, roll, pitch and rates at zero) while its
+thrust cannot lift it, and there its accelerometer reads the ground's support,
+``f = Rᵀ g ẑ``, not the thrust and drag of flight. The filter knows it is
+there (:attr:`on_ground`) from the start when the prior is on the ground, and
+from a period whose rotors all idle at ``γ_min`` while the estimate is at most
+``ground_height_m`` high, until a period whose thrust exceeds the weight (the
+plant's own rule for lifting off). On the ground the prediction holds those
+states at zero, with one period's process noise as their covariance, and the
+specific force is that of a vehicle at rest (:func:`resting_specific_force`).
+
 Each update can be gated on its innovation, as flight estimators gate each
 fusion: when the normalised innovation squared ``yᵀS⁻¹y`` exceeds the χ²
 quantile of the measurement's dimension (:func:`gate_threshold`, from a gate
@@ -377,6 +388,39 @@ def hover_specific_force_model(params: VehicleParams) -> tuple[np.ndarray, np.nd
     return C_f, D_f, np.array([0.0, 0.0, params.gravity_mps2])
 
 
+#: The states the ground holds at zero while the vehicle rests (SPEC §2): height,
+#: velocity, roll, pitch and body rates; the horizontal position and the yaw stay.
+GROUND_HELD = np.array([2, 3, 4, 5, 6, 7, 9, 10, 11])
+
+#: A rotor command this close to ``γ_min`` (relative to the hover input) idles:
+#: the rotor speeds' round trip (√γ, squared again) can move γ in its last bits.
+_IDLE_TOLERANCE = 1e-9
+
+
+def resting_specific_force(x: Sequence[float], params: VehicleParams) -> np.ndarray:
+    """What an ideal accelerometer reads on a vehicle at rest: ``f = Rᵀ g ẑ``, body frame.
+
+    ``g·[−sin θ, cos θ sin φ, cos θ cos φ]``, m/s² (``[0, 0, g]`` level): the
+    ground's support, whatever the rotors do.
+    """
+    phi, theta = float(x[6]), float(x[7])
+    g = params.gravity_mps2
+    ct = math.cos(theta)
+    return np.array([-g * math.sin(theta), g * ct * math.sin(phi), g * ct * math.cos(phi)])
+
+
+def resting_specific_force_jacobian(x: Sequence[float], params: VehicleParams) -> np.ndarray:
+    """``∂f/∂x`` of :func:`resting_specific_force`, shape (3, 12): roll and pitch columns only."""
+    phi, theta = float(x[6]), float(x[7])
+    g = params.gravity_mps2
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    jacobian = np.zeros((3, STATE_SIZE))
+    jacobian[:, 6] = [0.0, g * ct * cf, -g * ct * sf]
+    jacobian[:, 7] = [-g * ct, -g * st * sf, -g * st * cf]
+    return jacobian
+
+
 # --- argument checks -----------------------------------------------------------------
 
 
@@ -425,7 +469,11 @@ class _KalmanEstimator:
 
     def __init__(self, Q: Any, P0: Any, x0: Any, vehicle: VehicleParams | None,
                  use_specific_force: bool, clamp_to_ground: bool,
-                 gates: InnovationGates = NO_GATES) -> None:
+                 gates: InnovationGates = NO_GATES,
+                 ground_height_m: float | None = None) -> None:
+        if ground_height_m is not None and (vehicle is None or not ground_height_m >= 0.0):
+            raise ValueError("the ground contact needs the vehicle parameters and a height >= 0, "
+                             f"got {ground_height_m!r}")
         self._Q = _covariance(Q, STATE_SIZE, "Q").copy()
         self._I = np.eye(STATE_SIZE)
         self._nis = 0.0  # of the last update (none yet)
@@ -438,6 +486,12 @@ class _KalmanEstimator:
         self.use_specific_force = bool(use_specific_force)
         #: Whether the estimate is kept at or above the ground z = 0 (SPEC §2).
         self.clamp_to_ground = bool(clamp_to_ground)
+        #: Estimated height at or below which idle rotors mean the vehicle rests on
+        #: the ground, m; ``None``: the filter knows no ground contact.
+        self.ground_height_m = ground_height_m
+        #: Whether the filter holds the vehicle at rest on the ground (module docstring):
+        #: from the start when the prior is on the ground.
+        self.on_ground = ground_height_m is not None and float(self._x[2, 0]) <= 0.0
 
     def reset(self, x0: Any, P0: Any) -> None:
         """Restart from state ``x0`` (12,) with covariance ``P0`` (12, 12)."""
@@ -471,6 +525,39 @@ class _KalmanEstimator:
         if self.vehicle is not None:
             gamma = np.array(clamp_inputs(gamma.tolist(), self.vehicle))
         return gamma
+
+    def _rests_over(self, gamma: np.ndarray) -> bool:
+        """Whether the vehicle rests on the ground over a period with inputs γ (clamped),
+        updating :attr:`on_ground`: it stays there until the thrust exceeds the
+        weight, and comes to rest when every rotor idles near the ground."""
+        if self.ground_height_m is None:
+            return False
+        p = self.vehicle
+        if self.on_ground:
+            self.on_ground = p.thrust_coefficient * float(gamma.sum()) <= p.mass_kg * p.gravity_mps2
+        else:
+            idle = p.gamma_min + _IDLE_TOLERANCE * p.hover_gamma
+            self.on_ground = (float(gamma.max()) <= idle
+                              and float(self._x[2, 0]) <= self.ground_height_m)
+        return self.on_ground
+
+    def _predict_at_rest(self) -> None:
+        """One period on the ground: the held states at zero, their covariance one
+        period's process noise; the horizontal position and yaw carry on."""
+        x = self._x.copy()
+        x[GROUND_HELD, 0] = 0.0
+        P = self._P.copy()
+        P[GROUND_HELD, :] = 0.0
+        P[:, GROUND_HELD] = 0.0
+        self._x = x
+        self._P = P + self._Q
+
+    def _update_resting_specific_force(self, f: np.ndarray, R: Any) -> str:
+        """The accelerometer on a vehicle at rest: the ground's support (:func:`resting_specific_force`)."""
+        x = self._x[:, 0]
+        H = resting_specific_force_jacobian(x, self.vehicle)
+        return self._correct(f - resting_specific_force(x, self.vehicle), H, _covariance(R, 3),
+                             gate=self.nis_gates["specific_force"])
 
     def _correct(self, innovation: np.ndarray, H: np.ndarray, R: np.ndarray,
                  rows: slice | None = None, gate: float = math.inf) -> str:
@@ -645,12 +732,18 @@ class HoverKalmanFilter(_KalmanEstimator):
         Keep the estimate at z ≥ 0 (and not descending when on the ground).
     gates : InnovationGates
         Gate of each sensor's update; none by default.
+    ground_height_m : float, optional
+        Know the ground contact (module docstring; needs ``vehicle``): idle rotors
+        at an estimated height at most this, m, mean the vehicle rests. ``None``
+        (the default): the filter always assumes flight.
     """
 
     def __init__(self, Ad: Any, Bd: Any, u0: Any, Q: Any, P0: Any, x0: Any, *,
                  vehicle: VehicleParams | None = None, use_specific_force: bool = False,
-                 clamp_to_ground: bool = False, gates: InnovationGates = NO_GATES) -> None:
-        super().__init__(Q, P0, x0, vehicle, use_specific_force, clamp_to_ground, gates)
+                 clamp_to_ground: bool = False, gates: InnovationGates = NO_GATES,
+                 ground_height_m: float | None = None) -> None:
+        super().__init__(Q, P0, x0, vehicle, use_specific_force, clamp_to_ground, gates,
+                         ground_height_m)
         Ad = np.asarray(Ad, dtype=float)
         Bd = np.asarray(Bd, dtype=float)
         if Ad.shape != (STATE_SIZE, STATE_SIZE) or Bd.shape != (STATE_SIZE, INPUT_SIZE):
@@ -663,7 +756,11 @@ class HoverKalmanFilter(_KalmanEstimator):
 
     def predict(self, gamma: Any) -> None:
         """Propagate one period with the inputs ``γ`` (4,) applied over it."""
-        u = (self._gamma(gamma) - self.u0)[:, None]
+        gamma = self._gamma(gamma)
+        if self._rests_over(gamma):
+            self._predict_at_rest()
+            return
+        u = (gamma - self.u0)[:, None]
         F = self._F
         self._x = F.dot(self._x) + self._B.dot(u)
         self._P = F.dot(self._P).dot(F.T) + self._Q
@@ -677,6 +774,8 @@ class HoverKalmanFilter(_KalmanEstimator):
         """
         self._require_vehicle()
         f = _vector(f_body_mps2, 3, "f_body_mps2")
+        if self.on_ground:
+            return self._update_resting_specific_force(f, R)
         C_f, D_f, f_hover = self._force_model
         predicted = C_f.dot(self._x[:, 0]) + D_f.dot(self._gamma(gamma) - self.u0) + f_hover
         return self._correct(f - predicted, C_f, _covariance(R, 3),
@@ -714,14 +813,16 @@ class ExtendedKalmanFilter(_KalmanEstimator):
     x0 : array_like, shape (12,)
     jacobian : callable ``(params, x, γ) -> (A, B)``, optional
         Continuous Jacobians; default :func:`quad_ros.core.linearize.jacobians` in still air.
-    use_specific_force, clamp_to_ground, gates
+    use_specific_force, clamp_to_ground, gates, ground_height_m
         As for :class:`HoverKalmanFilter`.
     """
 
     def __init__(self, vehicle: VehicleParams, dt_s: float, Q: Any, P0: Any, x0: Any, *,
                  jacobian: Jacobian | None = None, use_specific_force: bool = False,
-                 clamp_to_ground: bool = False, gates: InnovationGates = NO_GATES) -> None:
-        super().__init__(Q, P0, x0, vehicle, use_specific_force, clamp_to_ground, gates)
+                 clamp_to_ground: bool = False, gates: InnovationGates = NO_GATES,
+                 ground_height_m: float | None = None) -> None:
+        super().__init__(Q, P0, x0, vehicle, use_specific_force, clamp_to_ground, gates,
+                         ground_height_m)
         if not dt_s > 0.0 or not math.isfinite(dt_s):
             raise ValueError(f"dt_s must be a finite number > 0, got {dt_s}")
         self.dt_s = float(dt_s)
@@ -731,6 +832,9 @@ class ExtendedKalmanFilter(_KalmanEstimator):
     def predict(self, gamma: Any) -> None:
         """Propagate one period with the inputs ``γ`` (4,) applied over it."""
         gamma = self._gamma(gamma)
+        if self._rests_over(gamma):
+            self._predict_at_rest()
+            return
         x = self._x[:, 0]
         A, _ = self._jacobian(self.vehicle, x, gamma)
         F = expm(np.asarray(A) * self.dt_s)
@@ -748,6 +852,8 @@ class ExtendedKalmanFilter(_KalmanEstimator):
         vehicle = self._require_vehicle()
         f = _vector(f_body_mps2, 3, "f_body_mps2")
         gamma = self._gamma(gamma)
+        if self.on_ground:
+            return self._update_resting_specific_force(f, R)
         x = self._x[:, 0]
         H = specific_force_jacobian(x, gamma, vehicle)
         return self._correct(f - specific_force(x, gamma, vehicle), H, _covariance(R, 3),
@@ -764,6 +870,7 @@ class EstimatorSettings:
     ----------
     filter : str, ``kf`` or ``ekf``.
     use_specific_force, clamp_to_ground : bool.
+    ground_height_m : float or None, from ``ground_contact.*`` (None: not enabled).
     noise_density : (12, 12) ``Q_c`` (see :func:`process_noise_density`).
     P0 : (12, 12) initial covariance.
     gates : InnovationGates, from ``innovation_gate.*`` (standard deviations, ≥ 1).
@@ -773,6 +880,8 @@ class EstimatorSettings:
         self.filter = get_str(values, "filter", choices=FILTER_CHOICES)
         self.use_specific_force = get_bool(values, "use_specific_force")
         self.clamp_to_ground = get_bool(values, "clamp_to_ground")
+        height = get_float(values, "ground_contact.height_m", minimum=0.0)
+        self.ground_height_m = height if get_bool(values, "ground_contact.enabled") else None
         self.noise_density = process_noise_density(values)
         self.P0 = initial_covariance(values)
         self.gates = innovation_gates(values)
@@ -835,7 +944,7 @@ def kalman_filter_from_params(vehicle: VehicleParams, estimator_values: Mapping[
     estimator_values : mapping
         Flat parameters of the estimator node (``process_sigma.*``,
         ``initial_sigma.*``, ``innovation_gate.*``, ``use_specific_force``,
-        ``clamp_to_ground``, ``filter``).
+        ``clamp_to_ground``, ``ground_contact.*``, ``filter``).
     dt_s : float
         Filter period, s (the control period).
     initial_state : sequence of 12 floats
@@ -850,7 +959,8 @@ def kalman_filter_from_params(vehicle: VehicleParams, estimator_values: Mapping[
     Ad, Bd, u0, Q = _hover_model(vehicle, settings, dt_s)
     return HoverKalmanFilter(Ad, Bd, u0, Q, settings.P0, x0, vehicle=vehicle,
                              use_specific_force=settings.use_specific_force,
-                             clamp_to_ground=settings.clamp_to_ground, gates=settings.gates)
+                             clamp_to_ground=settings.clamp_to_ground, gates=settings.gates,
+                             ground_height_m=settings.ground_height_m)
 
 
 def extended_kalman_filter_from_params(vehicle: VehicleParams,
@@ -861,7 +971,8 @@ def extended_kalman_filter_from_params(vehicle: VehicleParams,
     _, _, _, Q = _hover_model(vehicle, settings, dt_s)
     return ExtendedKalmanFilter(vehicle, dt_s, Q, settings.P0, x0,
                                 use_specific_force=settings.use_specific_force,
-                                clamp_to_ground=settings.clamp_to_ground, gates=settings.gates)
+                                clamp_to_ground=settings.clamp_to_ground, gates=settings.gates,
+                             ground_height_m=settings.ground_height_m)
 
 
 def estimator_from_params(vehicle: VehicleParams, estimator_values: Mapping[str, Any],

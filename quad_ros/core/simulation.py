@@ -171,14 +171,16 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
             _update_estimator(estimator, gps, imu, gyro, t, x, plant.acceleration_mps2,
                               vehicle, gamma if k > 0 else None, estimator_cfg.datum, counts)
         setpoint = reference.sample(t)
-        r, gamma_ff = controller.reference(setpoint.position_m, setpoint.velocity_mps,
-                                           setpoint.acceleration_mps2, setpoint.yaw_rad)
         # As floats: the controller's arithmetic on numpy scalars costs several times more.
         estimate = estimator.x.tolist() if estimator is not None else None
         if feedback == "open_loop":
             gamma = fixed_gamma
+            r, _ = controller.reference(setpoint.position_m, setpoint.velocity_mps,
+                                        setpoint.acceleration_mps2, setpoint.yaw_rad)
         else:
-            gamma = controller.command(estimate if feedback == "estimate" else x, r, gamma_ff)
+            gamma, r = controller.track(estimate if feedback == "estimate" else x,
+                                        setpoint.position_m, setpoint.velocity_mps,
+                                        setpoint.acceleration_mps2, setpoint.yaw_rad)
         # What the plant and the filter get through rotor_cmd (rotor speeds √γ).
         gamma = as_commanded(gamma)
 

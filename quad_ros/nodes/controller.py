@@ -21,6 +21,8 @@ with the tick) once the tick's reference and feedback have both arrived. With
 ``feedback: open_loop`` it plays fixed inputs (Q1, Q2). ``K`` comes from
 ``control.dlqr`` (or ``control.place``) on the ZOH hover model; the
 reachability rank and the closed-loop eigenvalues are logged at start-up.
+Landing (``landing.*``): the thrust band near the ground and the rotors idling
+once landed, :mod:`quad_ros.core.controller`.
 """
 
 from __future__ import annotations
@@ -58,6 +60,8 @@ class ControllerNode(QuadNode):
         return controller_config(values)
 
     def apply(self, config: ControllerConfig) -> None:
+        # The landing state carries on into the retuned law.
+        config.law.carry_on_from(self.config.law)
         self.config = config
         self._log_design()
 
@@ -83,8 +87,8 @@ class ControllerNode(QuadNode):
         position, velocity, acceleration, yaw = messages.setpoint_from_reference(
             self.inbox.take("reference", stamp_ns))
         state = messages.state_from_odometry(self.inbox.take("feedback", stamp_ns))
-        r, gamma_ff = law.reference(position, velocity, acceleration, yaw)
-        self._send(stamp_ns, law.command(state, r, gamma_ff))
+        gamma, _ = law.track(state, position, velocity, acceleration, yaw)
+        self._send(stamp_ns, gamma)
 
     def _send(self, stamp_ns: int, gamma: list[float]) -> None:
         record = messages.rotor_command(gamma, stamp_ns)

@@ -92,9 +92,12 @@ class EstimatorNode(QuadNode):
     def apply(self, config: EstimatorConfig) -> None:
         """Run-time changes retune the filter's noise; the estimate and its covariance carry on."""
         x, P = self.filter.x.copy(), self.filter.P.copy()
+        on_ground = self.filter.on_ground
         self.config = config
         self.filter = config.make_filter(x)
         self.filter.reset(x, P)
+        # So does whether it rests on the ground (when the new filter knows the ground).
+        self.filter.on_ground = on_ground and self.filter.ground_height_m is not None
 
     # --- inputs ------------------------------------------------------------------
 
