@@ -675,12 +675,20 @@ def test_metrics_json_equals_the_array_figures_of_every_recorded_tick(noisy):
     estimate = np.array([state_of(m) for m in estimates])
     covariance = np.array([covariance_of(m, x) for m, x in zip(estimates, estimate)])
     vehicle = VehicleParams.from_params(node_parameters(noisy.plan.sections, "plant"))
+    # The plant's contacts with the ground, each with the first tick at or after it.
+    contacts = np.full((len(stamps), 4), np.nan)
+    for contact in noisy.messages(f"{NS}/ground_truth/touchdown"):
+        k = int(np.searchsorted(stamps, stamp_ns(contact)))
+        if np.isnan(contacts[k, 0]):
+            v = contact.vector
+            contacts[k] = (stamp_ns(contact) * 1e-9, v.x, v.y, v.z)
+    assert np.isfinite(contacts[:, 0]).sum() >= 1  # it landed
     expected = {
         **metrics.tracking_metrics(state[:, 0:3], reference),
         **metrics.estimation_metrics(state, estimate, covariance),
-        **metrics.landing_metrics(time_s, state, reference[-1]),
+        **metrics.landing_metrics(time_s, state, reference[-1], contacts),
         "input_saturation_pct": metrics.saturation_pct(gamma, vehicle.gamma_min,
-                                                       vehicle.gamma_max),
+                                                       vehicle.gamma_max, state[:, 2]),
     }
     written = json.loads((noisy.out / "metrics.json").read_text())
     for key, value in expected.items():

@@ -43,7 +43,8 @@ def array_figures(time_s, state, reference, gamma, estimate, covariance, target)
     figures.update(metrics.tracking_metrics(state[:, 0:3], reference[:, 0:3]))
     figures.update(metrics.estimation_metrics(state, estimate, covariance))
     figures.update(metrics.landing_metrics(time_s, state, target))
-    figures["input_saturation_pct"] = metrics.saturation_pct(gamma, GAMMA_MIN, GAMMA_MAX)
+    figures["input_saturation_pct"] = metrics.saturation_pct(gamma, GAMMA_MIN, GAMMA_MAX,
+                                                             state[:, 2])
     figures["final_position_m"] = [float(v) for v in state[-1, 0:3]]
     return figures
 
@@ -259,6 +260,22 @@ def test_chunks_without_the_contacts_of_a_run_that_has_them_are_refused():
     with FlightMetrics(GAMMA_MIN, GAMMA_MAX, estimator=False, contacts=True) as accumulator:
         with pytest.raises(ValueError, match="contacts"):
             accumulator.add(time_s[:10], state[:10], reference[:10], gamma[:10])
+
+
+def test_idle_rotors_of_a_landed_vehicle_are_not_saturated():
+    # Rotor 1 at γ_max throughout; from sample 300 on every rotor idles at γ_min,
+    # in the air for 20 samples (a fall: saturated) and then on the ground (landed).
+    time_s, state, reference, gamma, _ = flight_with_contacts()
+    gamma[300:] = GAMMA_MIN
+    state[300:320, 2] = 0.5
+    state[320:, 2] = 0.0
+    expected = 100.0 * (300 * 1 + 20 * 4) / (320 * 4)
+    assert metrics.saturation_pct(gamma, GAMMA_MIN, GAMMA_MAX, state[:, 2]) == pytest.approx(
+        expected, rel=1e-12)
+    assert metrics.saturation_pct(gamma, GAMMA_MIN, GAMMA_MAX) == pytest.approx(
+        100.0 * (300 + 100 * 4) / 1600, rel=1e-12)  # without the heights: every tick
+    figures = streamed(time_s, state, reference, gamma, None, None, np.zeros(3), [64])
+    assert figures["input_saturation_pct"] == pytest.approx(expected, rel=1e-12)
 
 
 def test_no_samples_no_figures():

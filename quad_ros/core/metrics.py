@@ -211,8 +211,18 @@ def landing_metrics(time_s: np.ndarray, state: np.ndarray, target_m: np.ndarray,
     return result
 
 
-def saturation_pct(gamma: np.ndarray, gamma_min: float, gamma_max: float) -> float:
-    """Share of rotor commands (all rotors, all samples) at a limit, in %."""
+def saturation_pct(gamma: np.ndarray, gamma_min: float, gamma_max: float,
+                   height_m: np.ndarray | None = None) -> float:
+    """Share of rotor commands (all rotors, all samples) at a limit, in %.
+
+    With the vehicle's height ``height_m`` (N,), the ticks whose rotors all idle
+    (at ``γ_min``) while it rests on the ground (z = 0) are left out: a landed
+    vehicle's idle rotors are not saturated ones. 0 when no tick is left.
+    """
     gamma = np.asarray(gamma)
-    at_limit = (gamma <= gamma_min + 1e-12) | (gamma >= gamma_max - 1e-12)
-    return float(100.0 * np.mean(at_limit))
+    at_min = gamma <= gamma_min + 1e-12
+    at_limit = at_min | (gamma >= gamma_max - 1e-12)
+    if height_m is not None:
+        flying = ~(np.all(at_min, axis=1) & (np.asarray(height_m) <= 1e-9))
+        at_limit = at_limit[flying]
+    return float(100.0 * np.mean(at_limit)) if at_limit.size else 0.0

@@ -321,10 +321,14 @@ class FlightMetrics:
                                  None if not self.covariance else covariance)
         self._add_landing(time_s, state, None if not self.contacts else
                           np.asarray(contacts, dtype=float).reshape(n, 4))
+        # Rotors at a limit, leaving out a landed vehicle's idle rotors (as
+        # ``saturation_pct`` with the height).
         gamma = np.asarray(gamma, dtype=float)
-        self._at_limit += int(np.count_nonzero((gamma <= self.gamma_min + _LIMIT_TOLERANCE)
-                                               | (gamma >= self.gamma_max - _LIMIT_TOLERANCE)))
-        self._commands += gamma.size
+        at_min = gamma <= self.gamma_min + _LIMIT_TOLERANCE
+        flying = ~(np.all(at_min, axis=1) & (state[:, 2] <= _GROUND_M))
+        self._at_limit += int(np.count_nonzero(
+            (at_min | (gamma >= self.gamma_max - _LIMIT_TOLERANCE))[flying]))
+        self._commands += 4 * int(np.count_nonzero(flying))
 
     def _add_tracking(self, position: np.ndarray, reference: np.ndarray) -> None:
         error = np.linalg.norm(position - reference, axis=1)
@@ -417,7 +421,8 @@ class FlightMetrics:
         result["touchdown_speed_mps"] = touchdown[1] if landed else None
         result["touchdown_time_s"] = touchdown[0] if landed else None
         result["first_touchdown_speed_mps"] = None if touchdown is None else touchdown[1]
-        result["input_saturation_pct"] = 100.0 * (self._at_limit / self._commands)
+        result["input_saturation_pct"] = (100.0 * (self._at_limit / self._commands)
+                                          if self._commands else 0.0)
         result["final_position_m"] = [float(v) for v in last[0:3]]
         return result
 
