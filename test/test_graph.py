@@ -304,6 +304,33 @@ def test_free_fall_follows_the_analytic_curve_then_rests_on_the_ground(free_fall
     assert np.all(x[:, 0:2] == 0.0) and np.all(x[:, 6:12] == 0.0)
 
 
+def free_fall_impact(z0=5.0, p=VEHICLE):
+    """(time s, speed m/s) at which the closed-form fall meets z = 0 (bisection on z(t))."""
+    low, high = 0.0, 5.0
+    for _ in range(200):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if free_fall_height(mid, z0, p) > 0.0 else (low, mid)
+    t = 0.5 * (low + high)
+    m, g, kd = p.mass_kg, p.gravity_mps2, p.linear_drag_nspm
+    return t, m * g / kd * (1.0 - np.exp(-kd * t / m))
+
+
+def test_free_fall_touchdown_is_the_impact_between_two_ticks(free_fall):
+    # One contact, published by the plant with the instant it happened (inside a
+    # physics step, between the 100 Hz ticks) and the velocity it had then.
+    t_impact, v_impact = free_fall_impact()
+    (touchdown,) = free_fall.messages(f"{NS}/ground_truth/touchdown")
+    assert stamp_ns(touchdown) * 1e-9 == pytest.approx(t_impact, abs=1e-8)
+    assert -touchdown.vector.z == pytest.approx(v_impact, abs=1e-6)
+    figures = free_fall.result().metrics()
+    print({k: figures[k] for k in ("touchdown_speed_mps", "touchdown_time_s")})
+    assert figures["touchdown_speed_mps"] == pytest.approx(v_impact, abs=1e-3)  # 7.81 m/s
+    assert figures["touchdown_time_s"] == pytest.approx(t_impact, abs=1e-4)    # 1.13744 s
+    core = run_scenario("free_fall").metrics()
+    assert figures["touchdown_speed_mps"] == pytest.approx(core["touchdown_speed_mps"], rel=1e-12)
+    assert figures["touchdown_time_s"] == core["touchdown_time_s"]
+
+
 def test_yaw_spin_accelerates_at_1_radps2_at_constant_height(yaw_spin):
     t, x = yaw_spin.truth()
     assert len(t) == yaw_spin.plan.ticks == 501
@@ -359,14 +386,6 @@ def test_linear_vs_nonlinear_records_both_plants_on_the_same_commands(linear_vs_
 # --- Q3 and Q4: the missions -------------------------------------------------------------
 
 
-def first_touchdown_speed(result) -> float:
-    """Speed just before the vehicle first reaches the ground after having flown."""
-    z = result.state[:, 2]
-    flown = np.flatnonzero(z > 1.0)[0]
-    contact = flown + np.flatnonzero(z[flown:] <= 1e-9)[0]
-    return float(np.linalg.norm(result.state[contact - 1, 3:6]))
-
-
 def test_mission_on_ground_truth_completes_and_lands(mission):
     result = mission.result()
     figures = result.metrics()
@@ -375,13 +394,14 @@ def test_mission_on_ground_truth_completes_and_lands(mission):
     assert result.time_s[-1] == pytest.approx(last_tick_s, abs=1e-9)
     assert last_tick_s == pytest.approx(mission.plan.duration_s, abs=0.01)
     print({k: figures[k] for k in ("tracking_rmse_m", "tracking_max_error_m", "within_0_15m_pct",
-                                   "landing_error_m", "touchdown_speed_mps")},
-          "first touchdown", first_touchdown_speed(result))
+                                   "landing_error_m", "touchdown_speed_mps", "touchdown_time_s")})
     assert figures["within_0_15m_pct"] >= 99.0
     assert figures["tracking_rmse_m"] <= 0.05
     assert figures["landing_error_m"] <= 0.05
     assert figures["touchdown_speed_mps"] is not None
     assert figures["touchdown_speed_mps"] <= 0.15
+    # From the first contact of the final descent on, at rest on the ground.
+    assert np.all(result.state[result.time_s >= figures["touchdown_time_s"], 2] == 0.0)
     assert result.state[-1, 2] == 0.0
     assert np.linalg.norm(result.state[-1, 0:2] - [2.5, 2.5]) <= 0.05
     written = json.loads((mission.out / "metrics.json").read_text())
@@ -392,7 +412,8 @@ def test_mission_on_ground_truth_completes_and_lands(mission):
 #: Bounds for the noisy mission (seed 0, wind on), about 25 % above what it
 #: measured: tracking rmse 0.099 m, max 0.193 m, 90.0 % of ticks within 0.15 m,
 #: position estimate rmse 0.104 m, velocity estimate rmse 0.045 m/s (never
-#: measured), landing 0.028 m from the target, first touchdown at 0.10 m/s.
+#: measured), landing 0.028 m from the target; the touchdown, at most the
+#: landing band's 0.12 m/s, is the target's 0.15 m/s.
 NOISY_BOUNDS = {"tracking_rmse_m": 0.125, "tracking_max_error_m": 0.25,
                 "estimation_rmse_m": 0.13, "velocity_estimation_rmse_mps": 0.06,
                 "landing_error_m": 0.05, "touchdown_speed_mps": 0.15}
@@ -409,11 +430,47 @@ def test_noisy_mission_tracks_on_the_estimate_within_the_measured_bounds(noisy):
     assert figures["within_0_15m_pct"] >= NOISY_WITHIN_0_15M_PCT
     assert figures["sim_time_s"] == pytest.approx(
         (noisy.plan.ticks - 1) * noisy.plan.control_period_s, abs=1e-9)
-    touchdown = first_touchdown_speed(noisy.result())
-    print("first touchdown", touchdown)
-    assert touchdown <= NOISY_BOUNDS["touchdown_speed_mps"]
+    # The touchdown is the plant's first contact of the final descent, as the core
+    # loop has it; from then on the vehicle rests.
+    # (The graph's states are the core loop's to about 1e-14.)
+    core = run_scenario("mission_noisy", seed=0).metrics()
+    assert figures["touchdown_speed_mps"] == pytest.approx(core["touchdown_speed_mps"], rel=1e-9)
+    assert figures["touchdown_time_s"] == core["touchdown_time_s"]
+    t, x = noisy.truth()
+    landed = t >= figures["touchdown_time_s"]
+    assert landed.sum() > 200 and np.all(x[landed, 2] == 0.0)
     assert figures["final_position_m"][2] == 0.0
     assert np.linalg.norm(np.subtract(figures["final_position_m"][0:2], [2.5, 2.5])) <= 0.1
+
+
+def test_the_accelerometer_truth_is_under_the_wind_published_with_it(noisy):
+    # ground_truth/accel at tick k is the model's p̈ at the tick's state, under the
+    # command applied up to it and the wind published at k: at every tick, the
+    # redraws of the random wind (every 0.1 s) included. (The state comes back
+    # through Odometry's quaternion, hence the tolerance, far below the 0.012 m/s²
+    # of a redraw's wind change.)
+    from quad_ros.core.model import derivative  # noqa: PLC0415
+
+    by_stamp = {name: {stamp_ns(m): m for m in noisy.messages(f"{NS}/{name}")}
+                for name in ("ground_truth/accel", "wind", "rotor_cmd")}
+    commands = by_stamp["rotor_cmd"]
+    airborne = mismatches = redraws = 0
+    previous = None
+    for msg in noisy.messages(f"{NS}/ground_truth/odom"):
+        stamp = stamp_ns(msg)
+        x = state_of(msg)
+        if previous is not None and x[2] > 0.0:
+            gamma = np.asarray(commands[previous].velocity, dtype=float) ** 2
+            w = by_stamp["wind"][stamp].vector
+            expected = derivative(list(x), list(gamma), VEHICLE, (w.x, w.y, w.z))[3:6]
+            a = by_stamp["ground_truth/accel"][stamp].accel.linear
+            airborne += 1
+            redraws += stamp % 100_000_000 == 0
+            mismatches += not np.allclose([a.x, a.y, a.z], expected, rtol=0, atol=1e-9)
+        previous = stamp
+    print({"airborne ticks": airborne, "at redraws": redraws, "mismatches": mismatches})
+    assert airborne > 9000 and redraws > 900
+    assert mismatches == 0
 
 
 def test_estimate_covariance_is_published_and_positive_definite(noisy):
@@ -461,6 +518,10 @@ def test_graph_reproduces_the_core_closed_loop(short_a):
                                        - core.covariance[:, blocks]))
     print(gaps)
     assert all(gap < 1e-9 for gap in gaps.values()), gaps
+    # The plant's contacts with the ground (the hops of the take-off here), the same
+    # numbers in both.
+    assert np.isfinite(core.contacts[:, 0]).sum() >= 1
+    np.testing.assert_allclose(graph_run.contacts, core.contacts, rtol=1e-9, atol=1e-15)
     assert np.max(np.abs(core.state[:, 0:3] - core.state[0, 0:3])) > 0.1  # it did fly
     # The same measurements checked and gated alike: the same counts, nothing rejected.
     counts = short_a.outcome.node_counts[f"{NS}/estimator"]
@@ -493,7 +554,8 @@ def test_same_seed_gives_the_same_bytes_on_every_topic(short_a, short_b):
     assert set(short_a.raw) == set(short_b.raw) == set(short_a.plan.topics())
     for topic in short_a.raw:
         a, b = short_a.canonical(topic), short_b.canonical(topic)
-        assert len(a) == short_a.plan.ticks or topic.endswith(("/path", "/gps/fix")), topic
+        assert len(a) == short_a.plan.ticks or topic.endswith(
+            ("/path", "/gps/fix", "/ground_truth/touchdown")), topic
         assert a == b, topic
         stripped = ([m.rstrip(b"\0") for m in short_a.raw[topic][1]]
                     == [m.rstrip(b"\0") for m in short_b.raw[topic][1]])
