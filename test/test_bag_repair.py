@@ -277,7 +277,11 @@ def test_quad_ros_bag_repair_reports_what_it_recovered_and_refuses_what_it_canno
     first = out.splitlines()[0]
     count = len(rosbags_reads(folder))
     dropped = at - scan_mcap(folder / "bag.mcap.broken").good_end
-    assert first == f"recovered {count} messages on 11 topics ({dropped} bytes dropped at the end)"
+    # Every topic the run records has its connection at the start of the bag.
+    topics = len(graph.plan_run(SCENARIO, seed=SEED, duration_s=DURATION_S).topics())
+    assert topics == 12
+    assert first == (f"recovered {count} messages on {topics} topics "
+                     f"({dropped} bytes dropped at the end)")
     assert 0 < dropped < 2 * 2**20  # less than the chunk that was cut
     assert sorted(p.name for p in folder.iterdir()) == ["bag.mcap", "bag.mcap.broken",
                                                         "metadata.yaml"]
