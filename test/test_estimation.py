@@ -472,7 +472,7 @@ def test_at_rest_the_accelerometer_reads_the_grounds_support(kind):
     resting.predict(np.zeros(4))
     flying.predict(np.zeros(4))
     reading = np.array([0.01, -0.02, VEHICLE.gravity_mps2 + 0.03])
-    # h = g·[−θ, φ, 1] at level: S = R + g² diag(P_θθ, P_φφ, 0) (roll and pitch uncorrelated).
+    # h = g·[−θ, φ, 1] at level: S = R + g²·[[P_θθ, −P_θφ, 0], [−P_φθ, P_φφ, 0], [0, 0, 0]].
     P = resting.P
     S = R_FORCE + 9.8 ** 2 * np.array([[P[7, 7], -P[7, 6], 0], [-P[6, 7], P[6, 6], 0], [0, 0, 0]])
     innovation = reading - [0, 0, VEHICLE.gravity_mps2]

@@ -410,7 +410,7 @@ def resting_specific_force(x: Sequence[float], params: VehicleParams) -> np.ndar
 
 
 def resting_specific_force_jacobian(x: Sequence[float], params: VehicleParams) -> np.ndarray:
-    """``∂f/∂x`` of :func:`resting_specific_force`, shape (3, 12): roll and pitch columns only."""
+    """``∂f/∂x`` of :func:`resting_specific_force`, shape (3, 12): roll and pitch only."""
     phi, theta = float(x[6]), float(x[7])
     g = params.gravity_mps2
     cf, sf = math.cos(phi), math.sin(phi)
@@ -553,7 +553,7 @@ class _KalmanEstimator:
         self._P = P + self._Q
 
     def _update_resting_specific_force(self, f: np.ndarray, R: Any) -> str:
-        """The accelerometer on a vehicle at rest: the ground's support (:func:`resting_specific_force`)."""
+        """The accelerometer at rest: the ground's support (:func:`resting_specific_force`)."""
         x = self._x[:, 0]
         H = resting_specific_force_jacobian(x, self.vehicle)
         return self._correct(f - resting_specific_force(x, self.vehicle), H, _covariance(R, 3),

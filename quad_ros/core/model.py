@@ -351,6 +351,7 @@ class Quadcopter:
 
         The ground is a plane at z = 0: the vehicle never goes below it, and when
         the thrust cannot lift it the vehicle rests there, level, with no velocity.
+        A step that meets it from above records the contact (:meth:`take_contacts`).
         """
         gamma = clamp_inputs(gamma, self._params)
         x = self._stepper(self.state, gamma, dt, wind_mps)
@@ -430,8 +431,9 @@ class Quadcopter:
 
     @property
     def acceleration_mps2(self) -> tuple[float, float, float]:
-        """World acceleration p̈ at the current state under the last step's inputs,
-        m/s² (zero when resting on the ground)."""
+        """World acceleration p̈ at the current state under the last inputs, m/s² (zero
+        when resting on the ground): after :meth:`advance`, the wind at the current
+        time (the one published with the state); after :meth:`step`, the step's."""
         if self._acceleration is None:
             gamma, wind = self._last_inputs
             d = self.dynamics(self.state, gamma, wind)

@@ -19,10 +19,10 @@ acceleration, what the IMU model needs, under the wind ``wind`` shows) and
 ``wind`` at every control tick, and ``ground_truth/touchdown`` with the tick
 that follows each contact with the ground (the world velocity at impact,
 stamped with the instant of contact, found within the physics step:
-:func:`quad_ros.core.model.contact_in_step`); subscribes to ``rotor_cmd`` (``sensor_msgs/JointState``, rotor speeds, stamped
-with the tick it answers). ``~/start`` (``std_srvs/Trigger``) starts it; with
-``autostart`` it starts by itself once a command publisher and a reader of the
-ground truth are connected.
+:func:`quad_ros.core.model.contact_in_step`); subscribes to ``rotor_cmd``
+(``sensor_msgs/JointState``, rotor speeds, stamped with the tick it answers).
+``~/start`` (``std_srvs/Trigger``) starts it; with ``autostart`` it starts by
+itself once a command publisher and a reader of the ground truth are connected.
 
 Lockstep (``lockstep: true``, the default): after publishing tick ``t_k`` the
 plant waits for the command stamped ``t_k`` and only then integrates to
