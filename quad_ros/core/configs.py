@@ -28,7 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Mapping
 
-from .controller import TrackingController
+from .controller import LandingSettings, TrackingController
 from .faults import FaultySensor, SensorFaults, faults_from_params, with_faults
 from .linearize import hover_trim, linear_dynamics
 from .model import Quadcopter, clamp_inputs
@@ -63,6 +63,13 @@ def tick_stamp_ns(tick: int, steps_per_tick: int, physics_dt_s: float) -> int:
     stamps its ticks with it and the nodes that expect ticks compute them with it,
     so the integers agree exactly."""
     return int(round(tick * steps_per_tick * physics_dt_s * 1e9))
+
+
+def contact_stamp_ns(time_s: float, tick_ns: int) -> int:
+    """The stamp of a contact with the ground at ``time_s`` (s), reported with the
+    tick stamped ``tick_ns`` that follows it: whole nanoseconds, never after that tick.
+    The plant stamps its touchdowns with it, the no-ROS loop its contacts."""
+    return min(int(round(time_s * 1e9)), tick_ns)
 
 
 def open_loop_inputs(vehicle: VehicleParams, values: Mapping[str, Any]) -> list[float]:
@@ -226,16 +233,29 @@ class ControllerConfig:
     open_loop_gamma: list[float]
 
 
+def landing_settings(values: Mapping[str, Any]) -> LandingSettings:
+    """The controller's ``landing.*`` parameters; raise :class:`ParameterError`."""
+    return LandingSettings(
+        press_m=get_float(values, "landing.press_m", minimum=0.0),
+        descent_height_m=get_float(values, "landing.descent_height_m", minimum=0.0),
+        max_descent_speed_mps=get_positive(values, "landing.max_descent_speed_mps"),
+        touchdown_height_m=get_float(values, "landing.touchdown_height_m", minimum=0.0),
+        touchdown_speed_mps=get_float(values, "landing.touchdown_speed_mps", minimum=0.0),
+        touchdown_hold_s=get_float(values, "landing.touchdown_hold_s", minimum=0.0))
+
+
 def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     """The controller's parameters as a :class:`ControllerConfig`; raise :class:`ParameterError`."""
     from .design import design_from_params  # noqa: PLC0415
 
     vehicle = VehicleParams.from_params(values)
     steps, physics_dt = _timing(values)
-    design = design_from_params(vehicle, values, steps * physics_dt)
+    period = steps * physics_dt
+    design = design_from_params(vehicle, values, period)
     return ControllerConfig(
         feedback=get_str(values, "feedback", choices=FEEDBACK_CHOICES),
         design=design,
-        law=TrackingController(vehicle, design.K, get_bool(values, "use_feed_forward")),
+        law=TrackingController(vehicle, design.K, get_bool(values, "use_feed_forward"),
+                               landing_settings(values), period),
         open_loop_gamma=open_loop_inputs(vehicle, values),
     )
