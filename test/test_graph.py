@@ -46,6 +46,7 @@ import yaml
 from rosbags.rosbag2 import Reader
 from scipy.linalg import expm
 
+from closed_forms import free_fall_height, free_fall_impact
 from quad_ros import cli, graph, wire
 from quad_ros.bag import bag_info, read_bag, typestore
 from quad_ros.core.linearize import hover_trim, linear_dynamics
@@ -287,11 +288,6 @@ def test_hover_stays_put(hover):
     assert np.allclose(hover.commands(), VEHICLE.hover_gamma, rtol=0, atol=1e-15)
 
 
-def free_fall_height(t, z0=5.0, p=VEHICLE):
-    m, g, kd = p.mass_kg, p.gravity_mps2, p.linear_drag_nspm
-    return z0 - m * g / kd * t + m * m * g / (kd * kd) * (1.0 - np.exp(-kd * t / m))
-
-
 def test_free_fall_follows_the_analytic_curve_then_rests_on_the_ground(free_fall):
     t, x = free_fall.truth()
     assert len(t) == free_fall.plan.ticks == 301
@@ -302,17 +298,6 @@ def test_free_fall_follows_the_analytic_curve_then_rests_on_the_ground(free_fall
     assert np.all(x[~airborne, 2] == 0.0)            # resting at z = 0 ...
     assert np.all(x[~airborne, 3:6] == 0.0)          # ... with no velocity
     assert np.all(x[:, 0:2] == 0.0) and np.all(x[:, 6:12] == 0.0)
-
-
-def free_fall_impact(z0=5.0, p=VEHICLE):
-    """(time s, speed m/s) at which the closed-form fall meets z = 0 (bisection on z(t))."""
-    low, high = 0.0, 5.0
-    for _ in range(200):
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if free_fall_height(mid, z0, p) > 0.0 else (low, mid)
-    t = 0.5 * (low + high)
-    m, g, kd = p.mass_kg, p.gravity_mps2, p.linear_drag_nspm
-    return t, m * g / kd * (1.0 - np.exp(-kd * t / m))
 
 
 def test_free_fall_touchdown_is_the_impact_between_two_ticks(free_fall):

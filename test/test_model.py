@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from closed_forms import free_fall_height, free_fall_impact
 from quad_ros.core.frames import rotation_matrix
 from quad_ros.core.model import (Contact, Quadcopter, clamp_inputs, contact_in_step, derivative,
                                  nonlinear_rk4, rk4_step)
@@ -79,12 +80,6 @@ def test_seed_zero_input_is_not_an_equilibrium(params):
     assert xdot[5] == pytest.approx(-9.8, abs=1e-15)
 
 
-def free_fall_height(t: float, z0: float, p: VehicleParams) -> float:
-    """z(t) of a body falling from rest under gravity and linear drag."""
-    m, g, kd = p.mass_kg, p.gravity_mps2, p.linear_drag_nspm
-    return z0 - m * g / kd * t + m * m * g / (kd * kd) * (1.0 - math.exp(-kd * t / m))
-
-
 def test_free_fall_follows_linear_drag_solution_then_rests(params):
     # The default vehicle, no wind given: the course template's model (Q1b).
     z0 = 5.0
@@ -110,18 +105,6 @@ def test_free_fall_follows_linear_drag_solution_then_rests(params):
     assert quad.resting
     assert x[3:6] == [0.0, 0.0, 0.0]
     assert quad.acceleration_mps2 == (0.0, 0.0, 0.0)
-
-
-def free_fall_impact(z0: float, p: VehicleParams) -> tuple[float, float]:
-    """(time s, speed m/s) at which a body falling from rest at z0 under gravity and
-    linear drag meets z = 0: the root of z(t), by bisection, and ż there."""
-    low, high = 0.0, 10.0
-    for _ in range(200):
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if free_fall_height(mid, z0, p) > 0.0 else (low, mid)
-    t = 0.5 * (low + high)
-    kd_m = p.linear_drag_nspm / p.mass_kg
-    return t, p.gravity_mps2 / kd_m * (1.0 - math.exp(-kd_m * t))
 
 
 def test_free_fall_meets_the_ground_at_the_closed_form_instant_and_speed(params):

@@ -19,6 +19,7 @@ import math
 import numpy as np
 import pytest
 
+from closed_forms import free_fall_height, free_fall_impact
 from quad_ros.core.params import (ParameterError, VehicleParams, load_run_parameters,
                                   node_parameters)
 from quad_ros.core.configs import control_ratio
@@ -107,11 +108,6 @@ def test_same_seed_same_run_other_seed_other_noise():
     assert not np.array_equal(a.estimate, c.estimate)
 
 
-def free_fall_height(t, z0=5.0, p=VEHICLE):
-    m, g, kd = p.mass_kg, p.gravity_mps2, p.linear_drag_nspm
-    return z0 - m * g / kd * t + m * m * g / (kd * kd) * (1.0 - np.exp(-kd * t / m))
-
-
 def test_q1_free_fall_scenario_follows_the_analytic_curve():
     run = run_scenario("free_fall")
     z = run.state[:, 2]
@@ -119,18 +115,6 @@ def test_q1_free_fall_scenario_follows_the_analytic_curve():
     assert np.max(np.abs(z[airborne] - free_fall_height(run.time_s[airborne]))) < 1e-6
     assert np.all(z[~airborne] == 0.0)
     assert np.all(run.gamma == 0.0)
-
-
-def free_fall_impact(z0=5.0, p=VEHICLE):
-    """(time s, speed m/s) of the closed-form fall meeting z = 0: the root of z(t)
-    by bisection, and |ż| = (mg/k_d)(1 − e^{−k_d t/m}) there."""
-    low, high = 0.0, 5.0
-    for _ in range(200):
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if free_fall_height(mid, z0, p) > 0.0 else (low, mid)
-    t = 0.5 * (low + high)
-    m, g, kd = p.mass_kg, p.gravity_mps2, p.linear_drag_nspm
-    return t, m * g / kd * (1.0 - math.exp(-kd * t / m))
 
 
 def test_q1_free_fall_touches_down_at_the_closed_form_speed_and_instant():
