@@ -184,19 +184,15 @@ def place_gain(Ad: Any, Bd: Any, poles: Sequence[complex]) -> np.ndarray:
 
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Convergence was not reached")
-        K = np.asarray(control.place(Ad, Bd, wanted), dtype=float)
+        try:
+            K = np.asarray(control.place(Ad, Bd, wanted), dtype=float)
+        except control.ControlArgument as error:  # poles python-control cannot place
+            raise ValueError(str(error)) from error
     miss = _spectrum_distance(closed_loop_eigenvalues(Ad, Bd, K), wanted)
     if not miss <= 1e-6:
         raise ValueError(f"the placed eigenvalues miss the requested poles by up to {miss:.3g}: "
                          "the gain is too ill-conditioned at this sampling period")
     return K
-
-
-def _control_error() -> type:
-    """python-control's argument error (imported by then: pole placement uses it)."""
-    import control  # noqa: PLC0415
-
-    return control.ControlArgument
 
 
 def _spectrum_distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -327,7 +323,7 @@ def design_from_params(vehicle: VehicleParams, controller_values: Mapping[str, A
                     f"at most {rank_b} (the number of inputs) are placeable")
         try:
             K = place_gain(Ad, Bd, poles)
-        except (ValueError, np.linalg.LinAlgError, _control_error()) as error:
+        except (ValueError, np.linalg.LinAlgError) as error:
             raise ParameterError(f"parameter 'poles': pole placement failed ({error})") from None
         key = "poles"
 
