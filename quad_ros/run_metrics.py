@@ -313,6 +313,8 @@ def read_ticks(bag_path: str | Path, namespace: str = "/quad",
             c.topic == touchdown for c in reader.connections) else None
         aligner = TickAligner(expected, store, window)
         with_estimate = ESTIMATE in expected
+        for connection in reader.connections:  # a topic recorded empty counts 0, as in bag info
+            counts.setdefault(connection.topic, 0)
         for connection, _, data in reader.messages():
             topic = connection.topic
             counts[topic] = counts.get(topic, 0) + 1
