@@ -208,12 +208,18 @@
       # tracking in the wind): 0.02 balances the two.
       position_mps: 0.02
       # Process noise on the velocity, m/s^2/sqrt(Hz): unmodelled acceleration
-      # (wind, linearisation).
-      velocity_mps2: 0.1
+      # (the wind force, the quadratic air drag the hover model leaves out: up to
+      # about 0.02 m/s^2 here). Tuned over seeds 0-99 of mission_noisy in both
+      # filter configurations (README, "Tuning"): 0.1 let the 9x12 C filter's velocity
+      # wander with each GPS fix (estimate rmse 0.171 m), 0.01 averages the GPS over
+      # seconds (0.096 m) and is as good with the specific force.
+      velocity_mps2: 0.01
       # Process noise on the Euler angles, rad/s/sqrt(Hz): unmodelled Euler rate.
       attitude_radps: 0.01
-      # Process noise on the body rates, rad/s^2/sqrt(Hz): unmodelled angular acceleration.
-      rate_radps2: 0.02
+      # Process noise on the body rates, rad/s^2/sqrt(Hz): unmodelled angular
+      # acceleration. 0.007 makes the gyro's innovations as large as the filter
+      # expects (ANIS inside its band at 87 % of the steps; 26 % at 0.02).
+      rate_radps2: 0.007
     # Standard deviations of the initial state, per group.
     initial_sigma:
       # Standard deviation of the initial position estimate per axis, m. The

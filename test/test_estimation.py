@@ -152,11 +152,16 @@ def test_van_loan_process_noise_equals_the_integral():
     np.testing.assert_allclose(Ad, expm(A_HOVER * dt), atol=1e-12)
     np.testing.assert_allclose(Qd, integral, rtol=1e-9, atol=1e-14)
     # Velocity noise leaks into position. For v̇ = −a v + w, ṗ = v (a = k_d/m) the
-    # cross term is σ²∫(1 − e^{−aτ})e^{−aτ}/a dτ (σ²dt²/2 without drag); the
-    # attitude noise adds a part in 1e-3 through the tilt.
+    # cross term is σ²∫(1 − e^{−aτ})e^{−aτ}/a dτ (σ²dt²/2 without drag). The
+    # attitude noise adds its own part through the tilt, so the closed form is
+    # checked on the velocity noise alone (the attitude does not depend on v).
+    velocity_only = np.zeros_like(QC)
+    velocity_only[3:6, 3:6] = QC[3:6, 3:6]
+    _, Qv = est.discrete_process_noise(A_HOVER, velocity_only, dt)
     a = VEHICLE.linear_drag_nspm / VEHICLE.mass_kg
     cross = ((1 - math.exp(-a * dt)) / a - (1 - math.exp(-2 * a * dt)) / (2 * a)) / a
-    assert Qd[0, 3] == pytest.approx(QC[3, 3] * cross, rel=5e-3)
+    assert Qv[0, 3] == pytest.approx(QC[3, 3] * cross, rel=1e-9)
+    assert Qd[0, 3] > Qv[0, 3]  # and the tilt's part adds to it
     assert np.all(np.linalg.eigvalsh(Qd) > 0)
 
 

@@ -503,9 +503,8 @@ def test_graph_reproduces_the_core_closed_loop(short_a):
                                        - core.covariance[:, blocks]))
     print(gaps)
     assert all(gap < 1e-9 for gap in gaps.values()), gaps
-    # The plant's contacts with the ground (the hops of the take-off here), the same
-    # numbers in both.
-    assert np.isfinite(core.contacts[:, 0]).sum() >= 1
+    # The plant's contacts with the ground, the same in both (this take-off has
+    # none: the NaN rows must match too; the landing test compares a touchdown).
     np.testing.assert_allclose(graph_run.contacts, core.contacts, rtol=1e-9, atol=1e-15)
     assert np.max(np.abs(core.state[:, 0:3] - core.state[0, 0:3])) > 0.1  # it did fly
     # The same measurements checked and gated alike: the same counts, nothing rejected.
@@ -536,7 +535,10 @@ def padding_report(run: Run) -> dict[str, str]:
 
 
 def test_same_seed_gives_the_same_bytes_on_every_topic(short_a, short_b):
-    assert set(short_a.raw) == set(short_b.raw) == set(short_a.plan.topics())
+    # Every topic of the plan carries messages, but for the contacts, which this
+    # take-off does not make.
+    assert set(short_a.raw) == set(short_b.raw)
+    assert set(short_a.plan.topics()) - set(short_a.raw) <= {f"{NS}/ground_truth/touchdown"}
     for topic in short_a.raw:
         a, b = short_a.canonical(topic), short_b.canonical(topic)
         assert len(a) == short_a.plan.ticks or topic.endswith(

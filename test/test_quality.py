@@ -24,8 +24,8 @@ figures too. Targets:
   estimate rmse at most 0.15 m, landing within 0.15 m of (2.5, 2.5, 0) at no
   more than 0.15 m/s. Its NEES is judged by ``metrics.nees_consistency`` (the
   time average against the band of the run's effective samples, and the share
-  of samples in the one-sample band): the filter is cautious on every seed,
-  and the tests hold the figures where they are measured.
+  of samples in the one-sample band): the filter is close to consistent, never
+  overconfident on average, and the tests hold the figures where they are measured.
 - Landing (both missions): from the first contact of the final descent on,
   the vehicle never leaves the ground and the rotors end idle; once landed,
   the filter's NEES is inside the band of the three states the ground leaves
@@ -192,17 +192,17 @@ def test_noisy_mission_tracks_and_estimates_within_the_targets(noisy_missions, s
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_noisy_mission_nees_is_cautious_as_measured(noisy_missions, seed):
+def test_noisy_mission_nees_is_close_to_consistent_as_measured(noisy_missions, seed):
     # The honest check of one run (metrics.nees_consistency): the time average
     # against the band of a mean of the run's N/τ effective samples, and the
     # share of samples in the one-sample band [4.40, 23.34]. A consistent filter
     # has its time average in the first (12 on average) and 95 % of its samples in
-    # the second. This one fails the check the same way on every seed: its
-    # covariance is larger than its errors. The bounds below are the measured
-    # figures of seeds 0-4 with a margin (time average 7.1-9.3 under bands that
-    # start at 9.7-10.5, from 16-40 effective samples; covariance 1.3-1.7 times
-    # too large; 77-87 % of the samples inside, the misses under the band). They
-    # hold the filter as it is tuned; retuning it for consistency moves them.
+    # the second. Tuned over 100 seeds (README, "Tuning"), the filter is close: on
+    # seeds 0-4 the time average is 9.5-10.9 (two seeds inside their band, three
+    # just under it: the covariance 1.10-1.26 times too large), never above it;
+    # 72-79 % of the samples are inside the one-sample band, the misses more often
+    # under it than over it (the gust, which it does not model, is where it is
+    # overconfident). The bounds below are those figures with a margin.
     result = noisy_missions[seed]
     figures = result.metrics()
     nees = metrics.nees_series(result.state, result.estimate, result.covariance)
@@ -211,17 +211,17 @@ def test_noisy_mission_nees_is_cautious_as_measured(noisy_missions, seed):
     assert check.mean == pytest.approx(figures["estimation_nees_mean"], rel=1e-9)
     assert check.inside_pct == pytest.approx(figures["nees_inside_pct"], rel=1e-9)
     assert check.effective_samples >= 10, "too few effective samples for a band of the mean"
-    assert 6.5 <= check.mean <= 10.0
-    assert check.verdict == "cautious" and check.mean < check.mean_band[0]
-    assert 1.2 <= check.covariance_ratio <= 1.8
-    assert 75.0 <= check.inside_pct <= 90.0
-    assert check.below_pct >= 10.0 and check.above_pct <= 8.0
-    # The twist block (velocity and rates) is cautious alike, by 1.6-1.7 times
-    # (time average 3.6 of 6 on every seed; its errors decorrelate fast: N/τ > 400).
+    assert 9.0 <= check.mean <= 11.5
+    assert check.verdict in ("cautious", "consistent") and check.mean <= check.mean_band[1]
+    assert 1.0 <= check.covariance_ratio <= 1.35
+    assert 68.0 <= check.inside_pct <= 85.0
+    assert check.below_pct > check.above_pct
+    # The twist block (velocity and rates): time average 5.7-7.2 of 6 (seed 0 just
+    # over its band).
     twist = metrics.nees_consistency(
         metrics.nees_series(result.state, result.estimate, result.covariance,
                             metrics.TWIST_INDEX), 6)
-    assert 3.3 <= twist.mean <= 4.0 and twist.verdict == "cautious"
+    assert 5.0 <= twist.mean <= 7.6
     # The graph's figure, from Odometry covariances without the cross blocks.
     graph = metrics.nees_series(result.state, result.estimate, graph_covariance(result.covariance))
     print("NEES mean, full P", check.mean, "graph P", graph.mean())
