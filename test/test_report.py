@@ -61,7 +61,7 @@ def test_report_has_every_section(quick):
                     "### What the source's operating point gives", "## Q3",
                     "### The mission on ground truth", "## Q4", "### Wind",
                     "### Consistency: NEES", "## EKF against the linear Kalman filter",
-                    "## Every scenario's metrics", "### `default` profile", "### `seed` profile",
+                    "## Every scenario's metrics", "## Many runs", "## One run of each scenario", "### `default` profile", "### `seed` profile",
                     "## What the source got wrong"):
         assert heading in text, heading
     corrections = text[text.index("## What the source got wrong"):]
@@ -93,7 +93,7 @@ def test_no_absolute_paths(quick):
 
 def test_metrics_table_has_numbers_for_every_scenario(quick):
     _, text = quick
-    rows = _table_rows(text, "## Headline")
+    rows = _table_rows(text, "## One run of each scenario")
     for name in scenario_names():
         assert name in rows, name
         cells = rows[name]
@@ -105,6 +105,46 @@ def test_metrics_table_has_numbers_for_every_scenario(quick):
     assert float(noisy[4]) > 0.0  # NEES mean
     assert rows["hover"][3] == "–"  # no estimator in the open-loop runs
     assert "*Skipped in quick mode.*" in text
+
+
+SPREAD = re.compile(r"^(-?[0-9.]+) ± ([0-9.]+) \((-?[0-9.]+)\)$")
+
+
+def test_many_run_tables_give_each_seeded_scenario_in_both_configurations(quick):
+    # One table per filter configuration, a row per scenario that draws random
+    # numbers; each cell the mean ± std (worst) over the seeds, as report.json has it
+    # and as the core loop flies those seeds.
+    from quad_ros.core.simulation import simulate
+    from quad_ros.graph import plan_run
+    from quad_ros.report.runs import QUICK_DURATION_S
+
+    path, text = quick
+    data = json.loads((path.parent / "report.json").read_text())["many_runs"]
+    assert data["seeds"] == [0, 1]
+    assert set(data["scenarios"]) == {"mission_noisy", "gps_outage", "circle"}
+    for value in ("true", "false"):
+        rows = _table_rows(text, f"### `estimator.use_specific_force: {value}`")
+        assert set(rows) == set(data["scenarios"])
+        for scenario, cells in rows.items():
+            tracking = SPREAD.match(cells[0])
+            assert tracking, cells[0]
+            mean, std, worst = (float(g) for g in tracking.groups())
+            assert 0.0 < mean <= worst and std >= 0.0
+            stats = data["scenarios"][scenario][value]["metrics"]["tracking_rmse_m"]
+            assert (mean, worst) == pytest.approx((stats["mean"], stats["worst"]), abs=5e-4)
+        flown = []
+        for seed in (0, 1):
+            plan = plan_run("mission_noisy", seed=seed, duration_s=QUICK_DURATION_S,
+                            overrides={"/**/estimator": {"use_specific_force": value == "true"}})
+            flown.append(simulate(plan.sections, seed=plan.seed,
+                                  duration_s=plan.duration_s).metrics()["tracking_rmse_m"])
+        stats = data["scenarios"]["mission_noisy"][value]["metrics"]["tracking_rmse_m"]
+        assert stats["mean"] == pytest.approx(np.mean(flown), rel=1e-12)
+        assert stats["worst"] == pytest.approx(max(flown), rel=1e-12)
+        assert flown[0] != flown[1]  # the seed matters to these scenarios
+        total = data["scenarios"]["mission_noisy"][value]["consistency"]["nees.total"]
+        assert total["runs"] == 2 and total["inside_pct"] + total["below_pct"] + \
+            total["above_pct"] == pytest.approx(100.0)
 
 
 def test_printed_numbers(quick):

@@ -44,7 +44,12 @@ def default_order() -> list[str]:
     return [n for n in studies if n in names] + [n for n in names if n not in studies]
 
 
-def write_report(out: Path, *, seed: int = 0, quick: bool = False) -> Path:
+#: Seeds of the many-run tables (quick mode: the first two).
+SWEEP_SEEDS = range(100)
+
+
+def write_report(out: Path, *, seed: int = 0, quick: bool = False,
+                 workers: int | None = None) -> Path:
     """Fly the studies through the graph and write ``out/report.md`` with ``out/figures/``.
 
     Parameters
@@ -55,7 +60,10 @@ def write_report(out: Path, *, seed: int = 0, quick: bool = False) -> Path:
         Run seed of every flight.
     quick : bool
         Every run shortened to a few seconds, the ``seed``-profile table skipped
-        (every section and figure is still written).
+        (every section and figure is still written); the many-run tables over two
+        seeds.
+    workers : int, optional
+        Worker processes of the many-run sweeps (default: one per core).
 
     Returns
     -------
@@ -69,6 +77,7 @@ def write_report(out: Path, *, seed: int = 0, quick: bool = False) -> Path:
     from . import sections  # noqa: PLC0415
     from .document import Document  # noqa: PLC0415
     from .runs import QUICK_DURATION_S, Runner, set_parameter  # noqa: PLC0415
+    from .sweeps import run_sweeps, seeded_scenarios  # noqa: PLC0415
 
     started = time.perf_counter()
     out = Path(out)
@@ -92,6 +101,12 @@ def write_report(out: Path, *, seed: int = 0, quick: bool = False) -> Path:
                          change=set_parameter("/**/estimator", "filter", "ekf"))
         seed_flights = [] if quick else [runner.fly(name, profile="seed")
                                          for name in default_order()]
+        sweep_seeds = list(SWEEP_SEEDS)[:2] if quick else list(SWEEP_SEEDS)
+        sweeps = run_sweeps(Path(scratch) / "sweeps", seeded_scenarios(default_order()),
+                            sweep_seeds, QUICK_DURATION_S if quick else None, log, workers)
+        # The headline: written first, read first.
+        headline = Document(out)
+        sections.many_runs(headline, sweeps, sweep_seeds, data)
     runs_wall = time.perf_counter() - started
     noisy = flights["mission_noisy"]
     log("figures and tables")
@@ -116,7 +131,9 @@ def write_report(out: Path, *, seed: int = 0, quick: bool = False) -> Path:
     duration = ("every run shortened to at most "
                 f"{QUICK_DURATION_S:g} s of sim time (quick mode)" if quick
                 else "every run at its full duration")
-    lines = (sections.header(runner.count, seed, duration, total, default_rows) + doc.lines
+    sweep_runs = sum(sweep.summary["runs"] for sweep in sweeps)
+    lines = (sections.header(runner.count, sweep_runs, seed, duration, total) + headline.lines
+             + sections.one_run_each(seed, default_rows) + doc.lines
              + sections.footer(seed, quick))
     path = out / REPORT_FILE
     path.write_text("\n".join(lines))
@@ -145,6 +162,8 @@ def add_report_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     parser.add_argument("--seed", type=int, default=0, help="run seed of every flight (default 0)")
     parser.add_argument("--quick", action="store_true",
                         help="shorten every run to a few seconds and skip the seed-profile table")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes of the many-run sweeps (default: one per core)")
     return parser
 
 
@@ -154,6 +173,8 @@ def cli_report(args: argparse.Namespace) -> int:
 
     if args.seed < 0:
         raise ParameterError(f"--seed must be >= 0, got {args.seed}")
-    path = write_report(Path(args.out), seed=args.seed, quick=args.quick)
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f"--workers must be >= 1, got {args.workers}")
+    path = write_report(Path(args.out), seed=args.seed, quick=args.quick, workers=args.workers)
     print(f"wrote {path}")
     return 0
