@@ -549,16 +549,10 @@ def footer(seed: int, quick: bool) -> list[str]:
             "report are also in `report.json` next to it.", ""]
 
 
-#: Columns of the many-run tables: (metrics.json key, heading, format).
-SWEEP_COLUMNS = (
-    ("tracking_rmse_m", "tracking RMSE [m]", "{:.3f}"),
-    ("tracking_p95_m", "tracking p95 [m]", "{:.3f}"),
-    ("within_0_15m_pct", f"within {TRACKING_BAND_M:g} m [%]", "{:.1f}"),
-    ("estimation_rmse_m", "estimation RMSE [m]", "{:.3f}"),
-    ("estimation_nees_mean", "NEES mean", "{:.2f}"),
-    ("landing_error_m", "landing error [m]", "{:.3f}"),
-    ("touchdown_speed_mps", "touchdown speed [m/s]", "{:.3f}"),
-)
+#: Columns of the many-run tables: those of one run but for the ones a sweep does
+#: not compare across seeds (saturation, the speed of one graph run).
+SWEEP_COLUMNS = tuple(column for column in METRIC_COLUMNS
+                      if column[0] not in ("input_saturation_pct", "real_time_factor"))
 
 
 def spread(stats: dict | None, pattern: str) -> str:
