@@ -542,7 +542,7 @@ class SweepOutcome:
     wall_time_s: float
 
 
-def _client(workers: int | None, scheduler: str | None):
+def dask_client(workers: int | None, scheduler: str | None):
     """A Dask client and the cluster made for it: on the scheduler at ``scheduler``
     (no cluster made), else on a new local cluster of ``workers`` single-threaded
     processes (default: one per core)."""
@@ -605,7 +605,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, client=None, workers: int | None = 
         own = client is None
         cluster = None
         if own:
-            client, cluster = _client(workers, scheduler)
+            client, cluster = dask_client(workers, scheduler)
         try:
             cluster_size = workers_of(client)
             failed, busy_s = _execute(client, spec, todo, runs_dir, record, progress, cpu)

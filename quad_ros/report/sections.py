@@ -577,7 +577,7 @@ def many_runs(doc: Document, tables: Sequence, seeds: Sequence[int], data: dict)
             "loop, which gives the graph's numbers, with `quad-ros sweep SCENARIO --core "
             f"--seeds {first}-{last} --set {SETTING}=true,false`. Each cell is the mean ± the "
             "standard deviation over the runs, the worst run in brackets. The other scenarios "
-            "draw no random number: every seed flies the one run of the tables above.", "")
+            "draw no random number: every seed flies their one run, in the table below.", "")
     data["many_runs"] = {"seeds": [first, last], "scenarios": {}}
     for value, name in FILTER_CONFIGURATIONS.items():
         rows, anees = [], []
@@ -597,12 +597,13 @@ def many_runs(doc: Document, tables: Sequence, seeds: Sequence[int], data: dict)
                 *table(["scenario", *(heading for _, heading, _ in SWEEP_COLUMNS)], rows),
                 "Steps of the 12-state ANEES inside its 95 % χ² bounds: " + "; ".join(anees)
                 + ".", "")
-        for sweep in tables[:1]:
-            plot = sweep.folder / "plots" / f"anees_{sweep.combination(value)['folder']}.png"
+        if tables:  # the consistency plot of the first scenario (the studies' mission_noisy)
+            first = tables[0]
+            plot = first.folder / "plots" / f"anees_{first.combination(value)['folder']}.png"
             if plot.exists():
-                target = f"many_runs_anees_{sweep.scenario}_{value}.png"
+                target = f"many_runs_anees_{first.scenario}_{value}.png"
                 shutil.copyfile(plot, doc.figures / target)
-                caption = (f"{sweep.scenario}, {name}: the average NEES of each block and the "
+                caption = (f"{first.scenario}, {name}: the average NEES of each block and the "
                            "average normalised innovation of each sensor over the runs, at each "
                            "step, against its 95 % χ² bounds")
                 doc.add(f"![{caption}]({FIGURE_FOLDER}/{target})", "", f"*{caption}*", "")

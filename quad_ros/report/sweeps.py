@@ -15,7 +15,7 @@
 """The report's figures over many runs: every scenario whose flight depends on
 the seed, swept over seeds on the core loop in both filter configurations.
 
-The core loop gives the graph's numbers (a test checks it bit for bit), and it
+The core loop gives the graph's numbers (``test/test_graph.py`` compares them to 1e-9), and it
 is what fits the report's time on a small machine. One Dask cluster serves
 every sweep; each sweep's folder is a plain ``quad-ros sweep`` output.
 """
@@ -73,10 +73,10 @@ def run_sweeps(work: Path, scenarios: list[str], seeds: list[int], duration_s: f
                log: Callable[[str], None], workers: int | None = None) -> list[SweepTable]:
     """Sweep each of ``scenarios`` over ``seeds`` in both filter configurations into
     ``work/<scenario>/``, on one local cluster; ANEES plots are drawn."""
-    from ..sweep import SweepSpec, _client, parse_setting, run_sweep  # noqa: PLC0415
+    from ..sweep import SweepSpec, dask_client, parse_setting, run_sweep  # noqa: PLC0415
 
     setting = parse_setting(f"{SETTING}={','.join(FILTER_CONFIGURATIONS)}")
-    client, cluster = _client(workers, None)
+    client, cluster = dask_client(workers, None)
     tables = []
     try:
         for scenario in scenarios:
