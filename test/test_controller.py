@@ -90,6 +90,15 @@ LANDING = LandingSettings(press_m=0.05, descent_height_m=0.3, max_descent_speed_
 ON_THE_GROUND = ([2.5, 2.5, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.0)
 
 
+def test_landing_defaults_are_the_shipped_parameters():
+    # LandingSettings() (a TrackingController built without landing=) must land as
+    # the nodes do: its defaults are config/default.yaml's landing.*, kept equal here.
+    from quad_ros.core.configs import landing_settings
+    from quad_ros.core.params import load_profile
+
+    assert landing_settings(load_profile("default", "controller")) == LandingSettings()
+
+
 def lander(k=None):
     """A controller at 10 Hz with height and vertical-speed gains, and a roll gain
     that differs between rotors 1 and 3 (a roll torque)."""
