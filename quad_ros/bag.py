@@ -60,7 +60,7 @@ from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_typestore
 
-from .bag_repair import RESERVE_NAME, finalise_in_place
+from quad_ros.bag_repair import RESERVE_NAME, finalise_in_place
 
 #: The rosbag2 format version written (the one of ROS 2 Jazzy).
 BAG_VERSION = 9

@@ -534,7 +534,7 @@ def _summary(scan: McapScan, metadata_yaml: str, offset: int) -> bytes:
 
 
 def _type_hash(msgtype: str) -> str:
-    from .bag import typestore  # noqa: PLC0415  (rosbags' store loads in a second)
+    from quad_ros.bag import typestore  # noqa: PLC0415  (rosbags' store loads in a second)
 
     store = typestore()
     return store.hash_rihs01(msgtype) if msgtype in store.fielddefs else ""
@@ -545,7 +545,7 @@ def bag_metadata(scan: McapScan, file_name: str) -> dict[str, Any]:
     writer (rosbags, version 9) writes it."""
     from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos  # noqa: PLC0415
 
-    from .bag import BAG_VERSION  # noqa: PLC0415
+    from quad_ros.bag import BAG_VERSION  # noqa: PLC0415
 
     counts = scan.counts
     count = scan.message_count

@@ -37,7 +37,7 @@ SCENARIO = "mission_noisy"
 
 
 def _core_rtf(duration_s: float) -> float:
-    from .core.simulation import run_scenario  # noqa: PLC0415
+    from quad_ros.core.simulation import run_scenario  # noqa: PLC0415
 
     result = run_scenario(SCENARIO, duration_s=duration_s)
     return duration_s / result.wall_time_s
@@ -45,7 +45,7 @@ def _core_rtf(duration_s: float) -> float:
 
 def _graph_run(duration_s: float, *, processes: bool = False, vehicles: int = 1,
                control_rate_hz: float | None = None) -> dict[str, Any]:
-    from .graph import plan_run, run  # noqa: PLC0415
+    from quad_ros.graph import plan_run, run  # noqa: PLC0415
 
     plan = plan_run(SCENARIO, duration_s=duration_s, vehicles=vehicles)
     if control_rate_hz is not None:
@@ -66,7 +66,7 @@ def _graph_run(duration_s: float, *, processes: bool = False, vehicles: int = 1,
 def profile_in_process(duration_s: float) -> dict[str, float]:
     """One in-process run with every bus callback timed: µs per tick by callback
     (nested deliveries are queued, not nested, so the figures do not overlap)."""
-    from .graph import plan_run, run_in_process, write_parameter_file  # noqa: PLC0415
+    from quad_ros.graph import plan_run, run_in_process, write_parameter_file  # noqa: PLC0415
 
     plan = plan_run(SCENARIO, duration_s=duration_s)
     with tempfile.TemporaryDirectory(prefix="quad_ros_profile_") as folder:

@@ -44,7 +44,7 @@ def _metrics(result, outcome=None, extra: dict[str, Any] | None = None,
     if sections is not None and flown:  # the faults of the scenario, and the estimate through them
         from types import SimpleNamespace  # noqa: PLC0415
 
-        from .core.fault_metrics import fault_figures  # noqa: PLC0415
+        from quad_ros.core.fault_metrics import fault_figures  # noqa: PLC0415
         # A run read from its bag keeps every tick of the fault windows apart.
         kept = getattr(result, "kept", None)
         figures.update(fault_figures(sections, SimpleNamespace(**kept) if kept else result))
@@ -64,7 +64,7 @@ def _metrics(result, outcome=None, extra: dict[str, Any] | None = None,
 def _write_outputs(out: Path, figures: dict[str, Any], result, plots: bool) -> None:
     (out / "metrics.json").write_text(json.dumps(figures, indent=2) + "\n")
     if plots and result is not None and len(result.time_s) > 1:
-        from .plots import write_plots  # noqa: PLC0415  (matplotlib is slow to import)
+        from quad_ros.plots import write_plots  # noqa: PLC0415  (matplotlib is slow to import)
         write_plots(result, out / "plots")
 
 
@@ -104,16 +104,16 @@ def core_figures(plan, result, profile: str) -> dict[str, Any]:
 
 def command_run(args: argparse.Namespace) -> int:
     """Fly one scenario through the node graph (or the core loop with ``--core``)."""
-    from .core.params import VehicleParams, node_parameters  # noqa: PLC0415
-    from .graph import plan_run, run, write_parameter_file  # noqa: PLC0415
+    from quad_ros.core.params import VehicleParams, node_parameters  # noqa: PLC0415
+    from quad_ros.graph import plan_run, run, write_parameter_file  # noqa: PLC0415
 
     plan = plan_run(args.scenario, seed=args.seed, profile=args.profile,
                     duration_s=args.duration, realtime=args.realtime, vehicles=args.vehicles,
                     without=tuple(args.without))
     out = Path(args.out) if args.out else _default_out(args.scenario)
     if args.core:
-        from .core.simulation import simulate  # noqa: PLC0415
-        from .run_folder import prepare_output_folder  # noqa: PLC0415
+        from quad_ros.core.simulation import simulate  # noqa: PLC0415
+        from quad_ros.run_folder import prepare_output_folder  # noqa: PLC0415
         prepare_output_folder(out)
         write_parameter_file(plan, out / "params.yaml")
         result = simulate(plan.sections, seed=plan.seed, duration_s=plan.duration_s)
@@ -121,8 +121,8 @@ def command_run(args: argparse.Namespace) -> int:
         _write_outputs(out, figures, result, not args.no_plots)
         _summary(figures, out)
         return 0
-    from .core.fault_metrics import fault_spans  # noqa: PLC0415
-    from .run_metrics import read_run  # noqa: PLC0415
+    from quad_ros.core.fault_metrics import fault_spans  # noqa: PLC0415
+    from quad_ros.run_metrics import read_run  # noqa: PLC0415
 
     outcome = run(plan, out, processes=args.processes, progress=not args.quiet,
                   transport=args.transport, watchdog_s=args.watchdog)
@@ -156,7 +156,7 @@ def command_run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     _summary(figures, out)
-    from .stop import requested  # noqa: PLC0415
+    from quad_ros.stop import requested  # noqa: PLC0415
 
     if outcome.interrupted or requested():
         return 128 + int(outcome.signal or requested() or 2)
@@ -166,10 +166,9 @@ def command_run(args: argparse.Namespace) -> int:
 def command_metrics(args: argparse.Namespace) -> int:
     """Print the figures of a recorded run (``--out`` folder of ``quad-ros run``) as JSON,
     measured again from its bag in one pass; the folder is left as it is."""
-    from .core.params import (VehicleParams, get_str, load_parameter_file,  # noqa: PLC0415
-                              node_parameters)
-    from .core.fault_metrics import fault_spans  # noqa: PLC0415
-    from .run_metrics import read_run  # noqa: PLC0415
+    from quad_ros.core.params import VehicleParams, get_str, load_parameter_file, node_parameters  # noqa: PLC0415
+    from quad_ros.core.fault_metrics import fault_spans  # noqa: PLC0415
+    from quad_ros.run_metrics import read_run  # noqa: PLC0415
 
     folder = Path(args.run)
     sections = load_parameter_file(folder / "params.yaml")
@@ -267,7 +266,7 @@ def main(argv: list[str] | None = None) -> int:
     traceback; Ctrl-C and SIGTERM, at any moment, exit 130 and 143."""
     import signal  # noqa: PLC0415
 
-    from . import stop  # noqa: PLC0415
+    from quad_ros import stop  # noqa: PLC0415
 
     if threading_is_main():
         stop.install()
@@ -276,9 +275,9 @@ def main(argv: list[str] | None = None) -> int:
         args.rest = rest
         if rest and args.command in ("run", "metrics"):
             build_parser().parse_args(argv)  # the usual error for an unknown option
-        from .core.params import ParameterError  # noqa: PLC0415
-        from .domain import DomainBusy  # noqa: PLC0415
-        from .run_folder import OutputFolderError  # noqa: PLC0415
+        from quad_ros.core.params import ParameterError  # noqa: PLC0415
+        from quad_ros.domain import DomainBusy  # noqa: PLC0415
+        from quad_ros.run_folder import OutputFolderError  # noqa: PLC0415
 
         try:
             return args.func(args)

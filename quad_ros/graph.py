@@ -50,10 +50,10 @@ from typing import Any, Callable
 
 import yaml
 
-from . import registry, stop
-from .core.params import (ParameterError, get_bool, get_float, get_str, get_vector,
-                          load_run_parameters, merge_sections, node_parameters)
-from .core.trajectory import trajectory_from_params
+from quad_ros import registry, stop
+from quad_ros.core.params import (ParameterError, get_bool, get_float, get_str, get_vector,
+                                  load_run_parameters, merge_sections, node_parameters)
+from quad_ros.core.trajectory import trajectory_from_params
 
 #: The folder holding this ``quad_ros`` package: node processes import the same code.
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
@@ -401,10 +401,10 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
     from rclpy.parameter import Parameter  # noqa: PLC0415
 
-    from .graph_tools import make_executor  # noqa: PLC0415
-    from .nodes.base import release_time_source_clock  # noqa: PLC0415
-    from .nodes.intra import LocalBus  # noqa: PLC0415
-    from .nodes.recorder import Recorder  # noqa: PLC0415
+    from quad_ros.graph_tools import make_executor  # noqa: PLC0415
+    from quad_ros.nodes.base import release_time_source_clock  # noqa: PLC0415
+    from quad_ros.nodes.intra import LocalBus  # noqa: PLC0415
+    from quad_ros.nodes.recorder import Recorder  # noqa: PLC0415
 
     if transport not in TRANSPORTS:
         raise ParameterError(f"transport must be one of {', '.join(TRANSPORTS)}, got {transport}")
@@ -594,8 +594,8 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
     from rclpy.node import Node  # noqa: PLC0415
     from std_srvs.srv import Trigger  # noqa: PLC0415
 
-    from .graph_tools import make_executor  # noqa: PLC0415
-    from .nodes.recorder import Recorder  # noqa: PLC0415
+    from quad_ros.graph_tools import make_executor  # noqa: PLC0415
+    from quad_ros.nodes.recorder import Recorder  # noqa: PLC0415
 
     commands = {f"{ns}/{role}": node_command(role, params_file, ns)
                 for ns in plan.namespaces for role in plan.roles}
@@ -735,7 +735,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
 def _refuse_foreign_plants(node: Any, plan: RunPlan) -> None:
     """Raise :class:`~quad_ros.domain.DomainBusy` when ``node`` sees a plant of
     another graph (started by hand, or on another host) in this run's namespaces."""
-    from .domain import DomainBusy, domain_id, foreign_plants  # noqa: PLC0415
+    from quad_ros.domain import DomainBusy, domain_id, foreign_plants  # noqa: PLC0415
 
     others = foreign_plants(node, plan.namespaces)
     if others:
@@ -791,9 +791,9 @@ def run(plan: RunPlan, out: Path, *, processes: bool = False, progress: bool = T
     :class:`~quad_ros.run_folder.OutputFolderError` when ``out`` cannot take the
     run: both before anything is written.
     """
-    from .dds import use_discovery_profile  # noqa: PLC0415
-    from .domain import DomainClaim  # noqa: PLC0415
-    from .run_folder import prepare_output_folder  # noqa: PLC0415
+    from quad_ros.dds import use_discovery_profile  # noqa: PLC0415
+    from quad_ros.domain import DomainClaim  # noqa: PLC0415
+    from quad_ros.run_folder import prepare_output_folder  # noqa: PLC0415
 
     use_discovery_profile()  # this process's participant and the nodes'
 

@@ -45,7 +45,7 @@ from rclpy.node import Node, NodeNameNonExistentError
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 import yaml
 
-from .dds import use_discovery_profile
+from quad_ros.dds import use_discovery_profile
 
 #: Seconds between two looks at the graph while waiting for a topic.
 POLL_S = 0.05
@@ -547,7 +547,7 @@ def record(output: str | Path, topics: Sequence[Any] | None = None,
     dict of str to int
         Messages recorded, by topic.
     """
-    from .nodes.recorder import Recorder  # the node imports this module
+    from quad_ros.nodes.recorder import Recorder
 
     deadline = None if duration_s is None else time.monotonic() + duration_s
     with _RosContext(context) as ros:

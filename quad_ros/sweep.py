@@ -104,7 +104,7 @@ MAX_SLUG = 96
 
 def parse_seeds(text: str) -> list[int]:
     """``0-99``, ``3``, ``0,5,7`` or ``0-9,20-29`` as a sorted list of distinct seeds."""
-    from .core.params import ParameterError  # noqa: PLC0415
+    from quad_ros.core.params import ParameterError  # noqa: PLC0415
 
     seeds: set[int] = set()
     for part in text.split(","):
@@ -154,7 +154,7 @@ class Setting:
 
 
 def _known_sections() -> dict[str, dict[str, Any]]:
-    from .core.params import config_path, load_parameter_file  # noqa: PLC0415
+    from quad_ros.core.params import config_path, load_parameter_file  # noqa: PLC0415
 
     return load_parameter_file(config_path("default"))
 
@@ -179,7 +179,7 @@ def parse_setting(text: str, known: Mapping[str, Mapping[str, Any]] | None = Non
     file reads them (``true``, ``0.5``, ``[1.0, 2.0]``). An unknown key is one
     line naming the closest known one.
     """
-    from .core.params import ParameterError, ParameterLoader, check_known_keys  # noqa: PLC0415
+    from quad_ros.core.params import ParameterError, ParameterLoader, check_known_keys  # noqa: PLC0415
 
     import yaml  # noqa: PLC0415
 
@@ -292,9 +292,9 @@ class SweepSpec:
 def check_combinations(spec: SweepSpec, combos: list[Combination]) -> None:
     """Build every combination's run as the core loop starts it (one tick), so a bad
     value is refused in one line before anything runs; sets each control period."""
-    from .core.params import ParameterError  # noqa: PLC0415
-    from .core.simulation import simulate  # noqa: PLC0415
-    from .graph import plan_run  # noqa: PLC0415
+    from quad_ros.core.params import ParameterError  # noqa: PLC0415
+    from quad_ros.core.simulation import simulate  # noqa: PLC0415
+    from quad_ros.graph import plan_run  # noqa: PLC0415
 
     for combo in combos:
         try:
@@ -342,10 +342,10 @@ def run_one(job: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _run_core(job: Mapping[str, Any]) -> dict[str, Any]:
-    from .analysis.consistency import series_to_arrays  # noqa: PLC0415
-    from .cli import core_figures  # noqa: PLC0415
-    from .core.simulation import simulate  # noqa: PLC0415
-    from .graph import plan_run  # noqa: PLC0415
+    from quad_ros.analysis.consistency import series_to_arrays  # noqa: PLC0415
+    from quad_ros.cli import core_figures  # noqa: PLC0415
+    from quad_ros.core.simulation import simulate  # noqa: PLC0415
+    from quad_ros.graph import plan_run  # noqa: PLC0415
 
     plan = plan_run(job["scenario"], seed=job["seed"], profile=job["profile"],
                     duration_s=job["duration_s"], overrides=job["overrides"])
@@ -359,7 +359,7 @@ def run_series(result: Any) -> dict[str, Any]:
     of each fusion channel where the run carries them (the core loop's
     ``result.extra["nis"]``: ``{channel: (dof, time_s, values)}``; the graph's
     estimator does not publish its innovations)."""
-    from .analysis.consistency import Series, nees_of_run  # noqa: PLC0415
+    from quad_ros.analysis.consistency import Series, nees_of_run  # noqa: PLC0415
 
     series = nees_of_run(result.time_s, result.state, result.estimate, result.covariance)
     for channel, (dof, time_s, values) in sorted(result.extra.get("nis", {}).items()):
@@ -373,7 +373,7 @@ def _run_graph(job: Mapping[str, Any]) -> dict[str, Any]:
     import numpy as np  # noqa: PLC0415
     from domain_coordinator import domain_id  # noqa: PLC0415
 
-    from .graph import _die_with  # noqa: PLC0415
+    from quad_ros.graph import _die_with  # noqa: PLC0415
 
     folder = Path(job["folder"])
     if folder.exists():  # an unfinished earlier attempt: its run starts over
@@ -407,17 +407,17 @@ def _run_graph(job: Mapping[str, Any]) -> dict[str, Any]:
 def _child_main() -> int:
     """``python -m quad_ros.sweep --run-one``: one graph run of the job on stdin, in
     this process's ROS domain; writes the run's figures and series to its folder."""
-    from . import stop  # noqa: PLC0415
+    from quad_ros import stop  # noqa: PLC0415
 
     stop.install()
     job = json.loads(sys.stdin.read())
     from types import SimpleNamespace  # noqa: PLC0415
 
-    from .analysis.consistency import nees_of_run, series_to_arrays  # noqa: PLC0415
-    from .cli import _metrics  # noqa: PLC0415
-    from .core.params import VehicleParams, node_parameters  # noqa: PLC0415
-    from .graph import plan_run, run  # noqa: PLC0415
-    from .run_metrics import read_run  # noqa: PLC0415
+    from quad_ros.analysis.consistency import nees_of_run, series_to_arrays  # noqa: PLC0415
+    from quad_ros.cli import _metrics  # noqa: PLC0415
+    from quad_ros.core.params import VehicleParams, node_parameters  # noqa: PLC0415
+    from quad_ros.graph import plan_run, run  # noqa: PLC0415
+    from quad_ros.run_metrics import read_run  # noqa: PLC0415
 
     plan = plan_run(job["scenario"], seed=job["seed"], profile=job["profile"],
                     duration_s=job["duration_s"], overrides=job["overrides"])
@@ -501,7 +501,7 @@ def flatten_figures(figures: Mapping[str, Any], prefix: str = "") -> dict[str, A
 
 def prepare_sweep_folder(out: Path, spec: SweepSpec) -> None:
     """Make ``out`` and write ``sweep.json``; refuse a folder of another sweep."""
-    from .run_folder import OutputFolderError  # noqa: PLC0415
+    from quad_ros.run_folder import OutputFolderError  # noqa: PLC0415
 
     identity = spec.identity()
     path = out / SWEEP_FILE
@@ -569,7 +569,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, client=None, workers: int | None = 
     ``client``: a ``distributed.Client`` to use (else one is made from
     ``workers`` or ``scheduler``, and closed at the end).
     """
-    from .analysis.consistency import Consistency, series_from_arrays  # noqa: PLC0415
+    from quad_ros.analysis.consistency import Consistency, series_from_arrays  # noqa: PLC0415
 
     combos = combinations(spec.settings)
     check_combinations(spec, combos)
@@ -702,7 +702,7 @@ def summarise(spec: SweepSpec, combos: list[Combination], rows: list[dict[str, A
     """``summary.json``: statistics of every figure over the runs that completed,
     overall, per value of each ``--set`` parameter and per combination, with the
     ANEES of each combination against its χ² bounds."""
-    from .analysis.statistics import describe_rows, numeric_columns  # noqa: PLC0415
+    from quad_ros.analysis.statistics import describe_rows, numeric_columns  # noqa: PLC0415
 
     ok = [row for row in rows if row["status"] == "ok"]
     columns = numeric_columns(ok, exclude=[*NOT_FIGURES, *(s.key for s in spec.settings)])
@@ -773,7 +773,7 @@ def write_outputs(out: Path, spec: SweepSpec, combos: list[Combination],
         arrays.update(consistency[combo.slug].arrays(prefix=f"{combo.slug}/"))
     _write_atomically(out / SERIES_FILE, lambda file: np.savez(file, **arrays))
     if plots:
-        from .analysis.figures import write_sweep_plots  # noqa: PLC0415
+        from quad_ros.analysis.figures import write_sweep_plots  # noqa: PLC0415
 
         write_sweep_plots(out / PLOTS_DIR, spec.settings, combos, rows, consistency)
 
@@ -843,7 +843,7 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
 
 def cli_sweep(args: argparse.Namespace) -> int:
     """``quad-ros sweep``: exit 0 when every run completed, 1 when some failed."""
-    from .core.params import ParameterError  # noqa: PLC0415
+    from quad_ros.core.params import ParameterError  # noqa: PLC0415
 
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers must be at least 1, got {args.workers}")

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.params import VehicleParams
+from quad_ros.core.params import VehicleParams
 
 
 def filter_costs_isolated(vehicle: VehicleParams, estimator: dict[str, Any], dt_s: float,
@@ -42,7 +42,7 @@ def filter_costs_isolated(vehicle: VehicleParams, estimator: dict[str, Any], dt_
     their hand-offs cost milliseconds per call: one thread measures the filters,
     not the scheduler. A fresh process also leaves the graph runs' state out.
     """
-    from ..graph import PACKAGE_ROOT  # noqa: PLC0415
+    from quad_ros.graph import PACKAGE_ROOT  # noqa: PLC0415
 
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     payload = json.dumps({"vehicle": dataclasses.asdict(vehicle), "estimator": estimator,
@@ -73,8 +73,8 @@ def filter_costs(vehicle: VehicleParams, estimator: dict[str, Any], dt_s: float,
     batch of ``number`` calls, on a state near hover (slightly tilted and moving,
     so the EKF's Jacobians are generic).
     """
-    from ..core.estimation import (extended_kalman_filter_from_params,  # noqa: PLC0415
-                                   kalman_filter_from_params)
+    from quad_ros.core.estimation import (extended_kalman_filter_from_params,  # noqa: PLC0415
+                                          kalman_filter_from_params)
 
     number, repeat = (20, 3) if quick else (300, 9)
     x0 = [0.0, 0.0, 5.0, 0.2, -0.1, 0.05, 0.02, -0.01, 0.1, 0.01, 0.0, -0.01]

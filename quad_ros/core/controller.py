@@ -48,9 +48,9 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-from .frames import wrap_angle
-from .model import clamp_inputs
-from .params import VehicleParams
+from quad_ros.core.frames import wrap_angle
+from quad_ros.core.model import clamp_inputs
+from quad_ros.core.params import VehicleParams
 
 
 def feed_forward(params: VehicleParams, velocity_mps: Sequence[float],

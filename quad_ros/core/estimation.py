@@ -70,9 +70,9 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 from scipy.linalg import expm
 
-from .frames import rotation_matrix, world_to_body, wrap_angle
-from .model import INPUT_SIZE, STATE_SIZE, clamp_inputs, derivative, nonlinear_rk4
-from .params import ParameterError, VehicleParams, get_bool, get_float, get_str
+from quad_ros.core.frames import rotation_matrix, world_to_body, wrap_angle
+from quad_ros.core.model import INPUT_SIZE, STATE_SIZE, clamp_inputs, derivative, nonlinear_rk4
+from quad_ros.core.params import ParameterError, VehicleParams, get_bool, get_float, get_str
 
 #: Values of the ``filter`` parameter.
 FILTER_CHOICES = ("kf", "ekf")
@@ -756,7 +756,7 @@ Jacobian = Callable[[VehicleParams, np.ndarray, np.ndarray], tuple[np.ndarray, n
 
 def _model_jacobians(params: VehicleParams, x: np.ndarray, gamma: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray]:
-    from .linearize import jacobians  # noqa: PLC0415 (written alongside; imported on use)
+    from quad_ros.core.linearize import jacobians  # noqa: PLC0415 (written alongside; imported on use)
 
     return jacobians(params, x, gamma, STILL_AIR)
 
@@ -893,8 +893,8 @@ def _checked_setup(estimator_values: Mapping[str, Any], dt_s: float,
 def _hover_model(vehicle: VehicleParams, settings: EstimatorSettings, dt_s: float
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(Ad, Bd, u0, Q)`` of the hover model over one period; ``Q`` by Van Loan."""
-    from .design import discretize  # noqa: PLC0415 (written alongside; imported on use)
-    from .linearize import hover_jacobians, hover_trim  # noqa: PLC0415
+    from quad_ros.core.design import discretize  # noqa: PLC0415 (written alongside; imported on use)
+    from quad_ros.core.linearize import hover_jacobians, hover_trim  # noqa: PLC0415
 
     _, u0 = hover_trim(vehicle)
     A, B = hover_jacobians(vehicle)

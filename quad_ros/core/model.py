@@ -32,7 +32,7 @@ import math
 from math import cos, sin, sqrt
 from typing import Callable, NamedTuple, Sequence
 
-from .params import VehicleParams
+from quad_ros.core.params import VehicleParams
 
 STATE_SIZE = 12
 INPUT_SIZE = 4

@@ -35,16 +35,17 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import fusion
-from .configs import (contact_stamp_ns, controller_config, estimator_config, plant_config,
-                      sensor_config, tick_stamp_ns)
-from .estimation import ACCEPTED, INNOVATION
-from .model import as_commanded
-from .params import VehicleParams, get_bool, get_str, load_run_parameters, node_parameters
-from .rng import make_rng
-from .streaming_metrics import flight_figures
-from .trajectory import trajectory_from_params
-from .wind import WindModel
+from quad_ros.core import fusion
+from quad_ros.core.configs import (contact_stamp_ns, controller_config, estimator_config,
+                                   plant_config, sensor_config, tick_stamp_ns)
+from quad_ros.core.estimation import ACCEPTED, INNOVATION
+from quad_ros.core.model import as_commanded
+from quad_ros.core.params import (VehicleParams, get_bool, get_str, load_run_parameters,
+                                  node_parameters)
+from quad_ros.core.rng import make_rng
+from quad_ros.core.streaming_metrics import flight_figures
+from quad_ros.core.trajectory import trajectory_from_params
+from quad_ros.core.wind import WindModel
 
 
 @dataclass

@@ -37,8 +37,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .params import ParameterError, get_bool, get_float, get_int, get_positive, get_vector
-from .rng import make_rng
+from quad_ros.core.params import (ParameterError, get_bool, get_float, get_int, get_positive,
+                                  get_vector)
+from quad_ros.core.rng import make_rng
 
 Vector3 = tuple[float, float, float]
 

@@ -52,13 +52,13 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 
-from .. import registry, wire
-from ..dds import use_discovery_profile
-from ..core.params import (ParameterError, check_known_keys, config_path, load_parameter_file,
-                           node_parameters)
-from .intra import BusPublisher, LocalBus
-from .lockstep import NEW, REPEAT, TickInbox
-from .parameters import declare_parameters
+from quad_ros import registry, wire
+from quad_ros.dds import use_discovery_profile
+from quad_ros.core.params import (ParameterError, check_known_keys, config_path,
+                                  load_parameter_file, node_parameters)
+from quad_ros.nodes.intra import BusPublisher, LocalBus
+from quad_ros.nodes.lockstep import NEW, REPEAT, TickInbox
+from quad_ros.nodes.parameters import declare_parameters
 
 #: Vehicle namespace when none is given on the command line (``-r __ns:=/quad2``).
 DEFAULT_NAMESPACE = "quad"
@@ -409,7 +409,7 @@ def check_command_line(role: str, args: list[str]) -> None:
 def spin_node(node: Node, stop: Callable[[], bool] = lambda: False) -> None:
     """Spin one node until shutdown, ``stop()``, or until it is ``done``; then wait
     (briefly) until its reliable messages are delivered."""
-    from ..graph_tools import make_executor  # noqa: PLC0415
+    from quad_ros.graph_tools import make_executor  # noqa: PLC0415
 
     executor = make_executor(node.context)
     executor.add_node(node)

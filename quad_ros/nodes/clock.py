@@ -27,10 +27,10 @@ from typing import Any
 
 from std_srvs.srv import Trigger
 
-from .. import messages, wire
-from ..core.params import ParameterError, get_float, get_positive
-from ..core.configs import control_ratio, tick_stamp_ns
-from .base import QuadNode, run_node
+from quad_ros import messages, wire
+from quad_ros.core.params import ParameterError, get_float, get_positive
+from quad_ros.core.configs import control_ratio, tick_stamp_ns
+from quad_ros.nodes.base import QuadNode, run_node
 
 
 class ClockNode(QuadNode):

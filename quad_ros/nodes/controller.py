@@ -31,10 +31,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import messages, wire
-from ..core.configs import ControllerConfig, controller_config
-from .base import QuadNode, run_node
-from .lockstep import TickInbox
+from quad_ros import messages, wire
+from quad_ros.core.configs import ControllerConfig, controller_config
+from quad_ros.nodes.base import QuadNode, run_node
+from quad_ros.nodes.lockstep import TickInbox
 
 FEEDBACK_TOPICS = {"estimate": "estimate/odom", "ground_truth": "ground_truth/odom"}
 

@@ -43,11 +43,11 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-from .. import messages, registry, wire
-from ..core import fusion
-from ..core.configs import SENSORS, EstimatorConfig, estimator_config, tick_stamp_ns
-from .base import QuadNode, run_node
-from .lockstep import MAX_PENDING, TickInbox
+from quad_ros import messages, registry, wire
+from quad_ros.core import fusion
+from quad_ros.core.configs import SENSORS, EstimatorConfig, estimator_config, tick_stamp_ns
+from quad_ros.nodes.base import QuadNode, run_node
+from quad_ros.nodes.lockstep import MAX_PENDING, TickInbox
 
 #: The topic of each sensor, for the log lines.
 TOPICS = {"gps": "gps/fix", "imu": "imu/data", "gyro": "gyro/data"}

@@ -68,9 +68,10 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..core.params import (BuilderRuns, Constraint, ParameterError, check_limits,
-                           constraint_text, describe_parameter, explore_builder, load_profile,
-                           parameter_constraints, read_only_reason, static_bounds)
+from quad_ros.core.params import (BuilderRuns, Constraint, ParameterError, check_limits,
+                                  constraint_text, describe_parameter, explore_builder,
+                                  load_profile, parameter_constraints, read_only_reason,
+                                  static_bounds)
 
 Builder = Callable[[dict[str, Any]], Any]
 

@@ -48,11 +48,11 @@ from typing import Any, Callable
 from nav_msgs.msg import Path
 from std_srvs.srv import Trigger
 
-from .. import messages, registry, wire
-from ..core.configs import PlantConfig, contact_stamp_ns, plant_config, tick_stamp_ns
-from ..core.rng import make_rng
-from ..core.wind import WindModel
-from .base import LATCHED_QOS, QuadNode, run_node
+from quad_ros import messages, registry, wire
+from quad_ros.core.configs import PlantConfig, contact_stamp_ns, plant_config, tick_stamp_ns
+from quad_ros.core.rng import make_rng
+from quad_ros.core.wind import WindModel
+from quad_ros.nodes.base import LATCHED_QOS, QuadNode, run_node
 
 #: Wall seconds between two looks at whether the graph is connected (autostart).
 READY_POLL_S = 0.05

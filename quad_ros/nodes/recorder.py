@@ -47,10 +47,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
-from ..bag import BagStopped, BagWriter, typestore
-from ..dds import use_discovery_profile
-from ..graph_tools import compatible_qos, import_message_type, make_executor, spin_until
-from ..wire import header_stamp_ns
+from quad_ros.bag import BagStopped, BagWriter, typestore
+from quad_ros.dds import use_discovery_profile
+from quad_ros.graph_tools import compatible_qos, import_message_type, make_executor, spin_until
+from quad_ros.wire import header_stamp_ns
 
 #: Topics left out when recording everything (``ros2 bag record -a`` keeps
 #: them; here they are only noise).
@@ -215,8 +215,8 @@ class Recorder(Node):
         its header stamp, the tick it belongs to. The middleware subscription
         records what publishers outside this process send on the same topics.
         """
-        from .. import wire  # noqa: PLC0415
-        from ..nodes.base import STREAM_QOS  # noqa: PLC0415
+        from quad_ros import wire  # noqa: PLC0415
+        from quad_ros.nodes.base import STREAM_QOS  # noqa: PLC0415
 
         write = self._bag.write
         received = self._received

@@ -26,10 +26,10 @@ from typing import Any
 
 from nav_msgs.msg import Path
 
-from .. import messages, wire
-from ..core.trajectory import Trajectory, trajectory_from_params
-from .base import LATCHED_QOS, QuadNode, run_node
-from .lockstep import TickInbox
+from quad_ros import messages, wire
+from quad_ros.core.trajectory import Trajectory, trajectory_from_params
+from quad_ros.nodes.base import LATCHED_QOS, QuadNode, run_node
+from quad_ros.nodes.lockstep import TickInbox
 
 #: Spacing of the published planned path, s.
 PATH_STEP_S = 0.5

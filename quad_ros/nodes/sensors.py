@@ -27,11 +27,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from .. import messages, wire
-from ..core.configs import SENSOR_MODELS, SensorConfig, sensor_config
-from ..core.params import VehicleParams, get_int
-from .base import QuadNode, run_node
-from .lockstep import TickInbox
+from quad_ros import messages, wire
+from quad_ros.core.configs import SENSOR_MODELS, SensorConfig, sensor_config
+from quad_ros.core.params import VehicleParams, get_int
+from quad_ros.nodes.base import QuadNode, run_node
+from quad_ros.nodes.lockstep import TickInbox
 
 
 class _SensorNode(QuadNode):

@@ -29,7 +29,7 @@ point γ = 0, the controller designs and the filter costs.
 table, but still writes every section and figure (for tests).
 """
 
-from .command import add_report_arguments, cli_report, write_report
-from .document import FIGURE_FOLDER, REPORT_FILE
+from quad_ros.report.command import add_report_arguments, cli_report, write_report
+from quad_ros.report.document import FIGURE_FOLDER, REPORT_FILE
 
 __all__ = ["FIGURE_FOLDER", "REPORT_FILE", "add_report_arguments", "cli_report", "write_report"]

@@ -28,17 +28,18 @@ from typing import Sequence
 
 import numpy as np
 
-from .. import plots
-from ..analysis.analytic import free_fall_analytic, yaw_acceleration, yaw_torque
-from ..analysis.linear_models import designs, model_gap, seed_operating_point
-from ..core import metrics
-from ..core.metrics import TRACKING_BAND_M
-from ..core.params import VehicleParams, node_parameters
-from .document import FIGURE_FOLDER, Document, fmt, sci, table
-from .figures import (body_frames_figure, divergence_figure, eigenvalue_figure, free_fall_figure,
-                      gust_ramp_figure, linear_vs_nonlinear_figure, nees_figure,
-                      operating_point_figure, wind_force_figure, yaw_spin_figure)
-from .runs import Flight
+from quad_ros import plots
+from quad_ros.analysis.analytic import free_fall_analytic, yaw_acceleration, yaw_torque
+from quad_ros.analysis.linear_models import designs, model_gap, seed_operating_point
+from quad_ros.core import metrics
+from quad_ros.core.metrics import TRACKING_BAND_M
+from quad_ros.core.params import VehicleParams, node_parameters
+from quad_ros.report.document import FIGURE_FOLDER, Document, fmt, sci, table
+from quad_ros.report.figures import (body_frames_figure, divergence_figure, eigenvalue_figure,
+                                     free_fall_figure, gust_ramp_figure, linear_vs_nonlinear_figure,
+                                     nees_figure, operating_point_figure, wind_force_figure,
+                                     yaw_spin_figure)
+from quad_ros.report.runs import Flight
 
 #: Columns of the metrics tables: (metrics.json key, heading, format).
 METRIC_COLUMNS = (
@@ -568,7 +569,7 @@ def many_runs(doc: Document, tables: Sequence, seeds: Sequence[int], data: dict)
     the ANEES of each against its χ² bounds."""
     import shutil  # noqa: PLC0415
 
-    from .sweeps import FILTER_CONFIGURATIONS, SETTING  # noqa: PLC0415
+    from quad_ros.report.sweeps import FILTER_CONFIGURATIONS, SETTING  # noqa: PLC0415
 
     first, last = seeds[0], seeds[-1]
     doc.add("## Many runs: every seeded scenario over seeds", "",

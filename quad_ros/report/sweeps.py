@@ -40,7 +40,7 @@ def depends_on_seed(sections: dict[str, dict[str, Any]]) -> bool:
     """Whether a run of these parameters draws random numbers: sensors in the loop
     (``scenario.estimator``) or wind. A run that draws none flies the same numbers
     on every seed."""
-    from ..core.params import get_bool, node_parameters  # noqa: PLC0415
+    from quad_ros.core.params import get_bool, node_parameters  # noqa: PLC0415
 
     shared = node_parameters(sections, "plant")
     return get_bool(shared, "scenario.estimator") or get_bool(shared, "wind.enabled")
@@ -48,7 +48,7 @@ def depends_on_seed(sections: dict[str, dict[str, Any]]) -> bool:
 
 def seeded_scenarios(order: list[str]) -> list[str]:
     """The scenarios of ``order`` whose flight depends on the seed."""
-    from ..core.params import load_run_parameters  # noqa: PLC0415
+    from quad_ros.core.params import load_run_parameters  # noqa: PLC0415
 
     return [name for name in order if depends_on_seed(load_run_parameters(name, "default"))]
 
@@ -73,7 +73,7 @@ def run_sweeps(work: Path, scenarios: list[str], seeds: list[int], duration_s: f
                log: Callable[[str], None], workers: int | None = None) -> list[SweepTable]:
     """Sweep each of ``scenarios`` over ``seeds`` in both filter configurations into
     ``work/<scenario>/``, on one local cluster; ANEES plots are drawn."""
-    from ..sweep import SweepSpec, dask_client, parse_setting, run_sweep  # noqa: PLC0415
+    from quad_ros.sweep import SweepSpec, dask_client, parse_setting, run_sweep  # noqa: PLC0415
 
     setting = parse_setting(f"{SETTING}={','.join(FILTER_CONFIGURATIONS)}")
     client, cluster = dask_client(workers, None)
