@@ -37,7 +37,7 @@ SCENARIO = "mission_noisy"
 
 
 def _core_rtf(duration_s: float) -> float:
-    from quad_ros.core.simulation import run_scenario  # noqa: PLC0415
+    from quad_ros.core.closed_loop import run_scenario  # noqa: PLC0415
 
     result = run_scenario(SCENARIO, duration_s=duration_s)
     return duration_s / result.wall_time_s

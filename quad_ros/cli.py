@@ -44,7 +44,7 @@ def _metrics(result, outcome=None, extra: dict[str, Any] | None = None,
     if sections is not None and flown:  # the faults of the scenario, and the estimate through them
         from types import SimpleNamespace  # noqa: PLC0415
 
-        from quad_ros.core.fault_metrics import fault_figures  # noqa: PLC0415
+        from quad_ros.core.metrics.faults import fault_figures  # noqa: PLC0415
         # A run read from its bag keeps every tick of the fault windows apart.
         kept = getattr(result, "kept", None)
         figures.update(fault_figures(sections, SimpleNamespace(**kept) if kept else result))
@@ -104,7 +104,8 @@ def core_figures(plan, result, profile: str) -> dict[str, Any]:
 
 def command_run(args: argparse.Namespace) -> int:
     """Fly one scenario through the node graph (or the core loop with ``--core``)."""
-    from quad_ros.core.params import VehicleParams, node_parameters  # noqa: PLC0415
+    from quad_ros.core.vehicle.params import VehicleParams  # noqa: PLC0415
+    from quad_ros.core.params.files import node_parameters  # noqa: PLC0415
     from quad_ros.graph import plan_run, run, write_parameter_file  # noqa: PLC0415
 
     plan = plan_run(args.scenario, seed=args.seed, profile=args.profile,
@@ -112,7 +113,7 @@ def command_run(args: argparse.Namespace) -> int:
                     without=tuple(args.without))
     out = Path(args.out) if args.out else _default_out(args.scenario)
     if args.core:
-        from quad_ros.core.simulation import simulate  # noqa: PLC0415
+        from quad_ros.core.closed_loop import simulate  # noqa: PLC0415
         from quad_ros.run_folder import prepare_output_folder  # noqa: PLC0415
         prepare_output_folder(out)
         write_parameter_file(plan, out / "params.yaml")
@@ -121,7 +122,7 @@ def command_run(args: argparse.Namespace) -> int:
         _write_outputs(out, figures, result, not args.no_plots)
         _summary(figures, out)
         return 0
-    from quad_ros.core.fault_metrics import fault_spans  # noqa: PLC0415
+    from quad_ros.core.metrics.faults import fault_spans  # noqa: PLC0415
     from quad_ros.run_metrics import read_run  # noqa: PLC0415
 
     outcome = run(plan, out, processes=args.processes, progress=not args.quiet,
@@ -166,8 +167,10 @@ def command_run(args: argparse.Namespace) -> int:
 def command_metrics(args: argparse.Namespace) -> int:
     """Print the figures of a recorded run (``--out`` folder of ``quad-ros run``) as JSON,
     measured again from its bag in one pass; the folder is left as it is."""
-    from quad_ros.core.params import VehicleParams, get_str, load_parameter_file, node_parameters  # noqa: PLC0415
-    from quad_ros.core.fault_metrics import fault_spans  # noqa: PLC0415
+    from quad_ros.core.vehicle.params import VehicleParams  # noqa: PLC0415
+    from quad_ros.core.params.getters import get_str  # noqa: PLC0415
+    from quad_ros.core.params.files import load_parameter_file, node_parameters  # noqa: PLC0415
+    from quad_ros.core.metrics.faults import fault_spans  # noqa: PLC0415
     from quad_ros.run_metrics import read_run  # noqa: PLC0415
 
     folder = Path(args.run)
@@ -275,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
         args.rest = rest
         if rest and args.command in ("run", "metrics"):
             build_parser().parse_args(argv)  # the usual error for an unknown option
-        from quad_ros.core.params import ParameterError  # noqa: PLC0415
+        from quad_ros.core.params.getters import ParameterError  # noqa: PLC0415
         from quad_ros.domain import DomainBusy  # noqa: PLC0415
         from quad_ros.run_folder import OutputFolderError  # noqa: PLC0415
 

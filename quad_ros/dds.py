@@ -42,7 +42,7 @@ def use_discovery_profile() -> str | None:
         return None
     if any(os.environ.get(name) for name in PROFILE_VARIABLES):
         return None
-    from quad_ros.core.params import config_path  # noqa: PLC0415
+    from quad_ros.core.params.files import config_path  # noqa: PLC0415
 
     path = str(config_path(DISCOVERY_PROFILE))
     os.environ[PROFILE_VARIABLES[0]] = path

@@ -51,8 +51,8 @@ from typing import Any, Callable
 import yaml
 
 from quad_ros import registry, stop
-from quad_ros.core.params import (ParameterError, get_bool, get_float, get_str, get_vector,
-                                  load_run_parameters, merge_sections, node_parameters)
+from quad_ros.core.params.getters import ParameterError, get_bool, get_float, get_str, get_vector
+from quad_ros.core.params.files import load_run_parameters, merge_sections, node_parameters
 from quad_ros.core.trajectory import trajectory_from_params
 
 #: The folder holding this ``quad_ros`` package: node processes import the same code.

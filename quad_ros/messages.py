@@ -30,10 +30,10 @@ from typing import Sequence
 import numpy as np
 
 from quad_ros import wire
-from quad_ros.core.frames import (body_to_world, euler_to_quaternion, quaternion_to_euler,
-                                  rotation_matrix, world_to_body)
-from quad_ros.core.model import gamma_from_rotor_speeds, rotor_speeds_radps
-from quad_ros.core.sensors import UNKNOWN_COVARIANCE
+from quad_ros.core.vehicle.frames import (body_to_world, euler_to_quaternion, quaternion_to_euler,
+                                          rotation_matrix, world_to_body)
+from quad_ros.core.vehicle.model import gamma_from_rotor_speeds, rotor_speeds_radps
+from quad_ros.core.sensors.models import UNKNOWN_COVARIANCE
 
 MAP_FRAME = "map"
 BODY_FRAME = "base_link"

@@ -32,7 +32,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from quad_ros.core.metrics import TRACKING_BAND_M
+from quad_ros.core.metrics.flight import TRACKING_BAND_M
 
 #: Resolution of the written PNGs, dots per inch.
 DPI = 110

@@ -39,10 +39,10 @@ from typing import Any
 
 import numpy as np
 
-from quad_ros.core.frames import quaternion_to_euler, rotation_matrix
-from quad_ros.core.params import VehicleParams
-from quad_ros.core.simulation import SimulationResult
-from quad_ros.core.streaming_metrics import FlightMetrics
+from quad_ros.core.vehicle.frames import quaternion_to_euler, rotation_matrix
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.closed_loop import SimulationResult
+from quad_ros.core.metrics.streaming import FlightMetrics
 from quad_ros.wire import header_stamp_ns
 
 #: The per-vehicle topics a tick is made of, under the vehicle's namespace.

@@ -104,7 +104,7 @@ MAX_SLUG = 96
 
 def parse_seeds(text: str) -> list[int]:
     """``0-99``, ``3``, ``0,5,7`` or ``0-9,20-29`` as a sorted list of distinct seeds."""
-    from quad_ros.core.params import ParameterError  # noqa: PLC0415
+    from quad_ros.core.params.getters import ParameterError  # noqa: PLC0415
 
     seeds: set[int] = set()
     for part in text.split(","):
@@ -154,7 +154,7 @@ class Setting:
 
 
 def _known_sections() -> dict[str, dict[str, Any]]:
-    from quad_ros.core.params import config_path, load_parameter_file  # noqa: PLC0415
+    from quad_ros.core.params.files import config_path, load_parameter_file  # noqa: PLC0415
 
     return load_parameter_file(config_path("default"))
 
@@ -179,7 +179,9 @@ def parse_setting(text: str, known: Mapping[str, Mapping[str, Any]] | None = Non
     file reads them (``true``, ``0.5``, ``[1.0, 2.0]``). An unknown key is one
     line naming the closest known one.
     """
-    from quad_ros.core.params import ParameterError, ParameterLoader, check_known_keys  # noqa: PLC0415
+    from quad_ros.core.params.getters import ParameterError  # noqa: PLC0415
+    from quad_ros.core.params.files import ParameterLoader  # noqa: PLC0415
+    from quad_ros.core.params.known_keys import check_known_keys  # noqa: PLC0415
 
     import yaml  # noqa: PLC0415
 
@@ -292,8 +294,8 @@ class SweepSpec:
 def check_combinations(spec: SweepSpec, combos: list[Combination]) -> None:
     """Build every combination's run as the core loop starts it (one tick), so a bad
     value is refused in one line before anything runs; sets each control period."""
-    from quad_ros.core.params import ParameterError  # noqa: PLC0415
-    from quad_ros.core.simulation import simulate  # noqa: PLC0415
+    from quad_ros.core.params.getters import ParameterError  # noqa: PLC0415
+    from quad_ros.core.closed_loop import simulate  # noqa: PLC0415
     from quad_ros.graph import plan_run  # noqa: PLC0415
 
     for combo in combos:
@@ -344,7 +346,7 @@ def run_one(job: Mapping[str, Any]) -> dict[str, Any]:
 def _run_core(job: Mapping[str, Any]) -> dict[str, Any]:
     from quad_ros.analysis.consistency import series_to_arrays  # noqa: PLC0415
     from quad_ros.cli import core_figures  # noqa: PLC0415
-    from quad_ros.core.simulation import simulate  # noqa: PLC0415
+    from quad_ros.core.closed_loop import simulate  # noqa: PLC0415
     from quad_ros.graph import plan_run  # noqa: PLC0415
 
     plan = plan_run(job["scenario"], seed=job["seed"], profile=job["profile"],
@@ -415,7 +417,8 @@ def _child_main() -> int:
 
     from quad_ros.analysis.consistency import nees_of_run, series_to_arrays  # noqa: PLC0415
     from quad_ros.cli import _metrics  # noqa: PLC0415
-    from quad_ros.core.params import VehicleParams, node_parameters  # noqa: PLC0415
+    from quad_ros.core.vehicle.params import VehicleParams  # noqa: PLC0415
+    from quad_ros.core.params.files import node_parameters  # noqa: PLC0415
     from quad_ros.graph import plan_run, run  # noqa: PLC0415
     from quad_ros.run_metrics import read_run  # noqa: PLC0415
 
@@ -843,7 +846,7 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
 
 def cli_sweep(args: argparse.Namespace) -> int:
     """``quad-ros sweep``: exit 0 when every run completed, 1 when some failed."""
-    from quad_ros.core.params import ParameterError  # noqa: PLC0415
+    from quad_ros.core.params.getters import ParameterError  # noqa: PLC0415
 
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers must be at least 1, got {args.workers}")

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quad_ros.core.params import VehicleParams
+from quad_ros.core.vehicle.params import VehicleParams
 
 #: The vehicle of the default parameters (the course template's).
 VEHICLE = VehicleParams()

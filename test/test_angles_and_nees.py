@@ -34,8 +34,8 @@ from scipy.signal import lfilter
 from scipy.stats import chi2
 
 import quad_ros
-from quad_ros.core import metrics
-from quad_ros.core.frames import wrap_angle
+from quad_ros.core.metrics import flight as metrics
+from quad_ros.core.vehicle.frames import wrap_angle
 
 PACKAGE = Path(quad_ros.__file__).parent
 
@@ -206,13 +206,14 @@ def test_consistency_figures_of_a_known_series():
 # --- one of each, and no other --------------------------------------------------------------
 
 #: Where each may be written: (module, function) of the package.
-WRAP_AT = {("core/frames.py", "wrap_angle")}
-NEES_FUNCTIONS = {("core/metrics.py", name) for name in
+WRAP_AT = {("core/vehicle/frames.py", "wrap_angle")}
+NEES_FUNCTIONS = {("core/metrics/flight.py", name) for name in
                   ("nees_band", "nees_series", "nees_inside_pct", "nees_consistency",
                    "NeesConsistency")} | {
     ("analysis/consistency.py", "nees_of_run")}  # a run's blocks, each by nees_series
 #: χ² quantiles: the band, and the innovation gates' one-sided threshold.
-CHI2_AT = {("core/metrics.py", "nees_band"), ("core/estimation.py", "gate_threshold")}
+CHI2_AT = {("core/metrics/flight.py", "nees_band"),
+           ("core/estimation/gates.py", "gate_threshold")}
 #: Names that take χ² quantiles or distribution values from scipy.
 CHI2_NAMES = {"chi2", "chdtri", "chdtr", "chdtrc", "gammaincinv", "gammaincc"}
 

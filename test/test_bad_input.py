@@ -41,7 +41,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from quad_ros import cli, graph, messages, registry, wire
-from quad_ros.core.params import VehicleParams
+from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.nodes.controller import ControllerNode
 from quad_ros.nodes.plant import PlantNode
 from quad_ros.nodes.sensors import GpsNode

@@ -33,7 +33,7 @@ from rosgraph_msgs.msg import Clock
 
 from quad_ros import registry
 from quad_ros.bag import bag_info, read_bag
-from quad_ros.core.params import config_path
+from quad_ros.core.params.files import config_path
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -17,10 +17,10 @@
 import numpy as np
 import pytest
 
-from quad_ros.core.controller import (DESCENT, FLYING, ON_GROUND, LandingSettings,
-                                     TrackingController, feed_forward)
-from quad_ros.core.model import derivative
-from quad_ros.core.params import VehicleParams
+from quad_ros.core.control.lqr import (DESCENT, FLYING, ON_GROUND, LandingSettings,
+                                       TrackingController, feed_forward)
+from quad_ros.core.vehicle.model import derivative
+from quad_ros.core.vehicle.params import VehicleParams
 
 VEHICLE = VehicleParams()
 
@@ -94,7 +94,7 @@ def test_landing_defaults_are_the_shipped_parameters():
     # LandingSettings() (a TrackingController built without landing=) must land as
     # the nodes do: its defaults are config/default.yaml's landing.*, kept equal here.
     from quad_ros.core.configs import landing_settings
-    from quad_ros.core.params import load_profile
+    from quad_ros.core.params.files import load_profile
 
     assert landing_settings(load_profile("default", "controller")) == LandingSettings()
 

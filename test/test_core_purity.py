@@ -38,15 +38,16 @@ def imported_modules(path: Path) -> set[str]:
 
 
 def test_no_core_module_imports_ros():
-    sources = sorted(CORE.glob("*.py"))
-    assert len(sources) >= 8
+    sources = sorted(CORE.rglob("*.py"))
+    assert len(sources) >= 20
     for path in sources:
         ros = {n for n in imported_modules(path) if n.split(".")[0] in ROS_MODULES}
-        assert not ros, f"{path.name} imports {ros}"
+        assert not ros, f"{path.relative_to(CORE)} imports {ros}"
 
 
 def test_importing_the_whole_core_loads_no_ros_module():
-    modules = [f"quad_ros.core.{p.stem}" for p in sorted(CORE.glob("*.py")) if p.stem != "__init__"]
+    modules = [".".join(("quad_ros", "core", *p.relative_to(CORE).with_suffix("").parts))
+               for p in sorted(CORE.rglob("*.py")) if p.stem != "__init__"]
     code = ("import sys\n" + "".join(f"import {m}\n" for m in modules)
             + f"bad = [m for m in sys.modules if m.split('.')[0] in {ROS_MODULES!r}]\n"
             + "print(','.join(bad))\n")

@@ -22,11 +22,14 @@ import numpy as np
 import pytest
 from scipy.linalg import expm, solve_discrete_are
 
-from quad_ros.core.design import (UnreachableSystemError, check_reachable,
-                                  closed_loop_eigenvalues, design_from_params, discretize,
-                                  lqr_gain, place_gain, reachability_matrix, reachability_rank)
-from quad_ros.core.linearize import hover_jacobians
-from quad_ros.core.params import ParameterError, VehicleParams, load_profile
+from quad_ros.core.control.design import (UnreachableSystemError, check_reachable,
+                                          closed_loop_eigenvalues, design_from_params, discretize,
+                                          lqr_gain, place_gain, reachability_matrix,
+                                          reachability_rank)
+from quad_ros.core.vehicle.linearize import hover_jacobians
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.files import load_profile
 
 POLES = [0.90, 0.905, 0.91, 0.915, 0.92, 0.925, 0.93, 0.935, 0.94, 0.945, 0.95, 0.955]
 

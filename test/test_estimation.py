@@ -33,11 +33,23 @@ from scipy.integrate import quad_vec
 from scipy.linalg import expm
 from scipy.stats import chi2
 
-from quad_ros.core import estimation as est
-from quad_ros.core.frames import rotation_matrix, wrap_angle
-from quad_ros.core.metrics import nees_series
-from quad_ros.core.model import derivative, rk4_step
-from quad_ros.core.params import ParameterError, VehicleParams, load_profile
+from quad_ros.core.estimation.filters import (ATTITUDE_ROWS, ExtendedKalmanFilter,
+                                              HoverKalmanFilter, MEASUREMENT_MATRIX, POSITION_ROWS,
+                                              RATE_ROWS, finite_covariance, finite_vector)
+from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION, INVALID_COVARIANCE, InnovationGates
+from quad_ros.core.estimation.noise import (INITIAL_SIGMA_KEYS, discrete_process_noise,
+                                            initial_covariance, process_noise_density)
+from quad_ros.core.estimation.settings import estimator_from_params
+from quad_ros.core.estimation.specific_force import (hover_specific_force_model,
+                                                     resting_specific_force,
+                                                     resting_specific_force_jacobian,
+                                                     specific_force, specific_force_jacobian)
+from quad_ros.core.vehicle.frames import rotation_matrix, wrap_angle
+from quad_ros.core.metrics.flight import nees_series
+from quad_ros.core.vehicle.model import derivative, rk4_step
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.files import load_profile
 
 STILL_AIR = (0.0, 0.0, 0.0)
 
@@ -84,9 +96,9 @@ def zoh(A, B, dt):
 
 A_HOVER, B_HOVER = finite_difference_jacobians(np.zeros(12), U0)
 AD, BD = zoh(A_HOVER, B_HOVER, DT)
-QC = est.process_noise_density(ESTIMATOR_VALUES)
-_, Q = est.discrete_process_noise(A_HOVER, QC, DT)
-P0 = est.initial_covariance(ESTIMATOR_VALUES)
+QC = process_noise_density(ESTIMATOR_VALUES)
+_, Q = discrete_process_noise(A_HOVER, QC, DT)
+P0 = initial_covariance(ESTIMATOR_VALUES)
 
 
 def hand_update(x, P, y, C, R):
@@ -136,17 +148,17 @@ def accelerometer(x, gamma):
 
 def test_measurement_matrix_is_position_attitude_rates_and_never_velocity():
     x = np.arange(12.0) + 1
-    C = est.MEASUREMENT_MATRIX
+    C = MEASUREMENT_MATRIX
     assert C.shape == (9, 12)
     np.testing.assert_array_equal(C @ x, np.r_[x[0:3], x[6:9], x[9:12]])
     assert not C[:, 3:6].any()
     np.testing.assert_array_equal(
-        np.vstack([est.POSITION_ROWS, est.ATTITUDE_ROWS, est.RATE_ROWS]), C)
+        np.vstack([POSITION_ROWS, ATTITUDE_ROWS, RATE_ROWS]), C)
 
 
 def test_van_loan_process_noise_equals_the_integral():
     dt = 0.1  # long enough for the cross terms to matter
-    Ad, Qd = est.discrete_process_noise(A_HOVER, QC, dt)
+    Ad, Qd = discrete_process_noise(A_HOVER, QC, dt)
     integral, _ = quad_vec(lambda t: expm(A_HOVER * t) @ QC @ expm(A_HOVER * t).T, 0.0, dt,
                            epsabs=1e-14)
     np.testing.assert_allclose(Ad, expm(A_HOVER * dt), atol=1e-12)
@@ -157,7 +169,7 @@ def test_van_loan_process_noise_equals_the_integral():
     # checked on the velocity noise alone (the attitude does not depend on v).
     velocity_only = np.zeros_like(QC)
     velocity_only[3:6, 3:6] = QC[3:6, 3:6]
-    _, Qv = est.discrete_process_noise(A_HOVER, velocity_only, dt)
+    _, Qv = discrete_process_noise(A_HOVER, velocity_only, dt)
     a = VEHICLE.linear_drag_nspm / VEHICLE.mass_kg
     cross = ((1 - math.exp(-a * dt)) / a - (1 - math.exp(-2 * a * dt)) / (2 * a)) / a
     assert Qv[0, 3] == pytest.approx(QC[3, 3] * cross, rel=1e-9)
@@ -177,7 +189,7 @@ def test_nees_known_value_and_wrapped_yaw():
 
 def test_predict_is_the_discrete_model_with_clamped_inputs():
     x, P = random_prior(0)
-    kf = est.HoverKalmanFilter(AD, BD, U0, Q, P, x, vehicle=VEHICLE)
+    kf = HoverKalmanFilter(AD, BD, U0, Q, P, x, vehicle=VEHICLE)
     gamma = np.array([0.8, 0.7, 2.0, 0.6])  # 2.0 is above gamma_max = 1.5
     kf.predict(gamma)
     applied = np.array([0.8, 0.7, 1.5, 0.6])
@@ -192,18 +204,18 @@ def test_per_sensor_updates_equal_one_stacked_update():
     R = np.zeros((9, 9))
     for i, block in enumerate(blocks):
         R[3 * i:3 * i + 3, 3 * i:3 * i + 3] = block
-    y = est.MEASUREMENT_MATRIX @ x + rng.normal(scale=0.1, size=9)
-    expected_x, expected_P = hand_update(x, P, y, est.MEASUREMENT_MATRIX, R)
+    y = MEASUREMENT_MATRIX @ x + rng.normal(scale=0.1, size=9)
+    expected_x, expected_P = hand_update(x, P, y, MEASUREMENT_MATRIX, R)
 
-    sequential = est.HoverKalmanFilter(AD, BD, U0, Q, P, x)
+    sequential = HoverKalmanFilter(AD, BD, U0, Q, P, x)
     sequential.update_position(y[0:3], blocks[0])
     sequential.update_attitude(y[3:6], blocks[1])
     sequential.update_rates(y[6:9], blocks[2].reshape(9))  # a ROS covariance field
     np.testing.assert_allclose(sequential.x, expected_x, atol=1e-10)
     np.testing.assert_allclose(sequential.P, expected_P, atol=1e-10)
 
-    stacked = est.HoverKalmanFilter(AD, BD, U0, Q, P, x)
-    stacked.update(y, est.MEASUREMENT_MATRIX, R)
+    stacked = HoverKalmanFilter(AD, BD, U0, Q, P, x)
+    stacked.update(y, MEASUREMENT_MATRIX, R)
     np.testing.assert_allclose(stacked.x, expected_x, atol=1e-10)
     np.testing.assert_allclose(stacked.P, expected_P, atol=1e-10)
 
@@ -213,17 +225,17 @@ def test_attitude_update_wraps_the_yaw_innovation():
     x[8] = math.pi - 0.02
     measured = x[6:9] + np.array([0.001, -0.002, 0.03])
     measured[2] -= 2 * math.pi  # the AHRS reports yaw in [−π, π): −π + 0.01
-    kf = est.HoverKalmanFilter(AD, BD, U0, Q, P, x)
+    kf = HoverKalmanFilter(AD, BD, U0, Q, P, x)
     kf.update_attitude(measured, R_ATTITUDE)
     expected_x, expected_P = hand_update(x, P, x[6:9] + np.array([0.001, -0.002, 0.03]),
-                                         est.ATTITUDE_ROWS, R_ATTITUDE)
+                                         ATTITUDE_ROWS, R_ATTITUDE)
     np.testing.assert_allclose(kf.x, expected_x, atol=1e-10)
     np.testing.assert_allclose(kf.P, expected_P, atol=1e-10)
     assert kf.x[8] > math.pi - 0.02  # moved towards +π, continuously, not by −2π
 
 
 def test_specific_force_linearisation_matches_finite_differences():
-    C_f, D_f, f_hover = est.hover_specific_force_model(VEHICLE)
+    C_f, D_f, f_hover = hover_specific_force_model(VEHICLE)
     hover = np.zeros(12)
     np.testing.assert_allclose(accelerometer(hover, U0), f_hover, atol=1e-12)
     np.testing.assert_allclose(f_hover, [0, 0, VEHICLE.gravity_mps2])
@@ -241,7 +253,7 @@ def test_specific_force_linearisation_matches_finite_differences():
     drag = VEHICLE.linear_drag_nspm / VEHICLE.mass_kg
     np.testing.assert_allclose(np.diag(C_f[:, 3:6]), [-drag] * 3)
     # The EKF's Jacobian at hover (zero speed) is the same matrix.
-    np.testing.assert_allclose(est.specific_force_jacobian(hover, U0, VEHICLE), C_f, atol=1e-15)
+    np.testing.assert_allclose(specific_force_jacobian(hover, U0, VEHICLE), C_f, atol=1e-15)
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -251,7 +263,7 @@ def test_nonlinear_specific_force_and_its_jacobian(seed):
               rng.normal(size=3)]
     gamma = U0 + rng.uniform(-0.2, 0.2, 4)
     # The model's p̈ rotated into the body frame equals the physics written out.
-    np.testing.assert_allclose(est.specific_force(x, gamma, VEHICLE), accelerometer(x, gamma),
+    np.testing.assert_allclose(specific_force(x, gamma, VEHICLE), accelerometer(x, gamma),
                                atol=1e-12)
     h = 1e-5
     expected = np.zeros((3, 12))
@@ -259,7 +271,7 @@ def test_nonlinear_specific_force_and_its_jacobian(seed):
         dx = np.zeros(12)
         dx[j] = h
         expected[:, j] = (accelerometer(x + dx, gamma) - accelerometer(x - dx, gamma)) / (2 * h)
-    np.testing.assert_allclose(est.specific_force_jacobian(x, gamma, VEHICLE), expected, atol=1e-7)
+    np.testing.assert_allclose(specific_force_jacobian(x, gamma, VEHICLE), expected, atol=1e-7)
 
 
 def test_specific_force_update_is_the_hand_written_update():
@@ -273,7 +285,7 @@ def test_specific_force_update_is_the_hand_written_update():
                        + VEHICLE.thrust_coefficient / VEHICLE.mass_kg * np.sum(gamma - U0)])
     # f − offset = C_f x + v is a linear measurement of the velocity.
     expected_x, expected_P = hand_update(x, P, f - offset, C_f, R_FORCE)
-    kf = est.HoverKalmanFilter(AD, BD, U0, Q, P, x, vehicle=VEHICLE)
+    kf = HoverKalmanFilter(AD, BD, U0, Q, P, x, vehicle=VEHICLE)
     kf.update_specific_force(f, gamma, R_FORCE)
     np.testing.assert_allclose(kf.x, expected_x, atol=1e-10)
     np.testing.assert_allclose(kf.P, expected_P, atol=1e-10)
@@ -300,9 +312,9 @@ def test_filter_is_filterpy_on_a_random_sequence(seed):
     rng = np.random.default_rng(100 + seed)
     x, P = random_prior(seed)
     x[8] = math.pi - 0.05
-    kf = est.HoverKalmanFilter(AD, BD, U0, Q, P, x, vehicle=VEHICLE)
+    kf = HoverKalmanFilter(AD, BD, U0, Q, P, x, vehicle=VEHICLE)
     ref = filterpy_reference(x, P)
-    C_f, D_f, f_hover = est.hover_specific_force_model(VEHICLE)
+    C_f, D_f, f_hover = hover_specific_force_model(VEHICLE)
     for _ in range(300):
         kind = rng.integers(6)
         R = random_covariance(rng, 3, float(rng.choice([0.25, 1e-4, 2.5e-5, 1.0])))
@@ -311,8 +323,8 @@ def test_filter_is_filterpy_on_a_random_sequence(seed):
             kf.predict(gamma)
             ref.predict(u=(np.clip(gamma, 0.0, 1.5) - U0)[:, None])
         elif kind in (1, 2):
-            update, rows = ((kf.update_position, est.POSITION_ROWS),
-                            (kf.update_rates, est.RATE_ROWS))[kind - 1]
+            update, rows = ((kf.update_position, POSITION_ROWS),
+                            (kf.update_rates, RATE_ROWS))[kind - 1]
             z = rows @ ref.x[:, 0] + rng.normal(scale=0.3, size=3)
             update(z, R.reshape(9))  # a ROS covariance field
             ref.update(z[:, None], R=R, H=rows)
@@ -322,7 +334,7 @@ def test_filter_is_filterpy_on_a_random_sequence(seed):
             z = wrap_angle(ref.x[6:9, 0] + innovation)
             kf.update_attitude(z, R)
             ref.update((ref.x[6:9, 0] + wrap_angle(z - ref.x[6:9, 0]))[:, None], R=R,
-                       H=est.ATTITUDE_ROWS)
+                       H=ATTITUDE_ROWS)
         elif kind == 4:
             gamma = rng.uniform(0.5, 1.0, 4)
             f = f_hover + rng.normal(scale=0.2, size=3)
@@ -330,9 +342,9 @@ def test_filter_is_filterpy_on_a_random_sequence(seed):
             ref.update((f - D_f @ (gamma - U0) - f_hover)[:, None], R=R, H=C_f)
         else:
             R9 = random_covariance(rng, 9, 0.01)
-            z = est.MEASUREMENT_MATRIX @ ref.x[:, 0] + rng.normal(scale=0.1, size=9)
-            kf.update(z, est.MEASUREMENT_MATRIX, R9)
-            ref.update(z[:, None], R=R9, H=est.MEASUREMENT_MATRIX)
+            z = MEASUREMENT_MATRIX @ ref.x[:, 0] + rng.normal(scale=0.1, size=9)
+            kf.update(z, MEASUREMENT_MATRIX, R9)
+            ref.update(z[:, None], R=R9, H=MEASUREMENT_MATRIX)
         assert_same_estimate(kf, ref)
         if kind:
             assert kf.last_nis == pytest.approx((ref.y.T @ ref.SI @ ref.y).item(), rel=1e-9)
@@ -345,35 +357,35 @@ def test_ekf_updates_are_filterpy_updates():
     rng = np.random.default_rng(7)
     x, P = random_prior(6)
     x[3:6] = [1.0, -0.5, 0.3]
-    ekf = est.ExtendedKalmanFilter(VEHICLE, DT, Q, P, x, use_specific_force=True)
+    ekf = ExtendedKalmanFilter(VEHICLE, DT, Q, P, x, use_specific_force=True)
     ref = filterpy_reference(x, P)
     for step in range(60):
         gamma = U0 + rng.uniform(-0.1, 0.1, 4)
         prior = ref.x[:, 0].copy()
-        H = est.specific_force_jacobian(prior, gamma, VEHICLE)
-        f = est.specific_force(prior, gamma, VEHICLE) + rng.normal(scale=0.05, size=3)
+        H = specific_force_jacobian(prior, gamma, VEHICLE)
+        f = specific_force(prior, gamma, VEHICLE) + rng.normal(scale=0.05, size=3)
         ekf.update_specific_force(f, gamma, R_FORCE)
-        ref.update((f - est.specific_force(prior, gamma, VEHICLE) + H @ prior)[:, None],
+        ref.update((f - specific_force(prior, gamma, VEHICLE) + H @ prior)[:, None],
                    R=R_FORCE, H=H)
         z = ref.x[0:3, 0] + rng.normal(scale=0.5, size=3)
         ekf.update_position(z, R_POSITION)
-        ref.update(z[:, None], R=R_POSITION, H=est.POSITION_ROWS)
+        ref.update(z[:, None], R=R_POSITION, H=POSITION_ROWS)
         assert_same_estimate(ekf, ref)
 
 
 def test_an_innovation_covariance_that_is_not_positive_definite_skips_the_update():
     x, P = random_prior(8)
     P[0:3, :] = P[:, 0:3] = 0.0  # position known exactly, and no measurement noise
-    kf = est.HoverKalmanFilter(AD, BD, U0, Q, P, x)
-    assert kf.update_position(x[0:3] + 1.0, np.zeros((3, 3))) == est.INVALID_COVARIANCE
+    kf = HoverKalmanFilter(AD, BD, U0, Q, P, x)
+    assert kf.update_position(x[0:3] + 1.0, np.zeros((3, 3))) == INVALID_COVARIANCE
     # S = R of a variance that is negative along (1, −1, 0) though each diagonal is 1.
     indefinite = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
     indefinite[0][1] = indefinite[1][0] = 1.5
-    assert kf.update_position(x[0:3] + 1.0, indefinite) == est.INVALID_COVARIANCE
+    assert kf.update_position(x[0:3] + 1.0, indefinite) == INVALID_COVARIANCE
     assert math.isnan(kf.last_nis)
-    nine = est.HoverKalmanFilter(AD, BD, U0, Q, P, x)  # the generic update: 9 rows
-    assert nine.update(est.MEASUREMENT_MATRIX @ x, est.MEASUREMENT_MATRIX,
-                       np.zeros((9, 9))) == est.INVALID_COVARIANCE
+    nine = HoverKalmanFilter(AD, BD, U0, Q, P, x)  # the generic update: 9 rows
+    assert nine.update(MEASUREMENT_MATRIX @ x, MEASUREMENT_MATRIX,
+                       np.zeros((9, 9))) == INVALID_COVARIANCE
     for f in (kf, nine):
         np.testing.assert_array_equal(f.x, x)
         np.testing.assert_array_equal(f.P, P)
@@ -381,7 +393,7 @@ def test_an_innovation_covariance_that_is_not_positive_definite_skips_the_update
 
 def test_bad_measurements_raise_and_leave_the_state_alone():
     x, P = random_prior(5)
-    kf = est.HoverKalmanFilter(AD, BD, U0, Q, P, x)
+    kf = HoverKalmanFilter(AD, BD, U0, Q, P, x)
     with pytest.raises(ValueError, match="finite"):
         kf.update_position([0.0, math.nan, 1.0], R_POSITION)
     with pytest.raises(ValueError, match="3 finite"):
@@ -397,19 +409,19 @@ def test_bad_measurements_raise_and_leave_the_state_alone():
 def test_argument_checks_reject_exactly_the_non_finite():
     # The checks sum the elements first; a sum that overflows is not an error.
     huge = [1e308, 1e308, 1.0]
-    np.testing.assert_array_equal(est._vector(huge, 3, "z"), huge)
-    assert est._covariance(np.diag(huge), 3).shape == (3, 3)
+    np.testing.assert_array_equal(finite_vector(huge, 3, "z"), huge)
+    assert finite_covariance(np.diag(huge), 3).shape == (3, 3)
     for bad in ([1e308, 1e308, math.inf], [math.inf, -math.inf, 0.0], [0.0, math.nan, 0.0]):
         with pytest.raises(ValueError, match="finite"):
-            est._vector(bad, 3, "z")
+            finite_vector(bad, 3, "z")
         with pytest.raises(ValueError, match="finite"):
-            est._covariance(np.diag(bad), 3)
+            finite_covariance(np.diag(bad), 3)
 
 
 def test_estimate_stays_above_the_ground():
     x = np.zeros(12)
-    clamped = est.HoverKalmanFilter(AD, BD, U0, Q, P0, x, vehicle=VEHICLE, clamp_to_ground=True)
-    free = est.HoverKalmanFilter(AD, BD, U0, Q, P0, x, vehicle=VEHICLE)
+    clamped = HoverKalmanFilter(AD, BD, U0, Q, P0, x, vehicle=VEHICLE, clamp_to_ground=True)
+    free = HoverKalmanFilter(AD, BD, U0, Q, P0, x, vehicle=VEHICLE)
     for _ in range(20):  # rotors off on the ground
         clamped.predict(np.zeros(4))
         free.predict(np.zeros(4))
@@ -426,9 +438,9 @@ WEIGHT_GAMMA = VEHICLE.mass_kg * VEHICLE.gravity_mps2 / VEHICLE.thrust_coefficie
 
 def ground_aware(kind, x0, P=P0):
     if kind == "kf":
-        return est.HoverKalmanFilter(AD, BD, U0, Q, P, x0, vehicle=VEHICLE, clamp_to_ground=True,
+        return HoverKalmanFilter(AD, BD, U0, Q, P, x0, vehicle=VEHICLE, clamp_to_ground=True,
                                      ground_height_m=GROUND_HEIGHT_M)
-    return est.ExtendedKalmanFilter(VEHICLE, DT, Q, P, x0, clamp_to_ground=True,
+    return ExtendedKalmanFilter(VEHICLE, DT, Q, P, x0, clamp_to_ground=True,
                                     ground_height_m=GROUND_HEIGHT_M)
 
 
@@ -467,7 +479,7 @@ def test_idle_rotors_near_the_ground_mean_landed_and_high_up_a_fall(kind):
         f.predict(np.zeros(4))
     assert near.on_ground and near.x[2] == 0.0 and near.x[5] == 0.0
     assert not high.on_ground and high.x[5] < -0.09  # falling at g
-    off = est.HoverKalmanFilter(AD, BD, U0, Q, P0, np.zeros(12), vehicle=VEHICLE)
+    off = HoverKalmanFilter(AD, BD, U0, Q, P0, np.zeros(12), vehicle=VEHICLE)
     assert not off.on_ground  # without ground_height_m the filter always assumes flight
 
 
@@ -475,12 +487,12 @@ def test_idle_rotors_near_the_ground_mean_landed_and_high_up_a_fall(kind):
 def test_at_rest_the_accelerometer_reads_the_grounds_support(kind):
     # Rotors idle: in flight the model would predict no specific force at all; at
     # rest the accelerometer reads g, up.
-    gate = est.InnovationGates(specific_force_sd=5.0)
-    resting = est.HoverKalmanFilter(AD, BD, U0, Q, P0, np.zeros(12), vehicle=VEHICLE,
+    gate = InnovationGates(specific_force_sd=5.0)
+    resting = HoverKalmanFilter(AD, BD, U0, Q, P0, np.zeros(12), vehicle=VEHICLE,
                                     gates=gate, ground_height_m=GROUND_HEIGHT_M) \
-        if kind == "kf" else est.ExtendedKalmanFilter(VEHICLE, DT, Q, P0, np.zeros(12),
+        if kind == "kf" else ExtendedKalmanFilter(VEHICLE, DT, Q, P0, np.zeros(12),
                                                       gates=gate, ground_height_m=GROUND_HEIGHT_M)
-    flying = est.HoverKalmanFilter(AD, BD, U0, Q, P0, np.zeros(12), vehicle=VEHICLE, gates=gate)
+    flying = HoverKalmanFilter(AD, BD, U0, Q, P0, np.zeros(12), vehicle=VEHICLE, gates=gate)
     resting.predict(np.zeros(4))
     flying.predict(np.zeros(4))
     reading = np.array([0.01, -0.02, VEHICLE.gravity_mps2 + 0.03])
@@ -488,22 +500,22 @@ def test_at_rest_the_accelerometer_reads_the_grounds_support(kind):
     P = resting.P
     S = R_FORCE + 9.8 ** 2 * np.array([[P[7, 7], -P[7, 6], 0], [-P[6, 7], P[6, 6], 0], [0, 0, 0]])
     innovation = reading - [0, 0, VEHICLE.gravity_mps2]
-    assert resting.update_specific_force(reading, np.zeros(4), R_FORCE) == est.ACCEPTED
+    assert resting.update_specific_force(reading, np.zeros(4), R_FORCE) == ACCEPTED
     assert resting.last_nis == pytest.approx(float(innovation @ np.linalg.solve(S, innovation)),
                                              rel=1e-9)
-    assert flying.update_specific_force(reading, np.zeros(4), R_FORCE) == est.INNOVATION
+    assert flying.update_specific_force(reading, np.zeros(4), R_FORCE) == INNOVATION
 
 
 def test_resting_specific_force_jacobian_matches_finite_differences():
     x = np.r_[np.zeros(6), 0.3, -0.2, 1.0, np.zeros(3)]
-    jacobian = est.resting_specific_force_jacobian(x, VEHICLE)
+    jacobian = resting_specific_force_jacobian(x, VEHICLE)
     for i in range(12):
         step = np.zeros(12)
         step[i] = 1e-6
-        column = (est.resting_specific_force(x + step, VEHICLE)
-                  - est.resting_specific_force(x - step, VEHICLE)) / 2e-6
+        column = (resting_specific_force(x + step, VEHICLE)
+                  - resting_specific_force(x - step, VEHICLE)) / 2e-6
         np.testing.assert_allclose(jacobian[:, i], column, atol=1e-8)
-    level = est.resting_specific_force(np.zeros(12), VEHICLE)
+    level = resting_specific_force(np.zeros(12), VEHICLE)
     np.testing.assert_array_equal(level, [0.0, 0.0, VEHICLE.gravity_mps2])
 
 
@@ -524,7 +536,7 @@ def input_profile(k):
 def run_linear_monte_carlo(use_specific_force, seed=10):
     """Truth from the same Ad, Bd with process noise from Q; multi-rate noisy measurements."""
     rng = np.random.default_rng(seed)
-    C_f, D_f, f_hover = est.hover_specific_force_model(VEHICLE)
+    C_f, D_f, f_hover = hover_specific_force_model(VEHICLE)
     noise_root = np.linalg.cholesky(Q)
     roots = {name: np.linalg.cholesky(R) for name, R in
              (("p", R_POSITION), ("a", R_ATTITUDE), ("w", R_RATES), ("f", R_FORCE))}
@@ -534,7 +546,7 @@ def run_linear_monte_carlo(use_specific_force, seed=10):
     velocity_error = np.empty((RUNS, STEPS, 3))
     for run in range(RUNS):
         truth = prior + np.linalg.cholesky(P0) @ rng.standard_normal(12)
-        kf = est.HoverKalmanFilter(AD, BD, U0, Q, P0, prior, vehicle=VEHICLE)
+        kf = HoverKalmanFilter(AD, BD, U0, Q, P0, prior, vehicle=VEHICLE)
         for k in range(STEPS):
             gamma = input_profile(k)
             truth = AD @ truth + BD @ (gamma - U0) + noise_root @ rng.standard_normal(12)
@@ -625,8 +637,8 @@ def run_nonlinear_monte_carlo(seed=20):
     attitude_peak = 0.0
     for run in range(EKF_RUNS):
         truth = start + np.linalg.cholesky(P0) @ rng.standard_normal(12)
-        filters = (est.ExtendedKalmanFilter(VEHICLE, DT, Q, P0, start, use_specific_force=True),
-                   est.HoverKalmanFilter(AD, BD, U0, Q, P0, start, vehicle=VEHICLE))
+        filters = (ExtendedKalmanFilter(VEHICLE, DT, Q, P0, start, use_specific_force=True),
+                   HoverKalmanFilter(AD, BD, U0, Q, P0, start, vehicle=VEHICLE))
         for k in range(EKF_STEPS):
             gamma = manoeuvre(k)
             for _ in range(PHYSICS_PER_STEP):
@@ -683,7 +695,7 @@ def test_hover_filter_is_not_consistent_there(nonlinear_runs):
 def test_ekf_predict_is_the_model_step_and_the_exponential_jacobian():
     x = np.r_[1, 2, 3, 0.4, -0.2, 0.1, 0.1, -0.05, 0.7, 0.2, -0.1, 0.3]
     gamma = U0 + np.array([0.03, -0.01, 0.02, 0.0])
-    ekf = est.ExtendedKalmanFilter(VEHICLE, DT, Q, P0, x)
+    ekf = ExtendedKalmanFilter(VEHICLE, DT, Q, P0, x)
     ekf.predict(gamma)
     A, _ = finite_difference_jacobians(x, gamma)
     F = expm(A * DT)
@@ -698,19 +710,19 @@ def test_ekf_predict_is_the_model_step_and_the_exponential_jacobian():
 
 def test_default_profile_builds_the_hover_filter():
     start = np.r_[0, 0, 5, np.zeros(9)]
-    kf = est.estimator_from_params(VEHICLE, ESTIMATOR_VALUES, DT, start)
-    assert isinstance(kf, est.HoverKalmanFilter)
+    kf = estimator_from_params(VEHICLE, ESTIMATOR_VALUES, DT, start)
+    assert isinstance(kf, HoverKalmanFilter)
     assert kf.use_specific_force is ESTIMATOR_VALUES["use_specific_force"]
     np.testing.assert_allclose(kf.Q, Q, rtol=1e-6, atol=1e-14)
-    sigmas = [ESTIMATOR_VALUES[f"initial_sigma.{key}"] for key in est.INITIAL_SIGMA_KEYS]
+    sigmas = [ESTIMATOR_VALUES[f"initial_sigma.{key}"] for key in INITIAL_SIGMA_KEYS]
     np.testing.assert_allclose(np.sqrt(np.diag(kf.P))[[0, 3, 6, 9]], sigmas)
     np.testing.assert_array_equal(kf.x, start)
     gamma = input_profile(7)
     kf.predict(gamma)
     np.testing.assert_allclose(kf.x, AD @ start + BD @ (gamma - U0), atol=1e-9)
 
-    ekf = est.estimator_from_params(VEHICLE, {**ESTIMATOR_VALUES, "filter": "ekf"}, DT, start)
-    assert isinstance(ekf, est.ExtendedKalmanFilter)
+    ekf = estimator_from_params(VEHICLE, {**ESTIMATOR_VALUES, "filter": "ekf"}, DT, start)
+    assert isinstance(ekf, ExtendedKalmanFilter)
     np.testing.assert_allclose(ekf.Q, Q, rtol=1e-6, atol=1e-14)
 
 
@@ -733,11 +745,11 @@ def test_bad_parameters_raise_naming_the_key(key, value, kind):
     else:
         values[key] = value
     with pytest.raises(ParameterError, match=key.replace(".", r"\.")):
-        est.estimator_from_params(VEHICLE, values, DT, np.zeros(12))
+        estimator_from_params(VEHICLE, values, DT, np.zeros(12))
 
 
 def test_bad_period_and_initial_state_raise():
     with pytest.raises(ParameterError, match="dt_s"):
-        est.estimator_from_params(VEHICLE, ESTIMATOR_VALUES, 0.0, np.zeros(12))
+        estimator_from_params(VEHICLE, ESTIMATOR_VALUES, 0.0, np.zeros(12))
     with pytest.raises(ParameterError, match="initial_state"):
-        est.estimator_from_params(VEHICLE, ESTIMATOR_VALUES, DT, np.zeros(11))
+        estimator_from_params(VEHICLE, ESTIMATOR_VALUES, DT, np.zeros(11))

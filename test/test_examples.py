@@ -34,15 +34,16 @@ import numpy as np
 import pytest
 
 from quad_ros import messages
-from quad_ros.core.estimation import estimator_from_params
-from quad_ros.core.frames import quaternion_to_euler
-from quad_ros.core.model import Quadcopter, derivative
-from quad_ros.core.params import VehicleParams, load_profile, load_run_parameters, node_parameters
+from quad_ros.core.estimation.settings import estimator_from_params
+from quad_ros.core.vehicle.frames import quaternion_to_euler
+from quad_ros.core.vehicle.model import Quadcopter, derivative
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.files import load_profile, load_run_parameters, node_parameters
 from quad_ros.core.rng import make_rng
-from quad_ros.core.sensors import (GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams,
-                                   ImuSensor, fix_to_enu)
+from quad_ros.core.sensors.models import (GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams,
+                                          ImuSensor, fix_to_enu)
 from quad_ros.core.trajectory import trajectory_from_params
-from quad_ros.core.wind import WindModel, WindParams
+from quad_ros.core.vehicle.wind import WindModel, WindParams
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "pd_controller.py"
 LANDING_TARGET_M = np.array([2.5, 2.5, 0.0])

@@ -35,15 +35,17 @@ from rclpy.parameter import Parameter
 from quad_ros import cli, graph, messages, wire
 from quad_ros.bag import read_bag
 from quad_ros.core.configs import sensor_config, tick_stamp_ns
-from quad_ros.core.fault_metrics import fault_figures, window_metrics
-from quad_ros.core.faults import (FAULTY_SENSORS, SensorFaults, Window,
-                                  faults_from_params, is_invalid)
-from quad_ros.core.frames import quaternion_to_euler
-from quad_ros.core.params import (ParameterError, check_known_keys, load_profile,
-                                  load_run_parameters, node_parameters, scenario_names)
-from quad_ros.core.sensors import (COVARIANCE_TYPE_DIAGONAL_KNOWN, COVARIANCE_TYPE_UNKNOWN,
-                                   STATUS_FIX, STATUS_NO_FIX, GeodeticDatum, fix_to_enu)
-from quad_ros.core.simulation import run_scenario, simulate
+from quad_ros.core.metrics.faults import fault_figures, window_metrics
+from quad_ros.core.sensors.faults import (FAULTY_SENSORS, SensorFaults, Window, faults_from_params,
+                                          is_invalid)
+from quad_ros.core.vehicle.frames import quaternion_to_euler
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.params.known_keys import check_known_keys
+from quad_ros.core.params.files import (load_profile, load_run_parameters, node_parameters,
+                                        scenario_names)
+from quad_ros.core.sensors.models import (COVARIANCE_TYPE_DIAGONAL_KNOWN, COVARIANCE_TYPE_UNKNOWN,
+                                          STATUS_FIX, STATUS_NO_FIX, GeodeticDatum, fix_to_enu)
+from quad_ros.core.closed_loop import run_scenario, simulate
 from quad_ros.nodes.intra import LocalBus
 from quad_ros.nodes.sensors import GpsNode, GyroNode, ImuNode
 

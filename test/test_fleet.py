@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 from quad_ros import cli
-from quad_ros.core.params import ParameterError
-from quad_ros.core.simulation import run_scenario
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.closed_loop import run_scenario
 from quad_ros.graph import plan_run
 
 DURATION_S = 4.0

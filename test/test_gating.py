@@ -29,16 +29,19 @@ import numpy as np
 import pytest
 from scipy.stats import chi2, norm
 
-from quad_ros.core import estimation as est
-from quad_ros.core import fusion
+from quad_ros.core.estimation.filters import HoverKalmanFilter, POSITION_ROWS
+from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION, InnovationGates, gate_threshold
+from quad_ros.core.estimation import fusion
 from quad_ros.core.configs import estimator_config
-from quad_ros.core.frames import euler_to_quaternion
-from quad_ros.core.params import ParameterError, VehicleParams, load_profile, load_run_parameters
-from quad_ros.core.sensors import (COVARIANCE_TYPE_DIAGONAL_KNOWN, COVARIANCE_TYPE_UNKNOWN,
-                                   STATUS_FIX, STATUS_NO_FIX, UNKNOWN_COVARIANCE, GeodeticDatum,
-                                   GpsFix, GpsSensor, RateSchedule, diagonal_covariance,
-                                   enu_to_fix)
-from quad_ros.core.simulation import simulate
+from quad_ros.core.vehicle.frames import euler_to_quaternion
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.files import load_profile, load_run_parameters
+from quad_ros.core.sensors.models import (COVARIANCE_TYPE_DIAGONAL_KNOWN, COVARIANCE_TYPE_UNKNOWN,
+                                          STATUS_FIX, STATUS_NO_FIX, UNKNOWN_COVARIANCE,
+                                          GeodeticDatum, GpsFix, GpsSensor, RateSchedule,
+                                          diagonal_covariance, enu_to_fix)
+from quad_ros.core.closed_loop import simulate
 
 VEHICLE = VehicleParams()
 DATUM = GeodeticDatum()
@@ -77,7 +80,7 @@ def unchanged(f, x, P):
 @pytest.mark.parametrize("dof", [1, 3, 9])
 def test_a_gate_in_standard_deviations_is_the_chi_square_quantile_of_that_probability(gate_sd,
                                                                                         dof):
-    threshold = est.gate_threshold(gate_sd, dof)
+    threshold = gate_threshold(gate_sd, dof)
     assert threshold == pytest.approx(chi2.isf(2.0 * norm.sf(gate_sd), dof), rel=1e-9)
     if dof == 1:  # one value: |y| ≤ gate_sd·√S exactly
         assert threshold == pytest.approx(gate_sd ** 2, rel=1e-12)
@@ -86,11 +89,11 @@ def test_a_gate_in_standard_deviations_is_the_chi_square_quantile_of_that_probab
 def test_the_default_gates_and_what_they_pass():
     f = default_filter()
     # The specific force as narrow as the others: the filter knows the ground.
-    assert f.gates == est.InnovationGates(position_sd=5.0, attitude_sd=5.0,
+    assert f.gates == InnovationGates(position_sd=5.0, attitude_sd=5.0,
                                           specific_force_sd=5.0, rates_sd=5.0)
     assert f.nis_gates["position"] == pytest.approx(31.812, abs=1e-3)
     assert f.nis_gates["specific_force"] == pytest.approx(31.812, abs=1e-3)
-    assert est.gate_threshold(40.0, 3) == math.inf  # past ~38 σ: no gate at all
+    assert gate_threshold(40.0, 3) == math.inf  # past ~38 σ: no gate at all
 
 
 @pytest.mark.parametrize("value", [0.5, 0.0, -5.0, math.nan, "five"])
@@ -103,10 +106,10 @@ def test_a_gate_below_one_standard_deviation_or_not_a_number_is_refused(value):
 def test_the_nis_of_a_known_update_is_its_analytic_value():
     # Position variances p on the diagonal of P, R = r I: S = diag(p + r), NIS = Σ y²/(p + r).
     P0 = np.diag([0.04, 0.09, 0.16] + [1.0] * 9)
-    f = est.HoverKalmanFilter(np.eye(12), np.zeros((12, 4)), HOVER, np.zeros((12, 12)), P0,
-                              np.zeros(12), gates=est.InnovationGates(position_sd=5.0))
+    f = HoverKalmanFilter(np.eye(12), np.zeros((12, 4)), HOVER, np.zeros((12, 12)), P0,
+                              np.zeros(12), gates=InnovationGates(position_sd=5.0))
     y = np.array([0.3, -0.4, 1.2])
-    assert f.update_position(y, np.eye(3) * 0.25) == est.ACCEPTED
+    assert f.update_position(y, np.eye(3) * 0.25) == ACCEPTED
     assert f.last_nis == pytest.approx(0.09 / 0.29 + 0.16 / 0.34 + 1.44 / 0.41, rel=1e-12)
     # The Kalman step itself, per axis: x = p/(p + r)·y, P = p r/(p + r).
     np.testing.assert_allclose(f.x[0:3], [0.04 / 0.29 * 0.3, -0.09 / 0.34 * 0.4,
@@ -117,9 +120,9 @@ def test_the_nis_of_a_known_update_is_its_analytic_value():
 
 def test_the_gate_passes_exactly_up_to_its_threshold():
     # One axis measured (the generic update, one row): S = 1, NIS = y², gate 5 σ: |y| ≤ 5.
-    rows = est.POSITION_ROWS[0:1]
-    for y, outcome in ((4.999999, est.ACCEPTED), (5.000001, est.INNOVATION)):
-        f = est.HoverKalmanFilter(np.eye(12), np.zeros((12, 4)), HOVER, np.zeros((12, 12)),
+    rows = POSITION_ROWS[0:1]
+    for y, outcome in ((4.999999, ACCEPTED), (5.000001, INNOVATION)):
+        f = HoverKalmanFilter(np.eye(12), np.zeros((12, 4)), HOVER, np.zeros((12, 12)),
                                   np.eye(12) * 0.5, np.zeros(12))
         assert f.update([y], rows, [[0.5]], gate_sd=5.0) == outcome
         assert f.last_nis == pytest.approx(y * y, rel=1e-12)

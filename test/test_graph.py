@@ -49,10 +49,11 @@ from scipy.linalg import expm
 from closed_forms import free_fall_height, free_fall_impact
 from quad_ros import cli, graph, wire
 from quad_ros.bag import bag_info, read_bag, typestore
-from quad_ros.core.linearize import hover_trim, linear_dynamics
-from quad_ros.core.params import VehicleParams, node_parameters
-from quad_ros.core.simulation import run_scenario
-from quad_ros.core import metrics
+from quad_ros.core.vehicle.linearize import hover_trim, linear_dynamics
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.files import node_parameters
+from quad_ros.core.closed_loop import run_scenario
+from quad_ros.core.metrics import flight as metrics
 from quad_ros.run_metrics import covariance_of, read_run, result_from_bag, state_of
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -434,7 +435,7 @@ def test_the_accelerometer_truth_is_under_the_wind_published_with_it(noisy):
     # redraws of the random wind (every 0.1 s) included. (The state comes back
     # through Odometry's quaternion, hence the tolerance, far below the 0.012 m/s²
     # of a redraw's wind change.)
-    from quad_ros.core.model import derivative  # noqa: PLC0415
+    from quad_ros.core.vehicle.model import derivative  # noqa: PLC0415
 
     by_stamp = {name: {stamp_ns(m): m for m in noisy.messages(f"{NS}/{name}")}
                 for name in ("ground_truth/accel", "wind", "rotor_cmd")}

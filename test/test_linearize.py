@@ -21,10 +21,11 @@ import math
 import numpy as np
 import pytest
 
-from quad_ros.core.linearize import (LinearModel, hover_jacobians, hover_trim, jacobians,
-                                     linear_dynamics)
-from quad_ros.core.model import Quadcopter, derivative, rk4_step
-from quad_ros.core.params import VehicleParams, load_profile
+from quad_ros.core.vehicle.linearize import (LinearModel, hover_jacobians, hover_trim, jacobians,
+                                             linear_dynamics)
+from quad_ros.core.vehicle.model import Quadcopter, derivative, rk4_step
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.files import load_profile
 
 DT = 1e-3
 #: Central-difference step; truncation ~h²·f''' and rounding ~1e-16·|f|/h, both < 1e-8 here.

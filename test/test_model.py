@@ -24,11 +24,12 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from closed_forms import free_fall_height, free_fall_impact
-from quad_ros.core.frames import rotation_matrix
-from quad_ros.core.model import (Contact, Quadcopter, clamp_inputs, contact_in_step, derivative,
-                                 nonlinear_rk4, rk4_step)
-from quad_ros.core.params import VehicleParams, load_profile
-from quad_ros.core.wind import WindModel, WindParams
+from quad_ros.core.vehicle.frames import rotation_matrix
+from quad_ros.core.vehicle.model import (Contact, Quadcopter, clamp_inputs, contact_in_step,
+                                         derivative, nonlinear_rk4, rk4_step)
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.files import load_profile
+from quad_ros.core.vehicle.wind import WindModel, WindParams
 
 DT = 1e-3  # physics step of the default profile, s
 

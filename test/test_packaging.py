@@ -350,7 +350,7 @@ def test_colcon_installed_package_reads_its_own_parameter_files(colcon_ws: Path,
                                                               tmp_path: Path) -> None:
     # In a Jazzy workspace sys.prefix is the system's: the parameter files
     # are in the workspace's share/quad_ros/config, and only there.
-    code = ("import quad_ros; from quad_ros.core.params import config_path; "
+    code = ("import quad_ros; from quad_ros.core.params.files import config_path; "
             "print(quad_ros.__file__); print(config_path('default').resolve())")
     result = subprocess.run(in_workspace(colcon_ws, [sys.executable, "-c", code]),
                             capture_output=True, text=True, timeout=60,

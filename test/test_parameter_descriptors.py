@@ -30,8 +30,10 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from quad_ros.core.params import (READ_ONLY_KEYS, ParameterError, load_profile, mentions_unit,
-                                  read_only_reason, unit_of)
+from quad_ros.core.params.read_only import READ_ONLY_KEYS, read_only_reason
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.params.files import load_profile
+from quad_ros.core.params.descriptions import mentions_unit, unit_of
 from quad_ros.nodes.base import check_command_line
 from quad_ros.nodes.clock import ClockNode
 from quad_ros.nodes.controller import ControllerNode

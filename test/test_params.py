@@ -18,17 +18,21 @@ import math
 
 import pytest
 
-from quad_ros.core.params import (MAX_PHYSICS_RATE_HZ, Constraint, ParameterError, VehicleParams,
-                                  check_known_keys, check_limits, collect_constraints, config_path,
-                                  constraint_text, describe_parameter, explore_builder, get_bool,
-                                  get_float, get_int, get_positive, get_str, get_vector,
-                                  load_parameter_file, load_profile, load_run_parameters,
-                                  mentions_unit, merge_sections, node_parameters,
-                                  parameter_comments, parameter_constraints, parameter_description,
-                                  read_only_reason, run_parameter_files, scenario_names,
-                                  static_bounds, unit_of)
+from quad_ros.core.params.limits import MAX_PHYSICS_RATE_HZ, check_limits
+from quad_ros.core.params.getters import (Constraint, ParameterError, collect_constraints, get_bool,
+                                          get_float, get_int, get_positive, get_str, get_vector)
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.known_keys import check_known_keys
+from quad_ros.core.params.files import (config_path, load_parameter_file, load_profile,
+                                        load_run_parameters, merge_sections, node_parameters,
+                                        run_parameter_files, scenario_names)
+from quad_ros.core.params.explore import (constraint_text, explore_builder, parameter_constraints,
+                                          static_bounds)
+from quad_ros.core.params.descriptions import (describe_parameter, mentions_unit,
+                                               parameter_comments, parameter_description, unit_of)
+from quad_ros.core.params.read_only import read_only_reason
 from quad_ros.core.trajectory import trajectory_from_params
-from quad_ros.core.wind import WindParams
+from quad_ros.core.vehicle.wind import WindParams
 
 
 def test_default_profile_holds_the_course_template_vehicle():

@@ -26,8 +26,8 @@ from matplotlib.collections import PolyCollection
 from matplotlib.image import imread
 
 from quad_ros import plots
-from quad_ros.core.metrics import TRACKING_BAND_M
-from quad_ros.core.params import VehicleParams
+from quad_ros.core.metrics.flight import TRACKING_BAND_M
+from quad_ros.core.vehicle.params import VehicleParams
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 #: A ~100 s mission at 100 Hz, so the drawing is decimated.
@@ -130,7 +130,7 @@ def test_figures_are_valid_readable_pngs(run, request):
 
 
 def test_write_plots_accepts_a_simulation_result(tmp_path):
-    simulation = pytest.importorskip("quad_ros.core.simulation")
+    simulation = pytest.importorskip("quad_ros.core.closed_loop")
     flight = synthetic_flight(300)
     result = simulation.SimulationResult(
         scenario="hover", seed=0, time_s=flight.time_s, state=flight.state,

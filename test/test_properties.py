@@ -36,10 +36,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from quad_ros import graph, messages, wire
-from quad_ros.core import fusion
-from quad_ros.core.frames import euler_to_quaternion
-from quad_ros.core.params import VehicleParams
-from quad_ros.core.sensors import UNKNOWN_COVARIANCE, GeodeticDatum, diagonal_covariance
+from quad_ros.core.estimation import fusion
+from quad_ros.core.vehicle.frames import euler_to_quaternion
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.sensors.models import UNKNOWN_COVARIANCE, GeodeticDatum, diagonal_covariance
 from quad_ros.nodes.estimator import EstimatorNode
 from quad_ros.nodes.plant import PlantNode
 

@@ -40,9 +40,9 @@ six seed-profile missions, about 35 s in all.
 import numpy as np
 import pytest
 
-from quad_ros.core import metrics
-from quad_ros.core.params import load_run_parameters, node_parameters
-from quad_ros.core.simulation import run_scenario
+from quad_ros.core.metrics import flight as metrics
+from quad_ros.core.params.files import load_run_parameters, node_parameters
+from quad_ros.core.closed_loop import run_scenario
 from quad_ros.core.trajectory import trajectory_from_params
 
 SEEDS = range(5)

@@ -25,9 +25,10 @@ import pytest
 
 from quad_ros import report
 from quad_ros.analysis.analytic import free_fall_analytic
-from quad_ros.core import metrics
-from quad_ros.core.params import (ParameterError, VehicleParams, load_run_parameters,
-                                  node_parameters, scenario_names)
+from quad_ros.core.metrics import flight as metrics
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.files import load_run_parameters, node_parameters, scenario_names
 from quad_ros.report.sections import METRIC_COLUMNS
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -114,7 +115,7 @@ def test_many_run_tables_give_each_seeded_scenario_in_both_configurations(quick)
     # One table per filter configuration, a row per scenario that draws random
     # numbers; each cell the mean ± std (worst) over the seeds, as report.json has it
     # and as the core loop flies those seeds.
-    from quad_ros.core.simulation import simulate
+    from quad_ros.core.closed_loop import simulate
     from quad_ros.graph import plan_run
     from quad_ros.report.runs import QUICK_DURATION_S
 

@@ -23,11 +23,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
-from quad_ros.core.params import ParameterError, load_profile
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.params.files import load_profile
 from quad_ros.core.rng import make_rng
-from quad_ros.core.sensors import (
-    UNKNOWN_COVARIANCE, GeodeticDatum, GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams,
-    ImuSensor, RateSchedule, enu_to_fix, fix_to_enu)
+from quad_ros.core.sensors.models import (UNKNOWN_COVARIANCE, GeodeticDatum, GpsParams, GpsSensor,
+                                          GyroParams, GyroSensor, ImuParams, ImuSensor,
+                                          RateSchedule, enu_to_fix, fix_to_enu)
 
 #: Normal quantile of the mean and correlation bounds: |Z| > 5 has probability 5.7e-7.
 Z_BOUND = 5.0

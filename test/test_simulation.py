@@ -20,10 +20,11 @@ import numpy as np
 import pytest
 
 from closed_forms import free_fall_height, free_fall_impact
-from quad_ros.core.params import (ParameterError, VehicleParams, load_run_parameters,
-                                  node_parameters)
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.files import load_run_parameters, node_parameters
 from quad_ros.core.configs import control_ratio
-from quad_ros.core.simulation import run_scenario, simulate
+from quad_ros.core.closed_loop import run_scenario, simulate
 
 VEHICLE = VehicleParams()
 
@@ -81,8 +82,8 @@ def test_noisy_mission_on_the_estimate_completes_and_lands(mission_noisy):
 
 def test_noisy_mission_feeds_back_the_estimate_not_the_truth(mission_noisy):
     # Replaying the controller on the recorded estimate reproduces the commands.
-    from quad_ros.core.controller import TrackingController
-    from quad_ros.core.design import design_from_params
+    from quad_ros.core.control.lqr import TrackingController
+    from quad_ros.core.control.design import design_from_params
     sections = load_run_parameters("mission_noisy")
     design = design_from_params(VEHICLE, node_parameters(sections, "controller"), 0.01)
     law = TrackingController(VEHICLE, design.K)

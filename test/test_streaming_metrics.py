@@ -28,9 +28,9 @@ import numpy as np
 import pytest
 
 from quad_ros import wire
-from quad_ros.core import metrics
-from quad_ros.core.simulation import run_scenario
-from quad_ros.core.streaming_metrics import ExactQuantiles, FlightMetrics, flight_figures
+from quad_ros.core.metrics import flight as metrics
+from quad_ros.core.closed_loop import run_scenario
+from quad_ros.core.metrics.streaming import ExactQuantiles, FlightMetrics, flight_figures
 from quad_ros.run_metrics import COMMAND, ESTIMATE, REFERENCE, TRUTH, WIND, TickAligner
 
 GAMMA_MIN, GAMMA_MAX = 0.0, 1.5

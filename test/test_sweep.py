@@ -40,7 +40,7 @@ from scipy.stats import chi2
 from quad_ros import cli, sweep
 from quad_ros.analysis.consistency import (POSE_INDEX, TWIST_INDEX, AverageSeries, Consistency,
                                            Series, nees_of_run)
-from quad_ros.core.params import ParameterError
+from quad_ros.core.params.getters import ParameterError
 
 from conftest import ros_domain_id
 
@@ -205,7 +205,7 @@ def test_anees_of_the_sweep_is_the_average_of_its_runs_nees(core_sweep):
         for channel in channels:
             assert 2.0 < combo["consistency"][f"nis.{channel}"]["mean"] < 4.5, channel
     # The block NEES of one sample is the NEES of that block's marginal.
-    from quad_ros.core.simulation import run_scenario  # noqa: PLC0415
+    from quad_ros.core.closed_loop import run_scenario  # noqa: PLC0415
 
     result = run_scenario("mission_noisy", seed=2, duration_s=1.0)
     series = nees_of_run(result.time_s, result.state, result.estimate, result.covariance)

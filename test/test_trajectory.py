@@ -23,15 +23,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from quad_ros.core.params import ParameterError, load_profile
-from quad_ros.core.trajectory import (
-    RestToRestProfile,
-    Trajectory,
-    circle_trajectory,
-    hover_trajectory,
-    mission_trajectory,
-    trajectory_from_params,
-)
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.params.files import load_profile
+from quad_ros.core.trajectory import (RestToRestProfile, Trajectory, circle_trajectory,
+                                      hover_trajectory, mission_trajectory, trajectory_from_params)
 
 CRUISE_MPS = 0.5
 MAX_ACCELERATION_MPS2 = 0.25

@@ -21,9 +21,10 @@ import math
 import numpy as np
 import pytest
 
-from quad_ros.core.params import ParameterError, load_profile
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.params.files import load_profile
 from quad_ros.core.rng import make_rng
-from quad_ros.core.wind import WindModel, WindParams, gradient_fraction
+from quad_ros.core.vehicle.wind import WindModel, WindParams, gradient_fraction
 
 #: Gust of the default profile (SPEC §3).
 GUST = dict(gradient_t0_s=20.0, gradient_t1_s=30.0, gradient_t2_s=40.0,

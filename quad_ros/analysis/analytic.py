@@ -20,7 +20,7 @@ from typing import Sequence
 
 import numpy as np
 
-from quad_ros.core.params import VehicleParams
+from quad_ros.core.vehicle.params import VehicleParams
 
 
 def free_fall_analytic(t_s: np.ndarray, z0_m: float, vehicle: VehicleParams) -> np.ndarray:

@@ -40,7 +40,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from quad_ros.core.metrics import NEES_CONFIDENCE, nees_band, nees_series
+from quad_ros.core.metrics.flight import NEES_CONFIDENCE, nees_band, nees_series
 
 #: The state entries of each NEES block: pose is position and Euler angles
 #: (as ``nav_msgs/Odometry`` groups them), twist velocity and body rates.

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from quad_ros.core.params import VehicleParams
+from quad_ros.core.vehicle.params import VehicleParams
 
 
 def filter_costs_isolated(vehicle: VehicleParams, estimator: dict[str, Any], dt_s: float,
@@ -73,8 +73,8 @@ def filter_costs(vehicle: VehicleParams, estimator: dict[str, Any], dt_s: float,
     batch of ``number`` calls, on a state near hover (slightly tilted and moving,
     so the EKF's Jacobians are generic).
     """
-    from quad_ros.core.estimation import (extended_kalman_filter_from_params,  # noqa: PLC0415
-                                          kalman_filter_from_params)
+    from quad_ros.core.estimation.settings import (extended_kalman_filter_from_params,  # noqa: PLC0415
+                                                   kalman_filter_from_params)
 
     number, repeat = (20, 3) if quick else (300, 9)
     x0 = [0.0, 0.0, 5.0, 0.2, -0.1, 0.05, 0.02, -0.01, 0.1, 0.01, 0.0, -0.01]

@@ -28,19 +28,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Mapping
 
-from quad_ros.core.controller import LandingSettings, TrackingController
-from quad_ros.core.faults import FaultySensor, SensorFaults, faults_from_params, with_faults
-from quad_ros.core.linearize import hover_trim, linear_dynamics
-from quad_ros.core.model import Quadcopter, clamp_inputs
-from quad_ros.core.params import (ParameterError, VehicleParams, get_bool, get_float, get_int,
-                                  get_positive, get_str, get_vector)
+from quad_ros.core.control.lqr import LandingSettings, TrackingController
+from quad_ros.core.sensors.faults import FaultySensor, SensorFaults, faults_from_params, with_faults
+from quad_ros.core.vehicle.linearize import hover_trim, linear_dynamics
+from quad_ros.core.vehicle.model import Quadcopter, clamp_inputs
+from quad_ros.core.params.getters import (ParameterError, get_bool, get_float, get_int,
+                                          get_positive, get_str, get_vector)
+from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.core.rng import make_rng
-from quad_ros.core.sensors import (GeodeticDatum, GpsParams, GpsSensor, GyroParams, GyroSensor,
-                                   ImuParams, ImuSensor)
-from quad_ros.core.wind import WindParams
+from quad_ros.core.sensors.models import (GeodeticDatum, GpsParams, GpsSensor, GyroParams,
+                                          GyroSensor, ImuParams, ImuSensor)
+from quad_ros.core.vehicle.wind import WindParams
 
 if TYPE_CHECKING:
-    from quad_ros.core.design import ControllerDesign
+    from quad_ros.core.control.design import ControllerDesign
 
 FEEDBACK_CHOICES = ("estimate", "ground_truth", "open_loop")
 #: The sensors the estimator fuses, in its update order.
@@ -189,7 +190,7 @@ class EstimatorConfig:
 
     def make_filter(self, state=None):
         """The filter (the kind and tuning of ``values``), at ``state`` or the initial one."""
-        from quad_ros.core.estimation import estimator_from_params  # noqa: PLC0415
+        from quad_ros.core.estimation.settings import estimator_from_params  # noqa: PLC0415
 
         return estimator_from_params(self.vehicle, self.values, self.dt_s,
                                      self.initial_state if state is None else state)
@@ -199,7 +200,7 @@ def estimator_config(values: Mapping[str, Any]) -> EstimatorConfig:
     """The estimator's parameters as an :class:`EstimatorConfig`; raise :class:`ParameterError`."""
     # Imported here, as the design below: scipy.linalg takes half a second to import,
     # and the plant and the sensors, which import this module, need neither.
-    from quad_ros.core.estimation import estimator_from_params  # noqa: PLC0415
+    from quad_ros.core.estimation.settings import estimator_from_params  # noqa: PLC0415
 
     vehicle = VehicleParams.from_params(values)
     steps, physics_dt = _timing(values)
@@ -246,7 +247,7 @@ def landing_settings(values: Mapping[str, Any]) -> LandingSettings:
 
 def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     """The controller's parameters as a :class:`ControllerConfig`; raise :class:`ParameterError`."""
-    from quad_ros.core.design import design_from_params  # noqa: PLC0415
+    from quad_ros.core.control.design import design_from_params  # noqa: PLC0415
 
     vehicle = VehicleParams.from_params(values)
     steps, physics_dt = _timing(values)

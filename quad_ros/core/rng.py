@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quad_ros.core.params import ParameterError
+from quad_ros.core.params.getters import ParameterError
 
 
 def make_rng(run_seed: int, component_seed: int) -> np.random.Generator:

@@ -33,7 +33,8 @@ import bisect
 import math
 from typing import Any, Mapping, NamedTuple, Sequence
 
-from quad_ros.core.params import ParameterError, get_float, get_positive, get_str, get_vector
+from quad_ros.core.params.getters import (ParameterError, get_float, get_positive, get_str,
+                                          get_vector)
 
 Vector3 = tuple[float, float, float]
 _ZERO: Vector3 = (0.0, 0.0, 0.0)

@@ -53,9 +53,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.time import Time
 
 from quad_ros import registry, wire
-from quad_ros.dds import use_discovery_profile
-from quad_ros.core.params import (ParameterError, check_known_keys, config_path,
-                                  load_parameter_file, node_parameters)
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.params.known_keys import check_known_keys
+from quad_ros.core.params.files import config_path, load_parameter_file, node_parameters
 from quad_ros.nodes.intra import BusPublisher, LocalBus
 from quad_ros.nodes.lockstep import NEW, REPEAT, TickInbox
 from quad_ros.nodes.parameters import declare_parameters

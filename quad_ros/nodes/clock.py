@@ -28,7 +28,7 @@ from typing import Any
 from std_srvs.srv import Trigger
 
 from quad_ros import messages, wire
-from quad_ros.core.params import ParameterError, get_float, get_positive
+from quad_ros.core.params.getters import ParameterError, get_float, get_positive
 from quad_ros.core.configs import control_ratio, tick_stamp_ns
 from quad_ros.nodes.base import QuadNode, run_node
 

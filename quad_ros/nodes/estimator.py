@@ -44,7 +44,7 @@ from __future__ import annotations
 from typing import Any, Callable
 
 from quad_ros import messages, registry, wire
-from quad_ros.core import fusion
+from quad_ros.core.estimation import fusion
 from quad_ros.core.configs import SENSORS, EstimatorConfig, estimator_config, tick_stamp_ns
 from quad_ros.nodes.base import QuadNode, run_node
 from quad_ros.nodes.lockstep import MAX_PENDING, TickInbox

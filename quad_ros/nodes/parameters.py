@@ -68,10 +68,13 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from quad_ros.core.params import (BuilderRuns, Constraint, ParameterError, check_limits,
-                                  constraint_text, describe_parameter, explore_builder,
-                                  load_profile, parameter_constraints, read_only_reason,
-                                  static_bounds)
+from quad_ros.core.params.explore import (BuilderRuns, constraint_text, explore_builder,
+                                          parameter_constraints, static_bounds)
+from quad_ros.core.params.getters import Constraint, ParameterError
+from quad_ros.core.params.limits import check_limits
+from quad_ros.core.params.descriptions import describe_parameter
+from quad_ros.core.params.files import load_profile
+from quad_ros.core.params.read_only import read_only_reason
 
 Builder = Callable[[dict[str, Any]], Any]
 

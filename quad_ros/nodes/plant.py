@@ -51,7 +51,7 @@ from std_srvs.srv import Trigger
 from quad_ros import messages, registry, wire
 from quad_ros.core.configs import PlantConfig, contact_stamp_ns, plant_config, tick_stamp_ns
 from quad_ros.core.rng import make_rng
-from quad_ros.core.wind import WindModel
+from quad_ros.core.vehicle.wind import WindModel
 from quad_ros.nodes.base import LATCHED_QOS, QuadNode, run_node
 
 #: Wall seconds between two looks at whether the graph is connected (autostart).

@@ -48,7 +48,6 @@ from rclpy.parameter import Parameter
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from quad_ros.bag import BagStopped, BagWriter, typestore
-from quad_ros.dds import use_discovery_profile
 from quad_ros.graph_tools import compatible_qos, import_message_type, make_executor, spin_until
 from quad_ros.wire import header_stamp_ns
 

@@ -29,7 +29,8 @@ from typing import Any
 
 from quad_ros import messages, wire
 from quad_ros.core.configs import SENSOR_MODELS, SensorConfig, sensor_config
-from quad_ros.core.params import VehicleParams, get_int
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.getters import get_int
 from quad_ros.nodes.base import QuadNode, run_node
 from quad_ros.nodes.lockstep import TickInbox
 

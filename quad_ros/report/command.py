@@ -36,7 +36,7 @@ from quad_ros.report.document import REPORT_FILE
 
 def default_order() -> list[str]:
     """Every shipped scenario, the studies' order first."""
-    from quad_ros.core.params import scenario_names  # noqa: PLC0415
+    from quad_ros.core.params.files import scenario_names  # noqa: PLC0415
 
     studies = ["hover", "free_fall", "yaw_spin", "linear_vs_nonlinear", "mission",
                "mission_noisy"]
@@ -72,8 +72,8 @@ def write_report(out: Path, *, seed: int = 0, quick: bool = False,
     """
     # The report's modules pull in numpy, matplotlib and the graph: only when it runs.
     from quad_ros.analysis.filter_cost import filter_costs_isolated  # noqa: PLC0415
-    from quad_ros.core.params import load_run_parameters, node_parameters  # noqa: PLC0415
-    from quad_ros.core.wind import WindParams  # noqa: PLC0415
+    from quad_ros.core.params.files import load_run_parameters, node_parameters  # noqa: PLC0415
+    from quad_ros.core.vehicle.wind import WindParams  # noqa: PLC0415
     from quad_ros.report import sections  # noqa: PLC0415
     from quad_ros.report.document import Document  # noqa: PLC0415
     from quad_ros.report.runs import QUICK_DURATION_S, Runner, set_parameter  # noqa: PLC0415
@@ -169,7 +169,7 @@ def add_report_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
 
 def cli_report(args: argparse.Namespace) -> int:
     """``quad-ros report``: write the report; print where."""
-    from quad_ros.core.params import ParameterError  # noqa: PLC0415
+    from quad_ros.core.params.getters import ParameterError  # noqa: PLC0415
 
     if args.seed < 0:
         raise ParameterError(f"--seed must be >= 0, got {args.seed}")

@@ -29,8 +29,8 @@ import numpy as np
 
 from quad_ros import plots
 from quad_ros.analysis.linear_models import model_gap
-from quad_ros.core.metrics import NeesConsistency
-from quad_ros.core.params import VehicleParams
+from quad_ros.core.metrics.flight import NeesConsistency
+from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.report.runs import Flight
 
 
@@ -84,7 +84,7 @@ def yaw_spin_figure(result, psi_ddot: float):
 
 def body_frames_figure(results: Sequence[Any], frames: int = 12):
     """Q1 in 3D: each run's path with its body axes drawn at ``frames`` instants."""
-    from quad_ros.core.frames import rotation_matrix  # noqa: PLC0415
+    from quad_ros.core.vehicle.frames import rotation_matrix  # noqa: PLC0415
 
     fig = plots._figure((15, 5.6))
     for column, result in enumerate(results):
@@ -273,7 +273,7 @@ def wind_force_figure(vehicle: VehicleParams, wind_mps: float = 1.0):
 
 def gust_ramp_figure(wind) -> Any:
     """The gust along x: the source's down-ramp ``(t − t1)/(t1 − t2)`` and the corrected one."""
-    from quad_ros.core.wind import gradient_fraction  # noqa: PLC0415
+    from quad_ros.core.vehicle.wind import gradient_fraction  # noqa: PLC0415
 
     p = wind
     fig, (ax,) = plots._rows(1, (10, 4.5))

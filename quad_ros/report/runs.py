@@ -28,7 +28,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from quad_ros.core.params import VehicleParams, node_parameters
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.files import node_parameters
 
 #: Sim seconds of every run in quick mode (free fall keeps its own 3 s).
 QUICK_DURATION_S = 4.0

@@ -31,9 +31,10 @@ import numpy as np
 from quad_ros import plots
 from quad_ros.analysis.analytic import free_fall_analytic, yaw_acceleration, yaw_torque
 from quad_ros.analysis.linear_models import designs, model_gap, seed_operating_point
-from quad_ros.core import metrics
-from quad_ros.core.metrics import TRACKING_BAND_M
-from quad_ros.core.params import VehicleParams, node_parameters
+from quad_ros.core.metrics import flight as metrics
+from quad_ros.core.metrics.flight import TRACKING_BAND_M
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.files import node_parameters
 from quad_ros.report.document import FIGURE_FOLDER, Document, fmt, sci, table
 from quad_ros.report.figures import (body_frames_figure, divergence_figure, eigenvalue_figure,
                                      free_fall_figure, gust_ramp_figure, linear_vs_nonlinear_figure,

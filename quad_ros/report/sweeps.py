@@ -40,7 +40,8 @@ def depends_on_seed(sections: dict[str, dict[str, Any]]) -> bool:
     """Whether a run of these parameters draws random numbers: sensors in the loop
     (``scenario.estimator``) or wind. A run that draws none flies the same numbers
     on every seed."""
-    from quad_ros.core.params import get_bool, node_parameters  # noqa: PLC0415
+    from quad_ros.core.params.getters import get_bool  # noqa: PLC0415
+    from quad_ros.core.params.files import node_parameters  # noqa: PLC0415
 
     shared = node_parameters(sections, "plant")
     return get_bool(shared, "scenario.estimator") or get_bool(shared, "wind.enabled")
@@ -48,7 +49,7 @@ def depends_on_seed(sections: dict[str, dict[str, Any]]) -> bool:
 
 def seeded_scenarios(order: list[str]) -> list[str]:
     """The scenarios of ``order`` whose flight depends on the seed."""
-    from quad_ros.core.params import load_run_parameters  # noqa: PLC0415
+    from quad_ros.core.params.files import load_run_parameters  # noqa: PLC0415
 
     return [name for name in order if depends_on_seed(load_run_parameters(name, "default"))]
 

@@ -32,8 +32,9 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pymap3d
 
-from quad_ros.core.frames import euler_to_quaternion, rotation_matrix, world_to_body
-from quad_ros.core.params import ParameterError, get_float, get_int, get_positive, get_vector
+from quad_ros.core.vehicle.frames import euler_to_quaternion, rotation_matrix, world_to_body
+from quad_ros.core.params.getters import (ParameterError, get_float, get_int, get_positive,
+                                          get_vector)
 from quad_ros.core.rng import make_rng
 
 Vector3 = tuple[float, float, float]

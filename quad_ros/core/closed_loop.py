@@ -35,17 +35,18 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from quad_ros.core import fusion
+from quad_ros.core.estimation import fusion
 from quad_ros.core.configs import (contact_stamp_ns, controller_config, estimator_config,
                                    plant_config, sensor_config, tick_stamp_ns)
-from quad_ros.core.estimation import ACCEPTED, INNOVATION
-from quad_ros.core.model import as_commanded
-from quad_ros.core.params import (VehicleParams, get_bool, get_str, load_run_parameters,
-                                  node_parameters)
+from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION
+from quad_ros.core.vehicle.model import as_commanded
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.params.getters import get_bool, get_str
+from quad_ros.core.params.files import load_run_parameters, node_parameters
 from quad_ros.core.rng import make_rng
-from quad_ros.core.streaming_metrics import flight_figures
+from quad_ros.core.metrics.streaming import flight_figures
 from quad_ros.core.trajectory import trajectory_from_params
-from quad_ros.core.wind import WindModel
+from quad_ros.core.vehicle.wind import WindModel
 
 
 @dataclass

@@ -51,11 +51,11 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from quad_ros.core.frames import euler_to_quaternion, quaternion_to_euler
-from quad_ros.core.params import ParameterError, get_float, get_vector
-from quad_ros.core.sensors import (COVARIANCE_TYPE_UNKNOWN, STATUS_NO_FIX, UNKNOWN_COVARIANCE,
-                                   GeodeticDatum, GpsFix, GyroSample, ImuSample, enu_to_fix,
-                                   fix_to_enu)
+from quad_ros.core.vehicle.frames import euler_to_quaternion, quaternion_to_euler
+from quad_ros.core.params.getters import ParameterError, get_float, get_vector
+from quad_ros.core.sensors.models import (COVARIANCE_TYPE_UNKNOWN, STATUS_NO_FIX,
+                                          UNKNOWN_COVARIANCE, GeodeticDatum, GpsFix, GyroSample,
+                                          ImuSample, enu_to_fix, fix_to_enu)
 
 #: The sensors that can fail, as their nodes are named.
 FAULTY_SENSORS = ("gps", "imu", "gyro")

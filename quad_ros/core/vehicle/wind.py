@@ -37,8 +37,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from quad_ros.core.params import (ParameterError, get_bool, get_float, get_int, get_positive,
-                                  get_vector)
+from quad_ros.core.params.getters import (ParameterError, get_bool, get_float, get_int,
+                                          get_positive, get_vector)
 from quad_ros.core.rng import make_rng
 
 Vector3 = tuple[float, float, float]

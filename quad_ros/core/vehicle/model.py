@@ -32,13 +32,18 @@ import math
 from math import cos, sin, sqrt
 from typing import Callable, NamedTuple, Sequence
 
-from quad_ros.core.params import VehicleParams
+from quad_ros.core.vehicle.params import VehicleParams
 
 STATE_SIZE = 12
 INPUT_SIZE = 4
 
 #: Index names of the state vector.
 STATE_NAMES = ("px", "py", "pz", "vx", "vy", "vz", "roll", "pitch", "yaw", "wx", "wy", "wz")
+#: The state's four groups, as slices of the vector.
+POSITION = slice(0, 3)
+VELOCITY = slice(3, 6)
+ATTITUDE = slice(6, 9)
+RATES = slice(9, 12)
 
 Derivative = Callable[[Sequence[float], Sequence[float], Sequence[float] | None], list]
 

@@ -29,8 +29,8 @@ from typing import Sequence
 
 import numpy as np
 
-from quad_ros.core.model import INPUT_SIZE, STATE_SIZE, ZERO3, derivative
-from quad_ros.core.params import VehicleParams
+from quad_ros.core.vehicle.model import INPUT_SIZE, STATE_SIZE, ZERO3, derivative
+from quad_ros.core.vehicle.params import VehicleParams
 
 
 def hover_trim(params: VehicleParams, position_m: Sequence[float] = ZERO3,

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import chi2
 
-from quad_ros.core.frames import wrap_angle
+from quad_ros.core.vehicle.frames import wrap_angle
 
 #: The tracking band of the quality targets, m.
 TRACKING_BAND_M = 0.15

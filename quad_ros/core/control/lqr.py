@@ -48,9 +48,9 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-from quad_ros.core.frames import wrap_angle
-from quad_ros.core.model import clamp_inputs
-from quad_ros.core.params import VehicleParams
+from quad_ros.core.vehicle.frames import wrap_angle
+from quad_ros.core.vehicle.model import clamp_inputs
+from quad_ros.core.vehicle.params import VehicleParams
 
 
 def feed_forward(params: VehicleParams, velocity_mps: Sequence[float],

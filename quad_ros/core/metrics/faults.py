@@ -29,8 +29,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from quad_ros.core.faults import FAULTY_SENSORS, Window, faults_from_params
-from quad_ros.core.params import node_parameters
+from quad_ros.core.sensors.faults import FAULTY_SENSORS, Window, faults_from_params
+from quad_ros.core.params.files import node_parameters
 
 #: Seconds after a window over which recovery is judged, s.
 RECOVERY_WINDOW_S = 5.0

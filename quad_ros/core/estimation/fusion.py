@@ -49,10 +49,10 @@ from __future__ import annotations
 import math
 from typing import Any, MutableMapping, Sequence
 
-from quad_ros.core.estimation import ACCEPTED, INNOVATION, INVALID_COVARIANCE
-from quad_ros.core.frames import quaternion_to_euler
-from quad_ros.core.sensors import (COVARIANCE_TYPE_DIAGONAL_KNOWN, STATUS_FIX, GeodeticDatum,
-                                   RateSchedule, fix_to_enu)
+from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION, INVALID_COVARIANCE
+from quad_ros.core.vehicle.frames import quaternion_to_euler
+from quad_ros.core.sensors.models import (COVARIANCE_TYPE_DIAGONAL_KNOWN, STATUS_FIX, GeodeticDatum,
+                                          RateSchedule, fix_to_enu)
 
 NONFINITE = "nonfinite"
 NO_FIX = "no_fix"

@@ -28,9 +28,10 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import scipy.linalg
 
-from quad_ros.core.linearize import hover_jacobians, hover_trim
-from quad_ros.core.model import INPUT_SIZE, STATE_SIZE
-from quad_ros.core.params import ParameterError, VehicleParams, get_str, get_vector
+from quad_ros.core.vehicle.linearize import hover_jacobians, hover_trim
+from quad_ros.core.vehicle.model import INPUT_SIZE, STATE_SIZE
+from quad_ros.core.params.getters import ParameterError, get_str, get_vector
+from quad_ros.core.vehicle.params import VehicleParams
 
 #: Design methods accepted by the ``method`` parameter.
 METHODS = ("lqr", "place")

@@ -45,7 +45,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from quad_ros.core import metrics
+from quad_ros.core.metrics import flight as metrics
 
 #: Samples :class:`ExactQuantiles` keeps in memory before writing them out.
 QUANTILE_BUFFER_SAMPLES = 65_536
