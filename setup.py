@@ -49,11 +49,11 @@ from setuptools import find_packages, setup
 PACKAGE = "quad_ros"
 
 def _registry():
-    """quad_ros/registry.py, read by path: it imports nothing, and nothing of the
+    """quad_ros/ros/registry.py, read by path: it imports nothing, and nothing of the
     package is installed yet when this script runs."""
     import importlib.util  # noqa: PLC0415
 
-    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), PACKAGE, "registry.py")
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), PACKAGE, "ros", "registry.py")
     spec = importlib.util.spec_from_file_location("quad_ros_registry", path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module  # dataclasses look their module up

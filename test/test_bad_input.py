@@ -40,7 +40,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from quad_ros import cli, graph, messages, registry, wire
+from quad_ros import cli, graph
+from quad_ros.ros import conversions, registry, codecs
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.nodes.controller import ControllerNode
 from quad_ros.nodes.plant import PlantNode
@@ -97,14 +98,14 @@ class Rig:
             assert time.perf_counter() < deadline, "timed out"
             self.executor.spin_once(timeout_sec=0.01)
 
-    def send(self, speeds, names=messages.ROTOR_NAMES, stamp: int | None = None) -> None:
+    def send(self, speeds, names=conversions.ROTOR_NAMES, stamp: int | None = None) -> None:
         """Publish one command, stamped with the newest tick unless told otherwise."""
         msg = JointState(name=list(names), velocity=[float(v) for v in speeds])
         stamp = stamp_ns(self.truth[-1]) if stamp is None else stamp
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
         self.publisher.publish(msg)
 
-    def command(self, speeds, names=messages.ROTOR_NAMES) -> None:
+    def command(self, speeds, names=conversions.ROTOR_NAMES) -> None:
         """Send one command for the newest tick and wait for the tick it lets out."""
         ticks = len(self.truth)
         self.send(speeds, names)
@@ -145,7 +146,7 @@ def test_a_bad_rotor_command_is_refused_and_the_last_valid_one_kept(rig, capfd, 
     rig.spin_until(lambda: len(rig.truth) == 1)  # tick 0
     rig.command([HOVER_SPEED] * 4)               # tick 1: a valid hover command
     capfd.readouterr()
-    rig.command(speeds, names or messages.ROTOR_NAMES)  # the bad one still answers its tick
+    rig.command(speeds, names or conversions.ROTOR_NAMES)  # the bad one still answers its tick
     rig.command([HOVER_SPEED] * 4)               # and the graph goes on
     err = capfd.readouterr().err
     errors = [line for line in err.splitlines() if "[ERROR]" in line]
@@ -170,7 +171,7 @@ def test_bad_commands_in_a_row_keep_the_command_before_them(rig, capfd):
     climb = [math.sqrt(HOVER + 0.1)] * 4
     rig.command(climb)
     for speeds, names, _ in BAD_COMMANDS.values():
-        rig.command(speeds, names or messages.ROTOR_NAMES)
+        rig.command(speeds, names or conversions.ROTOR_NAMES)
     assert rig.plant.counts["commands_invalid"] == len(BAD_COMMANDS)
     assert rig.plant.gamma == pytest.approx([HOVER + 0.1] * 4, abs=1e-15)
     # Every tick applied the climb command: z(t) rises as with constant thrust (> 5 m).
@@ -201,7 +202,7 @@ def test_a_command_for_another_tick_or_a_second_one_is_dropped_and_counted(rig, 
 
 
 def test_bytes_that_are_no_joint_state_are_dropped_with_one_line(rig, capfd):
-    # The plant decodes the CDR itself (quad_ros.wire): a truncated message, or
+    # The plant decodes the CDR itself (quad_ros.ros.codecs): a truncated message, or
     # one that is not little-endian CDR, is not a command and answers no tick.
     rig.plant.start()
     rig.spin_until(lambda: len(rig.truth) == 1)
@@ -209,7 +210,7 @@ def test_bytes_that_are_no_joint_state_are_dropped_with_one_line(rig, capfd):
     capfd.readouterr()
     raw = rig.node.create_publisher(JointState, "rotor_cmd", 10)
     rig.spin_until(lambda: raw.get_subscription_count() >= 1)
-    good = wire.JOINT_STATE.encode(messages.rotor_command([HOVER] * 4, stamp_ns(rig.truth[-1])))
+    good = codecs.JOINT_STATE.encode(conversions.rotor_command([HOVER] * 4, stamp_ns(rig.truth[-1])))
     for data in (good[:-9], good[:6], b"\x00\x00\x00\x00" + good[4:]):
         raw.publish(data)
     rig.spin_until(lambda: rig.plant.counts.get("malformed_messages", 0) == 3)

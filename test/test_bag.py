@@ -37,8 +37,10 @@ from rosbags.interfaces import QosDurability, QosReliability
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
-from quad_ros.bag import BagWriter, bag_info, offered_qos, read_bag
-from quad_ros.bag_repair import repair_bag, scan_mcap
+from quad_ros.bag.writer import BagWriter
+from quad_ros.bag.reader import bag_info, read_bag
+from quad_ros.bag.format import offered_qos
+from quad_ros.bag.repair import repair_bag, scan_mcap
 
 ROOT = Path(__file__).resolve().parents[1]
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)

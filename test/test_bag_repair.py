@@ -43,9 +43,12 @@ from mcap.records import Channel, Chunk, Footer, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from rosbags.highlevel import AnyReader
 
-from quad_ros import cli, graph, wire
-from quad_ros.bag import BagWriter, bag_info, read_bag, typestore
-from quad_ros.bag_repair import RESERVE_NAME, repair_bag, scan_mcap
+from quad_ros import cli, graph
+from quad_ros.ros import codecs
+from quad_ros.bag.writer import BagWriter
+from quad_ros.bag.reader import bag_info, read_bag
+from quad_ros.bag.format import typestore
+from quad_ros.bag.repair import RESERVE_NAME, repair_bag, scan_mcap
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The runs of this module: the noisy mission, 20 s of it.
@@ -148,7 +151,7 @@ def by_topic(messages: list[tuple[str, int, bytes]], types: dict[str, str]) -> d
     out: dict[str, list] = {}
     seen = set()
     for topic, _, data in messages:
-        key = (topic, wire.header_stamp_ns(data))
+        key = (topic, codecs.header_stamp_ns(data))
         if key not in seen:
             seen.add(key)
             msgtype = types[topic]

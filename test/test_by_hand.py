@@ -31,8 +31,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from quad_ros import registry
-from quad_ros.bag import bag_info, read_bag
+from quad_ros.ros import registry
+from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.core.params.files import config_path
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from quad_ros import dds
+from quad_ros.ros import discovery as dds
 
 ROOT = Path(__file__).resolve().parents[1]
 NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quad_ros import messages
+from quad_ros.ros import conversions
 from quad_ros.core.estimation.settings import estimator_from_params
 from quad_ros.core.vehicle.frames import quaternion_to_euler
 from quad_ros.core.vehicle.model import Quadcopter, derivative
@@ -64,7 +64,7 @@ pd = load_example()
 def state_through_odometry(x):
     """The law's state from a 12-state vector, the way the node gets it: through the
     project's Odometry (twist in the body frame)."""
-    msg = messages.odometry_from_state(x, 0)
+    msg = conversions.odometry_from_state(x, 0)
     return pd.state_from_odometry(msg.position, msg.orientation, msg.linear, msg.angular)
 
 

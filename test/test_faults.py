@@ -32,8 +32,9 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
-from quad_ros import cli, graph, messages, wire
-from quad_ros.bag import read_bag
+from quad_ros import cli, graph
+from quad_ros.ros import conversions, codecs
+from quad_ros.bag.reader import read_bag
 from quad_ros.core.configs import sensor_config, tick_stamp_ns
 from quad_ros.core.metrics.faults import fault_figures, window_metrics
 from quad_ros.core.sensors.faults import (FAULTY_SENSORS, SensorFaults, Window, faults_from_params,
@@ -46,7 +47,7 @@ from quad_ros.core.params.files import (load_profile, load_run_parameters, node_
 from quad_ros.core.sensors.models import (COVARIANCE_TYPE_DIAGONAL_KNOWN, COVARIANCE_TYPE_UNKNOWN,
                                           STATUS_FIX, STATUS_NO_FIX, GeodeticDatum, fix_to_enu)
 from quad_ros.core.closed_loop import run_scenario, simulate
-from quad_ros.nodes.intra import LocalBus
+from quad_ros.ros.bus import LocalBus
 from quad_ros.nodes.sensors import GpsNode, GyroNode, ImuNode
 
 G = 9.8
@@ -359,8 +360,8 @@ def feed(context, sensor: str, ticks: int, overrides: dict) -> tuple[object, lis
     bus.subscribe(f"/quad/{topic}", sent.append)
     for k in range(ticks):
         stamp = tick_stamp_ns(k, 10, 0.001)
-        bus.publish("/quad/ground_truth/odom", messages.odometry_from_state(truth(k * 0.01), stamp))
-        bus.publish("/quad/ground_truth/accel", messages.accel_stamped(acceleration(k * 0.01),
+        bus.publish("/quad/ground_truth/odom", conversions.odometry_from_state(truth(k * 0.01), stamp))
+        bus.publish("/quad/ground_truth/accel", conversions.accel_stamped(acceleration(k * 0.01),
                                                                        stamp))
         bus.drain()
     return node, sent
@@ -373,16 +374,16 @@ def expected_messages(sensor: str, ticks: int, overrides: dict) -> list:
     sent = []
     for k in range(ticks):
         stamp = tick_stamp_ns(k, 10, 0.001)
-        odom = messages.odometry_from_state(truth(k * 0.01), stamp)
+        odom = conversions.odometry_from_state(truth(k * 0.01), stamp)
         if not core.due(stamp * 1e-9):
             continue
         if sensor == "gps":
-            sent.append(messages.navsatfix(core.measure(odom.position), stamp))
+            sent.append(conversions.navsatfix(core.measure(odom.position), stamp))
         elif sensor == "imu":
-            sample = core.measure(messages.state_from_odometry(odom), acceleration(k * 0.01), G)
-            sent.append(messages.imu_message(sample, stamp))
+            sample = core.measure(conversions.state_from_odometry(odom), acceleration(k * 0.01), G)
+            sent.append(conversions.imu_message(sample, stamp))
         else:
-            sent.append(messages.gyro_message(core.measure([0.0] * 9 + list(odom.angular)),
+            sent.append(conversions.gyro_message(core.measure([0.0] * 9 + list(odom.angular)),
                                               stamp))
     return sent
 
@@ -397,7 +398,7 @@ def test_a_sensor_node_in_outage_answers_each_due_tick_with_the_core_loops_messa
         expected = expected_messages(sensor, 41, overrides)
         due = {"gps": 5}.get(sensor, 41)  # every due tick answered, in the outage too
         assert [r.stamp_ns for r in sent] == [r.stamp_ns for r in expected] and len(sent) == due
-        codec = wire.CODECS[{"gps": "sensor_msgs/msg/NavSatFix"}.get(sensor,
+        codec = codecs.CODECS[{"gps": "sensor_msgs/msg/NavSatFix"}.get(sensor,
                                                                      "sensor_msgs/msg/Imu")]
         # Byte for byte (NaN != NaN, so not as records): the node sends the core's samples.
         assert [codec.encode(r) for r in sent] == [codec.encode(r) for r in expected]

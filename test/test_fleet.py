@@ -24,7 +24,7 @@ import pytest
 from quad_ros import cli
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.closed_loop import run_scenario
-from quad_ros.graph import plan_run
+from quad_ros.run.plan import plan_run
 
 DURATION_S = 4.0
 

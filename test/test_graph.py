@@ -47,14 +47,16 @@ from rosbags.rosbag2 import Reader
 from scipy.linalg import expm
 
 from closed_forms import free_fall_height, free_fall_impact
-from quad_ros import cli, graph, wire
-from quad_ros.bag import bag_info, read_bag, typestore
+from quad_ros import cli, graph
+from quad_ros.ros import codecs
+from quad_ros.bag.reader import bag_info, read_bag
+from quad_ros.bag.format import typestore
 from quad_ros.core.vehicle.linearize import hover_trim, linear_dynamics
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.core.params.files import node_parameters
 from quad_ros.core.closed_loop import run_scenario
 from quad_ros.core.metrics import flight as metrics
-from quad_ros.run_metrics import covariance_of, read_run, result_from_bag, state_of
+from quad_ros.run.recorded import covariance_of, read_run, result_from_bag, state_of
 
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE = VehicleParams()
@@ -154,7 +156,7 @@ class Run:
             seen: set[tuple[str, int]] = set()
             with Reader(self.bag) as reader:
                 for connection, _, data in reader.messages():
-                    key = (connection.topic, wire.header_stamp_ns(bytes(data)))
+                    key = (connection.topic, codecs.header_stamp_ns(bytes(data)))
                     if key in seen:
                         continue
                     seen.add(key)
@@ -803,7 +805,7 @@ def interrupted(tmp_path_factory):
                 # As from a terminal, whatever the test runner's own SIGINT disposition is.
                 preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
             runs.append(run)
-        from quad_ros.graph_tools import make_executor
+        from quad_ros.ros.executor import make_executor
         executors = []
         for context, probe in probes:
             executor = make_executor(context)

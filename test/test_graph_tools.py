@@ -42,10 +42,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, NavSatFix
 from std_msgs.msg import Empty, Float64MultiArray, String, UInt32
 
-from quad_ros.bag import read_bag
-from quad_ros.graph_tools import (compatible_qos, echo, echo_qos, import_message_type,
-                                  list_topics, make_executor, message_to_yaml, record,
-                                  spin_until, wait_until_settled)
+from quad_ros.bag.reader import read_bag
+from quad_ros.ros.qos import compatible_qos, echo_qos
+from quad_ros.tools.topics import echo, list_topics, record, wait_until_settled
+from quad_ros.ros.message_types import import_message_type, message_to_yaml
+from quad_ros.ros.executor import make_executor, spin_until
 from quad_ros.nodes.recorder import Recorder
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -489,8 +490,7 @@ def test_record_runs_for_its_duration(node, context, tmp_path):
 def test_quad_ros_echo_once_in_another_process(node):
     publisher = node.create_publisher(String, "/cli_test/chatter", 10)
     repeater = Repeater(publisher, lambda i: String(data=f"hello {i}"), period_s=0.02)
-    code = ("import sys; from quad_ros.graph_tools import cli_echo; "
-            "sys.exit(cli_echo(sys.argv[1:]))")
+    code = "import sys; from quad_ros.cli import main; sys.exit(main(['echo', *sys.argv[1:]]))"
     try:
         done = subprocess.run(
             [sys.executable, "-c", code, "/cli_test/chatter", "--once", "--timeout", "20"],

@@ -39,9 +39,10 @@ from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy,
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, NavSatFix
 
-from quad_ros import graph, registry
-from quad_ros.bag import bag_info
-from quad_ros.nodes.intra import LocalBus
+from quad_ros import graph
+from quad_ros.ros import registry
+from quad_ros.bag.reader import bag_info
+from quad_ros.ros.bus import LocalBus
 
 ROOT = Path(__file__).resolve().parents[1]
 NS = "/quad"

@@ -187,7 +187,7 @@ def test_wheel_declares_a_console_script_per_node(wheel: zipfile.ZipFile) -> Non
 
 
 def test_every_node_of_the_registry_has_an_executable() -> None:
-    from quad_ros.registry import NODES as REGISTRY
+    from quad_ros.ros.registry import NODES as REGISTRY
     assert set(REGISTRY) == set(NODES)
     for role, entry in REGISTRY.items():
         assert NODES[role] == entry.entry_point, role

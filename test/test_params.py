@@ -386,7 +386,7 @@ def test_shipped_files_hold_known_keys_only():
 
 
 def test_the_bringup_sections_of_several_vehicles_are_known():
-    from quad_ros.graph import plan_run  # noqa: PLC0415
+    from quad_ros.run.plan import plan_run  # noqa: PLC0415
 
     check_known_keys(plan_run("mission_noisy", vehicles=3).sections)
 

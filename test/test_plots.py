@@ -25,7 +25,7 @@ import pytest
 from matplotlib.collections import PolyCollection
 from matplotlib.image import imread
 
-from quad_ros import plots
+from quad_ros.run import plots
 from quad_ros.core.metrics.flight import TRACKING_BAND_M
 from quad_ros.core.vehicle.params import VehicleParams
 

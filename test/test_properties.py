@@ -35,7 +35,8 @@ import rclpy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from quad_ros import graph, messages, wire
+from quad_ros import graph
+from quad_ros.ros import conversions, codecs
 from quad_ros.core.estimation import fusion
 from quad_ros.core.vehicle.frames import euler_to_quaternion
 from quad_ros.core.vehicle.params import VehicleParams
@@ -150,12 +151,12 @@ FIELDS = {"gps": GPS_FIELDS, "imu": IMU_FIELDS, "gyro": GYRO_FIELDS}
 
 def record(sensor: str, fields: dict, stamp_ns: int):
     if sensor == "gps":
-        return wire.NavSatFixRecord(stamp_ns=stamp_ns, **fields)
-    return wire.ImuRecord(stamp_ns=stamp_ns, **fields)
+        return codecs.NavSatFixRecord(stamp_ns=stamp_ns, **fields)
+    return codecs.ImuRecord(stamp_ns=stamp_ns, **fields)
 
 
 COMMAND = st.fixed_dictionaries({
-    "name": st.one_of(st.just(messages.ROTOR_NAMES),
+    "name": st.one_of(st.just(conversions.ROTOR_NAMES),
                       st.lists(st.sampled_from(["rotor_1", "rotor_2", "rotor_3", "rotor_4",
                                                 "x"]), max_size=5).map(tuple)),
     "velocity": st.one_of(st.tuples(*[st.floats(0.8 * HOVER_SPEED, 1.2 * HOVER_SPEED)] * 4),
@@ -211,7 +212,7 @@ def test_the_estimator_takes_any_sensor_message_and_estimates_every_tick(estimat
         expected = {channel: 0 for channels in CHANNELS.values() for channel in channels}
         stale = {"gps": 0, "imu": 0, "gyro": 0}
         if k > 0:  # the command applied since the last tick, whatever it holds
-            node._on_command(wire.JointStateRecord(stamp - TICK_NS, "base_link", position=(),
+            node._on_command(codecs.JointStateRecord(stamp - TICK_NS, "base_link", position=(),
                                                    effort=(), **tick_input["command"]))
         for sensor, (kind, offset), fields in tick_input["extras"]:
             # Older than the tick done last: stale, dropped. Newer, but no tick when the
@@ -280,14 +281,14 @@ def test_the_plant_takes_any_command_and_counts_each_once(plant, commands):
         expected = plant.time_ns()
         stamp = expected if when == "expected" else (
             expected + when[1] if isinstance(when, tuple) else when)
-        command = wire.JointStateRecord(stamp, frame, position=(), effort=(), **fields)
+        command = codecs.JointStateRecord(stamp, frame, position=(), effort=(), **fields)
         plant._on_command(command)
         delta = {name: plant.counts[name] - before[name] for name in COUNTS}
         assert sorted(delta.values()) == [0, 0, 0, 1], delta  # counted once, under one name
         answered = stamp == expected  # the tick's command, valid or not, lets the plant on
         assert plant.tick == tick + answered
         if delta["commands_accepted"]:
-            assert plant.gamma == messages.parse_rotor_command(command)
+            assert plant.gamma == conversions.parse_rotor_command(command)
         else:
             assert plant.gamma == gamma  # the last valid command kept
         assert all(math.isfinite(g) and g >= 0.0 for g in plant.gamma)
@@ -310,7 +311,7 @@ GARBAGE = {
 def test_a_command_field_of_the_wrong_type_is_refused_as_invalid(plant, case):
     change, counted, ticks = GARBAGE[case]
     tick, gamma, before = plant.tick, list(plant.gamma), plant.counts[counted]
-    command = wire.JointStateRecord(plant.time_ns(), "base_link", messages.ROTOR_NAMES, (),
+    command = codecs.JointStateRecord(plant.time_ns(), "base_link", conversions.ROTOR_NAMES, (),
                                     (HOVER_SPEED,) * 4, ())._replace(**change)
     plant._on_command(command)  # never raises
     assert plant.counts[counted] == before + 1

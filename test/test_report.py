@@ -16,7 +16,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import re
 
@@ -24,7 +23,8 @@ import numpy as np
 import pytest
 
 from quad_ros import report
-from quad_ros.analysis.analytic import free_fall_analytic
+from quad_ros.cli import build_parser
+from quad_ros.report.analytic import free_fall_analytic
 from quad_ros.core.metrics import flight as metrics
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.vehicle.params import VehicleParams
@@ -116,7 +116,7 @@ def test_many_run_tables_give_each_seeded_scenario_in_both_configurations(quick)
     # numbers; each cell the mean ± std (worst) over the seeds, as report.json has it
     # and as the core loop flies those seeds.
     from quad_ros.core.closed_loop import simulate
-    from quad_ros.graph import plan_run
+    from quad_ros.run.plan import plan_run
     from quad_ros.report.runs import QUICK_DURATION_S
 
     path, text = quick
@@ -227,10 +227,10 @@ def test_consistency_section_judges_the_time_average(quick):
 
 
 def test_command_line_options():
-    parser = report.add_report_arguments(argparse.ArgumentParser())
-    args = parser.parse_args([])
+    parser = build_parser()
+    args = parser.parse_args(["report"])
     assert (args.out, args.seed, args.quick) == ("report", 0, False)
-    args = parser.parse_args(["--out", "elsewhere", "--seed", "3", "--quick"])
+    args = parser.parse_args(["report", "--out", "elsewhere", "--seed", "3", "--quick"])
     assert (args.out, args.seed, args.quick) == ("elsewhere", 3, True)
     with pytest.raises(ParameterError, match="--seed"):
-        report.cli_report(parser.parse_args(["--seed", "-1"]))
+        args.func(parser.parse_args(["report", "--seed", "-1"]))

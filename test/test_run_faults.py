@@ -31,8 +31,8 @@ from pathlib import Path
 import pytest
 
 from quad_ros import cli
-from quad_ros.bag import bag_info, read_bag
-from quad_ros.domain import DomainBusy, DomainClaim, domain_id
+from quad_ros.bag.reader import bag_info, read_bag
+from quad_ros.ros.domain import DomainBusy, DomainClaim, domain_id
 
 ROOT = Path(__file__).resolve().parents[1]
 NS = "/quad"
@@ -242,7 +242,7 @@ def test_the_domain_is_free_again_once_its_run_is_gone():
 
 def test_a_killed_run_leaves_its_domain_free(tmp_path):
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys; from quad_ros.domain import DomainClaim; "
+        [sys.executable, "-c", "import sys; from quad_ros.ros.domain import DomainClaim; "
          "c = DomainClaim(domain=230); print('held', flush=True); sys.stdin.read()"],
         cwd=ROOT, env=child_env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:

@@ -17,7 +17,7 @@
 :class:`quad_ros.core.streaming_metrics.FlightMetrics` must give what the
 array functions of :mod:`quad_ros.core.metrics` give on the whole run, fed in
 chunks of any size, while holding a number of samples that does not grow with
-the run; :class:`quad_ros.run_metrics.TickAligner` must match a bag's messages
+the run; :class:`quad_ros.run.recorded.TickAligner` must match a bag's messages
 into ticks as a whole-bag lookup by stamp does, holding at most its window.
 """
 
@@ -27,11 +27,11 @@ import struct
 import numpy as np
 import pytest
 
-from quad_ros import wire
+from quad_ros.ros import codecs
 from quad_ros.core.metrics import flight as metrics
 from quad_ros.core.closed_loop import run_scenario
 from quad_ros.core.metrics.streaming import ExactQuantiles, FlightMetrics, flight_figures
-from quad_ros.run_metrics import COMMAND, ESTIMATE, REFERENCE, TRUTH, WIND, TickAligner
+from quad_ros.run.recorded import COMMAND, ESTIMATE, REFERENCE, TRUTH, WIND, TickAligner
 
 GAMMA_MIN, GAMMA_MAX = 0.0, 1.5
 RELATIVE = 1e-9
@@ -340,7 +340,7 @@ class _Store:
 def message(stamp_ns: int, tag: str) -> bytes:
     """CDR bytes beginning with a header stamp, then a tag to tell copies apart."""
     sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-    return wire.ENCAPSULATION + struct.pack("<iI", sec, nanosec) + tag.encode()
+    return codecs.ENCAPSULATION + struct.pack("<iI", sec, nanosec) + tag.encode()
 
 
 ALL = {TRUTH, REFERENCE, COMMAND, WIND, ESTIMATE}

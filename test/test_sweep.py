@@ -38,8 +38,8 @@ import pytest
 from scipy.stats import chi2
 
 from quad_ros import cli, sweep
-from quad_ros.analysis.consistency import (POSE_INDEX, TWIST_INDEX, AverageSeries, Consistency,
-                                           Series, nees_of_run)
+from quad_ros.sweep.consistency import (POSE_INDEX, TWIST_INDEX, AverageSeries, Consistency, Series,
+                                        nees_of_run)
 from quad_ros.core.params.getters import ParameterError
 
 from conftest import ros_domain_id

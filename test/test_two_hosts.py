@@ -38,8 +38,8 @@ from pathlib import Path
 import pytest
 
 from quad_ros import graph
-from quad_ros.bag import typestore
-from quad_ros.wire import header_stamp_ns
+from quad_ros.bag.format import typestore
+from quad_ros.ros.codecs import header_stamp_ns
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The nodes on the second host.

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The hand-written CDR of quad_ros.wire against two independent serialisers:
+"""The hand-written CDR of quad_ros.ros.codecs against two independent serialisers:
 rclpy's (what rmw sends) and rosbags' (canonical, zero padding)."""
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, NavSatFix
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from quad_ros import wire
-from quad_ros.bag import typestore
+from quad_ros.ros import codecs
+from quad_ros.bag.format import typestore
 
 RNG = np.random.default_rng(20261215)
 FRAMES = ["", "map", "base_link", "odom_ned_frame_é"]  # lengths that shift the alignment
@@ -60,7 +60,7 @@ def make_odometry(frame: str, child: str):
     t.linear.x, t.linear.y, t.linear.z = v[43:46]
     t.angular.x, t.angular.y, t.angular.z = v[46:49]
     msg.twist.covariance = v[49:85]
-    return msg, wire.OdometryRecord(ns, frame, child, tuple(v[0:3]), tuple(v[3:7]),
+    return msg, codecs.OdometryRecord(ns, frame, child, tuple(v[0:3]), tuple(v[3:7]),
                                     tuple(v[7:43]), tuple(v[43:46]), tuple(v[46:49]),
                                     tuple(v[49:85]))
 
@@ -71,7 +71,7 @@ def make_accel(frame: str, _child: str):
     msg.header.frame_id = frame
     a = msg.accel
     a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z = v
-    return msg, wire.AccelRecord(ns, frame, tuple(v[0:3]), tuple(v[3:6]))
+    return msg, codecs.AccelRecord(ns, frame, tuple(v[0:3]), tuple(v[3:6]))
 
 
 def make_vector3(frame: str, _child: str):
@@ -79,7 +79,7 @@ def make_vector3(frame: str, _child: str):
     _stamp(msg.header.stamp, ns)
     msg.header.frame_id = frame
     msg.vector.x, msg.vector.y, msg.vector.z = v
-    return msg, wire.Vector3Record(ns, frame, tuple(v))
+    return msg, codecs.Vector3Record(ns, frame, tuple(v))
 
 
 def make_imu(frame: str, _child: str):
@@ -95,7 +95,7 @@ def make_imu(frame: str, _child: str):
     a = msg.linear_acceleration
     a.x, a.y, a.z = v[25:28]
     msg.linear_acceleration_covariance = v[28:37]
-    return msg, wire.ImuRecord(ns, frame, tuple(v[0:4]), tuple(v[4:13]), tuple(v[13:16]),
+    return msg, codecs.ImuRecord(ns, frame, tuple(v[0:4]), tuple(v[4:13]), tuple(v[13:16]),
                                tuple(v[16:25]), tuple(v[25:28]), tuple(v[28:37]))
 
 
@@ -108,7 +108,7 @@ def make_navsatfix(frame: str, _child: str):
     msg.latitude, msg.longitude, msg.altitude = v[0:3]
     msg.position_covariance = v[3:12]
     msg.position_covariance_type = kind
-    return msg, wire.NavSatFixRecord(ns, frame, status, service, v[0], v[1], v[2],
+    return msg, codecs.NavSatFixRecord(ns, frame, status, service, v[0], v[1], v[2],
                                      tuple(v[3:12]), kind)
 
 
@@ -129,7 +129,7 @@ def make_reference(frame: str, child: str):
     from_start = int(RNG.integers(0, 10**12))
     _stamp(point.time_from_start, from_start)
     msg.points = [point]
-    return msg, wire.ReferenceRecord(ns, frame, names, tuple(v[0:3]), tuple(v[3:7]),
+    return msg, codecs.ReferenceRecord(ns, frame, names, tuple(v[0:3]), tuple(v[3:7]),
                                      tuple(v[7:13]), tuple(v[13:19]), from_start)
 
 
@@ -142,19 +142,19 @@ def make_joint_state(frame: str, child: str):
     position, velocity, effort = (tuple(_values(n)) for n in sizes)
     msg.name, msg.position, msg.velocity, msg.effort = (
         list(names), list(position), list(velocity), list(effort))
-    return msg, wire.JointStateRecord(ns, frame, names, position, velocity, effort)
+    return msg, codecs.JointStateRecord(ns, frame, names, position, velocity, effort)
 
 
 def make_clock(_frame: str, _child: str):
     msg, ns = Clock(), _random_ns()
     _stamp(msg.clock, ns)
-    return msg, wire.ClockRecord(ns)
+    return msg, codecs.ClockRecord(ns)
 
 
 MAKERS = {
-    wire.ODOMETRY: make_odometry, wire.ACCEL: make_accel, wire.VECTOR3: make_vector3,
-    wire.IMU: make_imu, wire.NAVSATFIX: make_navsatfix, wire.REFERENCE: make_reference,
-    wire.JOINT_STATE: make_joint_state, wire.CLOCK: make_clock,
+    codecs.ODOMETRY: make_odometry, codecs.ACCEL: make_accel, codecs.VECTOR3: make_vector3,
+    codecs.IMU: make_imu, codecs.NAVSATFIX: make_navsatfix, codecs.REFERENCE: make_reference,
+    codecs.JOINT_STATE: make_joint_state, codecs.CLOCK: make_clock,
 }
 CASES = [(codec, frame, child) for codec in MAKERS for frame in FRAMES
          for child in ("", "base_link", "x" * 7)]
@@ -166,9 +166,9 @@ def _ids(case):
 
 
 def test_every_codec_is_covered_and_named_as_the_bag_types():
-    assert set(MAKERS) == set(wire.CODECS.values())
+    assert set(MAKERS) == set(codecs.CODECS.values())
     store = typestore()
-    for name, codec in wire.CODECS.items():
+    for name, codec in codecs.CODECS.items():
         assert name == codec.type_name and name in store.fielddefs
         assert codec.msg_class().__name__ == name.rsplit("/", 1)[-1]
 
@@ -188,7 +188,7 @@ def test_encoded_bytes_are_rosbags_canonical_cdr_and_rclpy_reads_them(case):
     assert isinstance(data, bytes)
     store = typestore()
     rclpy_bytes = serialize_message(msg)
-    if codec is wire.JOINT_STATE:
+    if codec is codecs.JOINT_STATE:
         # rclpy pads an empty float64 sequence to 8 bytes and leaves bytes past the
         # end, which rosbags refuses; the canonical form is rosbags' own.
         canonical = bytes(store.serialize_cdr(
@@ -203,17 +203,17 @@ def test_encoded_bytes_are_rosbags_canonical_cdr_and_rclpy_reads_them(case):
 
 def test_encoding_is_deterministic_and_padding_is_zero():
     msg, record = make_navsatfix("base_link", "")
-    first = wire.NAVSATFIX.encode(record)
-    assert first == wire.NAVSATFIX.encode(wire.NAVSATFIX.decode(first))
+    first = codecs.NAVSATFIX.encode(record)
+    assert first == codecs.NAVSATFIX.encode(codecs.NAVSATFIX.decode(first))
     # frame "base_link": 8 + 4 + 10 bytes of header, then status, 1 pad, service.
     payload = first[4:]
     assert payload[22] == record.status & 0xFF and payload[23] == 0
 
 
 def test_non_finite_values_travel_unchanged():
-    record = wire.JointStateRecord(0, "", ("rotor_1", "rotor_2"), (), (math.nan, math.inf),
+    record = codecs.JointStateRecord(0, "", ("rotor_1", "rotor_2"), (), (math.nan, math.inf),
                                    (-math.inf,))
-    decoded = wire.JOINT_STATE.decode(wire.JOINT_STATE.encode(record))
+    decoded = codecs.JOINT_STATE.decode(codecs.JOINT_STATE.encode(record))
     assert math.isnan(decoded.velocity[0]) and decoded.velocity[1] == math.inf
     assert decoded.effort == (-math.inf,)
 
@@ -221,17 +221,17 @@ def test_non_finite_values_travel_unchanged():
 def test_an_empty_array_decodes_with_or_without_the_alignment_of_its_elements():
     msg = JointState(name=["rotor_1"], velocity=[2.0])  # position empty, then doubles
     padded = serialize_message(msg)  # rclpy aligns the empty position to 8
-    record = wire.JOINT_STATE.decode(padded)
+    record = codecs.JOINT_STATE.decode(padded)
     assert record.velocity == (2.0,) and record.position == () and record.effort == ()
-    assert wire.JOINT_STATE.decode(wire.JOINT_STATE.encode(record)) == record
+    assert codecs.JOINT_STATE.decode(codecs.JOINT_STATE.encode(record)) == record
 
 
 def test_the_stamp_a_message_begins_with():
     msg, record = make_odometry("map", "base_link")
-    assert wire.header_stamp_ns(wire.ODOMETRY.encode(record)) == record.stamp_ns
-    assert wire.header_stamp_ns(wire.CLOCK.encode(wire.ClockRecord(12_000_000_001))) \
+    assert codecs.header_stamp_ns(codecs.ODOMETRY.encode(record)) == record.stamp_ns
+    assert codecs.header_stamp_ns(codecs.CLOCK.encode(codecs.ClockRecord(12_000_000_001))) \
         == 12_000_000_001
-    assert wire.header_stamp_ns(b"\x00\x01\x00\x00\x01") is None
+    assert codecs.header_stamp_ns(b"\x00\x01\x00\x00\x01") is None
 
 
 @pytest.mark.parametrize("codec", list(MAKERS), ids=lambda c: c.type_name.rsplit("/", 1)[-1])
@@ -239,7 +239,7 @@ def test_truncated_or_foreign_bytes_raise_one_line_value_errors(codec):
     msg, _ = MAKERS[codec]("map", "base_link")
     data = serialize_message(msg)
     for cut in (0, 3, 5, len(data) // 2, len(data) - 1):
-        if codec is wire.JOINT_STATE and cut == len(data) - 1:
+        if codec is codecs.JOINT_STATE and cut == len(data) - 1:
             continue  # rclpy leaves bytes past the end: covered by the other cuts
         with pytest.raises(ValueError) as error:
             codec.decode(data[:cut])
@@ -251,4 +251,4 @@ def test_truncated_or_foreign_bytes_raise_one_line_value_errors(codec):
 def test_reference_without_points_is_refused():
     msg = MultiDOFJointTrajectory()
     with pytest.raises(ValueError, match="no trajectory point"):
-        wire.REFERENCE.decode(serialize_message(msg))
+        codecs.REFERENCE.decode(serialize_message(msg))

@@ -49,32 +49,23 @@ from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rclpy.time import Time
 
-from quad_ros import registry, wire
+from quad_ros import signals
+from quad_ros.ros import codecs, registry
+from quad_ros.ros.executor import make_executor
+from quad_ros.ros.qos import QOS, STREAM_QOS
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.params.known_keys import check_known_keys
 from quad_ros.core.params.files import config_path, load_parameter_file, node_parameters
-from quad_ros.nodes.intra import BusPublisher, LocalBus
+from quad_ros.ros.bus import BusPublisher, LocalBus
 from quad_ros.nodes.lockstep import NEW, REPEAT, TickInbox
 from quad_ros.nodes.parameters import declare_parameters
 
 #: Vehicle namespace when none is given on the command line (``-r __ns:=/quad2``).
 DEFAULT_NAMESPACE = "quad"
 
-#: The graph's streams (SPEC §5): reliable, and volatile, so a tool that joins
-#: late sees fresh messages, never a replay of history. Lockstep keeps one
-#: message per topic in flight; the depth is room for real-time bursts.
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
-#: Latched: a late subscriber still gets the planned path.
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: The profile of each registry QoS kind.
-QOS = {"stream": STREAM_QOS, "latched": LATCHED_QOS}
 
 #: A tick offered again reaches a node on each of its inputs: it answers once
 #: per offer, offers being at least a tick timeout apart (wall seconds).
@@ -165,7 +156,7 @@ class QuadNode(Node):
         """The publisher of ``topic`` as the registry lists it, for the records of
         :mod:`quad_ros.wire` (see :class:`quad_ros.nodes.intra.BusPublisher`)."""
         endpoint = self._endpoint(self.entry.publishes, topic)
-        codec = wire.CODECS[endpoint.type_name]
+        codec = codecs.CODECS[endpoint.type_name]
         matched: list[BusPublisher] = []
         events = PublisherEventCallbacks(matched=lambda info: matched[0].on_matched(info))
         publisher = BusPublisher(
@@ -223,13 +214,13 @@ class QuadNode(Node):
         rate-limited error line and a count, and is dropped.
         """
         endpoint = self._endpoint(self.entry.subscribes, topic)
-        codec = wire.CODECS[endpoint.type_name]
+        codec = codecs.CODECS[endpoint.type_name]
         subscription = self.listen_raw(endpoint.resolve(self.get_namespace()), codec, callback,
                                        QOS[endpoint.qos])
         self._listened.append(subscription)
         return subscription
 
-    def listen_raw(self, name: str, codec: wire.Codec, callback: Callable[[Any], None],
+    def listen_raw(self, name: str, codec: codecs.Codec, callback: Callable[[Any], None],
                    qos: QoSProfile = STREAM_QOS) -> Any:
         """:meth:`listen` for a topic given by its absolute name (not in the registry)."""
         name = self.resolve_topic_name(name)
@@ -409,8 +400,6 @@ def check_command_line(role: str, args: list[str]) -> None:
 def spin_node(node: Node, stop: Callable[[], bool] = lambda: False) -> None:
     """Spin one node until shutdown, ``stop()``, or until it is ``done``; then wait
     (briefly) until its reliable messages are delivered."""
-    from quad_ros.graph_tools import make_executor  # noqa: PLC0415
-
     executor = make_executor(node.context)
     executor.add_node(node)
     try:
@@ -425,26 +414,20 @@ def spin_node(node: Node, stop: Callable[[], bool] = lambda: False) -> None:
         executor.shutdown(timeout_sec=0)
 
 
-def stop_on_signals() -> Callable[[], bool]:
-    """SIGINT and SIGTERM ask the spin loop to stop between two callbacks: no
-    exception inside a callback, no context shut down under a publishing one.
-    Returns whether a signal came."""
-    import signal  # noqa: PLC0415
-
-    came: list[int] = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda number, _frame: came.append(number))
-    return lambda: bool(came)
-
-
 def run_node(factory: Callable[[], Node], role: str, args: list[str] | None = None) -> int:
     """Entry point body of a node executable.
 
     A bad parameter or parameter file gives one line on stderr and exit code 2,
-    never a traceback; Ctrl-C and SIGTERM end it quietly with 0.
+    never a traceback; Ctrl-C and SIGTERM end it quietly with 0. A signal is
+    noted, never raised inside a callback: the spin loop ends on it between two
+    callbacks, and no context is shut down under a publishing one.
     """
-    args = sys.argv if args is None else args
-    stop = stop_on_signals()
+    signals.install()
+    with signals.deferred():
+        return _run_node(factory, role, sys.argv if args is None else args)
+
+
+def _run_node(factory: Callable[[], Node], role: str, args: list[str]) -> int:
     try:
         check_command_line(role, args)
         rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -463,7 +446,7 @@ def run_node(factory: Callable[[], Node], role: str, args: list[str] | None = No
         # walking it (and rclpy, numpy, scipy) at every collection.
         gc.collect()
         gc.freeze()
-        spin_node(node, stop)
+        spin_node(node, lambda: signals.requested() is not None)
     except ParameterError as error:
         print(f"{role}: error: {error}", file=sys.stderr)
         return 2

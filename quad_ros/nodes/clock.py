@@ -27,7 +27,7 @@ from typing import Any
 
 from std_srvs.srv import Trigger
 
-from quad_ros import messages, wire
+from quad_ros.ros import conversions, codecs
 from quad_ros.core.params.getters import ParameterError, get_float, get_positive
 from quad_ros.core.configs import control_ratio, tick_stamp_ns
 from quad_ros.nodes.base import QuadNode, run_node
@@ -51,7 +51,7 @@ class ClockNode(QuadNode):
         self.finished = False
         self.publisher = self.advertise("/clock")
         for ns in self.vehicles:
-            self.listen_raw(f"{ns}/rotor_cmd", wire.JOINT_STATE,
+            self.listen_raw(f"{ns}/rotor_cmd", codecs.JOINT_STATE,
                             lambda msg, ns=ns: self._on_answer(ns, msg))
         self.create_service(Trigger, "~/start", self._on_start)
 
@@ -80,9 +80,9 @@ class ClockNode(QuadNode):
 
     def _publish(self, stamp_ns: int) -> None:
         self.follow_stamp(stamp_ns)
-        self.publisher.publish(messages.clock_message(stamp_ns))
+        self.publisher.publish(conversions.clock_message(stamp_ns))
 
-    def _on_answer(self, namespace: str, msg: wire.JointStateRecord) -> None:
+    def _on_answer(self, namespace: str, msg: codecs.JointStateRecord) -> None:
         self.answers[namespace] = max(self.answers[namespace], msg.stamp_ns)
         if self.finished or min(self.answers.values()) < self.time_ns():
             return

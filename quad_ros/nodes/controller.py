@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from quad_ros import messages, wire
+from quad_ros.ros import conversions, codecs
 from quad_ros.core.configs import ControllerConfig, controller_config
 from quad_ros.nodes.base import QuadNode, run_node
 from quad_ros.nodes.lockstep import TickInbox
@@ -72,7 +72,7 @@ class ControllerNode(QuadNode):
             f"feedback {self.config.feedback}; {d.summary()}; closed-loop |eigenvalues| "
             f"{np.array2string(moduli, precision=4, max_line_width=400)}")
 
-    def _on_clock(self, msg: wire.ClockRecord) -> None:
+    def _on_clock(self, msg: codecs.ClockRecord) -> None:
         if self.new_input(self.inbox, "reference", msg, self.publisher):
             self.follow_stamp(msg.stamp_ns)
             self._send(msg.stamp_ns, self.config.open_loop_gamma)
@@ -84,14 +84,14 @@ class ControllerNode(QuadNode):
             return
         self.follow_stamp(stamp_ns)
         law = self.config.law
-        position, velocity, acceleration, yaw = messages.setpoint_from_reference(
+        position, velocity, acceleration, yaw = conversions.setpoint_from_reference(
             self.inbox.take("reference", stamp_ns))
-        state = messages.state_from_odometry(self.inbox.take("feedback", stamp_ns))
+        state = conversions.state_from_odometry(self.inbox.take("feedback", stamp_ns))
         gamma, _ = law.track(state, position, velocity, acceleration, yaw)
         self._send(stamp_ns, gamma)
 
     def _send(self, stamp_ns: int, gamma: list[float]) -> None:
-        record = messages.rotor_command(gamma, stamp_ns)
+        record = conversions.rotor_command(gamma, stamp_ns)
         self.inbox.finish(stamp_ns, record)
         self.publisher.publish(record)
 

@@ -43,7 +43,7 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-from quad_ros import messages, registry, wire
+from quad_ros.ros import conversions, registry, codecs
 from quad_ros.core.estimation import fusion
 from quad_ros.core.configs import SENSORS, EstimatorConfig, estimator_config, tick_stamp_ns
 from quad_ros.nodes.base import QuadNode, run_node
@@ -145,10 +145,10 @@ class EstimatorNode(QuadNode):
         if self.new_input(self.inbox, sensor, msg, self.publisher):
             self._process()
 
-    def _on_command(self, msg: wire.JointStateRecord) -> None:
+    def _on_command(self, msg: codecs.JointStateRecord) -> None:
         # The plant applies the last valid command; so does the filter's prediction.
         try:
-            self.last_valid_gamma = messages.parse_rotor_command(msg)
+            self.last_valid_gamma = conversions.parse_rotor_command(msg)
         except ValueError:
             self.counts["commands_invalid"] += 1
         if type(msg.stamp_ns) is not int:
@@ -192,7 +192,7 @@ class EstimatorNode(QuadNode):
                 self.publish_diagnostics(registry.FINAL_REPORT)  # the counts of the whole run
 
     def _update(self, stamp_ns: int, expected: tuple[str, ...],
-                gamma: list[float] | None) -> wire.OdometryRecord:
+                gamma: list[float] | None) -> codecs.OdometryRecord:
         f = self.filter
         if "gps" in expected:
             fix = self.inbox.take("gps", stamp_ns)
@@ -210,7 +210,7 @@ class EstimatorNode(QuadNode):
             gyro = self.inbox.take("gyro", stamp_ns)
             self._fuse("gyro", "gyro", lambda: fusion.fuse_rates(
                 f, gyro.angular_velocity, gyro.angular_velocity_covariance))
-        return messages.odometry_from_state(f.x.tolist(), stamp_ns, f.P)
+        return conversions.odometry_from_state(f.x.tolist(), stamp_ns, f.P)
 
     def _fuse(self, sensor: str, channel: str, fuse: Callable[[], str]) -> None:
         """One update, counted; whatever goes wrong in it, the tick goes on without it."""

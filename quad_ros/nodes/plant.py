@@ -48,11 +48,12 @@ from typing import Any, Callable
 from nav_msgs.msg import Path
 from std_srvs.srv import Trigger
 
-from quad_ros import messages, registry, wire
+from quad_ros.ros import conversions, registry, codecs
 from quad_ros.core.configs import PlantConfig, contact_stamp_ns, plant_config, tick_stamp_ns
 from quad_ros.core.rng import make_rng
 from quad_ros.core.vehicle.wind import WindModel
-from quad_ros.nodes.base import LATCHED_QOS, QuadNode, run_node
+from quad_ros.nodes.base import QuadNode, run_node
+from quad_ros.ros.qos import LATCHED_QOS
 
 #: Wall seconds between two looks at whether the graph is connected (autostart).
 READY_POLL_S = 0.05
@@ -194,7 +195,7 @@ class PlantNode(QuadNode):
         c = self.config
         return tick_stamp_ns(self.tick, c.steps_per_tick, c.physics_dt_s)
 
-    def _on_shared_clock(self, msg: wire.ClockRecord) -> None:
+    def _on_shared_clock(self, msg: codecs.ClockRecord) -> None:
         # The shared tick and this plant's own step may arrive in either order.
         self.follow_stamp(msg.stamp_ns)
         self._shared_clock_ns = msg.stamp_ns
@@ -213,19 +214,19 @@ class PlantNode(QuadNode):
         t = self.plant.time_s
         self.follow_stamp(stamp)
         # The contacts with the ground since the last tick, when they happened.
-        outgoing = [(self.touchdown_pub, messages.vector3_stamped(
+        outgoing = [(self.touchdown_pub, conversions.vector3_stamped(
             contact.velocity_mps, contact_stamp_ns(contact.time_s, stamp)))
             for contact in self.plant.take_contacts()]
         # The truth first: the sensors, and after them the estimator and the
         # controller, are the lockstep round's critical path; the /clock tick's
         # readers (reference, recorder) can come after.
         outgoing += [
-            (self.odom_pub, messages.odometry_from_state(self.plant.state, stamp)),
-            (self.accel_pub, messages.accel_stamped(self.plant.acceleration_mps2, stamp)),
+            (self.odom_pub, conversions.odometry_from_state(self.plant.state, stamp)),
+            (self.accel_pub, conversions.accel_stamped(self.plant.acceleration_mps2, stamp)),
         ]
         if self.clock_pub is not None:
-            outgoing.append((self.clock_pub, messages.clock_message(stamp)))
-        outgoing.append((self.wind_pub, messages.vector3_stamped(
+            outgoing.append((self.clock_pub, conversions.clock_message(stamp)))
+        outgoing.append((self.wind_pub, conversions.vector3_stamped(
             self._wind_at(t) or (0.0, 0.0, 0.0), stamp)))
         self._tick_messages = outgoing
         for publisher, record in outgoing:
@@ -253,7 +254,7 @@ class PlantNode(QuadNode):
         # Without wind the plant has no air model (the course template, Q1–Q3).
         return self.wind.velocity(t_s) if self.config.wind.enabled else None
 
-    def _on_command(self, msg: wire.JointStateRecord) -> None:
+    def _on_command(self, msg: codecs.JointStateRecord) -> None:
         if not self.config.lockstep:
             self._take_command(msg)
             return
@@ -280,9 +281,9 @@ class PlantNode(QuadNode):
         self._take_command(msg)
         self._advance()
 
-    def _take_command(self, msg: wire.JointStateRecord) -> None:
+    def _take_command(self, msg: codecs.JointStateRecord) -> None:
         try:
-            self.gamma = messages.parse_rotor_command(msg)
+            self.gamma = conversions.parse_rotor_command(msg)
         except ValueError as error:
             self.count("commands_invalid")
             self.get_logger().error(f"{error}; keeping the last valid command",

@@ -47,9 +47,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
-from quad_ros.bag import BagStopped, BagWriter, typestore
-from quad_ros.graph_tools import compatible_qos, import_message_type, make_executor, spin_until
-from quad_ros.wire import header_stamp_ns
+from quad_ros.bag.writer import BagStopped, BagWriter
+from quad_ros.bag.format import typestore
+from quad_ros.ros.qos import compatible_qos
+from quad_ros.ros.message_types import import_message_type
+from quad_ros.ros.executor import make_executor, spin_until
+from quad_ros.ros import codecs
+from quad_ros.ros.codecs import header_stamp_ns
+from quad_ros.ros.qos import STREAM_QOS
 
 #: Topics left out when recording everything (``ros2 bag record -a`` keeps
 #: them; here they are only noise).
@@ -214,16 +219,13 @@ class Recorder(Node):
         its header stamp, the tick it belongs to. The middleware subscription
         records what publishers outside this process send on the same topics.
         """
-        from quad_ros import wire  # noqa: PLC0415
-        from quad_ros.nodes.base import STREAM_QOS  # noqa: PLC0415
-
         write = self._bag.write
         received = self._received
         latest = self._latest
         for name, msgtype in topics.items():
             self._bag.add_topic(name, msgtype, [STREAM_QOS])
             received[name] = 0
-            codec = wire.CODECS[msgtype]
+            codec = codecs.CODECS[msgtype]
             encode = codec.encode
 
             def on_record(record: Any, name: str = name, encode=encode) -> None:

@@ -26,9 +26,10 @@ from typing import Any
 
 from nav_msgs.msg import Path
 
-from quad_ros import messages, wire
+from quad_ros.ros import conversions, codecs
 from quad_ros.core.trajectory import Trajectory, trajectory_from_params
-from quad_ros.nodes.base import LATCHED_QOS, QuadNode, run_node
+from quad_ros.nodes.base import QuadNode, run_node
+from quad_ros.ros.qos import LATCHED_QOS
 from quad_ros.nodes.lockstep import TickInbox
 
 #: Spacing of the published planned path, s.
@@ -60,14 +61,14 @@ class ReferenceNode(QuadNode):
         self._publish_path()
 
     def _publish_path(self) -> None:
-        self.path_publisher.publish(messages.path_message(self.config.path(PATH_STEP_S), 0))
+        self.path_publisher.publish(conversions.path_message(self.config.path(PATH_STEP_S), 0))
 
-    def _on_clock(self, msg: wire.ClockRecord) -> None:
+    def _on_clock(self, msg: codecs.ClockRecord) -> None:
         stamp_ns = msg.stamp_ns
         if not self.new_input(self.inbox, "clock", msg, self.publisher):
             return
         self.follow_stamp(stamp_ns)
-        record = messages.reference_message(self.config.sample(stamp_ns * 1e-9), stamp_ns)
+        record = conversions.reference_message(self.config.sample(stamp_ns * 1e-9), stamp_ns)
         self.inbox.finish(stamp_ns, record)
         self.publisher.publish(record)
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from quad_ros import messages, wire
+from quad_ros.ros import conversions, codecs
 from quad_ros.core.configs import SENSOR_MODELS, SensorConfig, sensor_config
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.core.params.getters import get_int
@@ -93,8 +93,8 @@ class GpsNode(_SensorNode):
     ROLE = "gps"
     TOPIC = "gps/fix"
 
-    def sample(self, inputs: dict[str, Any], stamp_ns: int) -> wire.NavSatFixRecord:
-        return messages.navsatfix(self.sensor.measure(inputs["odom"].position), stamp_ns)
+    def sample(self, inputs: dict[str, Any], stamp_ns: int) -> codecs.NavSatFixRecord:
+        return conversions.navsatfix(self.sensor.measure(inputs["odom"].position), stamp_ns)
 
 
 class ImuNode(_SensorNode):
@@ -109,10 +109,10 @@ class ImuNode(_SensorNode):
         super().__init__(**kwargs)
         self.gravity_mps2 = VehicleParams.from_params(self.values).gravity_mps2
 
-    def sample(self, inputs: dict[str, Any], stamp_ns: int) -> wire.ImuRecord:
-        state = messages.state_from_odometry(inputs["odom"])
+    def sample(self, inputs: dict[str, Any], stamp_ns: int) -> codecs.ImuRecord:
+        state = conversions.state_from_odometry(inputs["odom"])
         sample = self.sensor.measure(state, inputs["accel"].linear, self.gravity_mps2)
-        return messages.imu_message(sample, stamp_ns)
+        return conversions.imu_message(sample, stamp_ns)
 
 
 class GyroNode(_SensorNode):
@@ -121,9 +121,9 @@ class GyroNode(_SensorNode):
     ROLE = "gyro"
     TOPIC = "gyro/data"
 
-    def sample(self, inputs: dict[str, Any], stamp_ns: int) -> wire.ImuRecord:
+    def sample(self, inputs: dict[str, Any], stamp_ns: int) -> codecs.ImuRecord:
         state = [0.0] * 9 + list(inputs["odom"].angular)
-        return messages.gyro_message(self.sensor.measure(state), stamp_ns)
+        return conversions.gyro_message(self.sensor.measure(state), stamp_ns)
 
 
 def gps_main(args: list[str] | None = None) -> int:

@@ -22,14 +22,14 @@ Figures that :mod:`quad_ros.plots` draws are reused; the few drawn here
 (:mod:`.figures`) are the ones it has no counterpart for (analytic overlays,
 linear against nonlinear, eigenvalues, NEES, the source's formulas against the
 corrected ones). A handful of numbers are computed offline with the core
-(:mod:`quad_ros.analysis`), and the report says so: the source's operating
+(:mod:`.analytic`, :mod:`.linear_models`, :mod:`.filter_cost`), and the report says so: the source's operating
 point γ = 0, the controller designs and the filter costs.
 
 ``quick=True`` shortens every run to a few seconds and skips the ``seed``-profile
 table, but still writes every section and figure (for tests).
 """
 
-from quad_ros.report.command import add_report_arguments, cli_report, write_report
+from quad_ros.report.command import write_report
 from quad_ros.report.document import FIGURE_FOLDER, REPORT_FILE
 
-__all__ = ["FIGURE_FOLDER", "REPORT_FILE", "add_report_arguments", "cli_report", "write_report"]
+__all__ = ["FIGURE_FOLDER", "REPORT_FILE", "write_report"]

@@ -23,7 +23,6 @@ and ``report.json``. Only the standard library is imported up front, so
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import tempfile
@@ -71,7 +70,7 @@ def write_report(out: Path, *, seed: int = 0, quick: bool = False,
         The ``report.md`` written.
     """
     # The report's modules pull in numpy, matplotlib and the graph: only when it runs.
-    from quad_ros.analysis.filter_cost import filter_costs_isolated  # noqa: PLC0415
+    from quad_ros.report.filter_cost import filter_costs_isolated  # noqa: PLC0415
     from quad_ros.core.params.files import load_run_parameters, node_parameters  # noqa: PLC0415
     from quad_ros.core.vehicle.wind import WindParams  # noqa: PLC0415
     from quad_ros.report import sections  # noqa: PLC0415
@@ -150,31 +149,3 @@ def _json_default(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
-# --- command line -----------------------------------------------------------------------
-
-
-def add_report_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Options of ``quad-ros report``."""
-    parser.add_argument("--out", default="report",
-                        help="output folder for report.md and figures/ (default: report)")
-    parser.add_argument("--seed", type=int, default=0, help="run seed of every flight (default 0)")
-    parser.add_argument("--quick", action="store_true",
-                        help="shorten every run to a few seconds and skip the seed-profile table")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="worker processes of the many-run sweeps (default: one per core)")
-    return parser
-
-
-def cli_report(args: argparse.Namespace) -> int:
-    """``quad-ros report``: write the report; print where."""
-    from quad_ros.core.params.getters import ParameterError  # noqa: PLC0415
-
-    if args.seed < 0:
-        raise ParameterError(f"--seed must be >= 0, got {args.seed}")
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError(f"--workers must be >= 1, got {args.workers}")
-    path = write_report(Path(args.out), seed=args.seed, quick=args.quick, workers=args.workers)
-    print(f"wrote {path}")
-    return 0

@@ -42,7 +42,7 @@ class Document:
 
     def save(self, fig, name: str) -> str:
         """Save ``fig`` as ``figures/name``; returns the relative link."""
-        from quad_ros.plots import DPI  # noqa: PLC0415 (matplotlib: only when a figure is saved)
+        from quad_ros.run.plots import DPI  # noqa: PLC0415 (matplotlib: only when a figure is saved)
 
         fig.savefig(self.figures / name, dpi=DPI, format="png")
         return f"{FIGURE_FOLDER}/{name}"

@@ -27,8 +27,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from quad_ros import plots
-from quad_ros.analysis.linear_models import model_gap
+from quad_ros.run import plots
+from quad_ros.report.linear_models import model_gap
 from quad_ros.core.metrics.flight import NeesConsistency
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.report.runs import Flight

@@ -72,8 +72,8 @@ def _stamps_ns(time_s: np.ndarray) -> np.ndarray:
 
 def _odometry_states(bag: Path, topic: str) -> dict[int, np.ndarray]:
     """Stamp (ns) -> 12-state vector of every Odometry recorded on ``topic``."""
-    from quad_ros.bag import read_bag  # noqa: PLC0415
-    from quad_ros.run_metrics import state_of  # noqa: PLC0415
+    from quad_ros.bag.reader import read_bag  # noqa: PLC0415
+    from quad_ros.run.recorded import state_of  # noqa: PLC0415
 
     states = {}
     for record in read_bag(bag):
@@ -95,8 +95,9 @@ class Runner:
     def fly(self, scenario: str, *, label: str | None = None, profile: str = "default",
             change: Callable[[dict[str, dict[str, Any]]], None] | None = None) -> Flight:
         """Run ``scenario`` (its sections changed by ``change``) and read it back."""
-        from quad_ros.graph import plan_run, run  # noqa: PLC0415
-        from quad_ros.run_metrics import result_from_bag  # noqa: PLC0415
+        from quad_ros.run.plan import plan_run  # noqa: PLC0415
+        from quad_ros.run.graph import run  # noqa: PLC0415
+        from quad_ros.run.recorded import result_from_bag  # noqa: PLC0415
 
         label = label or scenario
         plan = plan_run(scenario, seed=self.seed, profile=profile)

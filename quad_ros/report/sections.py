@@ -28,9 +28,9 @@ from typing import Sequence
 
 import numpy as np
 
-from quad_ros import plots
-from quad_ros.analysis.analytic import free_fall_analytic, yaw_acceleration, yaw_torque
-from quad_ros.analysis.linear_models import designs, model_gap, seed_operating_point
+from quad_ros.run import plots
+from quad_ros.report.analytic import free_fall_analytic, yaw_acceleration, yaw_torque
+from quad_ros.report.linear_models import designs, model_gap, seed_operating_point
 from quad_ros.core.metrics import flight as metrics
 from quad_ros.core.metrics.flight import TRACKING_BAND_M
 from quad_ros.core.vehicle.params import VehicleParams

@@ -74,7 +74,8 @@ def run_sweeps(work: Path, scenarios: list[str], seeds: list[int], duration_s: f
                log: Callable[[str], None], workers: int | None = None) -> list[SweepTable]:
     """Sweep each of ``scenarios`` over ``seeds`` in both filter configurations into
     ``work/<scenario>/``, on one local cluster; ANEES plots are drawn."""
-    from quad_ros.sweep import SweepSpec, dask_client, parse_setting, run_sweep  # noqa: PLC0415
+    from quad_ros.sweep.spec import SweepSpec, parse_setting  # noqa: PLC0415
+    from quad_ros.sweep.execute import dask_client, run_sweep  # noqa: PLC0415
 
     setting = parse_setting(f"{SETTING}={','.join(FILTER_CONFIGURATIONS)}")
     client, cluster = dask_client(workers, None)

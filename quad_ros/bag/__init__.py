@@ -12,14 +12,15 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Offline analysis with the numerical core.
+"""rosbag2 bags (version 9, MCAP storage) without a ROS install: write, read, repair.
 
-- one run's closed forms, linear models and filter costs (``analytic``,
-  ``linear_models``, ``filter_cost``), for the report and the tests;
-- what many runs say together (``consistency``: ANEES and ANIS with their χ²
-  bounds; ``statistics``; ``figures``: the plots of a sweep, ``quad-ros sweep``).
-
-Nothing here runs the graph. The per-sample figures shared with the nodes
-(angle wrap, NEES, χ² band) live in the core (:mod:`quad_ros.core.frames`,
-:mod:`quad_ros.core.metrics`).
+:mod:`.writer` records, :mod:`.reader` reads back, :mod:`.repair` rebuilds a
+bag cut short, :mod:`.format` holds what a Jazzy bag is made of. The names of
+the files a bag folder may hold besides the bag are here: the standard library
+is enough to know them.
 """
+
+#: The suffix given to the original file when a repaired copy takes its name.
+BROKEN_SUFFIX = ".broken"
+#: The file :class:`quad_ros.bag.writer.BagWriter` keeps free space in while it records.
+RESERVE_NAME = ".bag_reserve"

@@ -22,8 +22,6 @@ lockstep round latency is the wall time between two ticks of the plant.
 
 from __future__ import annotations
 
-import argparse
-import json
 import platform
 import statistics
 import tempfile
@@ -32,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 
 SCENARIO = "mission_noisy"
 
@@ -45,7 +44,8 @@ def _core_rtf(duration_s: float) -> float:
 
 def _graph_run(duration_s: float, *, processes: bool = False, vehicles: int = 1,
                control_rate_hz: float | None = None) -> dict[str, Any]:
-    from quad_ros.graph import plan_run, run  # noqa: PLC0415
+    from quad_ros.run.plan import plan_run  # noqa: PLC0415
+    from quad_ros.run.graph import run  # noqa: PLC0415
 
     plan = plan_run(SCENARIO, duration_s=duration_s, vehicles=vehicles)
     if control_rate_hz is not None:
@@ -66,7 +66,8 @@ def _graph_run(duration_s: float, *, processes: bool = False, vehicles: int = 1,
 def profile_in_process(duration_s: float) -> dict[str, float]:
     """One in-process run with every bus callback timed: µs per tick by callback
     (nested deliveries are queued, not nested, so the figures do not overlap)."""
-    from quad_ros.graph import plan_run, run_in_process, write_parameter_file  # noqa: PLC0415
+    from quad_ros.run.plan import plan_run, write_parameter_file  # noqa: PLC0415
+    from quad_ros.run.graph import run_in_process  # noqa: PLC0415
 
     plan = plan_run(SCENARIO, duration_s=duration_s)
     with tempfile.TemporaryDirectory(prefix="quad_ros_profile_") as folder:
@@ -155,26 +156,3 @@ def format_table(report: dict[str, Any]) -> str:
         for name, us in report["profile_us_per_tick"].items():
             lines.append(f"    {us:8.1f}  {name}")
     return "\n".join(lines)
-
-
-def cli_bench(args: argparse.Namespace) -> int:
-    """``quad-ros bench [--json FILE] [--runs N] [--duration S]``."""
-    report = run_bench(runs=args.runs, duration_s=args.duration, quick=args.quick,
-                       profile=args.profile)
-    print(format_table(report))
-    if args.json:
-        Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
-        print(f"wrote {args.json}")
-    return 0
-
-
-def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Options of ``quad-ros bench``."""
-    parser.add_argument("--json", help="also write the figures to this JSON file")
-    parser.add_argument("--runs", type=int, default=3, help="runs per figure (median)")
-    parser.add_argument("--duration", type=float, default=20.0, help="sim seconds per run")
-    parser.add_argument("--quick", action="store_true",
-                        help="core and in-process only (no processes, no sweeps)")
-    parser.add_argument("--profile", action="store_true",
-                        help="also time every bus callback of one in-process run")
-    return parser

@@ -42,7 +42,7 @@ def filter_costs_isolated(vehicle: VehicleParams, estimator: dict[str, Any], dt_
     their hand-offs cost milliseconds per call: one thread measures the filters,
     not the scheduler. A fresh process also leaves the graph runs' state out.
     """
-    from quad_ros.graph import PACKAGE_ROOT  # noqa: PLC0415
+    from quad_ros.run.graph import PACKAGE_ROOT  # noqa: PLC0415
 
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     payload = json.dumps({"vehicle": dataclasses.asdict(vehicle), "estimator": estimator,

@@ -12,21 +12,28 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Ctrl-C and SIGTERM in the ``quad-ros`` process, raised where it is safe.
+"""Ctrl-C and SIGTERM, raised where it is safe; child processes that die with their parent.
 
 Outside a run a signal raises :class:`Stopped` at once, wherever the program
-is, so every ``finally`` runs. While the graph runs, rclpy callbacks run in
-this process too, and an exception raised inside one is logged by the
-executor as a fatal callback error: so there the signal is only noted
-(:func:`deferred`), and the run's loops raise it between two spins
-(:func:`check`). Standard library only: every command imports this.
+is, so every ``finally`` runs. While a graph runs, rclpy callbacks run in the
+process too, and an exception raised inside one is logged by the executor as
+a fatal callback error: so there the signal is only noted (:func:`deferred`),
+and the loops that spin raise it between two spins (:func:`check`) or end
+when it came (:func:`requested`). The ``quad-ros`` command, a node's
+executable and a sweep's child run all handle signals this way.
+
+:func:`die_with` is what a child process of a run (a node, a sweep's graph
+run) does before it starts: it ends when its parent dies. Standard library
+only: every command imports this.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import os
 import signal
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 _pending: list[int] = []
 _deferring = [0]
@@ -75,3 +82,20 @@ def check() -> None:
 def requested() -> int | None:
     """The first signal that came while deferred, or ``None``."""
     return _pending[0] if _pending else None
+
+
+def die_with(parent_pid: int) -> Callable[[], None]:
+    """What a child process does before it runs (``preexec_fn``): SIGTERM when its
+    parent dies, whatever kills it (``PR_SET_PDEATHSIG``); its own session, so a
+    Ctrl-C in the terminal reaches the parent alone, which stops its children in
+    order."""
+    def before_exec() -> None:
+        os.setsid()
+        try:
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PDEATHSIG
+        except OSError:
+            pass
+        if os.getppid() != parent_pid:  # the parent died before the line above
+            os._exit(128 + signal.SIGTERM)
+
+    return before_exec

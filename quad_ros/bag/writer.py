@@ -45,115 +45,19 @@ import errno
 import io
 import os
 import queue
-import signal
 import threading
 from collections import deque
-from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
-import yaml
-from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
-                                QosTime)
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.interfaces import (Qos)
+from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
-from rosbags.rosbag2.metadata import parse_qos
-from rosbags.typesys import Stores, get_typestore
 
-from quad_ros.bag_repair import RESERVE_NAME, finalise_in_place
-
-#: The rosbag2 format version written (the one of ROS 2 Jazzy).
-BAG_VERSION = 9
-
-#: What ``compression=`` accepts: MCAP chunk compression, as rosbag2's
-#: ``zstd_fast``/``zstd_small`` storage presets do.
-COMPRESSIONS = (None, "zstd")
-
-_INFINITE = QosTime(0x7FFFFFFF, 0xFFFFFFFF)
-#: What a topic is said to have been offered when the caller does not know:
-#: rclpy's default profile (reliable, volatile, keep last 10).
-DEFAULT_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,
-                  _INFINITE, _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
-
-_TYPESTORE = None
-
-
-def typestore():
-    """Return the rosbags type store of ROS 2 Jazzy (loaded once).
-
-    Returns
-    -------
-    rosbags.typesys.store.Typestore
-        Message definitions, RIHS01 hashes and a CDR (de)serialiser.
-    """
-    global _TYPESTORE
-    if _TYPESTORE is None:
-        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-    return _TYPESTORE
-
-
-def _time(duration: Any) -> QosTime:
-    """Convert an rclpy ``Duration`` (or ``None``) to a rosbags ``QosTime``."""
-    nanoseconds = getattr(duration, "nanoseconds", 0)
-    if nanoseconds <= 0 or nanoseconds >= 0x7FFFFFFF * 10**9:
-        return _INFINITE
-    return QosTime(nanoseconds // 10**9, nanoseconds % 10**9)
-
-
-def _enum(kind: type, value: Any) -> Any:
-    """Map an rclpy QoS policy enum member onto the rosbags enum of the same name."""
-    name = getattr(value, "name", str(value)).upper()
-    return kind.__members__.get(name, kind.__members__["UNKNOWN"])
-
-
-def to_bag_qos(profile: Any) -> Qos:
-    """Convert one QoS profile to the form stored in a bag.
-
-    Parameters
-    ----------
-    profile : rosbags.interfaces.Qos or rclpy.qos.QoSProfile
-        An rclpy profile, e.g. ``TopicEndpointInfo.qos_profile`` of a
-        publisher, is converted; a rosbags one is returned unchanged.
-
-    Returns
-    -------
-    rosbags.interfaces.Qos
-        The profile as rosbags writes it into ``metadata.yaml``.
-    """
-    if isinstance(profile, Qos):
-        return profile
-    return Qos(_enum(QosHistory, profile.history), int(profile.depth),
-               _enum(QosReliability, profile.reliability),
-               _enum(QosDurability, profile.durability),
-               _time(profile.deadline), _time(profile.lifespan),
-               _enum(QosLiveliness, profile.liveliness),
-               _time(profile.liveliness_lease_duration),
-               bool(profile.avoid_ros_namespace_conventions))
-
-
-def offered_qos(qos: Any = None) -> list[Qos]:
-    """Normalise the QoS profiles a topic was offered with.
-
-    Parameters
-    ----------
-    qos : None, str, rclpy.qos.QoSProfile, rosbags Qos, or a list of those or of dicts
-        ``None`` means :data:`DEFAULT_QOS`; a string is the YAML of
-        ``offered_qos_profiles`` as in a rosbag2 ``metadata.yaml``.
-
-    Returns
-    -------
-    list of rosbags.interfaces.Qos
-    """
-    if qos is None:
-        return [DEFAULT_QOS]
-    if isinstance(qos, str):
-        return parse_qos(qos)
-    if isinstance(qos, Qos) or hasattr(qos, "reliability"):
-        return [to_bag_qos(qos)]
-    profiles = list(qos)
-    if profiles and isinstance(profiles[0], dict):
-        return parse_qos(profiles)
-    return [to_bag_qos(p) for p in profiles]
+from quad_ros.bag.repair import finalise_in_place
+from quad_ros.bag.format import BAG_VERSION, COMPRESSIONS, normalise_type_name, offered_qos, typestore
+from quad_ros.bag import RESERVE_NAME
+from quad_ros.bag.format import sync_folder
 
 
 #: Disk space held in the bag folder (``.bag_reserve``) while recording and given
@@ -203,17 +107,6 @@ class _DurableFile:
             finally:
                 fd, self._fd = self._fd, -1
                 os.close(fd)
-
-
-def _sync_folder(path: Path) -> None:
-    """Make a folder's new entries survive a power cut."""
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    except OSError:  # some filesystems cannot sync a folder; nothing to keep then
-        pass
-    finally:
-        os.close(fd)
 
 
 def _make_reserve(path: Path, size: int) -> None:
@@ -287,8 +180,8 @@ class BagWriter:
         try:
             self._file = self._make_durable()
             _make_reserve(self._reserve, RESERVE_BYTES)
-            _sync_folder(self.path)
-            _sync_folder(self.path.parent)
+            sync_folder(self.path)
+            sync_folder(self.path.parent)
         except OSError as error:
             self._abandon()
             raise OSError(error.errno, f"cannot start bag {self.path}: {error.strerror}") from None
@@ -533,88 +426,3 @@ class BagWriter:
         if self._error is not None:
             error, self._error = self._error, None
             raise RuntimeError(f"writing bag {self.path} failed: {error}") from error
-
-
-def normalise_type_name(msgtype: str) -> str:
-    """Return ``pkg/msg/Name`` for ``pkg/msg/Name`` or ``pkg/Name``."""
-    parts = msgtype.strip("/").split("/")
-    if len(parts) == 2:
-        parts.insert(1, "msg")
-    if len(parts) != 3 or not all(parts):
-        raise ValueError(f"not a message type name: {msgtype!r}")
-    return "/".join(parts)
-
-
-class BagMessage(NamedTuple):
-    """One message read back from a bag."""
-
-    topic: str
-    msgtype: str
-    timestamp_ns: int
-    message: Any
-
-
-def read_bag(path: str | Path, topics: Iterable[str] | None = None) -> list[BagMessage]:
-    """Read every message of a bag, in log-time order.
-
-    Messages are deserialised with the rosbags type store, not rclpy: the
-    check is independent of the library that wrote the bytes, and it works
-    where rclpy is not installed. Field names are the ROS ones
-    (``msg.header.stamp.sec``); fixed and numeric arrays come back as numpy
-    arrays.
-
-    Parameters
-    ----------
-    path : str or pathlib.Path
-        The bag folder (with ``metadata.yaml``).
-    topics : iterable of str, optional
-        Only these topics; all by default.
-
-    Returns
-    -------
-    list of BagMessage
-        ``(topic, msgtype, timestamp_ns, message)`` tuples.
-    """
-    store = typestore()
-    wanted = None if topics is None else set(topics)
-    out = []
-    with Reader(path) as reader:
-        connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
-        for connection, timestamp, data in reader.messages(connections=connections):
-            message = store.deserialize_cdr(data, connection.msgtype)
-            out.append(BagMessage(connection.topic, connection.msgtype, timestamp, message))
-    return out
-
-
-def bag_info(path: str | Path) -> dict[str, Any]:
-    """Summarise a bag from its ``metadata.yaml``, as ``ros2 bag info`` does.
-
-    Returns
-    -------
-    dict
-        ``version``, ``storage``, ``message_count``, ``duration_ns`` and
-        ``topics``: topic name to ``(msgtype, message_count)``.
-    """
-    text = (Path(path) / "metadata.yaml").read_text()
-    info = yaml.safe_load(text)["rosbag2_bagfile_information"]
-    return {
-        "version": info["version"],
-        "storage": info["storage_identifier"],
-        "message_count": info["message_count"],
-        "duration_ns": info["duration"]["nanoseconds"],
-        "topics": {t["topic_metadata"]["name"]: (t["topic_metadata"]["type"], t["message_count"])
-                   for t in info["topics_with_message_count"]},
-    }
-
-
-def sigterm_as_keyboard_interrupt() -> None:
-    """Make SIGTERM raise ``KeyboardInterrupt``, so ``finally`` blocks close bags.
-
-    For scripts that write bags without rclpy; after ``rclpy.init()`` rclpy
-    handles SIGTERM itself (it shuts the context down), and this is not needed.
-    Call it from the main thread.
-    """
-    def handler(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt(f"signal {signum}")
-
-    signal.signal(signal.SIGTERM, handler)

@@ -36,7 +36,6 @@ this itself when the disk fills (see :mod:`quad_ros.bag`).
 
 from __future__ import annotations
 
-import argparse
 import errno
 import os
 import struct
@@ -46,6 +45,9 @@ from dataclasses import dataclass, field
 from io import BytesIO, StringIO
 from pathlib import Path
 from typing import Any, BinaryIO
+from quad_ros.bag import BROKEN_SUFFIX, RESERVE_NAME
+from quad_ros.bag.format import sync_folder
+
 
 #: What starts and ends every MCAP file.
 MAGIC = b"\x89MCAP0\r\n"
@@ -54,11 +56,6 @@ MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
 OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS = 0x06, 0x07, 0x08, 0x0B
 OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = 0x0C, 0x0D, 0x0E, 0x0F
-
-#: The suffix given to the original file when a repaired copy takes its name.
-BROKEN_SUFFIX = ".broken"
-#: The file :class:`quad_ros.bag.BagWriter` keeps free space in while it records.
-RESERVE_NAME = ".bag_reserve"
 
 #: Records a writer writes once it closes the file: a scan stops at them.
 _CLOSING = frozenset((OP_DATA_END, OP_METADATA, OP_FOOTER, OP_CHUNK_INDEX, OP_STATISTICS,
@@ -181,9 +178,6 @@ class RepairReport:
         """``recovered N messages on M topics (K bytes dropped at the end)``."""
         return (f"recovered {self.messages} messages on {len(self.counts)} topics "
                 f"({self.dropped_bytes} bytes dropped at the end)")
-
-
-# --- reading --------------------------------------------------------------------------
 
 
 class _Cut(Exception):
@@ -428,9 +422,6 @@ def scan_mcap(path: str | Path) -> McapScan:
                     finalised, problem)
 
 
-# --- writing ------------------------------------------------------------------------
-
-
 def _put_string(out: BytesIO, text: str) -> None:
     data = text.encode()
     out.write(struct.pack("<I", len(data)))
@@ -534,7 +525,7 @@ def _summary(scan: McapScan, metadata_yaml: str, offset: int) -> bytes:
 
 
 def _type_hash(msgtype: str) -> str:
-    from quad_ros.bag import typestore  # noqa: PLC0415  (rosbags' store loads in a second)
+    from quad_ros.bag.format import typestore  # noqa: PLC0415  (rosbags' store loads in a second)
 
     store = typestore()
     return store.hash_rihs01(msgtype) if msgtype in store.fielddefs else ""
@@ -545,7 +536,7 @@ def bag_metadata(scan: McapScan, file_name: str) -> dict[str, Any]:
     writer (rosbags, version 9) writes it."""
     from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos  # noqa: PLC0415
 
-    from quad_ros.bag import BAG_VERSION  # noqa: PLC0415
+    from quad_ros.bag.format import BAG_VERSION  # noqa: PLC0415
 
     counts = scan.counts
     count = scan.message_count
@@ -593,20 +584,6 @@ def _yaml(document: Any) -> str:
     return text.getvalue()
 
 
-def _sync_folder(folder: Path) -> None:
-    """Make the folder's entries (new names, renames) survive a power cut."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
 def _write_metadata(folder: Path, information: dict[str, Any]) -> None:
     tmp = folder / "metadata.yaml.tmp"
     with tmp.open("w", encoding="utf8") as out:
@@ -614,7 +591,7 @@ def _write_metadata(folder: Path, information: dict[str, Any]) -> None:
         out.flush()
         os.fsync(out.fileno())
     tmp.replace(folder / "metadata.yaml")
-    _sync_folder(folder)
+    sync_folder(folder)
 
 
 def _message_indexes(scan: McapScan, source: Path) -> bytes:
@@ -799,56 +776,3 @@ def repair_bag(folder: str | Path, *, in_place: bool = False) -> RepairReport:
     _write_metadata(folder, bag_metadata(scan, path.name))
     (folder / RESERVE_NAME).unlink(missing_ok=True)
     return _report(scan, folder, path, kept)
-
-
-# --- the command ----------------------------------------------------------------------
-
-
-def add_bag_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add the sub-commands of ``quad-ros bag`` to ``parser``."""
-    sub = parser.add_subparsers(dest="action", required=True)
-    repair = sub.add_parser(
-        "repair", help="rebuild a readable bag (MCAP summary, metadata.yaml) from a bag "
-                       "cut short, as ros2 bag reindex does")
-    repair.add_argument("folder", help="the bag folder (the bag/ of a run)")
-    repair.add_argument("--in-place", action="store_true",
-                        help="cut and close the file itself instead of writing a repaired "
-                             f"copy and keeping the original as NAME.mcap{BROKEN_SUFFIX} "
-                             "(for a disk without room for a copy)")
-    return parser
-
-
-def cli_bag(args: argparse.Namespace) -> int:
-    """``quad-ros bag repair DIR [--in-place]``.
-
-    Returns
-    -------
-    int
-        0 when repaired; 1 when the bag is complete already or the repaired
-        bag cannot be written; 2 when the folder holds no MCAP bag.
-    """
-    try:
-        report = repair_bag(args.folder, in_place=args.in_place)
-    except NotABag as error:
-        print(f"quad-ros bag repair: error: {error}", file=sys.stderr)
-        return 2
-    except NothingToRepair as error:
-        print(f"quad-ros bag repair: {error}", file=sys.stderr)
-        return 1
-    except OSError as error:
-        print(f"quad-ros bag repair: error: cannot write the repaired bag: "
-              f"{error.strerror or error}" + (
-                  "; free some space, or repair with --in-place (no copy)"
-                  if not args.in_place else ""), file=sys.stderr)
-        return 1
-    print(report.line())
-    if report.messages:
-        print(f"  t = {report.start_ns * 1e-9:.3f} … {report.end_ns * 1e-9:.3f} s; "
-              + ", ".join(f"{topic} {count}" for topic, count in report.counts.items()))
-    if report.problem:
-        print(f"  stopped at {report.problem}")
-    if report.kept is not None:
-        print(f"  wrote {report.file} and metadata.yaml; the original is {report.kept.name}")
-    else:
-        print(f"  closed {report.file} in place and wrote metadata.yaml")
-    return 0

@@ -195,6 +195,8 @@ NODES: dict[str, NodeEntry] = {entry.role: entry for entry in (
 
 #: The roles a vehicle's graph is made of, in start order.
 VEHICLE_ROLES = tuple(role for role, entry in NODES.items() if entry.per_vehicle)
+#: The roles a user's own node can take the place of (``quad-ros run --without``).
+REPLACEABLE_ROLES = tuple(role for role in VEHICLE_ROLES if role != "plant")
 
 
 def console_scripts() -> list[str]:

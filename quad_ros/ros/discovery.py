@@ -33,6 +33,21 @@ PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES
 DISCOVERY_PROFILE = "fastdds_discovery.xml"
 
 
+#: Seconds between two looks at the graph while waiting for a topic.
+POLL_S = 0.05
+#: Seconds the graph must stay unchanged before discovery counts as settled.
+#: Participants that answer a newcomer at once are found within a few tenths
+#: of a second of each other; one that misses that exchange is found only at
+#: its next periodic announcement, seconds later (``--settle`` is for graphs
+#: of many processes).
+SETTLE_S = 1.0
+#: Seconds a topic's publishers must stay the same before ``echo`` picks its
+#: QoS from them (the endpoints of one process are discovered together).
+PUBLISHERS_SETTLE_S = 0.5
+#: Default upper bound, in seconds, of the wait for discovery to settle.
+DISCOVERY_WAIT_S = 5.0
+
+
 def use_discovery_profile() -> str | None:
     """Point Fast DDS at the shipped discovery profile, before the first
     participant of the process is made; children inherit it. Returns the file,

@@ -48,229 +48,25 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-import yaml
 
-from quad_ros import registry, stop
-from quad_ros.core.params.getters import ParameterError, get_bool, get_float, get_str, get_vector
-from quad_ros.core.params.files import load_run_parameters, merge_sections, node_parameters
-from quad_ros.core.trajectory import trajectory_from_params
+from quad_ros.ros import registry
+from quad_ros import signals
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.run.plan import LINEAR_PLANT, LINEAR_REMAPS, RunPlan, write_parameter_file
+from quad_ros.signals import die_with
+from quad_ros.run.plan import TRANSPORTS, WATCHDOG_S
+
 
 #: The folder holding this ``quad_ros`` package: node processes import the same code.
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 
-#: The second plant of ``linear_vs_nonlinear``: same commands, linear model, own topics.
-LINEAR_PLANT = "plant_linear"
-LINEAR_REMAPS = ("/clock:=linear/clock", "ground_truth/odom:=linear/ground_truth/odom",
-                 "ground_truth/accel:=linear/ground_truth/accel", "wind:=linear/wind",
-                 "ground_truth/touchdown:=linear/ground_truth/touchdown")
-
 #: Wall seconds the bringup waits, once the graph is connected, for every node to
 #: say its publishers have their readers (``--processes``).
 MATCHED_WAIT_S = 5.0
-#: Wall seconds without a new tick after which a run is ended (``--watchdog``).
-WATCHDOG_S = 30.0
 #: Bus deliveries between two turns of the executor (a lockstep tick is ~25).
 DRAIN_LIMIT = 1000
 #: Executor events served at each turn: at least, and at most while messages come.
 MIN_SPINS, MAX_SPINS = 3, 1000
-#: The in-process transports.
-TRANSPORTS = ("bus", "rclpy")
-
-#: The per-tick topics in the order a lockstep round produces them: the first one
-#: missing the stalled tick names the node that did not answer.
-ROUND_ORDER = ("ground_truth/odom", "imu/data", "gyro/data", "/clock", "reference",
-               "estimate/odom", "rotor_cmd")
-
-
-@dataclass
-class RunPlan:
-    """What a run starts and for how long."""
-
-    scenario: str
-    seed: int
-    sections: dict[str, dict[str, Any]]
-    roles: list[str]
-    duration_s: float
-    control_period_s: float
-    namespaces: list[str] = field(default_factory=lambda: ["/quad"])
-    linear_twin: bool = False
-    #: Roles of the vehicle graph left to the user's own nodes.
-    without: tuple[str, ...] = ()
-
-    @property
-    def namespace(self) -> str:
-        """The first (with one vehicle, the only) vehicle namespace."""
-        return self.namespaces[0]
-
-    @property
-    def shared_clock(self) -> bool:
-        """Several vehicles share one clock node; one vehicle's plant is its own clock."""
-        return len(self.namespaces) > 1
-
-    @property
-    def ticks(self) -> int:
-        """Number of ticks published, tick 0 and the final one included."""
-        return int(round(self.duration_s / self.control_period_s)) + 1
-
-    @property
-    def final_stamp_ns(self) -> int:
-        """Stamp of the final tick, ns."""
-        return int(round((self.ticks - 1) * self.control_period_s * 1e9))
-
-    @property
-    def graph_roles(self) -> list[str]:
-        """Every role of a vehicle's graph: the ones started and the ones left out."""
-        return [*self.roles, *self.without]
-
-    def values(self, role: str) -> dict[str, Any]:
-        """The parameters of ``role`` (for the registry's ``when`` conditions)."""
-        return node_parameters(self.sections, role)
-
-    def vehicle_topics(self, namespace: str) -> dict[str, str]:
-        """Absolute topic name -> type of what one vehicle's graph publishes (no ``/clock``)."""
-        topics = {}
-        for role in self.graph_roles:
-            for endpoint in registry.NODES[role].publications(self.values(role)):
-                if not endpoint.topic.startswith("/"):
-                    topics[endpoint.resolve(namespace)] = endpoint.type_name
-        if self.linear_twin:
-            topics[f"{namespace}/linear/ground_truth/odom"] = registry.ODOMETRY
-        return topics
-
-    def topics(self) -> dict[str, str]:
-        """Absolute topic name -> type of everything this run publishes."""
-        wanted = {"/clock": registry.CLOCK}
-        for namespace in self.namespaces:
-            wanted.update(self.vehicle_topics(namespace))
-        return wanted
-
-    def per_tick_topics(self) -> list[str]:
-        """The topics that carry every tick: when each has the final one, the run is over."""
-        names = ["/clock"]
-        for namespace in self.namespaces:
-            for role in self.graph_roles:
-                for endpoint in registry.NODES[role].publications(self.values(role)):
-                    if endpoint.per_tick and not endpoint.topic.startswith("/"):
-                        names.append(endpoint.resolve(namespace))
-        return names
-
-    def latched_topics(self) -> dict[str, str]:
-        """The topics whose last message is kept for late readers (the planned path)."""
-        names = {}
-        for namespace in self.namespaces:
-            for role in self.graph_roles:
-                for endpoint in registry.NODES[role].publications(self.values(role)):
-                    if endpoint.qos == "latched":
-                        names[endpoint.resolve(namespace)] = endpoint.type_name
-        return names
-
-    def silent_node(self, latest_ns: dict[str, int], stamp_ns: int) -> str:
-        """The node that has not answered the tick at ``stamp_ns``, from the newest
-        stamp received on each topic."""
-        for namespace in self.namespaces:
-            for topic in ROUND_ORDER:
-                name = topic if topic.startswith("/") else f"{namespace}/{topic}"
-                if name in self.topics() and latest_ns.get(name, -1) < stamp_ns:
-                    role = registry.publisher_of(name, self.graph_roles, self.values,
-                                                 namespace) or "clock"
-                    left_out = " (left out: --without)" if role in self.without else ""
-                    return f"{namespace}/{role}{left_out}"
-        return "none (every topic has the tick)"
-
-
-def plan_run(scenario: str, *, seed: int | None = None, profile: str = "default",
-             duration_s: float | None = None, realtime: bool = False,
-             realtime_factor: float | None = None, vehicles: int = 1,
-             without: tuple[str, ...] = (),
-             overrides: dict[str, dict[str, Any]] | None = None) -> RunPlan:
-    """Resolve a scenario into parameters and nodes; raise ParameterError for bad input.
-
-    With ``vehicles`` > 1 the vehicles are ``/quad1`` … ``/quadN``, each with its
-    own nodes, starting ``vehicle_spacing_m`` apart along x and flying the path
-    moved by as much, each with its own noise (run seed + 1000·(i − 1)), all on
-    one shared clock. ``without`` leaves roles of the vehicle graph to the
-    user's own nodes. ``overrides`` (``{section: {key: value}}``, as a parameter
-    file reads) is laid over the scenario's parameters before anything is derived
-    from them, as one more ``--params-file`` would be (``quad-ros sweep --set``).
-    """
-    for role in without:
-        if role not in registry.VEHICLE_ROLES or role == "plant":
-            choices = ", ".join(r for r in registry.VEHICLE_ROLES if r != "plant")
-            raise ParameterError(f"--without {role}: not a node that can be left out "
-                                 f"(one of {choices})")
-    if vehicles < 1:
-        raise ParameterError(f"--vehicles must be at least 1, got {vehicles}")
-    sections = merge_sections(load_run_parameters(scenario, profile), overrides or {})
-    shared = sections.setdefault("/**", {})
-    if seed is not None:
-        shared["run_seed"] = seed
-    plant = node_parameters(sections, "plant")
-    reference = trajectory_from_params(node_parameters(sections, "reference"))
-    if duration_s is None:
-        duration_s = get_float(plant, "scenario.duration_s", minimum=0.0) or reference.duration_s
-    if not duration_s > 0.0:
-        raise ParameterError(f"--duration must be > 0, got {duration_s}")
-    shared["scenario.duration_s"] = float(duration_s)
-    plant_section = sections.setdefault("/**/plant", {})
-    plant_section["autostart"] = False  # started by the bringup once the graph is connected
-    if realtime:
-        plant_section["lockstep"] = False
-        if realtime_factor is not None:
-            plant_section["realtime_factor"] = float(realtime_factor)
-    feedback = get_str(node_parameters(sections, "controller"), "feedback")
-    estimation = get_bool(plant, "scenario.estimator") or feedback == "estimate"
-    graph_roles = [role for role in registry.VEHICLE_ROLES
-                   if estimation or not registry.NODES[role].estimation]
-    roles = [role for role in graph_roles if role not in without]
-    physics = get_float(plant, "physics_rate_hz", minimum=0.0, exclusive_minimum=True)
-    control = get_float(plant, "control_rate_hz", minimum=0.0, exclusive_minimum=True)
-    period = round(physics / control) / physics
-    run_seed = int(node_parameters(sections, "plant")["run_seed"])
-    namespaces = ["/quad"]
-    if vehicles > 1:
-        namespaces = [f"/quad{i}" for i in range(1, vehicles + 1)]
-        spacing = get_float(plant, "vehicle_spacing_m", minimum=0.0)
-        start = list(get_vector(plant, "initial_state", 12))
-        offset = list(get_vector(node_parameters(sections, "reference"), "offset_m", 3))
-        plant_section["clock"] = "follow"
-        sections["/**/clock"] = {"vehicles": namespaces}
-        for i, namespace in enumerate(namespaces):
-            moved = list(start)
-            moved[0] += i * spacing
-            sections[f"{namespace}/**"] = {"initial_state": moved,
-                                           "run_seed": run_seed + 1000 * i}
-            sections[f"{namespace}/reference"] = {
-                "offset_m": [offset[0] + i * spacing, offset[1], offset[2]]}
-    return RunPlan(scenario=scenario, seed=run_seed, sections=sections, roles=roles,
-                   duration_s=float(duration_s), control_period_s=period,
-                   namespaces=namespaces, linear_twin=scenario == "linear_vs_nonlinear",
-                   without=tuple(r for r in graph_roles if r in without))
-
-
-
-def unflatten(flat: dict[str, Any]) -> dict[str, Any]:
-    """Dotted keys back into nested mappings, as a ROS parameter file nests them."""
-    tree: dict[str, Any] = {}
-    for key, value in flat.items():
-        node = tree
-        *parents, leaf = key.split(".")
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[leaf] = value
-    return tree
-
-
-def write_parameter_file(plan: RunPlan, path: Path) -> Path:
-    """The run's parameters as one ROS parameter file (also ``params.yaml`` of the outputs)."""
-    document = {pattern: {"ros__parameters": unflatten(values)}
-                for pattern, values in plan.sections.items()}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(f"# quad_ros run parameters: scenario {plan.scenario}, seed {plan.seed}\n"
-                    + yaml.safe_dump(document, sort_keys=False))
-    return path
-
-
-# --- running ----------------------------------------------------------------------------
 
 
 @dataclass
@@ -401,9 +197,9 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
     from rclpy.parameter import Parameter  # noqa: PLC0415
 
-    from quad_ros.graph_tools import make_executor  # noqa: PLC0415
+    from quad_ros.ros.executor import make_executor  # noqa: PLC0415
     from quad_ros.nodes.base import release_time_source_clock  # noqa: PLC0415
-    from quad_ros.nodes.intra import LocalBus  # noqa: PLC0415
+    from quad_ros.ros.bus import LocalBus  # noqa: PLC0415
     from quad_ros.nodes.recorder import Recorder  # noqa: PLC0415
 
     if transport not in TRANSPORTS:
@@ -453,7 +249,7 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
                    and (bus is not None or (not graph_connected(recorder, plan)
                                             and publishers_matched([*nodes, recorder])))):
             executor.spin_once(timeout_sec=0.01)
-            stop.check()
+            signals.check()
             _refuse_foreign_plants(recorder, plan)
             if time.perf_counter() > deadline:
                 missing = graph_connected(recorder, plan)
@@ -491,7 +287,7 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
                         break
             else:
                 executor.spin_once(timeout_sec=0.002)
-            stop.check()
+            signals.check()
             if not context.ok():
                 raise ExternalShutdownException()
             if recorder.stopped:  # a full disk: the bag is closed with what fit
@@ -552,9 +348,6 @@ def _shut_down(recorder: Any, executor: Any, nodes: list[Any], context: Any,
             signal.signal(signum, handler)
 
 
-# --- one process per node --------------------------------------------------------------
-
-
 def node_command(role: str, params_file: Path, namespace: str,
                  extra: tuple[str, ...] = ()) -> list[str]:
     """The command line of one node process (the same entry as ``ros2 run quad_ros <role>``)."""
@@ -563,25 +356,6 @@ def node_command(role: str, params_file: Path, namespace: str,
             f"from {entry.module} import {entry.function}; sys.exit({entry.function}())")
     return [sys.executable, "-c", code, "--ros-args", "--params-file", str(params_file),
             "-r", f"__ns:={namespace}", *extra]
-
-
-def _die_with(parent_pid: int) -> Callable[[], None]:
-    """What a node process does before it runs: SIGTERM when the bringup dies,
-    whatever kills it (``PR_SET_PDEATHSIG``); its own session, so a Ctrl-C in the
-    terminal reaches the bringup alone, which stops the nodes in order."""
-    def before_exec() -> None:
-        import ctypes  # noqa: PLC0415
-        import os  # noqa: PLC0415
-
-        os.setsid()
-        try:
-            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PDEATHSIG
-        except OSError:
-            pass
-        if os.getppid() != parent_pid:  # the bringup died before the line above
-            os._exit(128 + signal.SIGTERM)
-
-    return before_exec
 
 
 def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
@@ -594,7 +368,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
     from rclpy.node import Node  # noqa: PLC0415
     from std_srvs.srv import Trigger  # noqa: PLC0415
 
-    from quad_ros.graph_tools import make_executor  # noqa: PLC0415
+    from quad_ros.ros.executor import make_executor  # noqa: PLC0415
     from quad_ros.nodes.recorder import Recorder  # noqa: PLC0415
 
     commands = {f"{ns}/{role}": node_command(role, params_file, ns)
@@ -625,7 +399,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
     try:
         for name, command in commands.items():
             children[name] = subprocess.Popen(command, stdin=subprocess.DEVNULL,
-                                              preexec_fn=_die_with(os.getpid()))
+                                              preexec_fn=die_with(os.getpid()))
         watcher = Node("bringup", context=context)
 
         def on_diagnostics(msg: Any) -> None:
@@ -666,7 +440,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
                         or time.perf_counter() - connected_at > MATCHED_WAIT_S):
                     break
             executor.spin_once(timeout_sec=0.05)
-            stop.check()
+            signals.check()
             _refuse_foreign_plants(watcher, plan)
             outcome.ended = _dead_child(children)
             if outcome.ended:
@@ -687,7 +461,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
         next_check, last_stamp, last_progress = 0.0, -1, time.perf_counter()
         while True:
             executor.spin_once(timeout_sec=0.1)
-            stop.check()
+            signals.check()
             # The recorder's deliveries come one per spin: look at the children and
             # the end condition at 50 Hz, not after every message.
             now = time.perf_counter()
@@ -735,7 +509,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
 def _refuse_foreign_plants(node: Any, plan: RunPlan) -> None:
     """Raise :class:`~quad_ros.domain.DomainBusy` when ``node`` sees a plant of
     another graph (started by hand, or on another host) in this run's namespaces."""
-    from quad_ros.domain import DomainBusy, domain_id, foreign_plants  # noqa: PLC0415
+    from quad_ros.ros.domain import DomainBusy, domain_id, foreign_plants  # noqa: PLC0415
 
     others = foreign_plants(node, plan.namespaces)
     if others:
@@ -767,7 +541,7 @@ def _dead_child(children: dict[str, subprocess.Popen], finished: set[str] = froz
 
 
 def _stop_children(children: dict[str, subprocess.Popen], timeout_s: float = 10.0) -> None:
-    """SIGTERM every node process, then wait; kill what does not stop. A running
+    """SIGTERM every node process, then wait; kill what does not signals. A running
     node ends its spin loop on it; one still importing, before its handlers
     exist, ends at once and quietly (SIGINT would print a traceback there)."""
     for child in children.values():
@@ -791,14 +565,14 @@ def run(plan: RunPlan, out: Path, *, processes: bool = False, progress: bool = T
     :class:`~quad_ros.run_folder.OutputFolderError` when ``out`` cannot take the
     run: both before anything is written.
     """
-    from quad_ros.dds import use_discovery_profile  # noqa: PLC0415
-    from quad_ros.domain import DomainClaim  # noqa: PLC0415
-    from quad_ros.run_folder import prepare_output_folder  # noqa: PLC0415
+    from quad_ros.ros.discovery import use_discovery_profile  # noqa: PLC0415
+    from quad_ros.ros.domain import DomainClaim  # noqa: PLC0415
+    from quad_ros.run.folder import prepare_output_folder  # noqa: PLC0415
 
     use_discovery_profile()  # this process's participant and the nodes'
 
     # Signals are raised between two spins, never inside a callback (quad_ros.stop).
-    with DomainClaim(), stop.deferred():
+    with DomainClaim(), signals.deferred():
         prepare_output_folder(out)
         bag_path = out / "bag"
         params_file = write_parameter_file(plan, out / "params.yaml")

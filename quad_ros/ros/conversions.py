@@ -15,7 +15,7 @@
 """Conversions between the core's plain numbers and the graph's messages (SPEC §5).
 
 The messages are the records of :mod:`quad_ros.wire`: the fields of the
-standard ROS types, encoded as their CDR on the wire. Frames follow
+standard ROS types, encoded as their CDR on the codecs. Frames follow
 REP-103/105: positions and the world velocity in ``map`` (ENU), the Odometry
 twist in ``base_link`` (FLU), as ``nav_msgs/Odometry`` defines it. Fields a
 sensor does not measure get covariance element 0 set to −1 (REP-145). Stamps
@@ -29,7 +29,7 @@ from typing import Sequence
 
 import numpy as np
 
-from quad_ros import wire
+from quad_ros.ros import codecs
 from quad_ros.core.vehicle.frames import (body_to_world, euler_to_quaternion, quaternion_to_euler,
                                           rotation_matrix, world_to_body)
 from quad_ros.core.vehicle.model import gamma_from_rotor_speeds, rotor_speeds_radps
@@ -61,16 +61,16 @@ def seconds_to_ns(seconds: float) -> int:
     return int(round(seconds * 1e9))
 
 
-def clock_message(nanoseconds: int) -> wire.ClockRecord:
+def clock_message(nanoseconds: int) -> codecs.ClockRecord:
     """``/clock`` at the given sim time."""
-    return wire.ClockRecord(nanoseconds)
+    return codecs.ClockRecord(nanoseconds)
 
 
 # --- state --------------------------------------------------------------------------
 
 
 def odometry_from_state(state: Sequence[float], stamp_ns: int,
-                        covariance: np.ndarray | None = None) -> wire.OdometryRecord:
+                        covariance: np.ndarray | None = None) -> codecs.OdometryRecord:
     """``nav_msgs/Odometry`` of a 12-state vector; twist in the body frame.
 
     ``covariance`` (12×12, state order) fills the pose covariance (x, y, z,
@@ -85,7 +85,7 @@ def odometry_from_state(state: Sequence[float], stamp_ns: int,
         P = np.asarray(covariance, dtype=float)
         pose_covariance = _pose_covariance(P)
         twist_covariance = _twist_covariance(P, rotation)
-    return wire.OdometryRecord(
+    return codecs.OdometryRecord(
         stamp_ns, MAP_FRAME, BODY_FRAME,
         (float(state[0]), float(state[1]), float(state[2])),
         tuple(euler_to_quaternion(roll, pitch, yaw)), pose_covariance,
@@ -115,7 +115,7 @@ def _twist_covariance(P: np.ndarray, rotation) -> tuple:
     return tuple((T @ S @ T.T).ravel().tolist())
 
 
-def state_from_odometry(msg: wire.OdometryRecord) -> list[float]:
+def state_from_odometry(msg: codecs.OdometryRecord) -> list[float]:
     """The 12-state vector of an Odometry record (inverse of :func:`odometry_from_state`)."""
     roll, pitch, yaw = quaternion_to_euler(*msg.orientation)
     vw = body_to_world(rotation_matrix(roll, pitch, yaw), msg.linear)
@@ -123,39 +123,39 @@ def state_from_odometry(msg: wire.OdometryRecord) -> list[float]:
 
 
 def vector3_stamped(vector: Sequence[float], stamp_ns: int,
-                    frame: str = MAP_FRAME) -> wire.Vector3Record:
+                    frame: str = MAP_FRAME) -> codecs.Vector3Record:
     """A ``geometry_msgs/Vector3Stamped``."""
-    return wire.Vector3Record(stamp_ns, frame, tuple(float(v) for v in vector))
+    return codecs.Vector3Record(stamp_ns, frame, tuple(float(v) for v in vector))
 
 
-def accel_stamped(acceleration: Sequence[float], stamp_ns: int) -> wire.AccelRecord:
+def accel_stamped(acceleration: Sequence[float], stamp_ns: int) -> codecs.AccelRecord:
     """World-frame linear acceleration ``p̈`` as ``geometry_msgs/AccelStamped``."""
-    return wire.AccelRecord(stamp_ns, MAP_FRAME, tuple(float(v) for v in acceleration), _ZERO3)
+    return codecs.AccelRecord(stamp_ns, MAP_FRAME, tuple(float(v) for v in acceleration), _ZERO3)
 
 
 # --- sensors ------------------------------------------------------------------------
 
 
-def navsatfix(fix, stamp_ns: int) -> wire.NavSatFixRecord:
+def navsatfix(fix, stamp_ns: int) -> codecs.NavSatFixRecord:
     """``sensor_msgs/NavSatFix`` of a :class:`quad_ros.core.sensors.GpsFix` (covariance ENU, m²)."""
-    return wire.NavSatFixRecord(
+    return codecs.NavSatFixRecord(
         stamp_ns, BODY_FRAME, int(fix.status), SERVICE_GPS, float(fix.latitude_deg),
         float(fix.longitude_deg), float(fix.altitude_m),
         tuple(float(v) for v in fix.covariance_enu_m2), int(fix.covariance_type))
 
 
-def imu_message(sample, stamp_ns: int) -> wire.ImuRecord:
+def imu_message(sample, stamp_ns: int) -> codecs.ImuRecord:
     """``sensor_msgs/Imu`` of an IMU sample: orientation and specific force, no rates."""
-    return wire.ImuRecord(
+    return codecs.ImuRecord(
         stamp_ns, BODY_FRAME, tuple(float(v) for v in sample.orientation_xyzw),
         tuple(float(v) for v in sample.orientation_covariance), _ZERO3, UNKNOWN_COVARIANCE,
         tuple(float(v) for v in sample.specific_force_body_mps2),
         tuple(float(v) for v in sample.specific_force_covariance))
 
 
-def gyro_message(sample, stamp_ns: int) -> wire.ImuRecord:
+def gyro_message(sample, stamp_ns: int) -> codecs.ImuRecord:
     """``sensor_msgs/Imu`` holding only body rates (orientation and acceleration unknown)."""
-    return wire.ImuRecord(
+    return codecs.ImuRecord(
         stamp_ns, BODY_FRAME, _IDENTITY_QUATERNION, UNKNOWN_COVARIANCE,
         tuple(float(v) for v in sample.rates_body_radps),
         tuple(float(v) for v in sample.covariance), _ZERO3, UNKNOWN_COVARIANCE)
@@ -164,16 +164,16 @@ def gyro_message(sample, stamp_ns: int) -> wire.ImuRecord:
 # --- reference and commands ---------------------------------------------------------
 
 
-def reference_message(setpoint, stamp_ns: int) -> wire.ReferenceRecord:
+def reference_message(setpoint, stamp_ns: int) -> codecs.ReferenceRecord:
     """One-point ``trajectory_msgs/MultiDOFJointTrajectory``: pose, velocity, acceleration (world)."""
-    return wire.ReferenceRecord(
+    return codecs.ReferenceRecord(
         stamp_ns, MAP_FRAME, (BODY_FRAME,), tuple(float(v) for v in setpoint.position_m),
         tuple(euler_to_quaternion(0.0, 0.0, setpoint.yaw_rad)),
         (*(float(v) for v in setpoint.velocity_mps), 0.0, 0.0, 0.0),
         (*(float(v) for v in setpoint.acceleration_mps2), 0.0, 0.0, 0.0), 0)
 
 
-def setpoint_from_reference(msg: wire.ReferenceRecord):
+def setpoint_from_reference(msg: codecs.ReferenceRecord):
     """``(position, velocity, acceleration, yaw)`` of a one-point reference record."""
     x, y, z, w = msg.rotation
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
@@ -203,14 +203,14 @@ def path_message(points, stamp_ns: int):
 ROTOR_NAMES = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")
 
 
-def rotor_command(gamma: Sequence[float], stamp_ns: int) -> wire.JointStateRecord:
+def rotor_command(gamma: Sequence[float], stamp_ns: int) -> codecs.JointStateRecord:
     """``sensor_msgs/JointState`` answering the tick at ``stamp_ns``: rotor speeds
     ω_i = √γ_i in ``velocity``, rad/s."""
-    return wire.JointStateRecord(stamp_ns, BODY_FRAME, ROTOR_NAMES, (),
+    return codecs.JointStateRecord(stamp_ns, BODY_FRAME, ROTOR_NAMES, (),
                                  tuple(rotor_speeds_radps(gamma)), ())
 
 
-def parse_rotor_command(msg: wire.JointStateRecord) -> list[float]:
+def parse_rotor_command(msg: codecs.JointStateRecord) -> list[float]:
     """γ1..γ4 (ω_i²) of a rotor command; ``ValueError`` (one line) for names other
     than ``rotor_1``..``rotor_4`` in that order, another number of speeds, or a
     speed that is not a finite number ≥ 0 with a finite square."""
