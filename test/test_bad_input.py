@@ -40,7 +40,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from quad_ros import cli, graph
+from quad_ros import cli
+from quad_ros.run.plan import plan_run, write_parameter_file
 from quad_ros.ros import conversions, registry, codecs
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.nodes.controller import ControllerNode
@@ -59,8 +60,8 @@ def subprocess_env() -> dict[str, str]:
 @pytest.fixture(scope="module")
 def params_file(tmp_path_factory) -> Path:
     """The run parameters of ``hover`` (at rest at 5 m; the plant waits to be started)."""
-    plan = graph.plan_run("hover")
-    return graph.write_parameter_file(plan, tmp_path_factory.mktemp("bad_input") / "params.yaml")
+    plan = plan_run("hover")
+    return write_parameter_file(plan, tmp_path_factory.mktemp("bad_input") / "params.yaml")
 
 
 @pytest.fixture(scope="module")
@@ -402,7 +403,7 @@ def test_a_node_says_its_publishers_are_matched_only_once_its_readers_are_there(
     # mission_noisy: the three sensors read the plant's ground truth. Nobody reads
     # it yet, nor commands the plant: it names what it waits for, and says on
     # /diagnostics that it is not matched; once they come, it says it is.
-    params = graph.write_parameter_file(graph.plan_run("mission_noisy"), tmp_path / "p.yaml")
+    params = write_parameter_file(plan_run("mission_noisy"), tmp_path / "p.yaml")
     context = rclpy.Context()
     rclpy.init(args=["matched", "--ros-args", "--params-file", str(params)], context=context)
     plant = PlantNode(context=context)

@@ -43,7 +43,9 @@ from mcap.records import Channel, Chunk, Footer, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from rosbags.highlevel import AnyReader
 
-from quad_ros import cli, graph
+from quad_ros import cli
+from quad_ros.run import graph
+from quad_ros.run.plan import plan_run
 from quad_ros.ros import codecs
 from quad_ros.bag.writer import BagWriter
 from quad_ros.bag.reader import bag_info, read_bag
@@ -176,7 +178,7 @@ def reference(tmp_path_factory):
     """The full run, in this process: its bag is cut, and the killed runs are
     compared with it (same seed, same bytes)."""
     out = tmp_path_factory.mktemp("reference") / "run"
-    plan = graph.plan_run(SCENARIO, seed=SEED, duration_s=DURATION_S)
+    plan = plan_run(SCENARIO, seed=SEED, duration_s=DURATION_S)
     outcome = graph.run(plan, out, progress=False)
     assert outcome.ended is None and not outcome.interrupted
     bag = out / "bag"
@@ -281,7 +283,7 @@ def test_quad_ros_bag_repair_reports_what_it_recovered_and_refuses_what_it_canno
     count = len(rosbags_reads(folder))
     dropped = at - scan_mcap(folder / "bag.mcap.broken").good_end
     # Every topic the run records has its connection at the start of the bag.
-    topics = len(graph.plan_run(SCENARIO, seed=SEED, duration_s=DURATION_S).topics())
+    topics = len(plan_run(SCENARIO, seed=SEED, duration_s=DURATION_S).topics())
     assert topics == 12
     assert first == (f"recovered {count} messages on {topics} topics "
                      f"({dropped} bytes dropped at the end)")

@@ -32,7 +32,8 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
-from quad_ros import cli, graph
+from quad_ros import cli
+from quad_ros.run.plan import plan_run
 from quad_ros.ros import conversions, codecs
 from quad_ros.bag.reader import read_bag
 from quad_ros.core.configs import sensor_config, tick_stamp_ns
@@ -546,7 +547,7 @@ def test_gps_outage_through_the_graph_marks_the_fixes_and_agrees_with_the_core(t
         assert all(math.isnan(v) for v in (fix.latitude, fix.longitude, fix.altitude)) == lost
     assert sum(in_window(s, OUTAGE) for s in stamps) == 100
     # The graph flies what the core loop flies, and reports the same figures.
-    plan = graph.plan_run("gps_outage", seed=0, duration_s=duration)
+    plan = plan_run("gps_outage", seed=0, duration_s=duration)
     core = simulate(plan.sections, seed=0, duration_s=duration)
     core_figures = fault_figures(plan.sections, core)["faults"]["gps"]["outage"]
     graph_figures = figures["faults"]["gps"]["outage"]

@@ -39,7 +39,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
 
-from quad_ros import graph
+from quad_ros.run.plan import plan_run, write_parameter_file
 from quad_ros.nodes.controller import ControllerNode
 from quad_ros.nodes.estimator import EstimatorNode
 from quad_ros.nodes.plant import PlantNode
@@ -98,8 +98,8 @@ class Rig:
     """The vehicle graph of ``mission_noisy`` (DURATION_S) in one process, through a relay."""
 
     def __init__(self, tmp_path, spoil) -> None:
-        self.plan = graph.plan_run("mission_noisy", seed=0, duration_s=DURATION_S)
-        params = graph.write_parameter_file(self.plan, tmp_path / "params.yaml")
+        self.plan = plan_run("mission_noisy", seed=0, duration_s=DURATION_S)
+        params = write_parameter_file(self.plan, tmp_path / "params.yaml")
         self.context = rclpy.Context()
         rclpy.init(args=["test_gating_nodes", "--ros-args", "--params-file", str(params)],
                    context=self.context)

@@ -47,7 +47,9 @@ from rosbags.rosbag2 import Reader
 from scipy.linalg import expm
 
 from closed_forms import free_fall_height, free_fall_impact
-from quad_ros import cli, graph
+from quad_ros import cli
+from quad_ros.run import graph
+from quad_ros.run.plan import RunPlan, plan_run, write_parameter_file
 from quad_ros.ros import codecs
 from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.bag.format import typestore
@@ -104,7 +106,7 @@ def subprocess_env(domain: int | None = None) -> dict[str, str]:
 class Run:
     """One run of the graph and what its bag holds."""
 
-    plan: graph.RunPlan
+    plan: RunPlan
     out: Path
     outcome: graph.RunOutcome | None = None
     _records: list | None = field(default=None, repr=False)
@@ -183,7 +185,7 @@ class Run:
 
 def fly(scenario: str, folder: Path, **plan_options) -> Run:
     """``graph.run`` in this process (every node in it)."""
-    plan = graph.plan_run(scenario, **plan_options)
+    plan = plan_run(scenario, **plan_options)
     outcome = graph.run(plan, folder, progress=False)
     assert not outcome.interrupted
     return Run(plan, folder, outcome)
@@ -196,7 +198,7 @@ def fly_cli(scenario: str, folder: Path, *options: str) -> tuple[Run, int, str]:
         code = cli.main(["run", scenario, "--out", str(folder), "--quiet", *options])
     seed = next((int(v) for k, v in zip(options, options[1:]) if k == "--seed"), None)
     duration = next((float(v) for k, v in zip(options, options[1:]) if k == "--duration"), None)
-    plan = graph.plan_run(scenario, seed=seed, duration_s=duration,
+    plan = plan_run(scenario, seed=seed, duration_s=duration,
                           realtime="--realtime" in options)
     return Run(plan, folder), code, stdout.getvalue()
 
@@ -263,7 +265,7 @@ def short_other_seed(tmp_path_factory):
 @pytest.fixture(scope="module")
 def short_rclpy(tmp_path_factory):
     """SHORT in one process through plain rclpy: the nodes on one executor, no bus."""
-    plan = graph.plan_run("mission_noisy", **SHORT)
+    plan = plan_run("mission_noisy", **SHORT)
     out = tmp_path_factory.mktemp("short_rclpy")
     outcome = graph.run(plan, out, progress=False, transport="rclpy")
     assert outcome.ended is None and not outcome.interrupted
@@ -273,7 +275,7 @@ def short_rclpy(tmp_path_factory):
 @pytest.fixture(scope="module")
 def short_processes(tmp_path_factory):
     """A ``--processes`` run of SHORT, as ``graph.run(plan, out, processes=True)`` does it."""
-    plan = graph.plan_run("mission_noisy", **SHORT)
+    plan = plan_run("mission_noisy", **SHORT)
     out = tmp_path_factory.mktemp("short_p")
     outcome = graph.run(plan, out, processes=True, progress=False)
     assert outcome.ended is None and not outcome.interrupted
@@ -604,14 +606,14 @@ def test_slow_sensors_make_the_estimator_follow_clock_in_one_process_or_many(tmp
     # the command of the tick before announces it to the estimator, which then
     # estimates it at once. One process or many give the same estimates.
     def slow_plan():
-        plan = graph.plan_run("mission_noisy", seed=3, duration_s=0.5)
+        plan = plan_run("mission_noisy", seed=3, duration_s=0.5)
         plan.sections["/**"].update({"imu_rate_hz": 50.0, "gyro_rate_hz": 50.0})
         return plan
 
     runs = []
     for processes in (False, True):
         plan, out = slow_plan(), tmp_path / f"p{int(processes)}"
-        params_file = graph.write_parameter_file(plan, out / "params.yaml")
+        params_file = write_parameter_file(plan, out / "params.yaml")
         runner = graph.run_processes if processes else graph.run_in_process
         runner(plan, params_file, out / "bag", timeout_s=30.0)
         runs.append(Run(plan, out))

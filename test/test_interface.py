@@ -39,7 +39,7 @@ from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy,
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, NavSatFix
 
-from quad_ros import graph
+from quad_ros.run.plan import plan_run, write_parameter_file
 from quad_ros.ros import registry
 from quad_ros.bag.reader import bag_info
 from quad_ros.ros.bus import LocalBus
@@ -134,8 +134,8 @@ def sim_time_follower(tool: Tool) -> list[float]:
 def test_in_one_process_every_node_shows_the_wiring_of_its_registry_entry(tool, tmp_path):
     """``ros2 node info`` of each node of an in-process graph (local bus) lists the
     publishers and subscriptions its registry entry has."""
-    plan = graph.plan_run("mission_noisy")
-    params = graph.write_parameter_file(plan, tmp_path / "params.yaml")
+    plan = plan_run("mission_noisy")
+    params = write_parameter_file(plan, tmp_path / "params.yaml")
     context = rclpy.Context()
     rclpy.init(args=["t", "--ros-args", "--params-file", str(params)], context=context)
     bus = LocalBus()

@@ -35,7 +35,7 @@ import rclpy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from quad_ros import graph
+from quad_ros.run.plan import plan_run, write_parameter_file
 from quad_ros.ros import conversions, codecs
 from quad_ros.core.estimation import fusion
 from quad_ros.core.vehicle.frames import euler_to_quaternion
@@ -58,8 +58,8 @@ CHANNELS = {"gps": ("gps",), "imu": ("imu_orientation", "imu_specific_force"),
 @pytest.fixture(scope="module")
 def context(tmp_path_factory):
     # A long scenario: the examples never reach its end.
-    plan = graph.plan_run("mission_noisy", seed=0, duration_s=3600.0)
-    params = graph.write_parameter_file(plan, tmp_path_factory.mktemp("properties") / "p.yaml")
+    plan = plan_run("mission_noisy", seed=0, duration_s=3600.0)
+    params = write_parameter_file(plan, tmp_path_factory.mktemp("properties") / "p.yaml")
     ctx = rclpy.Context()
     rclpy.init(args=["test_properties", "--ros-args", "--params-file", str(params)], context=ctx)
     yield ctx

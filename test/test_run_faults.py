@@ -31,6 +31,7 @@ from pathlib import Path
 import pytest
 
 from quad_ros import cli
+from quad_ros.cli import run as cli_run
 from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.ros.domain import DomainBusy, DomainClaim, domain_id
 
@@ -199,12 +200,12 @@ def test_a_signal_before_the_run_says_so_in_one_line(tmp_path, capfd):
         os.kill(os.getpid(), signal.SIGTERM)
 
     # The signal comes while the scenario is being loaded, before any node exists.
-    original = cli.Path
+    original = cli_run.Path
     try:
-        cli.Path = lambda *a: (stop(), original(*a))[1]
+        cli_run.Path = lambda *a: (stop(), original(*a))[1]
         code = cli.main(["run", "hover", "--out", str(tmp_path / "out"), "--quiet"])
     finally:
-        cli.Path = original
+        cli_run.Path = original
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
     captured = capfd.readouterr()

@@ -37,7 +37,8 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from quad_ros import cli, sweep
+from quad_ros import cli
+from quad_ros.sweep.spec import SweepSpec, check_combinations, combinations, parse_seeds, parse_setting
 from quad_ros.sweep.consistency import (POSE_INDEX, TWIST_INDEX, AverageSeries, Consistency, Series,
                                         nees_of_run)
 from quad_ros.core.params.getters import ParameterError
@@ -274,25 +275,25 @@ def test_set_keys_are_checked_with_the_closest_name_and_values_read_as_ros_reads
                               "--set", "estimator.use_specific_forc=true,false")
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and "did you mean 'use_specific_force'" in err
-    setting = sweep.parse_setting("controller.q_diag=[10, 10, 1, 1, 1, 1, 1, 1, 1, 0.1, 0.1, 0.1],"
+    setting = parse_setting("controller.q_diag=[10, 10, 1, 1, 1, 1, 1, 1, 1, 0.1, 0.1, 0.1],"
                                   "[1, 1, 1, 1, 1, 1, 1, 1, 1, 0.1, 0.1, 0.1]")
     assert setting.section == "/**/controller" and setting.name == "q_diag"
     assert setting.values[0][0] == 10.0 and isinstance(setting.values[0][0], float)
-    shared = sweep.parse_setting("vehicle.mass_kg=0.3,1e-1,1")
+    shared = parse_setting("vehicle.mass_kg=0.3,1e-1,1")
     assert (shared.section, shared.values) == ("/**", [0.3, 0.1, 1.0])
-    assert sweep.parse_setting("plant.wind.enabled=true,false").values == [True, False]
+    assert parse_setting("plant.wind.enabled=true,false").values == [True, False]
     with pytest.raises(ParameterError, match="belongs to /\\*\\*/controller"):
-        sweep.parse_setting("estimator.q_diag=[1]")
+        parse_setting("estimator.q_diag=[1]")
     with pytest.raises(ParameterError, match="--seeds"):
-        sweep.parse_setting("run_seed=1,2")
-    assert sweep.parse_seeds("0-3,2,9") == [0, 1, 2, 3, 9]
+        parse_setting("run_seed=1,2")
+    assert parse_seeds("0-3,2,9") == [0, 1, 2, 3, 9]
     with pytest.raises(ParameterError):
-        sweep.parse_seeds("5-1")
+        parse_seeds("5-1")
     # A value the run refuses is refused before anything runs, naming the combination.
-    spec = sweep.SweepSpec("mission_noisy", [0], [sweep.parse_setting("vehicle.mass_kg=0.3,-1")],
+    spec = SweepSpec("mission_noisy", [0], [parse_setting("vehicle.mass_kg=0.3,-1")],
                            core=True, duration_s=1.0)
     with pytest.raises(ParameterError, match="vehicle.mass_kg=-1.0"):
-        sweep.check_combinations(spec, sweep.combinations(spec.settings))
+        check_combinations(spec, combinations(spec.settings))
 
 
 # --- ANEES and ANIS --------------------------------------------------------------------

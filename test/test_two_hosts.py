@@ -37,7 +37,8 @@ from pathlib import Path
 
 import pytest
 
-from quad_ros import graph
+from quad_ros.run import graph
+from quad_ros.run.plan import plan_run
 from quad_ros.bag.format import typestore
 from quad_ros.ros.codecs import header_stamp_ns
 
@@ -185,7 +186,7 @@ def test_two_hosts_fly_the_same_messages_as_one_process_through_a_link_cut(hosts
     # The link was down while flying: the plant offered ticks again, and went on.
     assert figures["node_counts"]["/quad/plant"]["ticks_offered_again"] > 0
 
-    plan = graph.plan_run(SCENARIO, seed=SEED, duration_s=DURATION_S)
+    plan = plan_run(SCENARIO, seed=SEED, duration_s=DURATION_S)
     graph.run(plan, tmp_path / "one_process", progress=False)
     across, alone = messages(out / "bag"), messages(tmp_path / "one_process" / "bag")
     assert set(across) == set(alone)
