@@ -48,25 +48,16 @@ from setuptools import find_packages, setup
 
 PACKAGE = "quad_ros"
 
-def _registry():
-    """quad_ros/ros/registry.py, read by path: it imports nothing, and nothing of the
-    package is installed yet when this script runs."""
-    import importlib.util  # noqa: PLC0415
-
-    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), PACKAGE, "ros", "registry.py")
-    spec = importlib.util.spec_from_file_location("quad_ros_registry", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
-REGISTRY = _registry()
-#: One executable per node (``ros2 run quad_ros <name>``), from the node registry.
-NODES = {entry.executable: entry.entry_point for entry in REGISTRY.NODES.values()}
+# The node registry of the source tree: it imports neither ROS nor numpy, and
+# nothing of the package is installed yet when this script runs.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from quad_ros.ros.registry import console_scripts  # noqa: E402
 
 # Console scripts: the bringup and one executable per node.
-CONSOLE_SCRIPTS = REGISTRY.console_scripts()
+CONSOLE_SCRIPTS = console_scripts()
+#: One executable per node (``ros2 run quad_ros <name>``), from the node registry.
+NODES = {name.strip(): target.strip() for name, target in
+         (script.split("=") for script in CONSOLE_SCRIPTS) if name.strip() != "quad-ros"}
 
 #: Setuptools commands that build a wheel; only a wheel needs the launchers.
 WHEEL_COMMANDS = ("bdist_wheel", "editable_wheel")

@@ -46,7 +46,9 @@ from quad_ros.ros import conversions, registry, codecs
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.nodes.controller import ControllerNode
 from quad_ros.nodes.plant import PlantNode
-from quad_ros.nodes.sensors import GpsNode
+from quad_ros.nodes.sensor import sensor_node
+
+GpsNode = sensor_node("gps")
 
 ROOT = Path(__file__).resolve().parents[1]
 HOVER = VehicleParams().hover_gamma
@@ -293,7 +295,8 @@ def test_a_valid_run_time_parameter_is_applied(context):
 
 # --- bad parameter files and bad command lines ---------------------------------------------
 
-NODE_CODE = "import sys; from quad_ros.nodes.{module} import {function}; sys.exit({function}())"
+NODE_CODE = ("import sys; from quad_ros.nodes.{module} import {name}; "
+             "sys.exit({function}())")
 
 #: case -> (node module, entry, parameter file text, what the one line must name)
 BAD_FILES = {
@@ -307,7 +310,7 @@ BAD_FILES = {
                             "    realtime_factor: .nan\n", "realtime_factor"),
     "text for a number": ("plant", "main", "/**:\n  ros__parameters:\n"
                           "    physics_rate_hz: fast\n", "physics_rate_hz"),
-    "negative gps sigma": ("sensors", "gps_main", "/**/gps:\n  ros__parameters:\n"
+    "negative gps sigma": ("sensor", "mains.gps", "/**/gps:\n  ros__parameters:\n"
                            "    sigma_m: [0.5, -0.5, 0.5]\n", "sigma_m"),
     "q_diag of 11": ("controller", "main", "/**/controller:\n  ros__parameters:\n"
                      "    q_diag: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n",
@@ -339,7 +342,8 @@ def refused(tmp_path_factory):
         path = folder / f"{case.replace(' ', '_')}.yaml"
         path.write_text(text)
         children[case] = subprocess.Popen(
-            [sys.executable, "-c", NODE_CODE.format(module=module, function=function),
+            [sys.executable, "-c", NODE_CODE.format(module=module, function=function,
+                                                    name=function.split(".")[0]),
              "--ros-args", "--params-file", str(path)],
             cwd=ROOT, env=subprocess_env(), stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -373,7 +377,7 @@ def one_line_error(result, prefix: str, named: str) -> None:
 @pytest.mark.parametrize("case", list(BAD_FILES))
 def test_a_node_started_with_a_bad_parameter_file_says_why_in_one_line(refused, case):
     module, function, _, named = BAD_FILES[case]
-    role = "gps" if function == "gps_main" else module
+    role = function.split(".")[-1] if module == "sensor" else module
     one_line_error(refused[case], f"{role}: error: ", named)
     assert refused[case][0] == 2
     assert refused[case][1] == ""

@@ -240,12 +240,14 @@ def test_an_exception_still_leaves_a_readable_bag(tmp_path):
 #: A script that writes /clock messages as fast as it can until a signal.
 WRITE_UNTIL_SIGNAL = textwrap.dedent("""
     import sys
-    from quad_ros.bag import BagWriter, sigterm_as_keyboard_interrupt, typestore
+    from quad_ros import signals
+    from quad_ros.bag.format import typestore
+    from quad_ros.bag.writer import BagWriter
 
     store = typestore()
     Clock = store.types["rosgraph_msgs/msg/Clock"]
     Time = store.types["builtin_interfaces/msg/Time"]
-    sigterm_as_keyboard_interrupt()
+    signals.install()  # SIGINT and SIGTERM raise: the bag's context closes it
     written = 0
     try:
         with BagWriter(sys.argv[1]) as bag:
@@ -298,7 +300,8 @@ def test_a_signal_leaves_every_message_written_before_it_readable(tmp_path, sign
 INTERRUPT_AT_RANDOM = textwrap.dedent("""
     import random, signal, sys
     from pathlib import Path
-    from quad_ros.bag import BagWriter, bag_info
+    from quad_ros.bag.reader import bag_info
+    from quad_ros.bag.writer import BagWriter
 
     def interrupt(signum, frame):
         raise KeyboardInterrupt
@@ -362,7 +365,8 @@ def test_sigkill_leaves_every_whole_chunk_for_repair(tmp_path):
 #: A script that writes /clock until its bag stops: the file may not grow past a limit.
 WRITE_UNTIL_STOPPED = textwrap.dedent("""
     import resource, signal, sys
-    from quad_ros.bag import BagStopped, BagWriter, typestore
+    from quad_ros.bag.format import typestore
+    from quad_ros.bag.writer import BagStopped, BagWriter
 
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails instead
     limit = int(sys.argv[2])

@@ -93,7 +93,7 @@ ON_THE_GROUND = ([2.5, 2.5, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.0)
 def test_landing_defaults_are_the_shipped_parameters():
     # LandingSettings() (a TrackingController built without landing=) must land as
     # the nodes do: its defaults are config/default.yaml's landing.*, kept equal here.
-    from quad_ros.core.configs import landing_settings
+    from quad_ros.core.control.config import landing_settings
     from quad_ros.core.params.files import load_profile
 
     assert landing_settings(load_profile("default", "controller")) == LandingSettings()

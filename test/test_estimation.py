@@ -36,7 +36,8 @@ from scipy.stats import chi2
 from quad_ros.core.estimation.filters import (ATTITUDE_ROWS, ExtendedKalmanFilter,
                                               HoverKalmanFilter, MEASUREMENT_MATRIX, POSITION_ROWS,
                                               RATE_ROWS, finite_covariance, finite_vector)
-from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION, INVALID_COVARIANCE, InnovationGates
+from quad_ros.core.estimation.config import estimator_config
+from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION, INVALID_COVARIANCE, gate_threshold
 from quad_ros.core.estimation.noise import (INITIAL_SIGMA_KEYS, discrete_process_noise,
                                             initial_covariance, process_noise_density)
 from quad_ros.core.estimation.settings import estimator_from_params
@@ -357,7 +358,7 @@ def test_ekf_updates_are_filterpy_updates():
     rng = np.random.default_rng(7)
     x, P = random_prior(6)
     x[3:6] = [1.0, -0.5, 0.3]
-    ekf = ExtendedKalmanFilter(VEHICLE, DT, Q, P, x, use_specific_force=True)
+    ekf = ExtendedKalmanFilter(VEHICLE, DT, Q, P, x)
     ref = filterpy_reference(x, P)
     for step in range(60):
         gamma = U0 + rng.uniform(-0.1, 0.1, 4)
@@ -487,12 +488,12 @@ def test_idle_rotors_near_the_ground_mean_landed_and_high_up_a_fall(kind):
 def test_at_rest_the_accelerometer_reads_the_grounds_support(kind):
     # Rotors idle: in flight the model would predict no specific force at all; at
     # rest the accelerometer reads g, up.
-    gate = InnovationGates(specific_force_sd=5.0)
+    gate = gate_threshold(5.0, 3)
     resting = HoverKalmanFilter(AD, BD, U0, Q, P0, np.zeros(12), vehicle=VEHICLE,
-                                    gates=gate, ground_height_m=GROUND_HEIGHT_M) \
+                                ground_height_m=GROUND_HEIGHT_M) \
         if kind == "kf" else ExtendedKalmanFilter(VEHICLE, DT, Q, P0, np.zeros(12),
-                                                      gates=gate, ground_height_m=GROUND_HEIGHT_M)
-    flying = HoverKalmanFilter(AD, BD, U0, Q, P0, np.zeros(12), vehicle=VEHICLE, gates=gate)
+                                                  ground_height_m=GROUND_HEIGHT_M)
+    flying = HoverKalmanFilter(AD, BD, U0, Q, P0, np.zeros(12), vehicle=VEHICLE)
     resting.predict(np.zeros(4))
     flying.predict(np.zeros(4))
     reading = np.array([0.01, -0.02, VEHICLE.gravity_mps2 + 0.03])
@@ -500,10 +501,10 @@ def test_at_rest_the_accelerometer_reads_the_grounds_support(kind):
     P = resting.P
     S = R_FORCE + 9.8 ** 2 * np.array([[P[7, 7], -P[7, 6], 0], [-P[6, 7], P[6, 6], 0], [0, 0, 0]])
     innovation = reading - [0, 0, VEHICLE.gravity_mps2]
-    assert resting.update_specific_force(reading, np.zeros(4), R_FORCE) == ACCEPTED
+    assert resting.update_specific_force(reading, np.zeros(4), R_FORCE, gate) == ACCEPTED
     assert resting.last_nis == pytest.approx(float(innovation @ np.linalg.solve(S, innovation)),
                                              rel=1e-9)
-    assert flying.update_specific_force(reading, np.zeros(4), R_FORCE) == INNOVATION
+    assert flying.update_specific_force(reading, np.zeros(4), R_FORCE, gate) == INNOVATION
 
 
 def test_resting_specific_force_jacobian_matches_finite_differences():
@@ -637,7 +638,7 @@ def run_nonlinear_monte_carlo(seed=20):
     attitude_peak = 0.0
     for run in range(EKF_RUNS):
         truth = start + np.linalg.cholesky(P0) @ rng.standard_normal(12)
-        filters = (ExtendedKalmanFilter(VEHICLE, DT, Q, P0, start, use_specific_force=True),
+        filters = (ExtendedKalmanFilter(VEHICLE, DT, Q, P0, start),
                    HoverKalmanFilter(AD, BD, U0, Q, P0, start, vehicle=VEHICLE))
         for k in range(EKF_STEPS):
             gamma = manoeuvre(k)
@@ -712,7 +713,6 @@ def test_default_profile_builds_the_hover_filter():
     start = np.r_[0, 0, 5, np.zeros(9)]
     kf = estimator_from_params(VEHICLE, ESTIMATOR_VALUES, DT, start)
     assert isinstance(kf, HoverKalmanFilter)
-    assert kf.use_specific_force is ESTIMATOR_VALUES["use_specific_force"]
     np.testing.assert_allclose(kf.Q, Q, rtol=1e-6, atol=1e-14)
     sigmas = [ESTIMATOR_VALUES[f"initial_sigma.{key}"] for key in INITIAL_SIGMA_KEYS]
     np.testing.assert_allclose(np.sqrt(np.diag(kf.P))[[0, 3, 6, 9]], sigmas)
@@ -745,7 +745,7 @@ def test_bad_parameters_raise_naming_the_key(key, value, kind):
     else:
         values[key] = value
     with pytest.raises(ParameterError, match=key.replace(".", r"\.")):
-        estimator_from_params(VEHICLE, values, DT, np.zeros(12))
+        estimator_config(values)  # the filter, and what it fuses
 
 
 def test_bad_period_and_initial_state_raise():

@@ -40,8 +40,11 @@ from quad_ros.core.vehicle.model import Quadcopter, derivative
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.core.params.files import load_profile, load_run_parameters, node_parameters
 from quad_ros.core.rng import make_rng
-from quad_ros.core.sensors.models import (GpsParams, GpsSensor, GyroParams, GyroSensor, ImuParams,
-                                          ImuSensor, fix_to_enu)
+from quad_ros.core.sensors.gps import GpsParams, GpsSensor
+from quad_ros.core.sensors.gyro import GyroParams, GyroSensor
+from quad_ros.core.sensors.imu import ImuParams, ImuSensor
+from quad_ros.core.geodesy import fix_to_enu
+from quad_ros.core.sensors.spec import Truth
 from quad_ros.core.trajectory import trajectory_from_params
 from quad_ros.core.vehicle.wind import WindModel, WindParams
 
@@ -70,7 +73,7 @@ def state_through_odometry(x):
 
 def fly(scenario, seed=0):
     """The law in the core closed loop of a shipped scenario, in the order the
-    lockstep graph runs a tick (as ``quad_ros.core.simulation`` flies the LQR):
+    lockstep graph runs a tick (as ``quad_ros.core.closed_loop`` flies the LQR):
     sensors at t_k, estimator, reference, law, then the plant over one period.
     The law feeds back the estimate when the scenario has an estimator, else the
     ground truth; without wind the plant has no air model (the Q3 model)."""
@@ -123,18 +126,18 @@ def measure(estimator, sensors, t, plant, vehicle, gamma):
     gps, imu, gyro = sensors
     x = plant.state
     if gps.due(t):
-        fix = gps.measure(x[0:3])
+        fix = gps.measure(Truth(x))
         enu = fix_to_enu(fix.latitude_deg, fix.longitude_deg, fix.altitude_m, gps.params.datum)
         estimator.update_position(enu, fix.covariance_enu_m2)
     if imu.due(t):
-        sample = imu.measure(x, plant.acceleration_mps2, vehicle.gravity_mps2)
+        sample = imu.measure(Truth(x, plant.acceleration_mps2, vehicle.gravity_mps2))
         estimator.update_attitude(quaternion_to_euler(*sample.orientation_xyzw),
                                   sample.orientation_covariance)
-        if estimator.use_specific_force and gamma is not None:
+        if gamma is not None:  # the shipped estimator fuses the specific force
             estimator.update_specific_force(sample.specific_force_body_mps2, gamma,
                                             sample.specific_force_covariance)
     if gyro.due(t):
-        sample = gyro.measure(x)
+        sample = gyro.measure(Truth(x))
         estimator.update_rates(sample.rates_body_radps, sample.covariance)
 
 

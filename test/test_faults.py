@@ -36,21 +36,30 @@ from quad_ros import cli
 from quad_ros.run.plan import plan_run
 from quad_ros.ros import conversions, codecs
 from quad_ros.bag.reader import read_bag
-from quad_ros.core.configs import sensor_config, tick_stamp_ns
+from quad_ros.core.sensors.config import sensor_config
+from quad_ros.core.timing import tick_stamp_ns
 from quad_ros.core.metrics.faults import fault_figures, window_metrics
-from quad_ros.core.sensors.faults import (FAULTY_SENSORS, SensorFaults, Window, faults_from_params,
-                                          is_invalid)
+from quad_ros.core import sensors
+from quad_ros.core.sensors.faults import SensorFaults, Window, faults_from_params
+from quad_ros.core.sensors.spec import Truth
 from quad_ros.core.vehicle.frames import quaternion_to_euler
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.params.known_keys import check_known_keys
 from quad_ros.core.params.files import (load_profile, load_run_parameters, node_parameters,
                                         scenario_names)
-from quad_ros.core.sensors.models import (COVARIANCE_TYPE_DIAGONAL_KNOWN, COVARIANCE_TYPE_UNKNOWN,
-                                          STATUS_FIX, STATUS_NO_FIX, GeodeticDatum, fix_to_enu)
+from quad_ros.core.sensors.gps import (COVARIANCE_TYPE_DIAGONAL_KNOWN, COVARIANCE_TYPE_UNKNOWN,
+                                       STATUS_FIX, STATUS_NO_FIX)
+from quad_ros.core.geodesy import GeodeticDatum, fix_to_enu
 from quad_ros.core.closed_loop import run_scenario, simulate
 from quad_ros.ros.bus import LocalBus
-from quad_ros.nodes.sensors import GpsNode, GyroNode, ImuNode
+from quad_ros.nodes.sensor import sensor_node
 
+GpsNode = sensor_node("gps")
+GyroNode = sensor_node("gyro")
+ImuNode = sensor_node("imu")
+
+#: The sensors that can fail: every sensor of the catalog.
+FAULTY_SENSORS = sensors.NAMES
 G = 9.8
 DATUM = GeodeticDatum()
 RUN_SEED = 7
@@ -85,12 +94,20 @@ def values_of(sensor: str, **faults) -> dict:
 
 
 def measure(sensor, name: str, t: float):
-    x = truth(t)
-    if name == "gps":
-        return sensor.measure(x[0:3])
-    if name == "imu":
-        return sensor.measure(x, acceleration(t), G)
-    return sensor.measure(x)
+    return sensor.measure(Truth(truth(t), acceleration(t), G))
+
+
+def is_invalid(sample) -> bool:
+    """Whether a sample carries the outage markers: no fix, or every covariance it
+    carries marked not provided (REP-145)."""
+    if hasattr(sample, "status"):
+        return sample.status == STATUS_NO_FIX
+    covariances = [v for k, v in vars_of(sample).items() if k.endswith("covariance")]
+    return all(c[0] == -1.0 for c in covariances)
+
+
+def vars_of(sample) -> dict:
+    return {name: getattr(sample, name) for name in type(sample).__slots__}
 
 
 def sample_run(name: str, duration_s: float = 3.0, run_seed: int = RUN_SEED, **faults
@@ -175,10 +192,10 @@ def test_a_bad_fault_parameter_is_refused_in_one_line_naming_it(sensor, key, val
 
 
 def test_an_unknown_sensor_is_refused():
-    with pytest.raises(ParameterError, match="unknown sensor 'baro'"):
-        faults_from_params("baro", values_of("gps"))
-    with pytest.raises(ParameterError, match="unknown sensor 'baro'"):
-        sensor_config("baro", values_of("gps"))
+    with pytest.raises(ParameterError, match="unknown sensor 'lidar'"):
+        faults_from_params("lidar", values_of("gps"))
+    with pytest.raises(ParameterError, match="unknown sensor 'lidar'"):
+        sensor_config("lidar", values_of("gps"))
     with pytest.raises(ParameterError, match="unknown sensor 'lidar'"):
         SensorFaults("lidar")
 
@@ -211,19 +228,17 @@ def test_a_window_is_start_included_end_excluded_on_whole_nanoseconds():
 
 @pytest.mark.parametrize("sensor", FAULTY_SENSORS)
 def test_without_faults_the_sensor_gives_the_clean_samples_bit_for_bit(sensor):
-    from quad_ros.core.configs import SENSOR_MODELS  # noqa: PLC0415
-    from quad_ros.core.rng import make_rng  # noqa: PLC0415
-
-    params_class, model = SENSOR_MODELS[sensor]
-    params = params_class.from_params(values_of(sensor))
-    plain = model(params, make_rng(RUN_SEED, params.seed))
+    spec = sensors.spec_of(sensor)
+    params = spec.params.from_params(values_of(sensor))
+    plain = spec.model.seeded(params, RUN_SEED)
     faulty = sample_run(sensor)
     clean = {}
     for k in range(301):
         t = k * CONTROL_DT_S
         if plain.due(t):
             clean[tick_stamp_ns(k, 10, 0.001)] = measure(plain, sensor, t)
-    assert faulty == clean and len(clean) == {"gps": 31}.get(sensor, 301)
+    # 3 s sampled at the sensor's rate, the first instant and the last included.
+    assert faulty == clean and len(clean) == round(3.0 * params.rate_hz) + 1
 
 
 def faulty_and_clean(sensor: str, kind: str, **extra):
@@ -378,14 +393,9 @@ def expected_messages(sensor: str, ticks: int, overrides: dict) -> list:
         odom = conversions.odometry_from_state(truth(k * 0.01), stamp)
         if not core.due(stamp * 1e-9):
             continue
-        if sensor == "gps":
-            sent.append(conversions.navsatfix(core.measure(odom.position), stamp))
-        elif sensor == "imu":
-            sample = core.measure(conversions.state_from_odometry(odom), acceleration(k * 0.01), G)
-            sent.append(conversions.imu_message(sample, stamp))
-        else:
-            sent.append(conversions.gyro_message(core.measure([0.0] * 9 + list(odom.angular)),
-                                              stamp))
+        sample = core.measure(Truth(conversions.state_from_odometry(odom),
+                                    acceleration(k * 0.01), G))
+        sent.append(conversions.sensor_message(sensors.spec_of(sensor), sample, stamp))
     return sent
 
 

@@ -90,6 +90,6 @@ def test_bench_quick_writes_the_figures(tmp_path):
     # The profile times the roles' callbacks; together they fit in a tick's wall time.
     profile = dict(report["profile_us_per_tick"])
     tick_us = profile.pop("(wall time of a tick)")
-    for role in ("PlantNode", "EstimatorNode", "ControllerNode", "GyroNode", "Recorder"):
+    for role in ("plant.", "estimator.", "controller.", "gyro.", "Recorder"):
         assert any(name.startswith(role) for name in profile), role
     assert 0 < sum(profile.values()) < tick_us

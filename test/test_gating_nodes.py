@@ -44,7 +44,11 @@ from quad_ros.nodes.controller import ControllerNode
 from quad_ros.nodes.estimator import EstimatorNode
 from quad_ros.nodes.plant import PlantNode
 from quad_ros.nodes.reference import ReferenceNode
-from quad_ros.nodes.sensors import GpsNode, GyroNode, ImuNode
+from quad_ros.nodes.sensor import sensor_node
+
+GpsNode = sensor_node("gps")
+GyroNode = sensor_node("gyro")
+ImuNode = sensor_node("imu")
 
 DURATION_S = 3.0
 TICK_NS = 10_000_000
@@ -258,8 +262,8 @@ def test_the_gates_are_parameters_that_take_effect_at_run_time():
         x = node.filter.x
         result = node.set_parameters([Parameter("innovation_gate.gps_sd", value=3.0)])[0]
         assert result.successful, result.reason
-        assert node.filter.gates.position_sd == 3.0 and node.filter.nis_gates["position"] == \
-            pytest.approx(14.156, abs=1e-3)
+        (gps,) = node.config.fusion.channels_of("gps")
+        assert gps.gate == pytest.approx(14.156, abs=1e-3)  # 3 σ on three values
         np.testing.assert_array_equal(node.filter.x, x)  # the estimate carries on
     finally:
         node.destroy_node()

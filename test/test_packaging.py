@@ -46,15 +46,16 @@ from pathlib import Path
 
 import pytest
 
+from quad_ros.core import sensors
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = "quad_ros"
 
-#: Node executable -> entry point (SPEC §5: one executable per node).
+#: Node executable -> entry point: one executable per node, each sensor of the catalog's
+#: from the one sensor node.
 NODES = {
     "plant": "quad_ros.nodes.plant:main",
-    "gps": "quad_ros.nodes.sensors:gps_main",
-    "imu": "quad_ros.nodes.sensors:imu_main",
-    "gyro": "quad_ros.nodes.sensors:gyro_main",
+    **{name: f"quad_ros.nodes.sensor:mains.{name}" for name in sensors.NAMES},
     "estimator": "quad_ros.nodes.estimator:main",
     "controller": "quad_ros.nodes.controller:main",
     "reference": "quad_ros.nodes.reference:main",

@@ -41,7 +41,11 @@ from quad_ros.nodes.estimator import EstimatorNode
 from quad_ros.nodes.parameters import declare_parameters
 from quad_ros.nodes.plant import PlantNode
 from quad_ros.nodes.reference import ReferenceNode
-from quad_ros.nodes.sensors import GpsNode, GyroNode, ImuNode
+from quad_ros.nodes.sensor import sensor_node
+
+GpsNode = sensor_node("gps")
+GyroNode = sensor_node("gyro")
+ImuNode = sensor_node("imu")
 
 NODE_CLASSES = {cls.ROLE: cls for cls in (PlantNode, GpsNode, ImuNode, GyroNode, EstimatorNode,
                                           ControllerNode, ReferenceNode, ClockNode)}

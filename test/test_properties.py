@@ -37,10 +37,11 @@ from hypothesis import strategies as st
 
 from quad_ros.run.plan import plan_run, write_parameter_file
 from quad_ros.ros import conversions, codecs
-from quad_ros.core.estimation import fusion
+from quad_ros.core.sensors import checks
 from quad_ros.core.vehicle.frames import euler_to_quaternion
 from quad_ros.core.vehicle.params import VehicleParams
-from quad_ros.core.sensors.models import UNKNOWN_COVARIANCE, GeodeticDatum, diagonal_covariance
+from quad_ros.core.sensors.spec import UNKNOWN_COVARIANCE, diagonal_covariance
+from quad_ros.core.geodesy import GeodeticDatum
 from quad_ros.nodes.estimator import EstimatorNode
 from quad_ros.nodes.plant import PlantNode
 
@@ -196,7 +197,7 @@ def finite_fields(sensor: str, fields: dict, channel: str) -> bool:
 
 def totals(counts: dict, channel: str) -> tuple[int, int, int]:
     """(accepted, rejected, rejected summed over the reasons) of ``channel``."""
-    reasons = sum(counts.get(f"{channel}_rejected_{r}", 0) for r in fusion.REASONS)
+    reasons = sum(counts.get(f"{channel}_rejected_{r}", 0) for r in checks.REASONS)
     return counts.get(f"{channel}_accepted", 0), counts.get(f"{channel}_rejected", 0), reasons
 
 

@@ -26,9 +26,11 @@ from scipy.stats import chi2
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.params.files import load_profile
 from quad_ros.core.rng import make_rng
-from quad_ros.core.sensors.models import (UNKNOWN_COVARIANCE, GeodeticDatum, GpsParams, GpsSensor,
-                                          GyroParams, GyroSensor, ImuParams, ImuSensor,
-                                          RateSchedule, enu_to_fix, fix_to_enu)
+from quad_ros.core.sensors.spec import UNKNOWN_COVARIANCE, RateSchedule, Truth
+from quad_ros.core.geodesy import GeodeticDatum, enu_to_fix, fix_to_enu
+from quad_ros.core.sensors.gps import GpsParams, GpsSensor
+from quad_ros.core.sensors.gyro import GyroParams, GyroSensor
+from quad_ros.core.sensors.imu import ImuParams, ImuSensor
 
 #: Normal quantile of the mean and correlation bounds: |Z| > 5 has probability 5.7e-7.
 Z_BOUND = 5.0
@@ -46,6 +48,11 @@ WGS84_E2 = WGS84_F * (2.0 - WGS84_F)
 def state_with(attitude=(0.0, 0.0, 0.0), rates=(0.0, 0.0, 0.0)) -> list[float]:
     """A 12-state vector at the origin with the given Euler angles and body rates."""
     return [0.0] * 6 + list(attitude) + list(rates)
+
+
+def at(position_enu_m) -> Truth:
+    """The truth of a vehicle at rest, level, at ``position_enu_m``."""
+    return Truth([*position_enu_m] + [0.0] * 9)
 
 
 def assert_gaussian(errors: np.ndarray, sigma: float) -> None:
@@ -92,15 +99,15 @@ def test_sensors_with_the_same_seed_repeat_and_differ_between_kinds():
     a = ImuSensor.seeded(ImuParams(), 7)
     b = ImuSensor.seeded(ImuParams(), 7)
     c = ImuSensor.seeded(ImuParams(), 8)
-    samples_a = [a.measure(state, (0.0, 0.0, 0.0), G) for _ in range(50)]
-    assert samples_a == [b.measure(state, (0.0, 0.0, 0.0), G) for _ in range(50)]
-    assert all(x != y for x, y in zip(samples_a, (c.measure(state, (0.0, 0.0, 0.0), G)
+    samples_a = [a.measure(Truth(state, (0.0, 0.0, 0.0), G)) for _ in range(50)]
+    assert samples_a == [b.measure(Truth(state, (0.0, 0.0, 0.0), G)) for _ in range(50)]
+    assert all(x != y for x, y in zip(samples_a, (c.measure(Truth(state, (0.0, 0.0, 0.0), G))
                                                   for _ in range(50))))
     # The gyro (seed 3) and the IMU (seed 2) of one run draw different noise.
     gyro = GyroSensor.seeded(GyroParams(sigma_radps=1.0), 7)
     imu = ImuSensor.seeded(ImuParams(orientation_sigma_rad=0.0, specific_force_sigma_mps2=1.0), 7)
-    gyro_noise = gyro.measure(state_with()).rates_body_radps
-    imu_noise = imu.measure(state_with(), (0.0, 0.0, -G), G).specific_force_body_mps2
+    gyro_noise = gyro.measure(Truth(state_with())).rates_body_radps
+    imu_noise = imu.measure(Truth(state_with(), (0.0, 0.0, -G), G)).specific_force_body_mps2
     assert gyro_noise != pytest.approx(imu_noise, abs=1e-6)
 
 
@@ -162,14 +169,14 @@ def test_gps_geodesy_against_the_ellipsoid_radii():
     prime_vertical = WGS84_A / math.sqrt(w)
     h = DATUM.altitude_m
 
-    north = gps.measure((0.0, 100.0, 0.0))
+    north = gps.measure(at((0.0, 100.0, 0.0)))
     assert math.radians(north.latitude_deg - DATUM.latitude_deg) == pytest.approx(
         100.0 / (meridian + h), rel=1e-6)
     assert north.longitude_deg == pytest.approx(DATUM.longitude_deg, abs=1e-12)
-    east = gps.measure((100.0, 0.0, 0.0))
+    east = gps.measure(at((100.0, 0.0, 0.0)))
     assert math.radians(east.longitude_deg - DATUM.longitude_deg) == pytest.approx(
         100.0 / ((prime_vertical + h) * math.cos(phi)), rel=1e-6)
-    up = gps.measure((0.0, 0.0, 10.0))
+    up = gps.measure(at((0.0, 0.0, 10.0)))
     assert up.altitude_m == pytest.approx(h + 10.0, abs=1e-6)
     assert (up.latitude_deg, up.longitude_deg) == pytest.approx(
         (DATUM.latitude_deg, DATUM.longitude_deg), abs=1e-10)
@@ -181,11 +188,11 @@ def test_gps_noise_in_metres_matches_sigma_per_axis():
     truth = np.array([120.0, -45.0, 7.0])
     n = 10_000
     errors = np.array([fix_to_enu(f.latitude_deg, f.longitude_deg, f.altitude_m, DATUM)
-                       for f in (gps.measure(truth) for _ in range(n))]) - truth
+                       for f in (gps.measure(at(truth)) for _ in range(n))]) - truth
     for axis in range(3):
         assert_gaussian(errors[:, axis], sigma[axis])
     assert_uncorrelated(errors)
-    fix = gps.measure(truth)
+    fix = gps.measure(at(truth))
     np.testing.assert_allclose(np.reshape(fix.covariance_enu_m2, (3, 3)),
                                np.diag(np.square(sigma)), rtol=1e-15)
 
@@ -199,13 +206,13 @@ def noiseless_imu() -> ImuSensor:
 
 
 def test_imu_at_rest_level_reads_plus_g_up():
-    sample = noiseless_imu().measure(state_with(), (0.0, 0.0, 0.0), G)
+    sample = noiseless_imu().measure(Truth(state_with(), (0.0, 0.0, 0.0), G))
     assert sample.specific_force_body_mps2 == pytest.approx((0.0, 0.0, G), abs=1e-15)
     assert sample.orientation_xyzw == pytest.approx((0.0, 0.0, 0.0, 1.0), abs=1e-15)
 
 
 def test_imu_in_free_fall_reads_zero():
-    sample = noiseless_imu().measure(state_with((0.4, -0.3, 2.0)), (0.0, 0.0, -G), G)
+    sample = noiseless_imu().measure(Truth(state_with((0.4, -0.3, 2.0)), (0.0, 0.0, -G), G))
     assert sample.specific_force_body_mps2 == pytest.approx((0.0, 0.0, 0.0), abs=1e-14)
 
 
@@ -216,7 +223,7 @@ def test_imu_matches_scipy_for_tilted_accelerating_states():
         phi, theta = rng.uniform(-1.2, 1.2, 2)
         psi = rng.uniform(-math.pi, math.pi)
         acceleration = rng.normal(0.0, 3.0, 3)
-        sample = imu.measure(state_with((phi, theta, psi)), tuple(acceleration), G)
+        sample = imu.measure(Truth(state_with((phi, theta, psi)), tuple(acceleration), G))
         rotation = Rotation.from_euler("ZYX", [psi, theta, phi])  # body → world
         expected_force = rotation.inv().apply(acceleration + np.array([0.0, 0.0, G]))
         np.testing.assert_allclose(sample.specific_force_body_mps2, expected_force, atol=1e-12)
@@ -232,11 +239,12 @@ def test_imu_noise_matches_sigmas():
     attitude = np.array([0.2, -0.1, 1.0])
     acceleration = (0.5, -0.2, 1.0)
     n = 20_000
-    samples = [imu.measure(state_with(tuple(attitude)), acceleration, G) for _ in range(n)]
+    samples = [imu.measure(Truth(state_with(tuple(attitude)), acceleration, G))
+               for _ in range(n)]
     # Euler angles back from the quaternions, independently of the code under test.
     yaw_pitch_roll = Rotation.from_quat([s.orientation_xyzw for s in samples]).as_euler("ZYX")
     angle_errors = yaw_pitch_roll[:, ::-1] - attitude
-    truth_force = noiseless_imu().measure(state_with(tuple(attitude)), acceleration, G)
+    truth_force = noiseless_imu().measure(Truth(state_with(tuple(attitude)), acceleration, G))
     force_errors = (np.array([s.specific_force_body_mps2 for s in samples])
                     - np.array(truth_force.specific_force_body_mps2))
     for axis in range(3):
@@ -256,18 +264,19 @@ def test_gyro_noise_matches_sigma_around_the_true_rates():
     gyro = GyroSensor(GyroParams(sigma_radps=0.005), make_rng(2, 3))
     rates = np.array([0.3, -0.7, 1.9])
     n = 20_000
-    errors = np.array([gyro.measure(state_with(rates=tuple(rates))).rates_body_radps
+    errors = np.array([gyro.measure(Truth(state_with(rates=tuple(rates)))).rates_body_radps
                        for _ in range(n)]) - rates
     for axis in range(3):
         assert_gaussian(errors[:, axis], 0.005)
     assert_uncorrelated(errors)
-    np.testing.assert_allclose(gyro.measure(state_with()).covariance,
+    np.testing.assert_allclose(gyro.measure(Truth(state_with())).covariance,
                                np.diag([0.005 ** 2] * 3).ravel(), rtol=1e-12)
 
 
 def test_noiseless_gyro_reads_the_state_rates():
     gyro = GyroSensor(GyroParams(sigma_radps=0.0), make_rng(0, 0))
-    assert gyro.measure(state_with(rates=(0.1, 0.2, -0.3))).rates_body_radps == (0.1, 0.2, -0.3)
+    rates = gyro.measure(Truth(state_with(rates=(0.1, 0.2, -0.3)))).rates_body_radps
+    assert rates == (0.1, 0.2, -0.3)
 
 
 def test_unknown_covariance_follows_rep145():

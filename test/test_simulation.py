@@ -23,7 +23,7 @@ from closed_forms import free_fall_height, free_fall_impact
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.core.params.files import load_run_parameters, node_parameters
-from quad_ros.core.configs import control_ratio
+from quad_ros.core.timing import control_ratio
 from quad_ros.core.closed_loop import run_scenario, simulate
 
 VEHICLE = VehicleParams()
@@ -179,7 +179,7 @@ def test_a_bad_parameter_in_a_run_names_the_key():
 def test_tick_stamps_are_whole_control_periods_in_exact_nanoseconds():
     # 100 s of 10 ms ticks at 1 kHz physics, and 0.1 s ticks at 100 Hz (the seed
     # profile): every stamp is exactly tick × period, never off by a nanosecond.
-    from quad_ros.core.configs import tick_stamp_ns
+    from quad_ros.core.timing import tick_stamp_ns
 
     for steps, dt, period_ns in ((10, 1.0 / 1000.0, 10_000_000), (10, 1.0 / 100.0, 100_000_000)):
         stamps = [tick_stamp_ns(k, steps, dt) for k in range(100 * 10**9 // period_ns + 1)]

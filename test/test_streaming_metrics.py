@@ -14,7 +14,7 @@
 
 """The streamed figures against known answers and the array functions, and their bounds.
 
-:class:`quad_ros.core.streaming_metrics.FlightMetrics` must give what the
+:class:`quad_ros.core.metrics.streaming.FlightMetrics` must give what the
 array functions of :mod:`quad_ros.core.metrics` give on the whole run, fed in
 chunks of any size, while holding a number of samples that does not grow with
 the run; :class:`quad_ros.run.recorded.TickAligner` must match a bag's messages

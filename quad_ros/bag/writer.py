@@ -29,7 +29,7 @@ clean-up unless someone handles it: rclpy does after ``rclpy.init()``, and
 What nothing can clean up after (SIGKILL, a power cut) leaves every complete
 chunk on disk: the MCAP file is written unbuffered, each chunk reaching the
 operating system whole and synced to the disk (``fdatasync``) as soon as it is
-written, so ``quad-ros bag repair`` (:mod:`quad_ros.bag_repair`) rebuilds a
+written, so ``quad-ros bag repair`` (:mod:`quad_ros.bag.repair`) rebuilds a
 readable bag from them. A full disk (or any other error of the storage)
 stops the recording instead: the bag is closed in place with the chunks that
 were written, in room kept free for that (:data:`RESERVE_BYTES`, a file in the
@@ -224,7 +224,7 @@ class BagWriter:
     @property
     def stop_report(self) -> Any:
         """Once :attr:`stopped`: what the closed bag holds (a
-        :class:`quad_ros.bag_repair.RepairReport`: messages, counts, ``end_ns``),
+        :class:`quad_ros.bag.repair.RepairReport`: messages, counts, ``end_ns``),
         or ``None`` if it could not be closed."""
         return self._stop_report
 

@@ -20,7 +20,8 @@ Python loop. At each control tick ``t_k``:
 
 1. the sensors that are due sample the true state at ``t_k``;
 2. the estimator predicts from ``t_{k-1}`` with the inputs applied since, then
-   takes the new measurements;
+   takes the new measurements (:meth:`~quad_ros.core.estimation.fusion.TickFusion.fuse`,
+   as the estimator node does);
 3. the reference is sampled at ``t_k`` and the controller computes ``γ_k`` from
    the estimate (or the truth, or plays open-loop inputs);
 4. the plant integrates ``γ_k`` and the wind over ``[t_k, t_{k+1})`` at the
@@ -35,17 +36,20 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from quad_ros.core.estimation import fusion
-from quad_ros.core.configs import (contact_stamp_ns, controller_config, estimator_config,
-                                   plant_config, sensor_config, tick_stamp_ns)
-from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION
+from quad_ros.core.control.config import controller_config
+from quad_ros.core.estimation.config import estimator_config
+from quad_ros.core.estimation.fusion import tally
+from quad_ros.core.metrics.streaming import flight_figures
+from quad_ros.core.params.files import load_run_parameters, node_parameters
+from quad_ros.core.params.getters import get_bool, get_str
+from quad_ros.core.rng import make_rng
+from quad_ros.core.sensors.config import sensor_config
+from quad_ros.core.sensors.spec import Truth
+from quad_ros.core.timing import contact_stamp_ns, tick_stamp_ns
+from quad_ros.core.trajectory import trajectory_from_params
 from quad_ros.core.vehicle.model import as_commanded
 from quad_ros.core.vehicle.params import VehicleParams
-from quad_ros.core.params.getters import get_bool, get_str
-from quad_ros.core.params.files import load_run_parameters, node_parameters
-from quad_ros.core.rng import make_rng
-from quad_ros.core.metrics.streaming import flight_figures
-from quad_ros.core.trajectory import trajectory_from_params
+from quad_ros.core.vehicle.plant import plant_config
 from quad_ros.core.vehicle.wind import WindModel
 
 
@@ -64,12 +68,13 @@ class SimulationResult:
     estimate, covariance : (N, 12) and (N, 12, 12), or ``None`` without estimator.
     contacts : (N, 4): the plant's first contact with the ground after sample ``k − 1``
         and by sample ``k`` (time s, world velocity m/s at impact), NaN where there
-        was none; ``None`` when not known (see :func:`quad_ros.core.metrics.landing_metrics`).
+        was none; ``None`` when not known (see
+        :func:`quad_ros.core.metrics.flight.landing_metrics`).
     extra : ``estimator_counts`` (the estimator node's fusion counts, see
-        :func:`quad_ros.core.fusion.tally`, when there is an estimator), ``nis``
-        (``{channel: (dof, time_s, values)}``: the normalised innovation squared of
-        every update whose innovation the filter computed, fused or gated, per
-        channel of :data:`quad_ros.core.fusion.CHANNELS`), design figures.
+        :func:`quad_ros.core.estimation.fusion.tally`, when there is an estimator),
+        ``nis`` (``{channel: (dof, time_s, values)}``: the normalised innovation
+        squared of every update whose innovation the filter computed, fused or
+        gated, per fusion channel), design figures.
     """
 
     scenario: str
@@ -99,7 +104,7 @@ class SimulationResult:
         """The figures of ``metrics.json`` (SPEC §7) for this run.
 
         Computed by the accumulators a run read back from its bag goes through
-        (:mod:`quad_ros.core.streaming_metrics`), so both give the same figures.
+        (:mod:`quad_ros.core.metrics.streaming`), so both give the same figures.
         """
         figures = self.flight_figures()
         sim_time = figures.pop("sim_time_s")
@@ -121,7 +126,7 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
     ----------
     sections : mapping
         ``{node pattern: flat parameters}``, e.g. from
-        :func:`quad_ros.core.params.load_run_parameters`.
+        :func:`quad_ros.core.params.files.load_run_parameters`.
     seed : int, optional
         Run seed; defaults to the ``seed`` parameter.
     duration_s : float, optional
@@ -151,16 +156,17 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
     fixed_gamma = control.open_loop_gamma
 
     use_estimator = get_bool(shared, "scenario.estimator") or feedback == "estimate"
-    estimator = gps = imu = gyro = None
+    estimator = fusion = None
     counts: dict[str, int] = {}
-    nis: dict[str, tuple[list[float], list[float]]] = {}
+    nis: dict[str, tuple[int, list[float], list[float]]] = {}
     if use_estimator:
         estimator_cfg = estimator_config(node_parameters(sections, "estimator"))
         estimator = estimator_cfg.make_filter()
-        counts = fusion.new_counts(estimator.use_specific_force)
-        # Each behind its faults (core/faults.py), as the sensor nodes build them.
-        gps, imu, gyro = (sensor_config(role, node_parameters(sections, role)).make_sensor(seed)
-                          for role in ("gps", "imu", "gyro"))
+        fusion = estimator_cfg.fusion
+        counts = fusion.new_counts()
+        # Each behind its faults, as the sensor nodes build them.
+        sensors = [(spec.name, sensor_config(spec.name, node_parameters(sections, spec.name))
+                    .make_sensor(seed)) for spec in fusion.sensors]
 
     # Rows collected as Python lists and made arrays once at the end: a row
     # assignment into a numpy array costs about a microsecond each.
@@ -178,10 +184,19 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         if estimator is not None:
             if k > 0:
                 estimator.predict(gamma)
+            truth = Truth(x, plant.acceleration_mps2, vehicle.gravity_mps2)
+            samples = {name: sensor.measure(truth) for name, sensor in sensors if sensor.due(t)}
             # The command applied since the last tick (none before the first).
-            _update_estimator(estimator, gps, imu, gyro, t, x, plant.acceleration_mps2,
-                              vehicle, gamma if k > 0 else None, estimator_cfg.datum, counts,
-                              nis)
+            for update in fusion.fuse(estimator, samples, gamma if k > 0 else None,
+                                      estimator_cfg.datum):
+                if update.error is not None:  # the core's own samples: a bug, not an input
+                    raise update.error
+                tally(counts, update.channel.name, update.outcome)
+                if update.nis is not None:
+                    _, times, values = nis.setdefault(update.channel.name,
+                                                      (update.channel.dof, [], []))
+                    times.append(t)
+                    values.append(update.nis)
         setpoint = reference.sample(t)
         # As floats: the controller's arithmetic on numpy scalars costs several times more.
         estimate = estimator.x.tolist() if estimator is not None else None
@@ -223,50 +238,11 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         extra={"reachability_rank": design.rank,
                "spectral_radius": float(design.spectral_radius),
                **({"estimator_counts": counts,
-                   "nis": {channel: (NIS_DOF, np.array(times), np.array(values))
-                           for channel, (times, values) in nis.items()}} if estimator else {})},
+                   "nis": {channel: (dof, np.array(times), np.array(values))
+                           for channel, (dof, times, values) in nis.items()}} if estimator else {})},
     )
     result.wall_time_s = time.perf_counter() - started
     return result
-
-
-#: Values each fusion channel measures (position, Euler angles, specific force,
-#: rates: three each): the degrees of freedom of its NIS.
-NIS_DOF = 3
-
-#: Outcomes of a fusion after which the filter's ``last_nis`` is that update's: it
-#: computed the innovation (and fused it, or refused it at the gate).
-_WITH_NIS = (ACCEPTED, INNOVATION)
-
-
-def _update_estimator(estimator, gps, imu, gyro, t, x, acceleration, vehicle, gamma, datum,
-                      counts, nis) -> None:
-    """Feed the estimator every measurement due at ``t``, checked and gated as the
-    estimator node does (:mod:`quad_ros.core.fusion`), in its order, count them and
-    note each update's NIS in ``nis`` (``{channel: (times, values)}``)."""
-    def done(channel: str, outcome: str) -> None:
-        fusion.tally(counts, channel, outcome)
-        if outcome in _WITH_NIS:
-            times, values = nis.setdefault(channel, ([], []))
-            times.append(t)
-            values.append(estimator.last_nis)
-
-    if gps.due(t):
-        fix = gps.measure(x[0:3])
-        done("gps", fusion.fuse_fix(
-            estimator, fix.latitude_deg, fix.longitude_deg, fix.altitude_m,
-            fix.covariance_enu_m2, fix.status, fix.covariance_type, datum))
-    if imu.due(t):
-        sample = imu.measure(x, acceleration, vehicle.gravity_mps2)
-        done("imu_orientation", fusion.fuse_orientation(
-            estimator, sample.orientation_xyzw, sample.orientation_covariance))
-        if estimator.use_specific_force and gamma is not None:
-            done("imu_specific_force", fusion.fuse_specific_force(
-                estimator, sample.specific_force_body_mps2, gamma,
-                sample.specific_force_covariance))
-    if gyro.due(t):
-        sample = gyro.measure(x)
-        done("gyro", fusion.fuse_rates(estimator, sample.rates_body_radps, sample.covariance))
 
 
 def run_scenario(name: str, seed: int = 0, profile: str = "default",

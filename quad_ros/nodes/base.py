@@ -23,7 +23,7 @@ in ``apply``; a change made at run time goes through ``build`` first and is
 rejected with its one-line reason if it fails.
 
 Its publishers and subscriptions are the ones its entry in
-:mod:`quad_ros.registry` lists, with the QoS named there. Every subscription
+:mod:`quad_ros.ros.registry` lists, with the QoS named there. Every subscription
 callback runs behind a guard: an input that makes it raise costs one
 rate-limited error line and a count, and the node keeps its last valid state.
 Counts of what each node accepted and refused go out on ``/diagnostics``
@@ -154,7 +154,7 @@ class QuadNode(Node):
 
     def advertise(self, topic: str) -> BusPublisher:
         """The publisher of ``topic`` as the registry lists it, for the records of
-        :mod:`quad_ros.wire` (see :class:`quad_ros.nodes.intra.BusPublisher`)."""
+        :mod:`quad_ros.ros.codecs` (see :class:`quad_ros.ros.bus.BusPublisher`)."""
         endpoint = self._endpoint(self.entry.publishes, topic)
         codec = codecs.CODECS[endpoint.type_name]
         matched: list[BusPublisher] = []
@@ -209,7 +209,7 @@ class QuadNode(Node):
         record, from the local bus and from publishers outside alike.
 
         The subscription is a real one in the ROS graph; with a local bus it takes
-        only what the bus did not bring (see :mod:`quad_ros.nodes.intra`). A
+        only what the bus did not bring (see :mod:`quad_ros.ros.bus`). A
         message that does not decode, or makes ``callback`` raise, gets one
         rate-limited error line and a count, and is dropped.
         """
@@ -259,8 +259,9 @@ class QuadNode(Node):
                 logger.error(f"{name}: input dropped, {type(error).__name__}: {error}; "
                              "keeping the last valid state", throttle_duration_sec=1.0)
 
-        # What `quad-ros bench --profile` reports the time under: the node and its callback.
-        guarded.__qualname__ = f"{type(self).__name__}.{getattr(callback, '__name__', 'callback')}"
+        # What `quad-ros bench --profile` reports the time under: the role and its callback
+        # (one class serves every sensor).
+        guarded.__qualname__ = f"{self.ROLE}.{getattr(callback, '__name__', 'callback')}"
         return guarded
 
     # --- sim time and counts ------------------------------------------------------

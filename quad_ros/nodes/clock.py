@@ -29,7 +29,7 @@ from std_srvs.srv import Trigger
 
 from quad_ros.ros import conversions, codecs
 from quad_ros.core.params.getters import ParameterError, get_float, get_positive
-from quad_ros.core.configs import control_ratio, tick_stamp_ns
+from quad_ros.core.timing import control_ratio, tick_stamp_ns
 from quad_ros.nodes.base import QuadNode, run_node
 
 

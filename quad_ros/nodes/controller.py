@@ -22,7 +22,7 @@ with the tick) once the tick's reference and feedback have both arrived. With
 ``control.dlqr`` (or ``control.place``) on the ZOH hover model; the
 reachability rank and the closed-loop eigenvalues are logged at start-up.
 Landing (``landing.*``): the thrust band near the ground and the rotors idling
-once landed, :mod:`quad_ros.core.controller`.
+once landed, :mod:`quad_ros.core.control.lqr`.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from quad_ros.ros import conversions, codecs
-from quad_ros.core.configs import ControllerConfig, controller_config
+from quad_ros.core.control.config import ControllerConfig, controller_config
 from quad_ros.nodes.base import QuadNode, run_node
 from quad_ros.nodes.lockstep import TickInbox
 

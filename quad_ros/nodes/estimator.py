@@ -12,50 +12,47 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The estimator: a Kalman filter on GPS, IMU and gyro; velocity is never measured.
+"""The estimator: a Kalman filter on the sensors' messages; velocity is never measured.
 
-Subscribes to ``gps/fix``, ``imu/data``, ``gyro/data`` and ``rotor_cmd``;
+Subscribes to the topic of every sensor it fuses (``gps/fix``, ``imu/data``,
+``gyro/data``; which ones, and which of their channels, its parameters say:
+:class:`~quad_ros.core.estimation.fusion.TickFusion`) and to ``rotor_cmd``;
 publishes ``estimate/odom`` (``nav_msgs/Odometry`` with the pose and twist
 covariance) once per tick. For tick ``t_k`` it waits for the measurements due
 at ``t_k`` (it knows the shared sensor rates, which are fixed while running)
 and, after tick 0, for the command stamped ``t_{k−1}``, applied since; then it
-predicts, updates in a fixed order (GPS, IMU orientation, IMU specific force,
-gyro) and publishes. The result depends only on the data, never on the order
+predicts, fuses the tick's samples in the catalog's order (the no-ROS loop's
+call) and publishes. The result depends only on the data, never on the order
 of arrival. It needs no ``/clock``: the command of one tick announces the
 next, so a tick that brings no measurement is estimated as soon as it comes.
 
-Every measurement is checked and gated before it is fused
-(:mod:`quad_ros.core.fusion`, the same calls as the no-ROS loop's): one that
-is non-finite, flagged invalid (a ``NavSatFix`` without a fix or with an
-unknown covariance type, an ``Imu`` field whose covariance is marked −1),
-malformed, or whose innovation fails the filter's χ² gate is not fused, and
-the filter predicts through it. So is a message stamped at a tick when its
-sensor is not due (or at no tick at all); one for a tick already estimated is
-dropped. The tick is estimated and published all the same. Counts per
-channel (``gps``, ``imu_orientation``, ``imu_specific_force``, ``gyro``):
-``<channel>_accepted``, ``<channel>_rejected`` and
-``<channel>_rejected_<reason>``; per sensor, ``<sensor>_stale`` and
-``<sensor>_duplicate``. Each rejection reason of each channel is logged at
+Every measurement is checked and gated before it is fused (each channel's
+``fuse``, :mod:`quad_ros.core.sensors.checks`): one that is non-finite,
+flagged invalid (a ``NavSatFix`` without a fix or with an unknown covariance
+type, an ``Imu`` field whose covariance is marked −1), malformed, or whose
+innovation fails the filter's χ² gate is not fused, and the filter predicts
+through it. So is a message stamped at a tick when its sensor is not due (or
+at no tick at all); one for a tick already estimated is dropped. The tick is
+estimated and published all the same. Counts per channel
+(``<channel>_accepted``, ``<channel>_rejected`` and
+``<channel>_rejected_<reason>``) and per sensor (``<sensor>_stale``,
+``<sensor>_duplicate``). Each rejection reason of each channel is logged at
 once, then at most once a second.
 """
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any
 
-from quad_ros.ros import conversions, registry, codecs
-from quad_ros.core.estimation import fusion
-from quad_ros.core.configs import SENSORS, EstimatorConfig, estimator_config, tick_stamp_ns
+from quad_ros.core.estimation.config import EstimatorConfig, estimator_config
+from quad_ros.core.estimation.fusion import Update, tally
+from quad_ros.core.sensors.checks import NOT_DUE
+from quad_ros.core.sensors.spec import due_at
+from quad_ros.core.timing import tick_stamp_ns
+from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION
 from quad_ros.nodes.base import QuadNode, run_node
 from quad_ros.nodes.lockstep import MAX_PENDING, TickInbox
-
-#: The topic of each sensor, for the log lines.
-TOPICS = {"gps": "gps/fix", "imu": "imu/data", "gyro": "gyro/data"}
-#: What each channel's update is, for the log lines, and the filter's update it feeds.
-UPDATES = {"gps": "GPS fix", "imu_orientation": "IMU orientation",
-           "imu_specific_force": "IMU specific force", "gyro": "gyro rates"}
-FILTER_UPDATES = {"gps": "position", "imu_orientation": "attitude",
-                  "imu_specific_force": "specific_force", "gyro": "rates"}
+from quad_ros.ros import codecs, conversions, registry
 
 
 class EstimatorNode(QuadNode):
@@ -67,30 +64,31 @@ class EstimatorNode(QuadNode):
         super().__init__(**kwargs)
         c = self.config
         self.filter = c.make_filter()
-        self.inbox = TickInbox(SENSORS)
+        self.sensors = {spec.name: spec for spec in c.fusion.sensors}
+        self.inbox = TickInbox(self.sensors)
         #: γ of each command by the stamp of the tick it answers (the first one wins,
         #: as in the plant); an invalid command counts as the last valid one.
         self.commands: dict[int, list[float]] = {}
         self.last_valid_gamma = [0.0] * 4
         self.counts.update(commands_invalid=0)
-        self.counts.update(fusion.new_counts(self.filter.use_specific_force))
+        self.counts.update(c.fusion.new_counts())
         self.tick = 0  # the next tick to estimate
         self._predicted = False  # the prediction to ``tick`` is done
         self._expected = self._due_at(0)
 
         self.publisher = self.advertise("estimate/odom")
-        for sensor, topic in TOPICS.items():
-            self.listen(topic, lambda m, n=sensor: self._on_input(n, m))
+        for name, spec in self.sensors.items():
+            self.listen(spec.topic, lambda m, n=name: self._on_input(n, m))
         self.listen("rotor_cmd", self._on_command)
-        self.get_logger().info(
-            f"{self.values['filter']} filter at {1.0 / c.dt_s:g} Hz, specific force "
-            f"{'used' if self.filter.use_specific_force else 'not used'}")
+        fused = ", ".join(item.channel.label for _, channels in c.fusion.plan for item in channels)
+        self.get_logger().info(f"{self.values['filter']} filter at {1.0 / c.dt_s:g} Hz on {fused}")
 
     def build(self, values: dict[str, Any]) -> EstimatorConfig:
         return estimator_config(values)
 
     def apply(self, config: EstimatorConfig) -> None:
-        """Run-time changes retune the filter's noise; the estimate and its covariance carry on."""
+        """Run-time changes retune the filter's noise and gates; the estimate and its
+        covariance carry on."""
         x, P = self.filter.x.copy(), self.filter.P.copy()
         on_ground = self.filter.on_ground
         self.config = config
@@ -109,12 +107,11 @@ class EstimatorNode(QuadNode):
     def _due(self, sensor: str, tick: int) -> bool:
         """Whether ``sensor`` samples at ``tick`` (its rate on the tick grid)."""
         previous = self.tick_stamp_ns(tick - 1) * 1e-9 if tick > 0 else None
-        return fusion.due_at(self.config.rates_hz[sensor], self.tick_stamp_ns(tick) * 1e-9,
-                             previous)
+        return due_at(self.config.rates_hz[sensor], self.tick_stamp_ns(tick) * 1e-9, previous)
 
     def _due_at(self, tick: int) -> tuple[str, ...]:
         """The sensors due at ``tick``."""
-        return tuple(name for name in SENSORS if self._due(name, tick))
+        return tuple(name for name in self.sensors if self._due(name, tick))
 
     def _tick_of(self, stamp_ns: Any) -> int | None:
         """The tick stamped ``stamp_ns``, or ``None`` if no tick is."""
@@ -127,16 +124,17 @@ class EstimatorNode(QuadNode):
     def _on_input(self, sensor: str, msg: Any) -> None:
         stamp_ns = msg.stamp_ns
         done_ns = self.inbox.done_ns
+        topic = self.sensors[sensor].topic
         if type(stamp_ns) is int and stamp_ns < done_ns:
             # A tick estimated already, offered again after the next one was done.
             self.count(f"{sensor}_stale")
-            self.warn_limited(f"{sensor}_stale", f"{TOPICS[sensor]}: dropped a message "
+            self.warn_limited(f"{sensor}_stale", f"{topic}: dropped a message "
                               f"stamped {stamp_ns * 1e-9:.3f} s, a tick estimated already")
             return
         tick = self._tick_of(stamp_ns)
         if tick is None or not self._due(sensor, tick):
-            for channel in fusion.channels_of(sensor, self.filter.use_specific_force):
-                self._rejected(sensor, channel, fusion.NOT_DUE,
+            for item in self.config.fusion.channels_of(sensor):
+                self._rejected(topic, item.channel, NOT_DUE,
                                f"stamped {stamp_ns!r} ns, not a tick when {sensor} is due")
             return
         if stamp_ns > done_ns and self.inbox.has(sensor, stamp_ns):
@@ -194,47 +192,35 @@ class EstimatorNode(QuadNode):
     def _update(self, stamp_ns: int, expected: tuple[str, ...],
                 gamma: list[float] | None) -> codecs.OdometryRecord:
         f = self.filter
-        if "gps" in expected:
-            fix = self.inbox.take("gps", stamp_ns)
-            self._fuse("gps", "gps", lambda: fusion.fuse_fix(
-                f, fix.latitude, fix.longitude, fix.altitude, fix.position_covariance,
-                fix.status, fix.position_covariance_type, self.config.datum))
-        if "imu" in expected:
-            imu = self.inbox.take("imu", stamp_ns)
-            self._fuse("imu", "imu_orientation", lambda: fusion.fuse_orientation(
-                f, imu.orientation, imu.orientation_covariance))
-            if f.use_specific_force and gamma is not None:
-                self._fuse("imu", "imu_specific_force", lambda: fusion.fuse_specific_force(
-                    f, imu.linear_acceleration, gamma, imu.linear_acceleration_covariance))
-        if "gyro" in expected:
-            gyro = self.inbox.take("gyro", stamp_ns)
-            self._fuse("gyro", "gyro", lambda: fusion.fuse_rates(
-                f, gyro.angular_velocity, gyro.angular_velocity_covariance))
+        samples = {name: conversions.sensor_sample(self.sensors[name],
+                                                   self.inbox.take(name, stamp_ns))
+                   for name in expected}
+        for update in self.config.fusion.fuse(f, samples, gamma, self.config.datum):
+            self._counted(update)
         return conversions.odometry_from_state(f.x.tolist(), stamp_ns, f.P)
 
-    def _fuse(self, sensor: str, channel: str, fuse: Callable[[], str]) -> None:
-        """One update, counted; whatever goes wrong in it, the tick goes on without it."""
-        try:
-            outcome = fuse()
-        except Exception as error:  # noqa: BLE001 - SPEC §8: no input may stall the graph
+    def _counted(self, update: Update) -> None:
+        """One update, counted; a rejection or an error in it gets its rate-limited line."""
+        topic = self.sensors[update.sensor].topic
+        if update.error is not None:
+            error = update.error
             self.count("callback_errors")
             self.get_logger().error(
-                f"{TOPICS[sensor]}: {UPDATES[channel]} dropped, {type(error).__name__}: "
+                f"{topic}: {update.channel.label} dropped, {type(error).__name__}: "
                 f"{error}; keeping the last valid state", throttle_duration_sec=1.0)
-            outcome = fusion.ERROR
-        if outcome == fusion.ACCEPTED:
-            fusion.tally(self.counts, channel, outcome)
-        else:
-            self._rejected(sensor, channel, outcome)
+        if update.outcome == ACCEPTED:
+            tally(self.counts, update.channel.name, update.outcome)
+            return
+        detail = ""
+        if update.outcome == INNOVATION:
+            detail = f"normalised innovation squared {update.nis:.3g} > {update.gate:.3g}"
+        self._rejected(topic, update.channel, update.outcome, detail)
 
-    def _rejected(self, sensor: str, channel: str, reason: str, detail: str = "") -> None:
-        fusion.tally(self.counts, channel, reason)
-        if reason == fusion.INNOVATION:
-            gate = self.filter.nis_gates[FILTER_UPDATES[channel]]
-            detail = f"normalised innovation squared {self.filter.last_nis:.3g} > {gate:.3g}"
-        count = self.counts[f"{channel}_rejected_{reason}"]
-        self.warn_limited(f"{channel}_{reason}", (
-            f"{TOPICS[sensor]}: {UPDATES[channel]} rejected: {reason}"
+    def _rejected(self, topic: str, channel: Any, reason: str, detail: str = "") -> None:
+        tally(self.counts, channel.name, reason)
+        count = self.counts[f"{channel.name}_rejected_{reason}"]
+        self.warn_limited(f"{channel.name}_{reason}", (
+            f"{topic}: {channel.label} rejected: {reason}"
             f"{f' ({detail})' if detail else ''}, {count} so far; predicting through"))
 
 

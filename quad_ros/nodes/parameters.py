@@ -104,6 +104,7 @@ def _explore(build: Builder, start: Mapping[str, Any], explore_writable: bool) -
     first = parameter_constraints(build, start, explore=False)  # raises for bad values
     owner = getattr(build, "__self__", None)  # a bound method: its class decides (PARAMS …)
     key = (owner if isinstance(owner, type) or owner is None else type(owner),
+           getattr(owner, "ROLE", None),  # one class serves every sensor
            getattr(build, "__func__", build), explore_writable,
            repr(sorted((k, start[k]) for k in first)))
     if key not in _EXPLORED:

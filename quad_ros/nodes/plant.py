@@ -19,7 +19,7 @@ acceleration, what the IMU model needs, under the wind ``wind`` shows) and
 ``wind`` at every control tick, and ``ground_truth/touchdown`` with the tick
 that follows each contact with the ground (the world velocity at impact,
 stamped with the instant of contact, found within the physics step:
-:func:`quad_ros.core.model.contact_in_step`); subscribes to ``rotor_cmd``
+:func:`quad_ros.core.vehicle.model.contact_in_step`); subscribes to ``rotor_cmd``
 (``sensor_msgs/JointState``, rotor speeds, stamped with the tick it answers).
 ``~/start`` (``std_srvs/Trigger``) starts it; with ``autostart`` it starts by
 itself once a command publisher and a reader of the ground truth are connected.
@@ -49,7 +49,8 @@ from nav_msgs.msg import Path
 from std_srvs.srv import Trigger
 
 from quad_ros.ros import conversions, registry, codecs
-from quad_ros.core.configs import PlantConfig, contact_stamp_ns, plant_config, tick_stamp_ns
+from quad_ros.core.vehicle.plant import PlantConfig, plant_config
+from quad_ros.core.timing import contact_stamp_ns, tick_stamp_ns
 from quad_ros.core.rng import make_rng
 from quad_ros.core.vehicle.wind import WindModel
 from quad_ros.nodes.base import QuadNode, run_node

@@ -72,7 +72,7 @@ def begins_with_stamp(msgtype: str) -> bool:
 
 
 class Recorder(Node):
-    """Record topics of the graph into a :class:`~quad_ros.bag.BagWriter`.
+    """Record topics of the graph into a :class:`~quad_ros.bag.writer.BagWriter`.
 
     A topic is subscribed once it has a publisher, with a QoS that publisher
     can serve: reliable, and transient local when it offers it (the planned
@@ -212,10 +212,10 @@ class Recorder(Node):
 
     def record_bus(self, bus: Any, topics: dict[str, str]) -> None:
         """Record these topics (absolute name -> type) from a local bus as well as
-        from the middleware (see :mod:`quad_ros.nodes.intra`).
+        from the middleware (see :mod:`quad_ros.ros.bus`).
 
         Each record from the bus is encoded here into the CDR bytes a middleware
-        subscription would have handed over (:mod:`quad_ros.wire`) and logged at
+        subscription would have handed over (:mod:`quad_ros.ros.codecs`) and logged at
         its header stamp, the tick it belongs to. The middleware subscription
         records what publishers outside this process send on the same topics.
         """

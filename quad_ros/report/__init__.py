@@ -18,7 +18,7 @@
 this process (:mod:`.runs`), reads each back from its bag, and writes
 ``report.md`` with its PNG figures in ``figures/`` (:mod:`.sections`,
 :mod:`.document`): plain Markdown, relative image links, readable on GitHub.
-Figures that :mod:`quad_ros.plots` draws are reused; the few drawn here
+Figures that :mod:`quad_ros.run.plots` draws are reused; the few drawn here
 (:mod:`.figures`) are the ones it has no counterpart for (analytic overlays,
 linear against nonlinear, eigenvalues, NEES, the source's formulas against the
 corrected ones). A handful of numbers are computed offline with the core

@@ -15,7 +15,7 @@
 """``quad-ros report``: fly the studies' runs, analyse them, draw and write the report.
 
 :func:`write_report` flies every run (:mod:`.runs`), then writes each section
-(:mod:`.sections`, with :mod:`quad_ros.analysis` for the numbers computed
+(:mod:`.sections`, with :mod:`quad_ros.report` for the numbers computed
 offline and :mod:`.figures` for the report's own figures) into ``report.md``
 and ``report.json``. Only the standard library is imported up front, so
 ``quad-ros report --help`` is instant.

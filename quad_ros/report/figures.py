@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The report's own figures: what :mod:`quad_ros.plots` (a run's figures) has no counterpart for.
+"""The report's own figures: what :mod:`quad_ros.run.plots` (a run's figures) has no counterpart for.
 
 Analytic overlays (free fall, yaw spin), Q1 in 3D with body axes, linear
 against nonlinear and their divergence, the source's operating point, the
@@ -218,7 +218,7 @@ def nees_figure(result, blocks: Sequence[tuple[str, np.ndarray, NeesConsistency]
                 band: tuple[float, float]):
     """Per-sample NEES of each block against time, log scale, with both 95 % χ² bands.
 
-    ``blocks``: (name, NEES series, its :func:`~quad_ros.core.metrics.nees_consistency`);
+    ``blocks``: (name, NEES series, its :func:`~quad_ros.core.metrics.flight.nees_consistency`);
     ``band``: the one-sample band of their degrees of freedom. Drawn: the samples
     against the one-sample band, a 1 s moving mean, and the time average
     against the band of a mean of the series' effective samples.

@@ -48,7 +48,7 @@ def filter_costs_isolated(vehicle: VehicleParams, estimator: dict[str, Any], dt_
     payload = json.dumps({"vehicle": dataclasses.asdict(vehicle), "estimator": estimator,
                           "dt_s": dt_s, "quick": quick})
     code = (f"import sys; sys.path.insert(0, {str(PACKAGE_ROOT)!r}); "
-            "from quad_ros.analysis.filter_cost import main; main()")
+            "from quad_ros.report.filter_cost import main; main()")
     done = subprocess.run([sys.executable, "-c", code], input=payload, capture_output=True,
                           text=True, env=env, timeout=900, check=False)
     if done.returncode != 0:

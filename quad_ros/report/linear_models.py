@@ -33,7 +33,7 @@ def seed_operating_point(vehicle: VehicleParams, x0: Sequence[float], dt_s: floa
                          ticks: int) -> dict[str, Any]:
     """The source's linear model, linearised at γ = 0 and used as ``ẋ = A x + B γ``.
 
-    Offline, with the core: :func:`quad_ros.core.linearize.jacobians` at the hover
+    Offline, with the core: :func:`quad_ros.core.vehicle.linearize.jacobians` at the hover
     state with γ = 0, no ``f(x0, u0)`` offset (the source treats the point as an
     equilibrium), driven by the hover inputs; and the hover-trim linear model of
     this project for comparison. Both are exact ZOH recursions (constant input).

@@ -14,10 +14,10 @@
 
 """Running the report's flights: each through the node graph, in this process, read back.
 
-:class:`Runner` plans a scenario (:func:`quad_ros.graph.plan_run`), optionally
-changes its parameters, runs it (:func:`quad_ros.graph.run`) into a scratch
+:class:`Runner` plans a scenario (:func:`quad_ros.run.plan.plan_run`), optionally
+changes its parameters, runs it (:func:`quad_ros.run.graph.run`) into a scratch
 folder and rebuilds its time series from the bag
-(:func:`quad_ros.run_metrics.result_from_bag`) as a :class:`Flight`.
+(:func:`quad_ros.run.recorded.result_from_bag`) as a :class:`Flight`.
 """
 
 from __future__ import annotations

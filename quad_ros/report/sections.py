@@ -17,7 +17,7 @@
 Each function adds its Markdown (and figures) to a
 :class:`~quad_ros.report.document.Document` and its numbers to ``data``
 (written as ``report.json``). The numbers computed offline come from
-:mod:`quad_ros.analysis`; the NEES and its bands from :mod:`quad_ros.core.metrics`.
+:mod:`quad_ros.report`; the NEES and its bands from :mod:`quad_ros.core.metrics`.
 """
 
 from __future__ import annotations
@@ -558,7 +558,7 @@ SWEEP_COLUMNS = tuple(column for column in METRIC_COLUMNS
 
 
 def spread(stats: dict | None, pattern: str) -> str:
-    """``mean ± std (worst w)`` of a :func:`~quad_ros.analysis.statistics.describe`."""
+    """``mean ± std (worst w)`` of a :func:`~quad_ros.sweep.statistics.describe`."""
     if not stats or not stats.get("count"):
         return "–"
     return (f"{pattern.format(stats['mean'])} ± {pattern.format(stats['std'])} "

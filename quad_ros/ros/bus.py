@@ -108,7 +108,7 @@ class LocalBus:
 
 
 class BusPublisher:
-    """A publisher of records (:mod:`quad_ros.wire`): it hands them to the local
+    """A publisher of records (:mod:`quad_ros.ros.codecs`): it hands them to the local
     subscribers through the bus and, when someone outside listens (or when there
     is no bus), sends their CDR bytes through the middleware."""
 

@@ -14,7 +14,7 @@
 
 """Conversions between the core's plain numbers and the graph's messages (SPEC §5).
 
-The messages are the records of :mod:`quad_ros.wire`: the fields of the
+The messages are the records of :mod:`quad_ros.ros.codecs`: the fields of the
 standard ROS types, encoded as their CDR on the codecs. Frames follow
 REP-103/105: positions and the world velocity in ``map`` (ENU), the Odometry
 twist in ``base_link`` (FLU), as ``nav_msgs/Odometry`` defines it. Fields a
@@ -25,15 +25,15 @@ are integer nanoseconds of sim time.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
-from quad_ros.ros import codecs
+from quad_ros.core.sensors.spec import UNKNOWN_COVARIANCE, SensorSpec
 from quad_ros.core.vehicle.frames import (body_to_world, euler_to_quaternion, quaternion_to_euler,
                                           rotation_matrix, world_to_body)
 from quad_ros.core.vehicle.model import gamma_from_rotor_speeds, rotor_speeds_radps
-from quad_ros.core.sensors.models import UNKNOWN_COVARIANCE
+from quad_ros.ros import codecs
 
 MAP_FRAME = "map"
 BODY_FRAME = "base_link"
@@ -135,30 +135,33 @@ def accel_stamped(acceleration: Sequence[float], stamp_ns: int) -> codecs.AccelR
 
 # --- sensors ------------------------------------------------------------------------
 
-
-def navsatfix(fix, stamp_ns: int) -> codecs.NavSatFixRecord:
-    """``sensor_msgs/NavSatFix`` of a :class:`quad_ros.core.sensors.GpsFix` (covariance ENU, m²)."""
-    return codecs.NavSatFixRecord(
-        stamp_ns, BODY_FRAME, int(fix.status), SERVICE_GPS, float(fix.latitude_deg),
-        float(fix.longitude_deg), float(fix.altitude_m),
-        tuple(float(v) for v in fix.covariance_enu_m2), int(fix.covariance_type))
-
-
-def imu_message(sample, stamp_ns: int) -> codecs.ImuRecord:
-    """``sensor_msgs/Imu`` of an IMU sample: orientation and specific force, no rates."""
-    return codecs.ImuRecord(
-        stamp_ns, BODY_FRAME, tuple(float(v) for v in sample.orientation_xyzw),
-        tuple(float(v) for v in sample.orientation_covariance), _ZERO3, UNKNOWN_COVARIANCE,
-        tuple(float(v) for v in sample.specific_force_body_mps2),
-        tuple(float(v) for v in sample.specific_force_covariance))
+#: What a sensor message's fields hold when the sensor does not fill them: a
+#: covariance marked not provided (REP-145), zero vectors, the identity
+#: orientation; a NavSatFix says its fix is from GPS.
+UNMEASURED: dict[str, dict[str, Any]] = {
+    "sensor_msgs/msg/Imu": {
+        "orientation": _IDENTITY_QUATERNION, "orientation_covariance": UNKNOWN_COVARIANCE,
+        "angular_velocity": _ZERO3, "angular_velocity_covariance": UNKNOWN_COVARIANCE,
+        "linear_acceleration": _ZERO3, "linear_acceleration_covariance": UNKNOWN_COVARIANCE},
+    "sensor_msgs/msg/NavSatFix": {
+        "status": 0, "service": SERVICE_GPS, "latitude": 0.0, "longitude": 0.0, "altitude": 0.0,
+        "position_covariance": (0.0,) * 9, "position_covariance_type": 0},
+}
 
 
-def gyro_message(sample, stamp_ns: int) -> codecs.ImuRecord:
-    """``sensor_msgs/Imu`` holding only body rates (orientation and acceleration unknown)."""
-    return codecs.ImuRecord(
-        stamp_ns, BODY_FRAME, _IDENTITY_QUATERNION, UNKNOWN_COVARIANCE,
-        tuple(float(v) for v in sample.rates_body_radps),
-        tuple(float(v) for v in sample.covariance), _ZERO3, UNKNOWN_COVARIANCE)
+def sensor_message(spec: SensorSpec, sample: Any, stamp_ns: int) -> Any:
+    """The message a sensor sends for ``sample`` (its spec's ``fields``), stamped with
+    the tick of the truth it measured, in the sensor's frame (``base_link``)."""
+    record = codecs.CODECS[spec.message].record
+    fields = dict(UNMEASURED.get(spec.message, {}))
+    fields.update((name, getattr(sample, attribute)) for name, attribute in spec.fields.items())
+    return record(stamp_ns=stamp_ns, frame_id=BODY_FRAME, **fields)
+
+
+def sensor_sample(spec: SensorSpec, msg: Any) -> Any:
+    """The sample a sensor's message carries, whatever its fields hold (the fusion
+    checks them): the inverse of :func:`sensor_message`."""
+    return spec.sample(**{attribute: getattr(msg, name) for name, attribute in spec.fields.items()})
 
 
 # --- reference and commands ---------------------------------------------------------

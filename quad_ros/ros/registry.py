@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The node registry: every node of the graph, its executable and its topics (SPEC §5).
+"""The node registry: every node of the graph, its executable and its topics.
 
 One entry per role says which class implements it, which executable runs it
 (``ros2 run quad_ros <role>``) and what it publishes and subscribes to, with
@@ -20,18 +20,26 @@ the type and the QoS of each. The nodes create their publishers and
 subscriptions from their entry, and everything else is derived from it: the
 bringup's list of nodes and topics, its readiness check and the name of a node
 that does not answer, ``setup.py``'s console scripts, the README's table test.
-Adding a sensor is one node file, one entry here and its YAML section.
 
-This module imports nothing of ROS (``setup.py`` reads it before anything is
-installed).
+The sensors' entries, and the estimator's subscriptions to them, are derived
+from the sensors' specifications (:mod:`quad_ros.core.sensors`): adding a
+sensor adds nothing here. Those are built when ``NODES`` (every role's entry,
+in start order), ``VEHICLE_ROLES`` (the roles of one vehicle's graph) or
+``REPLACEABLE_ROLES`` (those a user's own node can take the place of,
+``quad-ros run --without``) is first read; :func:`console_scripts` needs the
+sensors' names only, and this module imports nothing of ROS nor of numpy
+(``setup.py`` reads it before anything is installed).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import cache
 from typing import Any, Mapping
 
-#: QoS kinds (the profiles themselves are in ``quad_ros.nodes.base``):
+from quad_ros.core import sensors
+
+#: QoS kinds (the profiles themselves are in :mod:`quad_ros.ros.qos`):
 #: ``stream`` reliable and volatile: a late joiner sees fresh messages, never history;
 #: ``latched`` reliable and transient local, depth 1: the planned path.
 QOS_KINDS = ("stream", "latched")
@@ -92,6 +100,8 @@ class NodeEntry:
     per_vehicle: bool = True
     #: Present only when the scenario flies with the estimator and its sensors.
     estimation: bool = False
+    #: Keyword arguments of ``cls`` for this role (one class serves every sensor).
+    arguments: tuple[tuple[str, Any], ...] = ()
 
     @property
     def executable(self) -> str:
@@ -113,9 +123,12 @@ class NodeEntry:
 
 
 ODOMETRY = "nav_msgs/msg/Odometry"
-IMU = "sensor_msgs/msg/Imu"
 CLOCK = "rosgraph_msgs/msg/Clock"
 JOINT_STATE = "sensor_msgs/msg/JointState"
+ACCEL = "geometry_msgs/msg/AccelStamped"
+
+#: The truth a sensor's specification asks for (its ``inputs``): topic and type.
+TRUTH_INPUTS = {"odom": ("ground_truth/odom", ODOMETRY), "accel": ("ground_truth/accel", ACCEL)}
 
 _FEEDBACK_ESTIMATE = ("feedback", ("estimate",))
 _FEEDBACK_TRUTH = ("feedback", ("ground_truth",))
@@ -123,49 +136,32 @@ _OPEN_LOOP = ("feedback", ("open_loop",))
 _OWN_CLOCK = ("clock", ("own",))
 _SHARED_CLOCK = ("clock", ("follow",))
 
-NODES: dict[str, NodeEntry] = {entry.role: entry for entry in (
-    NodeEntry(
-        "plant", "quad_ros.nodes.plant", "PlantNode", "main",
-        "the vehicle, the wind and the sim clock; steps when the tick's command comes",
-        publishes=(
-            Endpoint("/clock", CLOCK, when=_OWN_CLOCK, per_tick=True),
-            Endpoint("ground_truth/odom", ODOMETRY, per_tick=True),
-            Endpoint("ground_truth/accel", "geometry_msgs/msg/AccelStamped", per_tick=True),
-            Endpoint("wind", "geometry_msgs/msg/Vector3Stamped", per_tick=True),
-            # Each contact with the ground: the velocity at impact, stamped with its instant.
-            Endpoint("ground_truth/touchdown", "geometry_msgs/msg/Vector3Stamped"),
-        ),
-        subscribes=(
-            Endpoint("rotor_cmd", JOINT_STATE),
-            Endpoint("/clock", CLOCK, when=_SHARED_CLOCK),
-            # With no duration set (started by hand), the run ends with the planned path.
-            Endpoint("path", "nav_msgs/msg/Path", qos="latched",
-                     when=("scenario.duration_s", (0, 0.0))),
-        )),
-    NodeEntry(
-        "gps", "quad_ros.nodes.sensors", "GpsNode", "gps_main",
-        "position fixes around a WGS84 datum", estimation=True,
-        publishes=(Endpoint("gps/fix", "sensor_msgs/msg/NavSatFix"),),
-        subscribes=(Endpoint("ground_truth/odom", ODOMETRY),)),
-    NodeEntry(
-        "imu", "quad_ros.nodes.sensors", "ImuNode", "imu_main",
-        "orientation and specific force, body frame", estimation=True,
-        publishes=(Endpoint("imu/data", IMU),),
-        subscribes=(Endpoint("ground_truth/odom", ODOMETRY),
-                    Endpoint("ground_truth/accel", "geometry_msgs/msg/AccelStamped"))),
-    NodeEntry(
-        "gyro", "quad_ros.nodes.sensors", "GyroNode", "gyro_main",
-        "body angular rates", estimation=True,
-        publishes=(Endpoint("gyro/data", IMU),),
-        subscribes=(Endpoint("ground_truth/odom", ODOMETRY),)),
+#: The plant, the roles after the sensors, and the nodes outside a vehicle, in
+#: start order; the estimator's sensor subscriptions are added in :func:`_nodes`.
+_PLANT = NodeEntry(
+    "plant", "quad_ros.nodes.plant", "PlantNode", "main",
+    "the vehicle, the wind and the sim clock; steps when the tick's command comes",
+    publishes=(
+        Endpoint("/clock", CLOCK, when=_OWN_CLOCK, per_tick=True),
+        Endpoint("ground_truth/odom", ODOMETRY, per_tick=True),
+        Endpoint("ground_truth/accel", ACCEL, per_tick=True),
+        Endpoint("wind", "geometry_msgs/msg/Vector3Stamped", per_tick=True),
+        # Each contact with the ground: the velocity at impact, stamped with its instant.
+        Endpoint("ground_truth/touchdown", "geometry_msgs/msg/Vector3Stamped"),
+    ),
+    subscribes=(
+        Endpoint("rotor_cmd", JOINT_STATE),
+        Endpoint("/clock", CLOCK, when=_SHARED_CLOCK),
+        # With no duration set (started by hand), the run ends with the planned path.
+        Endpoint("path", "nav_msgs/msg/Path", qos="latched",
+                 when=("scenario.duration_s", (0, 0.0))),
+    ))
+_AFTER_SENSORS = (
     NodeEntry(
         "estimator", "quad_ros.nodes.estimator", "EstimatorNode", "main",
-        "Kalman filter on GPS, IMU and gyro; velocity comes out of the filter",
-        estimation=True,
+        "Kalman filter on the sensors; velocity comes out of the filter", estimation=True,
         publishes=(Endpoint("estimate/odom", ODOMETRY, per_tick=True),),
-        subscribes=(Endpoint("gps/fix", "sensor_msgs/msg/NavSatFix"),
-                    Endpoint("imu/data", IMU), Endpoint("gyro/data", IMU),
-                    Endpoint("rotor_cmd", JOINT_STATE))),
+        subscribes=(Endpoint("rotor_cmd", JOINT_STATE),)),
     NodeEntry(
         "controller", "quad_ros.nodes.controller", "ControllerNode", "main",
         "LQR on the estimate or the ground truth, or fixed inputs open loop",
@@ -191,18 +187,65 @@ NODES: dict[str, NodeEntry] = {entry.role: entry for entry in (
         "recorder", "quad_ros.nodes.recorder", "Recorder", "main",
         "records topics into a rosbag2 bag (MCAP), like ros2 bag record",
         per_vehicle=False),
-)}
+)
 
-#: The roles a vehicle's graph is made of, in start order.
-VEHICLE_ROLES = tuple(role for role, entry in NODES.items() if entry.per_vehicle)
-#: The roles a user's own node can take the place of (``quad-ros run --without``).
-REPLACEABLE_ROLES = tuple(role for role in VEHICLE_ROLES if role != "plant")
+#: Where every sensor's node lives: one class, one executable per sensor.
+SENSOR_MODULE, SENSOR_CLASS = "quad_ros.nodes.sensor", "SensorNode"
+
+
+def _sensor_light(name: str, **fields: Any) -> NodeEntry:
+    return NodeEntry(name, SENSOR_MODULE, SENSOR_CLASS, f"mains.{name}", estimation=True,
+                     arguments=(("sensor", name),), **fields)
+
+
+def sensor_entry(spec: Any) -> NodeEntry:
+    """A sensor's node from its specification: it publishes its topic and reads the
+    truth it needs."""
+    return _sensor_light(spec.name, summary=spec.summary,
+                         publishes=(Endpoint(spec.topic, spec.message),),
+                         subscribes=tuple(Endpoint(*TRUTH_INPUTS[i]) for i in spec.inputs))
+
+
+def fused_when(spec: Any) -> tuple[str, tuple[Any, ...]] | None:
+    """When the estimator subscribes to a sensor: always when one of its channels is
+    always fused, else when the boolean that switches its channels on is true."""
+    keys = {channel.enabled_by for channel in spec.channels}
+    if None in keys:
+        return None
+    (key,) = keys  # one switch per sensor
+    return key, (True,)
+
+
+@cache
+def _nodes() -> dict[str, NodeEntry]:
+    specs = sensors.specs()
+    estimator, *rest = _AFTER_SENSORS
+    estimator = replace(estimator, subscribes=(
+        *(Endpoint(spec.topic, spec.message, when=fused_when(spec)) for spec in specs),
+        *estimator.subscribes))
+    return {entry.role: entry for entry in (
+        _PLANT, *(sensor_entry(spec) for spec in specs), estimator, *rest)}
+
+
+def __getattr__(name: str) -> Any:
+    # NODES and the role lists, built from the sensors' specifications on first use.
+    if name == "NODES":
+        return _nodes()
+    if name == "VEHICLE_ROLES":
+        return tuple(role for role, entry in _nodes().items() if entry.per_vehicle)
+    if name == "REPLACEABLE_ROLES":
+        return tuple(role for role, entry in _nodes().items()
+                     if entry.per_vehicle and role != "plant")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def console_scripts() -> list[str]:
-    """``setup.py``'s console scripts: the bringup and one executable per node."""
+    """``setup.py``'s console scripts: the bringup and one executable per node (from
+    the sensors' names: nothing of their models is imported)."""
+    entries = [_PLANT, *(_sensor_light(name, summary="") for name in sensors.NAMES),
+               *_AFTER_SENSORS]
     return ["quad-ros = quad_ros.cli:main"] + [
-        f"{entry.executable} = {entry.entry_point}" for entry in NODES.values()]
+        f"{entry.executable} = {entry.entry_point}" for entry in entries]
 
 
 def publisher_of(topic: str, roles: list[str], values_of: Any,
@@ -211,8 +254,9 @@ def publisher_of(topic: str, roles: list[str], values_of: Any,
 
     ``values_of(role)`` gives that node's parameters (for ``when`` conditions).
     """
+    nodes = _nodes()
     for role in roles:
-        for endpoint in NODES[role].publications(values_of(role)):
+        for endpoint in nodes[role].publications(values_of(role)):
             if endpoint.resolve(namespace) == topic:
                 return role
     return None

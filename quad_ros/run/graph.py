@@ -22,11 +22,11 @@ written first: the profile, the scenario overlay, the seed and the resolved
 duration, in one file.
 
 In one process the nodes deliver to each other through a local bus
-(``transport="bus"``, :mod:`quad_ros.nodes.intra`), or through the middleware
+(``transport="bus"``, :mod:`quad_ros.ros.bus`), or through the middleware
 like any rclpy nodes on one executor (``transport="rclpy"``, as ros2/demos'
 ``composed`` example does); both give the same bag.
 
-What a run starts and records is derived from :mod:`quad_ros.registry`. Roles
+What a run starts and records is derived from :mod:`quad_ros.ros.registry`. Roles
 left out (``without``) are expected from outside: a user's own node on the
 same topics takes the place of a built-in one.
 
@@ -39,12 +39,14 @@ with the name of the node that did not answer.
 from __future__ import annotations
 
 import gc
+import importlib
 import os
 import signal
 import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any, Callable
 
@@ -96,9 +98,11 @@ class RunOutcome:
                    for key in ("commands_invalid", "commands_stale", "commands_duplicate"))
 
 
-def _node_class(role: str):
+def _node_class(role: str) -> Callable[..., Any]:
+    """What makes the node of ``role``: its class, with the role's own arguments."""
     entry = registry.NODES[role]
-    return getattr(__import__(entry.module, fromlist=[entry.cls]), entry.cls)
+    cls = getattr(importlib.import_module(entry.module), entry.cls)
+    return partial(cls, **dict(entry.arguments)) if entry.arguments else cls
 
 
 class Progress:
@@ -352,8 +356,9 @@ def node_command(role: str, params_file: Path, namespace: str,
                  extra: tuple[str, ...] = ()) -> list[str]:
     """The command line of one node process (the same entry as ``ros2 run quad_ros <role>``)."""
     entry = registry.NODES["plant" if role == LINEAR_PLANT else role]
+    name = entry.function.split(".")[0]  # a sensor's is mains.<sensor>
     code = (f"import sys; sys.path.insert(0, {str(PACKAGE_ROOT)!r}); "
-            f"from {entry.module} import {entry.function}; sys.exit({entry.function}())")
+            f"from {entry.module} import {name}; sys.exit({entry.function}())")
     return [sys.executable, "-c", code, "--ros-args", "--params-file", str(params_file),
             "-r", f"__ns:={namespace}", *extra]
 
@@ -507,7 +512,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
 
 
 def _refuse_foreign_plants(node: Any, plan: RunPlan) -> None:
-    """Raise :class:`~quad_ros.domain.DomainBusy` when ``node`` sees a plant of
+    """Raise :class:`~quad_ros.ros.domain.DomainBusy` when ``node`` sees a plant of
     another graph (started by hand, or on another host) in this run's namespaces."""
     from quad_ros.ros.domain import DomainBusy, domain_id, foreign_plants  # noqa: PLC0415
 
@@ -522,7 +527,7 @@ def _refuse_foreign_plants(node: Any, plan: RunPlan) -> None:
 def _wait_for_final_counts(executor: Any, final_reports: set[str], plan: RunPlan,
                            timeout_s: float = 5.0) -> None:
     """Each plant, and each estimator, reports its counts once more when the
-    scenario completes (:data:`quad_ros.registry.FINAL_REPORT`): wait for those."""
+    scenario completes (:data:`quad_ros.ros.registry.FINAL_REPORT`): wait for those."""
     names = [f"{ns}/{role}" for ns in plan.namespaces for role in ("plant", "estimator")
              if role in plan.roles]
     deadline = time.perf_counter() + timeout_s
@@ -561,8 +566,8 @@ def run(plan: RunPlan, out: Path, *, processes: bool = False, progress: bool = T
     """Claim the ROS domain, write ``params.yaml``, run the graph, and leave the bag
     in ``out/bag``.
 
-    Raises :class:`~quad_ros.domain.DomainBusy` when another run holds the domain,
-    :class:`~quad_ros.run_folder.OutputFolderError` when ``out`` cannot take the
+    Raises :class:`~quad_ros.ros.domain.DomainBusy` when another run holds the domain,
+    :class:`~quad_ros.run.folder.OutputFolderError` when ``out`` cannot take the
     run: both before anything is written.
     """
     from quad_ros.ros.discovery import use_discovery_profile  # noqa: PLC0415
@@ -571,7 +576,7 @@ def run(plan: RunPlan, out: Path, *, processes: bool = False, progress: bool = T
 
     use_discovery_profile()  # this process's participant and the nodes'
 
-    # Signals are raised between two spins, never inside a callback (quad_ros.stop).
+    # Signals are raised between two spins, never inside a callback (quad_ros.signals).
     with DomainClaim(), signals.deferred():
         prepare_output_folder(out)
         bag_path = out / "bag"

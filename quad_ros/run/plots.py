@@ -15,7 +15,7 @@
 """PNG figures of a run, written to ``plots/`` (SPEC §7).
 
 :func:`write_plots` takes any object with the attributes of
-:class:`quad_ros.core.simulation.SimulationResult` (see :class:`FlightRecord`),
+:class:`quad_ros.core.closed_loop.SimulationResult` (see :class:`FlightRecord`),
 so the same figures serve the no-ROS closed loop and a run rebuilt from a bag.
 
 Figures are drawn on :class:`matplotlib.figure.Figure` objects attached to the

@@ -25,7 +25,7 @@ estimator) its estimate.
 Nothing here grows with the run: :class:`TickAligner` holds the ticks whose
 messages are still coming (the lockstep graph records every topic at every
 tick, the messages of one stamp close together), and the figures are
-accumulated as the ticks go by (:mod:`quad_ros.core.streaming_metrics`).
+accumulated as the ticks go by (:mod:`quad_ros.core.metrics.streaming`).
 :func:`read_run` also keeps an evenly thinned copy of the time series for the
 plots; :func:`result_from_bag` keeps every tick, for analyses of short runs.
 """
@@ -373,7 +373,7 @@ class RecordedRun(SimulationResult):
     """A run read back from its bag by :func:`read_run`.
 
     :meth:`metrics` gives the figures over every tick. The time series (the
-    attributes of :class:`~quad_ros.core.simulation.SimulationResult` the
+    attributes of :class:`~quad_ros.core.closed_loop.SimulationResult` the
     plots read) are an evenly thinned copy: every ``stride``-th tick and the
     last, at most :data:`PLOT_TICKS`; figures computed from them would not be
     the run's.

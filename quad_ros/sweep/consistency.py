@@ -20,7 +20,7 @@ a consistent filter, the NEES of each run at time step k is χ² with n degrees
 of freedom (n the size of the error), so their sum is χ² with N·n and the
 average, the ANEES, lies in the two-sided 95 % band
 ``[χ²⁻¹(0.025; N·n), χ²⁻¹(0.975; N·n)] / N`` at each step with probability
-0.95 (:func:`quad_ros.core.metrics.nees_band` with ``samples=N``). About 95 %
+0.95 (:func:`quad_ros.core.metrics.flight.nees_band` with ``samples=N``). About 95 %
 of the steps then lie inside; an overconfident filter (covariance too small)
 sits above the band, a cautious one below. The normalised innovation squared
 of each sensor (NIS, n = the size of its measurement) is tested the same way:

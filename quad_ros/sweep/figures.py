@@ -23,7 +23,7 @@
   average NIS per sensor when the runs carry it).
 
 Drawn on :class:`matplotlib.figure.Figure` objects on the Agg canvas, as the
-run plots are (:mod:`quad_ros.plots`): no display, no pyplot state.
+run plots are (:mod:`quad_ros.run.plots`): no display, no pyplot state.
 """
 
 from __future__ import annotations

@@ -42,7 +42,7 @@ def run_one(job: Mapping[str, Any]) -> dict[str, Any]:
     run's folder as the worker sees it: graph runs write their bag there).
 
     Returns ``{"figures": metrics.json's content, "series": the NEES (and NIS)
-    series as :func:`~quad_ros.analysis.consistency.series_to_arrays` arrays,
+    series as :func:`~quad_ros.sweep.consistency.series_to_arrays` arrays,
     "cpu_s": the CPU time the run took}``.
     """
     import resource  # noqa: PLC0415

@@ -14,7 +14,7 @@
 
 """The run-time control law: ``γ = γ_ff − K (x − r)``, clamped to the input limits.
 
-``K`` comes from :mod:`quad_ros.core.design` (``control.dlqr`` or
+``K`` comes from :mod:`quad_ros.core.control.design` (``control.dlqr`` or
 ``control.place`` on the ZOH hover model). The reference state ``r`` and the
 feed-forward input ``γ_ff`` come from the setpoint: this vehicle is slow (a
 0.3 kg body with 0.2 N·s/m drag), so tracking a moving setpoint with hover

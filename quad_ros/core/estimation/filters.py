@@ -14,7 +14,7 @@
 
 """State estimation (Q4): a Kalman filter on the hover model, and an EKF on the nonlinear one.
 
-Both estimate the full 12-state ``x`` of :mod:`quad_ros.core.model` in absolute
+Both estimate the full 12-state ``x`` of :mod:`quad_ros.core.vehicle.model` in absolute
 coordinates from partial, noisy measurements. The measurement model is the
 seed's 9×12 ``C`` (:data:`MEASUREMENT_MATRIX`): position (GPS), Euler angles
 (IMU orientation) and body rates (gyro); velocity is never measured. The
@@ -45,12 +45,12 @@ specific force is that of a vehicle at rest (:func:`resting_specific_force`).
 Each update can be gated on its innovation, as flight estimators gate each
 fusion: when the normalised innovation squared ``yᵀS⁻¹y`` exceeds the χ²
 quantile of the measurement's dimension (:func:`gate_threshold`, from a gate
-in standard deviations, :class:`InnovationGates`), or ``S`` is not positive
+in standard deviations: each update takes its threshold), or ``S`` is not positive
 definite, the update is skipped and the state and covariance stay as they
 were: the filter predicts through it, its covariance growing. Each update
 returns :data:`ACCEPTED` or the reason it was skipped. The values themselves
 (finite, of the right length, a covariance that is one) are the caller's to
-check: :mod:`quad_ros.core.fusion` does, for every sensor message.
+check: :mod:`quad_ros.core.estimation.fusion` does, for every sensor message.
 
 The filter equations are filterpy's ``KalmanFilter`` (``predict``, and ``update``
 with the Joseph form), written out here on plain arrays without its per-call
@@ -73,24 +73,30 @@ from quad_ros.core.vehicle.frames import wrap_angle
 from quad_ros.core.vehicle.model import (ATTITUDE, INPUT_SIZE, POSITION, RATES, STATE_SIZE,
                                          clamp_inputs, nonlinear_rk4)
 from quad_ros.core.vehicle.params import VehicleParams
-from quad_ros.core.estimation.gates import (ACCEPTED, INNOVATION, INVALID_COVARIANCE,
-                                            InnovationGates, NO_GATES, gate_threshold)
+from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION, INVALID_COVARIANCE
 from quad_ros.core.estimation.specific_force import (STILL_AIR, hover_specific_force_model,
                                                      resting_specific_force,
                                                      resting_specific_force_jacobian,
                                                      specific_force, specific_force_jacobian)
 
 
-def _rows(block: slice) -> np.ndarray:
-    rows = np.eye(STATE_SIZE)[block].copy()
-    rows.flags.writeable = False
+_ROWS: dict[tuple[int, int, int], np.ndarray] = {}
+
+
+def _block_rows(block: slice) -> np.ndarray:
+    """The rows of ``C`` that select the state entries ``block`` (read-only, made once)."""
+    key = block.indices(STATE_SIZE)  # a slice is not hashable before Python 3.12
+    rows = _ROWS.get(key)
+    if rows is None:
+        rows = _ROWS[key] = np.eye(STATE_SIZE)[block].copy()
+        rows.flags.writeable = False
     return rows
 
 
-#: Rows of ``C`` for each sensor, shape (3, 12) each.
-POSITION_ROWS = _rows(POSITION)
-ATTITUDE_ROWS = _rows(ATTITUDE)
-RATE_ROWS = _rows(RATES)
+#: Rows of ``C`` of the seed's three sensors, shape (3, 12) each.
+POSITION_ROWS = _block_rows(POSITION)
+ATTITUDE_ROWS = _block_rows(ATTITUDE)
+RATE_ROWS = _block_rows(RATES)
 
 #: The seed's measurement matrix, shape (9, 12): ``y = [p, Θ, ω] = C x``.
 MEASUREMENT_MATRIX = np.vstack([POSITION_ROWS, ATTITUDE_ROWS, RATE_ROWS])
@@ -169,22 +175,15 @@ class _KalmanEstimator:
     """
 
     def __init__(self, Q: Any, P0: Any, x0: Any, vehicle: VehicleParams | None,
-                 use_specific_force: bool, clamp_to_ground: bool,
-                 gates: InnovationGates = NO_GATES,
-                 ground_height_m: float | None = None) -> None:
+                 clamp_to_ground: bool, ground_height_m: float | None = None) -> None:
         if ground_height_m is not None and (vehicle is None or not ground_height_m >= 0.0):
             raise ValueError("the ground contact needs the vehicle parameters and a height >= 0, "
                              f"got {ground_height_m!r}")
         self._Q = finite_covariance(Q, STATE_SIZE, "Q").copy()
         self._I = np.eye(STATE_SIZE)
         self._nis = 0.0  # of the last update (none yet)
-        #: The gates in standard deviations, and the NIS each sensor's update passes.
-        self.gates = gates
-        self.nis_gates = gates.thresholds(3)
         self.reset(x0, P0)
         self.vehicle = vehicle
-        #: Whether the IMU's specific force should be fed to :meth:`update_specific_force`.
-        self.use_specific_force = bool(use_specific_force)
         #: Whether the estimate is kept at or above the ground z = 0 (SPEC §2).
         self.clamp_to_ground = bool(clamp_to_ground)
         #: Estimated height at or below which idle rotors mean the vehicle rests on
@@ -253,12 +252,12 @@ class _KalmanEstimator:
         self._x = x
         self._P = P + self._Q
 
-    def _update_resting_specific_force(self, f: np.ndarray, R: Any) -> str:
+    def _update_resting_specific_force(self, f: np.ndarray, R: Any, gate: float) -> str:
         """The accelerometer at rest: the ground's support (:func:`resting_specific_force`)."""
         x = self._x[:, 0]
         H = resting_specific_force_jacobian(x, self.vehicle)
-        return self._correct(f - resting_specific_force(x, self.vehicle), H, finite_covariance(R, 3),
-                             gate=self.nis_gates["specific_force"])
+        return self._correct(f - resting_specific_force(x, self.vehicle), H,
+                             finite_covariance(R, 3), gate=gate)
 
     def _correct(self, innovation: np.ndarray, H: np.ndarray, R: np.ndarray,
                  rows: slice | None = None, gate: float = math.inf) -> str:
@@ -318,7 +317,7 @@ class _KalmanEstimator:
             x[2, 0] = 0.0
             x[5, 0] = max(x[5, 0], 0.0)
 
-    def update(self, z: Any, C_rows: Any, R: Any, gate_sd: float = math.inf) -> str:
+    def update(self, z: Any, C_rows: Any, R: Any, gate: float = math.inf) -> str:
         """Generic linear update ``y = C_rows x + v``, ``v ~ N(0, R)``.
 
         Parameters
@@ -329,8 +328,9 @@ class _KalmanEstimator:
             Its rows of the measurement matrix (any rows, e.g. :data:`MEASUREMENT_MATRIX`).
         R : array_like, shape (m, m) or (m·m,)
             Measurement noise covariance.
-        gate_sd : float
-            Gate in standard deviations (:func:`gate_threshold`); ``inf``: none.
+        gate : float
+            The largest normalised innovation squared fused (:func:`gate_threshold`
+            of the gate in standard deviations and ``m``); ``inf``: no gate.
 
         Returns
         -------
@@ -344,24 +344,25 @@ class _KalmanEstimator:
         if H.ndim != 2 or H.shape[1] != STATE_SIZE:
             raise ValueError(f"C_rows must be m x {STATE_SIZE}, got shape {H.shape}")
         z = finite_vector(z, H.shape[0], "z")
-        gate = math.inf if gate_sd == math.inf else gate_threshold(gate_sd, H.shape[0])
         return self._correct(z - H @ self._x[:, 0], H, finite_covariance(R, H.shape[0]), gate=gate)
 
-    def _update_block(self, z: Any, block: slice, H: np.ndarray, R: Any, name: str,
-                      gate: float) -> str:
-        """:meth:`update` for the rows ``H`` of ``C`` that measure the state entries ``block``."""
-        z = finite_vector(z, 3, name)
-        return self._correct(z - self._x[block, 0], H, finite_covariance(R, 3), block, gate)
+    def update_block(self, z: Any, block: slice, R: Any, gate: float = math.inf) -> str:
+        """A direct measurement of the state entries ``block`` (``z`` of their size,
+        ``R`` its covariance), as :meth:`update` with the rows of ``C`` that select
+        them: ``P Hᵀ`` and ``H P Hᵀ`` are then slices of ``P``."""
+        rows = _block_rows(block)
+        size = rows.shape[0]
+        z = finite_vector(z, size, "z")
+        return self._correct(z - self._x[block, 0], rows, finite_covariance(R, size), block, gate)
 
-    def update_position(self, p_enu_m: Any, R: Any) -> str:
+    def update_position(self, p_enu_m: Any, R: Any, gate: float = math.inf) -> str:
         """GPS update: position (3,) in m, world ENU; ``R`` (3, 3) in m². Returns
-        :data:`ACCEPTED` or why it was skipped (``gates.position_sd``)."""
-        return self._update_block(p_enu_m, POSITION, POSITION_ROWS, R, "p_enu_m",
-                                  self.nis_gates["position"])
+        :data:`ACCEPTED` or why it was skipped."""
+        return self.update_block(p_enu_m, POSITION, R, gate)
 
-    def update_attitude(self, euler_rad: Any, R: Any) -> str:
+    def update_attitude(self, euler_rad: Any, R: Any, gate: float = math.inf) -> str:
         """AHRS update: ZYX Euler angles (3,) in rad; ``R`` (3, 3) in rad². Returns
-        :data:`ACCEPTED` or why it was skipped (``gates.attitude_sd``).
+        :data:`ACCEPTED` or why it was skipped.
 
         The innovation is wrapped to (−π, π]: a yaw measured at −π + ε with the
         estimate at π − ε is an innovation of 2ε. The state itself is not
@@ -380,19 +381,18 @@ class _KalmanEstimator:
                wrap_angle(yaw + math.pi - yaw0))
         nearer = far if sum(v * v for v in far) < sum(v * v for v in near) else near
         return self._correct(np.array(nearer), ATTITUDE_ROWS, finite_covariance(R, 3), ATTITUDE,
-                             self.nis_gates["attitude"])
+                             gate)
 
-    def update_rates(self, rates_radps: Any, R: Any) -> str:
+    def update_rates(self, rates_radps: Any, R: Any, gate: float = math.inf) -> str:
         """Gyro update: body rates (3,) in rad/s; ``R`` (3, 3) in (rad/s)². Returns
-        :data:`ACCEPTED` or why it was skipped (``gates.rates_sd``)."""
-        return self._update_block(rates_radps, RATES, RATE_ROWS, R, "rates_radps",
-                                  self.nis_gates["rates"])
+        :data:`ACCEPTED` or why it was skipped."""
+        return self.update_block(rates_radps, RATES, R, gate)
 
-    def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> str:
+    def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any,
+                              gate: float = math.inf) -> str:
         """Accelerometer update: specific force (3,) in m/s², body frame, at inputs γ (4,).
 
-        ``R`` (3, 3) in (m/s²)². Callers feed it when :attr:`use_specific_force` is set.
-        Returns :data:`ACCEPTED` or why it was skipped (``gates.specific_force_sd``).
+        ``R`` (3, 3) in (m/s²)². Returns :data:`ACCEPTED` or why it was skipped.
         """
         raise NotImplementedError
 
@@ -428,12 +428,8 @@ class HoverKalmanFilter(_KalmanEstimator):
     vehicle : VehicleParams, optional
         Needed for the specific-force update and to clamp γ to the input limits
         as the plant does.
-    use_specific_force : bool
-        Flag for callers: whether to feed the IMU's specific force.
     clamp_to_ground : bool
         Keep the estimate at z ≥ 0 (and not descending when on the ground).
-    gates : InnovationGates
-        Gate of each sensor's update; none by default.
     ground_height_m : float, optional
         Know the ground contact (module docstring; needs ``vehicle``): idle rotors
         at an estimated height at most this, m, mean the vehicle rests. ``None``
@@ -441,11 +437,9 @@ class HoverKalmanFilter(_KalmanEstimator):
     """
 
     def __init__(self, Ad: Any, Bd: Any, u0: Any, Q: Any, P0: Any, x0: Any, *,
-                 vehicle: VehicleParams | None = None, use_specific_force: bool = False,
-                 clamp_to_ground: bool = False, gates: InnovationGates = NO_GATES,
+                 vehicle: VehicleParams | None = None, clamp_to_ground: bool = False,
                  ground_height_m: float | None = None) -> None:
-        super().__init__(Q, P0, x0, vehicle, use_specific_force, clamp_to_ground, gates,
-                         ground_height_m)
+        super().__init__(Q, P0, x0, vehicle, clamp_to_ground, ground_height_m)
         Ad = np.asarray(Ad, dtype=float)
         Bd = np.asarray(Bd, dtype=float)
         if Ad.shape != (STATE_SIZE, STATE_SIZE) or Bd.shape != (STATE_SIZE, INPUT_SIZE):
@@ -468,7 +462,8 @@ class HoverKalmanFilter(_KalmanEstimator):
         self._P = F.dot(self._P).dot(F.T) + self._Q
         self._project_on_ground()
 
-    def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> None:
+    def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any,
+                              gate: float = math.inf) -> str:
         """Accelerometer update on the hover-linearised model (:func:`hover_specific_force_model`).
 
         ``f_body_mps2`` (3,) m/s², body frame; ``gamma`` (4,) the inputs applied;
@@ -477,11 +472,10 @@ class HoverKalmanFilter(_KalmanEstimator):
         self._require_vehicle()
         f = finite_vector(f_body_mps2, 3, "f_body_mps2")
         if self.on_ground:
-            return self._update_resting_specific_force(f, R)
+            return self._update_resting_specific_force(f, R, gate)
         C_f, D_f, f_hover = self._force_model
         predicted = C_f.dot(self._x[:, 0]) + D_f.dot(self._gamma(gamma) - self.u0) + f_hover
-        return self._correct(f - predicted, C_f, finite_covariance(R, 3),
-                             gate=self.nis_gates["specific_force"])
+        return self._correct(f - predicted, C_f, finite_covariance(R, 3), gate=gate)
 
 
 Jacobian = Callable[[VehicleParams, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -495,7 +489,7 @@ def _model_jacobians(params: VehicleParams, x: np.ndarray, gamma: np.ndarray
 
 
 class ExtendedKalmanFilter(_KalmanEstimator):
-    """Extended Kalman filter on the nonlinear model of :mod:`quad_ros.core.model`.
+    """Extended Kalman filter on the nonlinear model of :mod:`quad_ros.core.vehicle.model`.
 
     Predict: the state by one RK4 step of the model over the period (inputs held,
     in :data:`STILL_AIR`: the filter does not know the wind), the covariance with
@@ -514,17 +508,15 @@ class ExtendedKalmanFilter(_KalmanEstimator):
     P0 : array_like, shape (12, 12)
     x0 : array_like, shape (12,)
     jacobian : callable ``(params, x, γ) -> (A, B)``, optional
-        Continuous Jacobians; default :func:`quad_ros.core.linearize.jacobians` in still air.
-    use_specific_force, clamp_to_ground, gates, ground_height_m
+        Continuous Jacobians; default :func:`quad_ros.core.vehicle.linearize.jacobians` in still air.
+    clamp_to_ground, ground_height_m
         As for :class:`HoverKalmanFilter`.
     """
 
     def __init__(self, vehicle: VehicleParams, dt_s: float, Q: Any, P0: Any, x0: Any, *,
-                 jacobian: Jacobian | None = None, use_specific_force: bool = False,
-                 clamp_to_ground: bool = False, gates: InnovationGates = NO_GATES,
+                 jacobian: Jacobian | None = None, clamp_to_ground: bool = False,
                  ground_height_m: float | None = None) -> None:
-        super().__init__(Q, P0, x0, vehicle, use_specific_force, clamp_to_ground, gates,
-                         ground_height_m)
+        super().__init__(Q, P0, x0, vehicle, clamp_to_ground, ground_height_m)
         if not dt_s > 0.0 or not math.isfinite(dt_s):
             raise ValueError(f"dt_s must be a finite number > 0, got {dt_s}")
         self.dt_s = float(dt_s)
@@ -545,7 +537,8 @@ class ExtendedKalmanFilter(_KalmanEstimator):
         self._P = F.dot(self._P).dot(F.T) + self._Q
         self._project_on_ground()
 
-    def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any) -> None:
+    def update_specific_force(self, f_body_mps2: Any, gamma: Any, R: Any,
+                              gate: float = math.inf) -> str:
         """Accelerometer update on the nonlinear ``f = Rᵀ(p̈ + g ẑ)`` (:func:`specific_force`).
 
         ``f_body_mps2`` (3,) m/s², body frame; ``gamma`` (4,) the inputs applied;
@@ -555,8 +548,8 @@ class ExtendedKalmanFilter(_KalmanEstimator):
         f = finite_vector(f_body_mps2, 3, "f_body_mps2")
         gamma = self._gamma(gamma)
         if self.on_ground:
-            return self._update_resting_specific_force(f, R)
+            return self._update_resting_specific_force(f, R, gate)
         x = self._x[:, 0]
         H = specific_force_jacobian(x, gamma, vehicle)
         return self._correct(f - specific_force(x, gamma, vehicle), H, finite_covariance(R, 3),
-                             gate=self.nis_gates["specific_force"])
+                             gate=gate)

@@ -17,7 +17,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any, Mapping
 
 
@@ -52,47 +51,20 @@ def gate_threshold(gate_sd: float, dof: int) -> float:
     return float(chdtri(dof, tail))
 
 
-@dataclass(frozen=True)
-class InnovationGates:
-    """Gate of each update, in standard deviations (``inf``: none; see :func:`gate_threshold`).
-
-    Attributes
-    ----------
-    position_sd : GPS position.
-    attitude_sd : IMU orientation.
-    specific_force_sd : IMU specific force.
-    rates_sd : gyro rates.
-    """
-
-    position_sd: float = math.inf
-    attitude_sd: float = math.inf
-    specific_force_sd: float = math.inf
-    rates_sd: float = math.inf
-
-    def thresholds(self, dof: int = 3) -> dict[str, float]:
-        """``{update: largest NIS it passes}`` for updates of ``dof`` values."""
-        return {name: gate_threshold(getattr(self, f"{name}_sd"), dof)
-                for name in ("position", "attitude", "specific_force", "rates")}
+#: Where each update's gate is, in standard deviations: ``innovation_gate.<key>``.
+GATE_PREFIX = "innovation_gate."
 
 
-#: No gate on any update (the filters' default: every measurement is fused).
-NO_GATES = InnovationGates()
-
-#: The ``innovation_gate.*`` key of each of :class:`InnovationGates`' fields.
-GATE_KEYS = {"position_sd": "gps_sd", "attitude_sd": "orientation_sd",
-             "specific_force_sd": "specific_force_sd", "rates_sd": "gyro_sd"}
-
-
-def innovation_gates(values: Mapping[str, Any]) -> InnovationGates:
-    """:class:`InnovationGates` from ``innovation_gate.*``, in standard deviations.
+def gate_from_params(values: Mapping[str, Any], key: str, dof: int) -> float:
+    """The largest NIS an update of ``dof`` values passes, from its gate
+    ``innovation_gate.<key>`` in standard deviations (:func:`gate_threshold`).
 
     At least 1 σ (a narrower gate would refuse most good measurements); from
-    about 38 σ up a gate lets everything through (:func:`gate_threshold`).
+    about 38 σ up a gate lets everything through.
 
     Raises
     ------
     ParameterError
         Naming the key that is missing, not a number or below 1.
     """
-    return InnovationGates(**{field: get_float(values, f"innovation_gate.{key}", minimum=1.0)
-                              for field, key in GATE_KEYS.items()})
+    return gate_threshold(get_float(values, GATE_PREFIX + key, minimum=1.0), dof)

@@ -21,13 +21,14 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from quad_ros.core.vehicle.model import STATE_SIZE
-from quad_ros.core.params.getters import ParameterError, get_bool, get_float, get_str
-from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.control.design import discretize
 from quad_ros.core.estimation.filters import ExtendedKalmanFilter, HoverKalmanFilter, finite_vector
-from quad_ros.core.estimation.gates import innovation_gates
 from quad_ros.core.estimation.noise import (discrete_process_noise, initial_covariance,
                                             process_noise_density)
+from quad_ros.core.params.getters import ParameterError, get_bool, get_float, get_str
+from quad_ros.core.vehicle.linearize import hover_jacobians, hover_trim
+from quad_ros.core.vehicle.model import STATE_SIZE
+from quad_ros.core.vehicle.params import VehicleParams
 
 
 #: Values of the ``filter`` parameter.
@@ -40,22 +41,22 @@ class EstimatorSettings:
     Attributes
     ----------
     filter : str, ``kf`` or ``ekf``.
-    use_specific_force, clamp_to_ground : bool.
+    clamp_to_ground : bool.
     ground_height_m : float or None, from ``ground_contact.*`` (None: not enabled).
     noise_density : (12, 12) ``Q_c`` (see :func:`process_noise_density`).
     P0 : (12, 12) initial covariance.
-    gates : InnovationGates, from ``innovation_gate.*`` (standard deviations, ≥ 1).
+
+    What the filter fuses and how each update is gated is the fusion's
+    (:class:`quad_ros.core.estimation.fusion.TickFusion`).
     """
 
     def __init__(self, values: Mapping[str, Any]) -> None:
         self.filter = get_str(values, "filter", choices=FILTER_CHOICES)
-        self.use_specific_force = get_bool(values, "use_specific_force")
         self.clamp_to_ground = get_bool(values, "clamp_to_ground")
         height = get_float(values, "ground_contact.height_m", minimum=0.0)
         self.ground_height_m = height if get_bool(values, "ground_contact.enabled") else None
         self.noise_density = process_noise_density(values)
         self.P0 = initial_covariance(values)
-        self.gates = innovation_gates(values)
 
 
 def _checked_setup(estimator_values: Mapping[str, Any], dt_s: float,
@@ -75,9 +76,6 @@ def _checked_setup(estimator_values: Mapping[str, Any], dt_s: float,
 def _hover_model(vehicle: VehicleParams, settings: EstimatorSettings, dt_s: float
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(Ad, Bd, u0, Q)`` of the hover model over one period; ``Q`` by Van Loan."""
-    from quad_ros.core.control.design import discretize  # noqa: PLC0415 (written alongside; imported on use)
-    from quad_ros.core.vehicle.linearize import hover_jacobians, hover_trim  # noqa: PLC0415
-
     _, u0 = hover_trim(vehicle)
     A, B = hover_jacobians(vehicle)
     Ad, Bd = discretize(A, B, dt_s)
@@ -94,8 +92,7 @@ def kalman_filter_from_params(vehicle: VehicleParams, estimator_values: Mapping[
     vehicle : VehicleParams
     estimator_values : mapping
         Flat parameters of the estimator node (``process_sigma.*``,
-        ``initial_sigma.*``, ``innovation_gate.*``, ``use_specific_force``,
-        ``clamp_to_ground``, ``ground_contact.*``, ``filter``).
+        ``initial_sigma.*``, ``clamp_to_ground``, ``ground_contact.*``, ``filter``).
     dt_s : float
         Filter period, s (the control period).
     initial_state : sequence of 12 floats
@@ -109,8 +106,7 @@ def kalman_filter_from_params(vehicle: VehicleParams, estimator_values: Mapping[
     settings, x0 = _checked_setup(estimator_values, dt_s, initial_state)
     Ad, Bd, u0, Q = _hover_model(vehicle, settings, dt_s)
     return HoverKalmanFilter(Ad, Bd, u0, Q, settings.P0, x0, vehicle=vehicle,
-                             use_specific_force=settings.use_specific_force,
-                             clamp_to_ground=settings.clamp_to_ground, gates=settings.gates,
+                             clamp_to_ground=settings.clamp_to_ground,
                              ground_height_m=settings.ground_height_m)
 
 
@@ -121,9 +117,8 @@ def extended_kalman_filter_from_params(vehicle: VehicleParams,
     settings, x0 = _checked_setup(estimator_values, dt_s, initial_state)
     _, _, _, Q = _hover_model(vehicle, settings, dt_s)
     return ExtendedKalmanFilter(vehicle, dt_s, Q, settings.P0, x0,
-                                use_specific_force=settings.use_specific_force,
-                                clamp_to_ground=settings.clamp_to_ground, gates=settings.gates,
-                             ground_height_m=settings.ground_height_m)
+                                clamp_to_ground=settings.clamp_to_ground,
+                                ground_height_m=settings.ground_height_m)
 
 
 def estimator_from_params(vehicle: VehicleParams, estimator_values: Mapping[str, Any],

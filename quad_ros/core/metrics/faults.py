@@ -14,7 +14,7 @@
 
 """How the estimate fares through a sensor fault and after it (``metrics.json``: ``faults``).
 
-For each fault window of a run (:mod:`quad_ros.core.faults`): the largest
+For each fault window of a run (:mod:`quad_ros.core.sensors.faults`): the largest
 position error in the window and in the seconds after it, whether the
 filter's 3σ band (per axis, from the covariance diagonal) holds the true
 position at every sample, how the position σ grew, and how long after the
@@ -29,7 +29,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from quad_ros.core.sensors.faults import FAULTY_SENSORS, Window, faults_from_params
+from quad_ros.core import sensors
+from quad_ros.core.sensors.faults import Window, faults_from_params
 from quad_ros.core.params.files import node_parameters
 
 #: Seconds after a window over which recovery is judged, s.
@@ -124,7 +125,7 @@ def fault_spans(sections: Mapping[str, Mapping[str, Any]]) -> list[tuple[float, 
     """The sim-time spans :func:`fault_figures` reads: each fault window with the
     :data:`RECOVERY_WINDOW_S` after it, ``[start, end)`` in s."""
     return [(window.start_s, window.end_s + RECOVERY_WINDOW_S)
-            for sensor in FAULTY_SENSORS
+            for sensor in sensors.NAMES
             for window in faults_from_params(sensor, node_parameters(sections, sensor))
             .windows.values()]
 
@@ -135,12 +136,12 @@ def fault_figures(sections: Mapping[str, Mapping[str, Any]], result: Any) -> dic
 
     ``result`` holds ``time_s``, ``state``, ``estimate`` and ``covariance`` of
     every tick in :func:`fault_spans` at least: a
-    :class:`quad_ros.core.simulation.SimulationResult` of the core loop, or the
+    :class:`quad_ros.core.closed_loop.SimulationResult` of the core loop, or the
     ``kept`` columns of a run read from its bag. Without an estimate each entry
     holds the window only.
     """
     figures: dict[str, Any] = {}
-    for sensor in FAULTY_SENSORS:
+    for sensor in sensors.NAMES:
         faults = faults_from_params(sensor, node_parameters(sections, sensor))
         for kind, window in faults.windows.items():
             if result is not None and result.estimate is not None and len(result.time_s):

@@ -115,7 +115,7 @@ def nees_series(state: np.ndarray, estimate: np.ndarray, covariance: np.ndarray,
     ----------
     state, estimate : (N, 12) arrays
         True and estimated 12-state vectors; the errors of φ, θ, ψ are wrapped
-        to (−π, π] (:func:`quad_ros.core.frames.wrap_angle`), so a yaw of π − ε
+        to (−π, π] (:func:`quad_ros.core.vehicle.frames.wrap_angle`), so a yaw of π − ε
         against −π + ε is an error of 2ε.
     covariance : (N, 12, 12) array
         Covariance of each estimate.

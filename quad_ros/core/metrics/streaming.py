@@ -32,8 +32,8 @@ sums by a few ulps). What it holds does not grow with the run:
   through a fixed-size buffer, and the order statistics are found by radix
   selection over that file with a fixed-size histogram.
 
-The no-ROS loop (:meth:`quad_ros.core.simulation.SimulationResult.metrics`)
-and the graph's bag (:mod:`quad_ros.run_metrics`) both compute their figures
+The no-ROS loop (:meth:`quad_ros.core.closed_loop.SimulationResult.metrics`)
+and the graph's bag (:mod:`quad_ros.run.recorded`) both compute their figures
 here; the array functions stay the reference the tests hold this against.
 """
 
@@ -242,7 +242,7 @@ class FlightMetrics:
         Whether they carry its covariance too (default: with the estimate).
     contacts : bool
         Whether chunks carry the plant's contacts with the ground (the touchdown
-        figures at physics resolution, see :func:`quad_ros.core.metrics.landing_metrics`);
+        figures at physics resolution, see :func:`quad_ros.core.metrics.flight.landing_metrics`);
         without, the touchdown is found in the samples.
     quantile_buffer : int
         In-memory buffer of the tracking-error percentile (:class:`ExactQuantiles`).

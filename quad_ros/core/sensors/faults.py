@@ -14,10 +14,12 @@
 
 """Sensor faults of a scenario (SPEC §8): outage, stuck, bias and a burst of outliers.
 
-Each sensor node's ``faults`` parameter group (``/**/gps``, ``/**/imu``,
-``/**/gyro`` in ``config/default.yaml``) describes its faults, each over a
-window of sim time ``[start, end)``: ``outage_s: [40.0, 50.0]``. A window
-whose end equals its start (the default ``[0.0, 0.0]``) is no fault.
+Each sensor node's ``faults`` parameter group (``/**/gps`` … in
+``config/default.yaml``) describes its faults, each over a window of sim time
+``[start, end)``: ``outage_s: [40.0, 50.0]``. A window whose end equals its
+start (the default ``[0.0, 0.0]``) is no fault. What a bias and an outlier act
+on is each sensor's (its ``SPEC.fault_fields`` and its model's
+``fault_values``), and so is what it sends in an outage.
 
 * **outage**: the sensor still answers every tick it is due at (the lockstep
   waits for it) but flags each sample invalid, the way ROS messages say so: a
@@ -28,9 +30,9 @@ whose end equals its start (the default ``[0.0, 0.0]``) is no fault.
 * **stuck**: every sample repeats the last one the sensor sent before the
   window (the last one outside an outage; the window's first sample if there
   was none), stamped with the time it is sent.
-* **bias**: a constant offset added to each sample: m in ENU on the GPS
-  position, rad on the IMU's roll, pitch and yaw, m/s² on its specific force
-  (body axes), rad/s on the gyro rates (body axes).
+* **bias**: a constant offset added to each sample, in the field's unit: m in
+  ENU on the GPS position, rad on the IMU's roll, pitch and yaw, m/s² on its
+  specific force (body axes), rad/s on the gyro rates (body axes).
 * **outliers**: an error of the given size (Euclidean norm, per field) in a
   random direction added to every sample in the window.
 
@@ -47,38 +49,22 @@ seed and the sensor's seed), drawn only in an outliers window.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import numpy as np
 
-from quad_ros.core.vehicle.frames import euler_to_quaternion, quaternion_to_euler
+from quad_ros.core import sensors
 from quad_ros.core.params.getters import ParameterError, get_float, get_vector
-from quad_ros.core.sensors.models import (COVARIANCE_TYPE_UNKNOWN, STATUS_NO_FIX,
-                                          UNKNOWN_COVARIANCE, GeodeticDatum, GpsFix, GyroSample,
-                                          ImuSample, enu_to_fix, fix_to_enu)
+from quad_ros.core.sensors.spec import SensorModel, SensorSpec, Truth
 
-#: The sensors that can fail, as their nodes are named.
-FAULTY_SENSORS = ("gps", "imu", "gyro")
 #: The kinds of fault, each with its window parameter ``faults.<kind>_s``.
 FAULT_KINDS = ("outage", "stuck", "bias", "outliers")
 #: Prefix of the fault parameters in a sensor node's section.
 PREFIX = "faults."
 
-#: Each sensor's fields a bias or an outlier acts on: (bias key, outlier size key),
-#: each a 3-vector (bias) or a size, in the unit of its name.
-FIELD_KEYS: dict[str, tuple[tuple[str, str], ...]] = {
-    "gps": (("bias_m", "outlier_m"),),
-    "imu": (("orientation_bias_rad", "orientation_outlier_rad"),
-            ("specific_force_bias_mps2", "specific_force_outlier_mps2")),
-    "gyro": (("bias_radps", "outlier_radps"),),
-}
-
 #: Spawn key of the outlier stream: a child of the sensor's own seed sequence,
 #: independent of its noise stream (``make_rng(run_seed, seed)``).
 _OUTLIER_STREAM = 1
-
-_ZERO9 = (0.0,) * 9
-_NAN = float("nan")
 
 
 @dataclass(frozen=True)
@@ -121,10 +107,10 @@ class SensorFaults:
 
     Attributes
     ----------
-    sensor : ``gps``, ``imu`` or ``gyro``.
+    sensor : a sensor's name (one of :data:`quad_ros.core.sensors.NAMES`).
     outage, stuck, bias, outliers : the window of each kind (empty: none).
-    bias_values : per field of the sensor (:data:`FIELD_KEYS`), the offset
-        added in the bias window, 3 floats in the field's unit.
+    bias_values : per fault field of the sensor (``SPEC.fault_fields``), the
+        offset added in the bias window, in the field's unit.
     outlier_sizes : per field, the size of the error added to each sample in
         the outliers window, in the field's unit (≥ 0).
     """
@@ -134,21 +120,20 @@ class SensorFaults:
     stuck: Window = NO_WINDOW
     bias: Window = NO_WINDOW
     outliers: Window = NO_WINDOW
-    bias_values: tuple[tuple[float, float, float], ...] = ()
+    bias_values: tuple[tuple[float, ...], ...] = ()
     outlier_sizes: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
-        if self.sensor not in FAULTY_SENSORS:
-            raise ParameterError(f"faults: unknown sensor '{self.sensor}' "
-                                 f"(one of {', '.join(FAULTY_SENSORS)})")
-        fields = len(FIELD_KEYS[self.sensor])
+        fields = _spec(self.sensor).fault_fields
         if not self.bias_values:
-            object.__setattr__(self, "bias_values", ((0.0, 0.0, 0.0),) * fields)
+            object.__setattr__(self, "bias_values", tuple((0.0,) * f.size for f in fields))
         if not self.outlier_sizes:
-            object.__setattr__(self, "outlier_sizes", (0.0,) * fields)
-        if len(self.bias_values) != fields or len(self.outlier_sizes) != fields:
-            raise ParameterError(f"faults of the {self.sensor}: {fields} field(s) take a bias "
-                                 f"and an outlier size each")
+            object.__setattr__(self, "outlier_sizes", (0.0,) * len(fields))
+        if len(self.bias_values) != len(fields) or len(self.outlier_sizes) != len(fields) or \
+                any(len(b) != f.size for b, f in zip(self.bias_values, fields)):
+            raise ParameterError(f"faults of the {self.sensor}: {len(fields)} field(s) take a "
+                                 f"bias of {', '.join(str(f.size) for f in fields)} value(s) "
+                                 "and an outlier size each")
 
     def window(self, kind: str) -> Window:
         """The window of fault ``kind`` (one of :data:`FAULT_KINDS`)."""
@@ -180,6 +165,13 @@ def _window(values: Mapping[str, Any], key: str) -> Window:
     return Window(start, end)
 
 
+def _spec(sensor: str) -> SensorSpec:
+    if sensor not in sensors.NAMES:
+        raise ParameterError(f"faults: unknown sensor '{sensor}' "
+                             f"(one of {', '.join(sensors.NAMES)})")
+    return sensors.spec_of(sensor)
+
+
 def faults_from_params(sensor: str, values: Mapping[str, Any]) -> SensorFaults:
     """The faults of ``sensor`` from its node's flat parameters (``faults.outage_s`` …).
 
@@ -188,18 +180,15 @@ def faults_from_params(sensor: str, values: Mapping[str, Any]) -> SensorFaults:
     ParameterError
         One line naming the key: an unknown sensor, a window that is not two
         numbers, a negative time, an end before its start, a bias that is not
-        three finite numbers, a negative outlier size.
+        the field's number of finite values, a negative outlier size.
     """
-    if sensor not in FAULTY_SENSORS:
-        raise ParameterError(f"faults: unknown sensor '{sensor}' "
-                             f"(one of {', '.join(FAULTY_SENSORS)})")
+    fields = _spec(sensor).fault_fields
     windows = {kind: _window(values, f"{PREFIX}{kind}_s") for kind in FAULT_KINDS}
-    fields = FIELD_KEYS[sensor]
     return SensorFaults(
         sensor=sensor, **windows,
-        bias_values=tuple(get_vector(values, PREFIX + bias, 3)  # type: ignore[misc]
-                          for bias, _ in fields),
-        outlier_sizes=tuple(get_float(values, PREFIX + size, minimum=0.0) for _, size in fields))
+        bias_values=tuple(get_vector(values, PREFIX + f.bias_key, f.size) for f in fields),
+        outlier_sizes=tuple(get_float(values, PREFIX + f.outlier_key, minimum=0.0)
+                            for f in fields))
 
 
 def fault_rng(run_seed: int, sensor_seed: int) -> np.random.Generator:
@@ -208,72 +197,6 @@ def fault_rng(run_seed: int, sensor_seed: int) -> np.random.Generator:
     sequence = np.random.SeedSequence([int(run_seed), int(sensor_seed)],
                                       spawn_key=(_OUTLIER_STREAM,))
     return np.random.Generator(np.random.PCG64(sequence))
-
-
-# --- the samples' fields ---------------------------------------------------------------
-
-
-class _GpsFields:
-    """A fix's one field, its position, in ENU metres around the datum."""
-
-    def __init__(self, datum: GeodeticDatum) -> None:
-        self.datum = datum
-
-    def get(self, fix: GpsFix) -> list[list[float]]:
-        return [list(fix_to_enu(fix.latitude_deg, fix.longitude_deg, fix.altitude_m,
-                                self.datum))]
-
-    def put(self, fix: GpsFix, fields: Sequence[Sequence[float]]) -> GpsFix:
-        lat, lon, alt = enu_to_fix(fields[0], self.datum)
-        return GpsFix(lat, lon, alt, fix.covariance_enu_m2, fix.status, fix.covariance_type)
-
-    @staticmethod
-    def invalid() -> GpsFix:
-        return GpsFix(_NAN, _NAN, _NAN, _ZERO9, STATUS_NO_FIX, COVARIANCE_TYPE_UNKNOWN)
-
-
-class _ImuFields:
-    """An IMU sample's fields: orientation as (roll, pitch, yaw) in rad, specific force."""
-
-    @staticmethod
-    def get(sample: ImuSample) -> list[list[float]]:
-        return [list(quaternion_to_euler(*sample.orientation_xyzw)),
-                list(sample.specific_force_body_mps2)]
-
-    @staticmethod
-    def put(sample: ImuSample, fields: Sequence[Sequence[float]]) -> ImuSample:
-        return ImuSample(euler_to_quaternion(*fields[0]), sample.orientation_covariance,
-                         tuple(fields[1]), sample.specific_force_covariance)  # type: ignore[arg-type]
-
-    @staticmethod
-    def invalid() -> ImuSample:
-        return ImuSample((0.0, 0.0, 0.0, 1.0), UNKNOWN_COVARIANCE, (0.0, 0.0, 0.0),
-                         UNKNOWN_COVARIANCE)
-
-
-class _GyroFields:
-    """A gyro sample's one field, its body rates."""
-
-    @staticmethod
-    def get(sample: GyroSample) -> list[list[float]]:
-        return [list(sample.rates_body_radps)]
-
-    @staticmethod
-    def put(sample: GyroSample, fields: Sequence[Sequence[float]]) -> GyroSample:
-        return GyroSample(tuple(fields[0]), sample.covariance)  # type: ignore[arg-type]
-
-    @staticmethod
-    def invalid() -> GyroSample:
-        return GyroSample((0.0, 0.0, 0.0), UNKNOWN_COVARIANCE)
-
-
-def is_invalid(sample: Any) -> bool:
-    """Whether a core sample carries the outage markers (see the module docstring)."""
-    if isinstance(sample, GpsFix):
-        return sample.status == STATUS_NO_FIX
-    if isinstance(sample, ImuSample):
-        return sample.orientation_covariance[0] < 0.0 and sample.specific_force_covariance[0] < 0.0
-    return sample.covariance[0] < 0.0
 
 
 # --- from the clean sample to the faulty one ---------------------------------------------
@@ -287,27 +210,25 @@ class FaultInjector:
     faults : SensorFaults
     rng : numpy.random.Generator
         The outlier stream (:func:`fault_rng`).
-    datum : GeodeticDatum
-        The GPS's map origin (its bias and outliers are in ENU metres); unused
-        for the other sensors.
+    model : SensorModel
+        The sensor: which fields of a sample a fault acts on, and its outage sample.
     """
 
     def __init__(self, faults: SensorFaults, rng: np.random.Generator,
-                 datum: GeodeticDatum | None = None) -> None:
+                 model: SensorModel) -> None:
         self.faults = faults
         self.rng = rng
-        self.fields: Any = (_GpsFields(datum or GeodeticDatum()) if faults.sensor == "gps"
-                            else _ImuFields if faults.sensor == "imu" else _GyroFields)
+        self.model = model
         #: The last sample sent outside an outage: what a stuck sensor repeats.
         self.held: Any = None
 
-    def reconfigured(self, faults: SensorFaults) -> "FaultInjector":
-        """The same injector with other faults (a change at run time): the outlier
-        stream carries on, and so does the sample a stuck sensor holds."""
+    def reconfigured(self, faults: SensorFaults, model: SensorModel) -> "FaultInjector":
+        """The same injector with other faults and sensor (a change at run time): the
+        outlier stream carries on, and so does the sample a stuck sensor holds."""
         if faults.sensor != self.faults.sensor:
             raise ValueError(f"faults of the {faults.sensor} for the {self.faults.sensor}")
-        other = FaultInjector(faults, self.rng)
-        other.fields, other.held = self.fields, self.held
+        other = FaultInjector(faults, self.rng, model)
+        other.held = self.held
         return other
 
     def apply(self, sample: Any, stamp_ns: int) -> Any:
@@ -316,7 +237,7 @@ class FaultInjector:
         if f.bias.contains_ns(stamp_ns) or f.outliers.contains_ns(stamp_ns):
             sample = self._offset(sample, stamp_ns)
         if f.outage.contains_ns(stamp_ns):
-            return self.fields.invalid()
+            return self.model.invalid_sample()
         if f.stuck.contains_ns(stamp_ns):
             if self.held is None:  # stuck from its first sample on
                 self.held = sample
@@ -326,25 +247,25 @@ class FaultInjector:
 
     def _offset(self, sample: Any, stamp_ns: int) -> Any:
         f = self.faults
-        fields = self.fields.get(sample)
+        fields = self.model.fault_values(sample)
         if f.bias.contains_ns(stamp_ns):
             for values, bias in zip(fields, f.bias_values):
-                for i in range(3):
-                    values[i] += bias[i]
+                for i, offset in enumerate(bias):
+                    values[i] += offset
         if f.outliers.contains_ns(stamp_ns):
             for values, size in zip(fields, f.outlier_sizes):
-                # Three draws per field and sample whatever the size: the stream
-                # moves on by the count of samples in the window only.
-                direction = self.rng.standard_normal(3)
+                # One draw per value of the field and sample whatever the size: the
+                # stream moves on by the count of samples in the window only.
+                direction = self.rng.standard_normal(len(values))
                 direction *= size / max(float(np.linalg.norm(direction)), 1e-300)
-                for i in range(3):
+                for i in range(len(values)):
                     values[i] += float(direction[i])
-        return self.fields.put(sample, fields)
+        return self.model.with_fault_values(sample, fields)
 
 
 class FaultySensor:
-    """A core sensor (:class:`~quad_ros.core.sensors.GpsSensor`, ``ImuSensor`` or
-    ``GyroSensor``) behind its faults, with the sensor's own interface.
+    """A sensor's model (a :class:`~quad_ros.core.sensors.spec.SensorModel`) behind
+    its faults, with the model's own interface.
 
     :meth:`due` is the sensor's schedule; :meth:`measure` takes the clean
     sample (drawing its noise as always) and returns the faulty one of the
@@ -393,25 +314,24 @@ class FaultySensor:
         self._stamp_ns = round(t_s * 1e9)
         return True
 
-    def measure(self, *args: Any) -> Any:
-        """The sample of the instant :meth:`due` last counted (the clean sensor's
-        ``measure`` arguments), with the faults of that instant."""
+    def measure(self, truth: Truth) -> Any:
+        """The sample of the instant :meth:`due` last counted, with the faults of
+        that instant."""
         if self._stamp_ns is None:
             raise RuntimeError("FaultySensor.measure before any due() instant")
-        return self.injector.apply(self.sensor.measure(*args), self._stamp_ns)
+        return self.injector.apply(self.sensor.measure(truth), self._stamp_ns)
 
-    def reconfigured(self, sensor: Any, faults: SensorFaults) -> "FaultySensor":
+    def reconfigured(self, sensor: SensorModel, faults: SensorFaults) -> "FaultySensor":
         """Another clean sensor (new noise or rate) and other faults, for a change
         made at run time: the fault state (outlier stream, held sample) carries on."""
-        other = FaultySensor(sensor, self.injector.reconfigured(faults))
+        other = FaultySensor(sensor, self.injector.reconfigured(faults, sensor))
         other._stamp_ns = self._stamp_ns
         return other
 
 
-def with_faults(sensor: Any, faults: SensorFaults, run_seed: int) -> FaultySensor:
+def with_faults(sensor: SensorModel, faults: SensorFaults, run_seed: int) -> FaultySensor:
     """``sensor`` (seeded for the run) behind ``faults``, its outlier stream from
     ``run_seed`` and the sensor's own seed (:func:`fault_rng`)."""
-    params = sensor.params
-    return FaultySensor(sensor, FaultInjector(faults, fault_rng(run_seed, params.seed),
-                                              getattr(params, "datum", None)))
+    return FaultySensor(sensor, FaultInjector(faults, fault_rng(run_seed, sensor.params.seed),
+                                              sensor))
 

@@ -17,9 +17,9 @@
 The operating point of the hover studies is the hover equilibrium, with every
 ``γ_i = mg/(4k)``; the seed's ``γ_i = 0`` is not an equilibrium (SPEC §2 item 1).
 :func:`jacobians` gives the analytic ``A = ∂f/∂x`` and ``B = ∂f/∂γ`` of
-:func:`quad_ros.core.model.derivative` at any operating point, and
+:func:`quad_ros.core.vehicle.model.derivative` at any operating point, and
 :class:`LinearModel` turns them into a drop-in ``dynamics`` for
-:class:`quad_ros.core.model.Quadcopter` (plant ``model: linear``).
+:class:`quad_ros.core.vehicle.model.Quadcopter` (plant ``model: linear``).
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def jacobians(params: VehicleParams, x0: Sequence[float], u0: Sequence[float],
 
     Notes
     -----
-    The terms are those of :func:`quad_ros.core.model.derivative`: the thrust
+    The terms are those of :func:`quad_ros.core.vehicle.model.derivative`: the thrust
     direction ``R(Θ)·ẑ`` and its attitude derivatives, the linear drag and the
     derivative of the wind force ``c|r|r/m`` (``r = v_wind − ṗ``) with respect to
     the velocity, ``−(c/m)(|r| I + r rᵀ/|r|)`` (zero at ``r = 0``), the Euler
@@ -169,7 +169,7 @@ class LinearModel:
     """The linearised plant ``ẋ = f(x0, u0) + A(x − x0) + B(γ − u0) + wind``.
 
     A callable ``f(x, γ, wind_mps) -> ẋ`` (list of 12 floats) with the signature
-    of the ``dynamics`` argument of :class:`quad_ros.core.model.Quadcopter`.
+    of the ``dynamics`` argument of :class:`quad_ros.core.vehicle.model.Quadcopter`.
     ``f(x0, u0)`` is zero at an equilibrium; keeping it makes the model the
     first-order expansion at any operating point.
 

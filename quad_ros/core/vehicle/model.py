@@ -313,7 +313,7 @@ class Quadcopter:
         Initial state; defaults to at rest at the origin.
     dynamics : callable ``f(x, γ, wind) -> ẋ``, optional
         The model; defaults to the nonlinear :func:`derivative`, integrated by
-        :func:`nonlinear_rk4`. The linear model of :mod:`quad_ros.core.linearize`
+        :func:`nonlinear_rk4`. The linear model of :mod:`quad_ros.core.vehicle.linearize`
         plugs in here and is integrated by :func:`rk4_step`.
     """
 

@@ -23,7 +23,7 @@
   ``random_period_s`` and held in between, ``φ ~ U(0, 2π)`` drawn once per axis.
 
 The plant turns this velocity into a force (``F = ½ρC_D A |v_rel| v_rel``, see
-:func:`quad_ros.core.model.derivative`). :meth:`WindModel.velocity` is a pure
+:func:`quad_ros.core.vehicle.model.derivative`). :meth:`WindModel.velocity` is a pure
 function of time for a given seed: its value at ``t`` does not depend on how
 often, or in which order, it was asked before. Plain floats: the plant calls it
 at the physics rate.
