@@ -9,7 +9,7 @@
 # reads on its own. A comment above a mapping (`vehicle:`) or followed by a
 # blank line is a note for this file only. Ranges are not repeated here: they
 # come from the validation code; which keys are read-only while running is
-# listed once, in quad_ros/core/params.py (READ_ONLY_KEYS).
+# listed once, in quad_ros/core/params/read_only.py (READ_ONLY_KEYS).
 /**:
   ros__parameters:
     use_sim_time: true               # nodes run on the simulated time of /clock
@@ -108,7 +108,7 @@
   ros__parameters:
     sigma_m: [0.5, 0.5, 0.5]         # standard deviation of the GPS position noise, east, north, up, m
     seed: 1                          # seed of the GPS noise stream, combined with run_seed
-    # Faults (quad_ros/core/faults.py). Each window is [start, end) of sim time,
+    # Faults (quad_ros/core/sensors/faults.py). Each window is [start, end) of sim time,
     # in s; equal values (the default [0.0, 0.0]) mean no fault.
     faults:
       # GPS outage window [start, end), s: each fix in it is sent with status
@@ -131,7 +131,7 @@
     orientation_sigma_rad: 0.01
     specific_force_sigma_mps2: 0.05  # standard deviation of the IMU specific-force noise per body axis, m/s^2
     seed: 2                          # seed of the IMU noise stream, combined with run_seed
-    # Faults (quad_ros/core/faults.py), windows [start, end) of sim time in s,
+    # Faults (quad_ros/core/sensors/faults.py), windows [start, end) of sim time in s,
     # equal values (the default [0.0, 0.0]) meaning no fault.
     faults:
       # IMU outage window [start, end), s: each sample in it is sent with element 0
@@ -162,7 +162,7 @@
   ros__parameters:
     sigma_radps: 0.005               # standard deviation of the gyro noise per body axis, rad/s
     seed: 3                          # seed of the gyro noise stream, combined with run_seed
-    # Faults (quad_ros/core/faults.py), windows [start, end) of sim time in s,
+    # Faults (quad_ros/core/sensors/faults.py), windows [start, end) of sim time in s,
     # equal values (the default [0.0, 0.0]) meaning no fault.
     faults:
       # Gyro outage window [start, end), s: each sample in it is sent with element 0
@@ -247,7 +247,10 @@
 
 /**/controller:
   ros__parameters:
-    # Gain design: lqr (discrete LQR, control.dlqr) | place (pole placement, control.place).
+    # Control law (quad_ros/core/control/): lqr (full-state feedback around the
+    # feed-forward, gain from method).
+    law: lqr
+    # LQR gain design: lqr (discrete LQR, control.dlqr) | place (pole placement, control.place).
     method: lqr
     # What the controller feeds back: estimate (the estimator's odometry) |
     # ground_truth (the plant's state) | open_loop (fixed inputs, no feedback).
@@ -260,7 +263,7 @@
     open_loop_offset: [0.0, 0.0, 0.0, 0.0]
     # Add thrust and attitude from the setpoint's acceleration to the feedback.
     use_feed_forward: true
-    # Landing (quad_ros/core/controller.py). The vehicle meets the ground where its
+    # Landing (quad_ros/core/control/landing.py). The vehicle meets the ground where its
     # estimate is wrong by, centimetres before or after the setpoint does; from that
     # first contact on, the thrust must not lift it again.
     landing:

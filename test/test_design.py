@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm, solve_discrete_are
 
+from quad_ros.ros.registry import NODES
 from quad_ros.core.control.design import (UnreachableSystemError, check_reachable,
                                           closed_loop_eigenvalues, design_from_params, discretize,
                                           lqr_gain, place_gain, reachability_matrix,
@@ -251,8 +252,7 @@ def test_no_node_but_a_pole_placing_controller_imports_python_control():
 
     code = ("import sys, quad_ros.nodes.{m}; "
             "print('control' in sys.modules, 'matplotlib' in sys.modules)")
-    for module in ("plant", "sensors", "estimator", "controller", "reference", "clock",
-                   "recorder"):
+    for module in {entry.module.rsplit(".", 1)[1] for entry in NODES.values()}:
         found = subprocess.run([sys.executable, "-c", code.format(m=module)],
                                capture_output=True, text=True, check=True).stdout.split()
         assert found == ["False", "False"], module

@@ -14,10 +14,10 @@
 
 """The example in ``examples/``: a user's own controller node in the loop.
 
-Its control law is flown against the project's own model and reference, as
-the core closed loop flies the built-in controller (Q3: the course mission on
-ground truth, 1 kHz physics, 100 Hz control, no wind), through the same
-Odometry conversion the node makes. Its signs are checked against the model's
+Its control law is flown in the project's core closed loop as a law of its own
+(``simulate(..., law=...)``, inside the controller's landing: Q3, the course
+mission on ground truth, 1 kHz physics, 100 Hz control, no wind; and Q4 on the
+estimate in the wind), through the same Odometry conversion the node makes. Its signs are checked against the model's
 derivative rather than against the law's own algebra. No ROS graph is needed:
 the node's message helpers build messages without a context.
 
@@ -33,25 +33,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quad_ros.ros import conversions
-from quad_ros.core.estimation.settings import estimator_from_params
-from quad_ros.core.vehicle.frames import quaternion_to_euler
-from quad_ros.core.vehicle.model import Quadcopter, derivative
+from quad_ros.core.closed_loop import simulate
+from quad_ros.core.control.law import ControlLaw
+from quad_ros.core.params.files import load_profile, load_run_parameters
+from quad_ros.core.vehicle.model import derivative
 from quad_ros.core.vehicle.params import VehicleParams
-from quad_ros.core.params.files import load_profile, load_run_parameters, node_parameters
-from quad_ros.core.rng import make_rng
-from quad_ros.core.sensors.gps import GpsParams, GpsSensor
-from quad_ros.core.sensors.gyro import GyroParams, GyroSensor
-from quad_ros.core.sensors.imu import ImuParams, ImuSensor
-from quad_ros.core.geodesy import fix_to_enu
-from quad_ros.core.sensors.spec import Truth
-from quad_ros.core.trajectory import trajectory_from_params
-from quad_ros.core.vehicle.wind import WindModel, WindParams
+from quad_ros.ros import conversions
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "pd_controller.py"
 LANDING_TARGET_M = np.array([2.5, 2.5, 0.0])
-PHYSICS_DT_S = 0.001
-STEPS_PER_TICK = 10  # 100 Hz control
 
 
 def load_example():
@@ -71,74 +61,39 @@ def state_through_odometry(x):
     return pd.state_from_odometry(msg.position, msg.orientation, msg.linear, msg.angular)
 
 
+class ExampleLaw(ControlLaw):
+    """The example's cascaded PD as a law of the core loop: it gets the feedback the
+    way its node does, through the project's Odometry."""
+
+    name = "pd (examples/pd_controller.py)"
+
+    def __init__(self):
+        self.pd = pd.CascadedPD(pd.Vehicle(), pd.Gains())
+
+    def reference(self, setpoint):
+        return [*setpoint.position_m, *setpoint.velocity_mps, 0.0, 0.0, setpoint.yaw_rad,
+                0.0, 0.0, 0.0]
+
+    def track(self, state, setpoint):
+        gamma = self.pd.command(state_through_odometry(state), pd.Setpoint(*setpoint))
+        return list(gamma), self.reference(setpoint)
+
+
 def fly(scenario, seed=0):
-    """The law in the core closed loop of a shipped scenario, in the order the
-    lockstep graph runs a tick (as ``quad_ros.core.closed_loop`` flies the LQR):
-    sensors at t_k, estimator, reference, law, then the plant over one period.
-    The law feeds back the estimate when the scenario has an estimator, else the
-    ground truth; without wind the plant has no air model (the Q3 model)."""
-    sections = load_run_parameters(scenario)
-    shared = node_parameters(sections, "plant")
-    vehicle = VehicleParams.from_params(shared)
-    control_dt = STEPS_PER_TICK * PHYSICS_DT_S
-    reference = trajectory_from_params(node_parameters(sections, "reference"))
-    plant = Quadcopter(vehicle)
-    wind_params = WindParams.from_params(shared)
-    wind = WindModel(wind_params, make_rng(seed, wind_params.seed)).velocity
-    estimator = None
-    if shared["scenario.estimator"]:
-        estimator = estimator_from_params(vehicle, node_parameters(sections, "estimator"),
-                                          control_dt, [0.0] * 12)
-        sensors = [cls(params, make_rng(seed, params.seed)) for cls, params in (
-            (GpsSensor, GpsParams.from_params(node_parameters(sections, "gps"))),
-            (ImuSensor, ImuParams.from_params(node_parameters(sections, "imu"))),
-            (GyroSensor, GyroParams.from_params(node_parameters(sections, "gyro"))))]
-    law = pd.CascadedPD(pd.Vehicle(), pd.Gains())
-    ticks = int(round(reference.duration_s / control_dt)) + 1
-    states, setpoints, inputs = [], [], []
-    gamma = None
-    for k in range(ticks):
-        t = k * control_dt
-        feedback = plant.state
-        if estimator is not None:
-            if gamma is not None:
-                estimator.predict(gamma)
-            measure(estimator, sensors, t, plant, vehicle, gamma)
-            feedback = estimator.x.tolist()
-        sample = reference.sample(t)
-        setpoint = pd.Setpoint(sample.position_m, sample.velocity_mps,
-                               sample.acceleration_mps2, sample.yaw_rad)
-        gamma = law.command(state_through_odometry(feedback), setpoint)
-        states.append(plant.state)
-        setpoints.append(sample.position_m)
-        inputs.append(gamma)
-        plant.advance(gamma, PHYSICS_DT_S, STEPS_PER_TICK,
-                      wind if wind_params.enabled else None)
+    """The example's law in the core closed loop of a shipped scenario, inside the
+    controller's landing; it feeds back the estimate when the scenario has an
+    estimator, else the ground truth."""
+    result = simulate(load_run_parameters(scenario), seed=seed, law=ExampleLaw())
     return {
-        "state": np.array(states), "setpoint": np.array(setpoints), "gamma": np.array(inputs),
-        "final": np.array(plant.state), "resting": plant.resting, "vehicle": vehicle,
-        "duration_s": reference.duration_s, "ticks": ticks,
+        "state": result.state, "setpoint": result.reference[:, 0:3], "gamma": result.gamma,
+        "final": result.state[-1], "vehicle": result.vehicle, "duration_s": result.time_s[-1],
+        "ticks": len(result.time_s),
     }
 
 
-def measure(estimator, sensors, t, plant, vehicle, gamma):
-    """Every measurement due at ``t`` into the estimator, in the estimator node's order."""
-    gps, imu, gyro = sensors
-    x = plant.state
-    if gps.due(t):
-        fix = gps.measure(Truth(x))
-        enu = fix_to_enu(fix.latitude_deg, fix.longitude_deg, fix.altitude_m, gps.params.datum)
-        estimator.update_position(enu, fix.covariance_enu_m2)
-    if imu.due(t):
-        sample = imu.measure(Truth(x, plant.acceleration_mps2, vehicle.gravity_mps2))
-        estimator.update_attitude(quaternion_to_euler(*sample.orientation_xyzw),
-                                  sample.orientation_covariance)
-        if gamma is not None:  # the shipped estimator fuses the specific force
-            estimator.update_specific_force(sample.specific_force_body_mps2, gamma,
-                                            sample.specific_force_covariance)
-    if gyro.due(t):
-        sample = gyro.measure(Truth(x))
-        estimator.update_rates(sample.rates_body_radps, sample.covariance)
+def resting(final):
+    """Whether a state is one the ground holds: on it, still, level, not turning."""
+    return all(final[i] == 0.0 for i in (2, 3, 4, 5, 6, 7, 9, 10, 11))
 
 
 @pytest.fixture(scope="module")
@@ -177,16 +132,17 @@ def test_mission_largest_tracking_error(mission):
 def test_mission_ends_landed_and_resting_at_the_target(mission):
     landing_error = float(np.linalg.norm(mission["final"][0:3] - LANDING_TARGET_M))
     assert landing_error < 0.01, f"landed {landing_error:.4f} m from the target"
-    assert mission["final"][2] == 0.0
-    assert mission["resting"], "the thrust still holds the vehicle up at the end"
+    assert resting(mission["final"]), "the thrust still holds the vehicle up at the end"
 
 
 def test_mission_inputs_within_limits_and_never_saturated(mission):
     v, gamma = mission["vehicle"], mission["gamma"]
     assert gamma.min() >= v.gamma_min and gamma.max() <= v.gamma_max
-    # The course mission asks for gentle manoeuvres: no input should reach a limit.
-    assert gamma.min() > v.gamma_min + 0.3 and gamma.max() < v.gamma_max - 0.3, \
-        f"inputs between {gamma.min():.3f} and {gamma.max():.3f}"
+    # The course mission asks for gentle manoeuvres: no input reaches a limit in flight
+    # (once landed, the landing idles the rotors at gamma_min).
+    flying = gamma[mission["setpoint"][:, 2] > 0.0]
+    assert flying.min() > v.gamma_min + 0.3 and flying.max() < v.gamma_max - 0.3, \
+        f"inputs between {flying.min():.3f} and {flying.max():.3f}"
 
 
 def test_mission_stays_nearly_level(mission):
@@ -200,11 +156,11 @@ def test_noisy_mission_on_the_estimate_in_the_wind(noisy_mission):
     assert np.all(np.isfinite(run["state"])) and np.all(np.isfinite(run["gamma"]))
     error = tracking_error(run)
     rmse = float(np.sqrt(np.mean(error ** 2)))
-    assert rmse < 0.11, f"tracking rmse {rmse:.4f} m"  # measured 0.091 m (the LQR: 0.090 m)
+    assert rmse < 0.11, f"tracking rmse {rmse:.4f} m"  # measured 0.088 m (the LQR: 0.087 m)
     assert error.max() < 0.27, f"largest tracking error {error.max():.4f} m"  # measured 0.221 m
     landing_error = float(np.linalg.norm(run["final"][0:3] - LANDING_TARGET_M))
-    assert landing_error < 0.06, f"landed {landing_error:.4f} m from the target"  # 0.029 m
-    assert run["final"][2] == 0.0 and run["resting"]
+    assert landing_error < 0.06, f"landed {landing_error:.4f} m from the target"  # 0.021 m
+    assert resting(run["final"])
 
 
 # --- the law against the model --------------------------------------------------------

@@ -24,6 +24,8 @@ from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.core.params.files import load_run_parameters, node_parameters
 from quad_ros.core.timing import control_ratio
+from quad_ros.core.control.lqr import LqrLaw
+from quad_ros.core.trajectory import Setpoint
 from quad_ros.core.closed_loop import run_scenario, simulate
 
 VEHICLE = VehicleParams()
@@ -82,14 +84,12 @@ def test_noisy_mission_on_the_estimate_completes_and_lands(mission_noisy):
 
 def test_noisy_mission_feeds_back_the_estimate_not_the_truth(mission_noisy):
     # Replaying the controller on the recorded estimate reproduces the commands.
-    from quad_ros.core.control.lqr import TrackingController
-    from quad_ros.core.control.design import design_from_params
     sections = load_run_parameters("mission_noisy")
-    design = design_from_params(VEHICLE, node_parameters(sections, "controller"), 0.01)
-    law = TrackingController(VEHICLE, design.K)
+    law = LqrLaw.from_params(VEHICLE, node_parameters(sections, "controller"), 0.01)
     for k in (100, 2000, 5000):
         r = mission_noisy.reference[k]
-        gamma_ff = law.reference(r[0:3], r[3:6], [0, 0, 0], r[8])[1]  # attitude already in r
+        # The attitude is in r already; the feed-forward input from the velocity and yaw.
+        gamma_ff = law.reference_and_feed_forward(Setpoint(r[0:3], r[3:6], (0, 0, 0), r[8]))[1]
         on_estimate = law.command(mission_noisy.estimate[k], r, gamma_ff)
         on_truth = law.command(mission_noisy.state[k], r, gamma_ff)
         assert np.allclose(on_estimate, mission_noisy.gamma[k], atol=0.05)

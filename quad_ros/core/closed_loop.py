@@ -37,6 +37,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from quad_ros.core.control.config import controller_config
+from quad_ros.core.control.landing import Landing
+from quad_ros.core.control.law import ControlLaw
 from quad_ros.core.estimation.config import estimator_config
 from quad_ros.core.estimation.fusion import tally
 from quad_ros.core.metrics.streaming import flight_figures
@@ -119,7 +121,8 @@ class SimulationResult:
 
 
 def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
-             duration_s: float | None = None) -> SimulationResult:
+             duration_s: float | None = None, law: ControlLaw | None = None
+             ) -> SimulationResult:
     """Run the closed loop described by merged parameter sections.
 
     Parameters
@@ -131,8 +134,12 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         Run seed; defaults to the ``seed`` parameter.
     duration_s : float, optional
         Sim time to run; defaults to ``scenario.duration_s`` (0: the reference's duration).
+    law : ControlLaw, optional
+        The control law to fly instead of the one ``controller.law`` names (a law of
+        one's own, :class:`~quad_ros.core.control.law.ControlLaw`), inside the
+        controller's landing.
     """
-    # The nodes' own builders (core/configs.py), on each node's parameters.
+    # The nodes' own builders, on each node's parameters.
     shared = node_parameters(sections, "plant")
     plant_cfg = plant_config(shared)
     vehicle = plant_cfg.vehicle
@@ -152,7 +159,9 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
     ticks = int(round(duration_s / control_dt)) + 1
 
     control = controller_config(node_parameters(sections, "controller"))
-    feedback, design, controller = control.feedback, control.design, control.law
+    feedback, controller = control.feedback, control.law
+    if law is not None:
+        controller = Landing(law, vehicle, controller.settings, controller.period_s)
     fixed_gamma = control.open_loop_gamma
 
     use_estimator = get_bool(shared, "scenario.estimator") or feedback == "estimate"
@@ -202,12 +211,9 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         estimate = estimator.x.tolist() if estimator is not None else None
         if feedback == "open_loop":
             gamma = fixed_gamma
-            r, _ = controller.reference(setpoint.position_m, setpoint.velocity_mps,
-                                        setpoint.acceleration_mps2, setpoint.yaw_rad)
+            r = controller.reference(setpoint)
         else:
-            gamma, r = controller.track(estimate if feedback == "estimate" else x,
-                                        setpoint.position_m, setpoint.velocity_mps,
-                                        setpoint.acceleration_mps2, setpoint.yaw_rad)
+            gamma, r = controller.track(estimate if feedback == "estimate" else x, setpoint)
         # What the plant and the filter get through rotor_cmd (rotor speeds √γ).
         gamma = as_commanded(gamma)
 
@@ -235,8 +241,7 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         covariance=np.array(covariances, dtype=float) if estimator else None,
         vehicle=vehicle, landing_target_m=np.asarray(reference.sample(reference.duration_s).position_m),
         contacts=contacts,
-        extra={"reachability_rank": design.rank,
-               "spectral_radius": float(design.spectral_radius),
+        extra={**controller.law.figures(),
                **({"estimator_counts": counts,
                    "nis": {channel: (dof, np.array(times), np.array(values))
                            for channel, (dof, times, values) in nis.items()}} if estimator else {})},

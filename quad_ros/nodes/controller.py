@@ -12,35 +12,37 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The controller: ``γ = γ_ff − K(x − r)`` on the estimate or the ground truth.
+"""The controller: the control law ``controller.law`` on the estimate or the ground truth.
 
 Subscribes to ``reference`` and the feedback (``estimate/odom`` or
 ``ground_truth/odom``, chosen by ``feedback``; ``/clock`` open loop); publishes
 one ``rotor_cmd`` per tick (``sensor_msgs/JointState``, rotor speeds, stamped
 with the tick) once the tick's reference and feedback have both arrived. With
-``feedback: open_loop`` it plays fixed inputs (Q1, Q2). ``K`` comes from
-``control.dlqr`` (or ``control.place``) on the ZOH hover model; the
-reachability rank and the closed-loop eigenvalues are logged at start-up.
-Landing (``landing.*``): the thrust band near the ground and the rotors idling
-once landed, :mod:`quad_ros.core.control.lqr`.
+``feedback: open_loop`` it plays fixed inputs (Q1, Q2). The law (LQR by
+default, :mod:`quad_ros.core.control`) flies inside the landing
+(:mod:`quad_ros.core.control.landing`); what it is and how it was designed
+(the LQR's reachability rank and closed-loop eigenvalues) is logged at start-up.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
-from quad_ros.ros import conversions, codecs
 from quad_ros.core.control.config import ControllerConfig, controller_config
 from quad_ros.nodes.base import QuadNode, run_node
 from quad_ros.nodes.lockstep import TickInbox
+from quad_ros.ros import codecs, conversions, registry
 
-FEEDBACK_TOPICS = {"estimate": "estimate/odom", "ground_truth": "ground_truth/odom"}
+
+def feedback_topics() -> dict[str, str]:
+    """The Odometry the controller reads for each ``feedback`` choice, from its entry."""
+    return {endpoint.when[1][0]: endpoint.topic
+            for endpoint in registry.NODES["controller"].subscribes
+            if endpoint.type_name == registry.ODOMETRY and endpoint.when is not None}
 
 
 class ControllerNode(QuadNode):
-    """Full-state feedback around the reference's feed-forward (see module docstring)."""
+    """The control law on the feedback, around the reference (see module docstring)."""
 
     ROLE = "controller"
 
@@ -53,7 +55,7 @@ class ControllerNode(QuadNode):
             self.listen("/clock", self._on_clock)
         else:
             self.listen("reference", lambda m: self._on_input("reference", m))
-            self.listen(FEEDBACK_TOPICS[feedback], lambda m: self._on_input("feedback", m))
+            self.listen(feedback_topics()[feedback], lambda m: self._on_input("feedback", m))
         self._log_design()
 
     def build(self, values: dict[str, Any]) -> ControllerConfig:
@@ -66,11 +68,8 @@ class ControllerNode(QuadNode):
         self._log_design()
 
     def _log_design(self) -> None:
-        d = self.config.design
-        moduli = np.sort(np.abs(d.eigenvalues))[::-1]
         self.get_logger().info(
-            f"feedback {self.config.feedback}; {d.summary()}; closed-loop |eigenvalues| "
-            f"{np.array2string(moduli, precision=4, max_line_width=400)}")
+            f"feedback {self.config.feedback}; {self.config.law.law.summary()}")
 
     def _on_clock(self, msg: codecs.ClockRecord) -> None:
         if self.new_input(self.inbox, "reference", msg, self.publisher):
@@ -83,11 +82,9 @@ class ControllerNode(QuadNode):
                 and self.inbox.has("reference", stamp_ns) and self.inbox.has("feedback", stamp_ns)):
             return
         self.follow_stamp(stamp_ns)
-        law = self.config.law
-        position, velocity, acceleration, yaw = conversions.setpoint_from_reference(
-            self.inbox.take("reference", stamp_ns))
+        setpoint = conversions.setpoint_from_reference(self.inbox.take("reference", stamp_ns))
         state = conversions.state_from_odometry(self.inbox.take("feedback", stamp_ns))
-        gamma, _ = law.track(state, position, velocity, acceleration, yaw)
+        gamma, _ = self.config.law.track(state, setpoint)
         self._send(stamp_ns, gamma)
 
     def _send(self, stamp_ns: int, gamma: list[float]) -> None:

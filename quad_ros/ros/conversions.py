@@ -30,6 +30,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from quad_ros.core.sensors.spec import UNKNOWN_COVARIANCE, SensorSpec
+from quad_ros.core.trajectory import Setpoint
 from quad_ros.core.vehicle.frames import (body_to_world, euler_to_quaternion, quaternion_to_euler,
                                           rotation_matrix, world_to_body)
 from quad_ros.core.vehicle.model import gamma_from_rotor_speeds, rotor_speeds_radps
@@ -176,11 +177,11 @@ def reference_message(setpoint, stamp_ns: int) -> codecs.ReferenceRecord:
         (*(float(v) for v in setpoint.acceleration_mps2), 0.0, 0.0, 0.0), 0)
 
 
-def setpoint_from_reference(msg: codecs.ReferenceRecord):
-    """``(position, velocity, acceleration, yaw)`` of a one-point reference record."""
+def setpoint_from_reference(msg: codecs.ReferenceRecord) -> Setpoint:
+    """The setpoint (position, velocity, acceleration, yaw) of a one-point reference record."""
     x, y, z, w = msg.rotation
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return msg.translation, msg.velocity[0:3], msg.acceleration[0:3], yaw
+    return Setpoint(msg.translation, msg.velocity[0:3], msg.acceleration[0:3], yaw)
 
 
 def path_message(points, stamp_ns: int):

@@ -12,4 +12,16 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Control (Q3): the gain design on the hover model and the run-time control law."""
+"""Control (Q3): the control laws, the landing that wraps any of them, and the gain design.
+
+:data:`LAWS` is the table of laws, selected by the controller's read-only
+``law`` parameter: each builds itself from the controller's parameters
+(``from_params(vehicle, values, period_s)``) and implements
+:class:`~quad_ros.core.control.law.ControlLaw`. Adding a law is one module in
+this folder and its line here.
+"""
+
+from quad_ros.core.control.lqr import LqrLaw
+
+#: Every control law, by its ``controller.law`` name.
+LAWS = {law.name: law for law in (LqrLaw,)}

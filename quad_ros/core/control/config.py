@@ -12,20 +12,25 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""What the controller runs with: the control law and where its feedback comes from."""
+"""What the controller runs with: its control law with the landing around it, and its feedback.
+
+:func:`controller_config` is the controller node's builder and the no-ROS
+loop's: the law the read-only ``law`` parameter names in
+:data:`quad_ros.core.control.LAWS`, built from the controller's parameters,
+wrapped in the landing of ``landing.*``.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from quad_ros.core.control.design import ControllerDesign, design_from_params
-from quad_ros.core.control.lqr import LandingSettings, TrackingController
-from quad_ros.core.params.getters import get_bool, get_float, get_positive, get_str, get_vector
+from quad_ros.core.control import LAWS
+from quad_ros.core.control.landing import Landing, LandingSettings
+from quad_ros.core.params.getters import get_float, get_positive, get_str, get_vector
 from quad_ros.core.timing import tick_timing
 from quad_ros.core.vehicle.model import clamp_inputs
 from quad_ros.core.vehicle.params import VehicleParams
-
 
 FEEDBACK_CHOICES = ("estimate", "ground_truth", "open_loop")
 
@@ -39,16 +44,15 @@ def open_loop_inputs(vehicle: VehicleParams, values: Mapping[str, Any]) -> list[
 
 @dataclass
 class ControllerConfig:
-    """The control law and where its feedback comes from."""
+    """The control law (with its landing) and where its feedback comes from."""
 
     feedback: str
-    design: ControllerDesign
-    law: TrackingController
+    law: Landing
     open_loop_gamma: list[float]
 
 
 def landing_settings(values: Mapping[str, Any]) -> LandingSettings:
-    """The controller's ``landing.*`` parameters; raise :class:`ParameterError`."""
+    """The controller's ``landing.*`` parameters; raise ``ParameterError``."""
     return LandingSettings(
         press_m=get_float(values, "landing.press_m", minimum=0.0),
         descent_height_m=get_float(values, "landing.descent_height_m", minimum=0.0),
@@ -59,15 +63,13 @@ def landing_settings(values: Mapping[str, Any]) -> LandingSettings:
 
 
 def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
-    """The controller's parameters as a :class:`ControllerConfig`; raise :class:`ParameterError`."""
+    """The controller's parameters as a :class:`ControllerConfig`; raise ``ParameterError``."""
     vehicle = VehicleParams.from_params(values)
     steps, physics_dt = tick_timing(values)
     period = steps * physics_dt
-    design = design_from_params(vehicle, values, period)
+    law = LAWS[get_str(values, "law", choices=tuple(LAWS))].from_params(vehicle, values, period)
     return ControllerConfig(
         feedback=get_str(values, "feedback", choices=FEEDBACK_CHOICES),
-        design=design,
-        law=TrackingController(vehicle, design.K, get_bool(values, "use_feed_forward"),
-                               landing_settings(values), period),
+        law=Landing(law, vehicle, landing_settings(values), period),
         open_loop_gamma=open_loop_inputs(vehicle, values),
     )

@@ -34,6 +34,7 @@ READ_ONLY_KEYS: tuple[tuple[str, str], ...] = (
     ("*_rate_hz", "a rate fixes the tick and the sample schedules set up at start"),
     ("model", "the plant's dynamics are chosen once, at start"),
     ("filter", "the estimator's filter is chosen once, at start"),
+    ("law", "the controller's law is chosen once, at start"),
     ("feedback", "it decides at start which nodes run (the estimator's or not) and what "
                  "the lockstep waits for"),
     ("lockstep", "the plant's pacing and what it waits for are set up at start"),
