@@ -210,7 +210,7 @@ WRAP_AT = {("core/vehicle/frames.py", "wrap_angle")}
 NEES_FUNCTIONS = {("core/metrics/flight.py", name) for name in
                   ("nees_band", "nees_series", "nees_inside_pct", "nees_consistency",
                    "NeesConsistency")} | {
-    ("analysis/consistency.py", "nees_of_run")}  # a run's blocks, each by nees_series
+    ("sweep/consistency.py", "nees_of_run")}  # a run's blocks, each by nees_series
 #: χ² quantiles: the band, and the innovation gates' one-sided threshold.
 CHI2_AT = {("core/metrics/flight.py", "nees_band"),
            ("core/estimation/gates.py", "gate_threshold")}

@@ -102,9 +102,7 @@ def test_nodes_started_by_hand_start_at_once_and_the_plant_ends_the_run(tmp_path
     children = {}
 
     def start(role: str) -> None:
-        entry = registry.NODES[role]
-        code = f"import sys; from {entry.module} import {entry.function}; " \
-               f"sys.exit({entry.function}())"
+        code = f"import sys; {registry.NODES[role].main_source()}"
         children[role] = subprocess.Popen(
             [sys.executable, "-c", code, "--ros-args", "--params-file",
              str(config_path("default")), "--params-file", str(overlay),

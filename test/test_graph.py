@@ -626,7 +626,7 @@ def test_slow_sensors_make_the_estimator_follow_clock_in_one_process_or_many(tmp
 
 def test_processes_run_completes_every_tick(short_processes):
     info = bag_info(short_processes.bag)
-    for name in short_processes.plan.per_tick_topics():
+    for name in short_processes.plan.final_topics():
         _, count = info["topics"][name]
         assert count >= short_processes.plan.ticks, name
 

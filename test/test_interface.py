@@ -142,9 +142,8 @@ def test_in_one_process_every_node_shows_the_wiring_of_its_registry_entry(tool, 
     nodes = []
     try:
         for role in plan.roles:
-            entry = registry.NODES[role]
-            cls = getattr(__import__(entry.module, fromlist=[entry.cls]), entry.cls)
-            nodes.append(cls(context=context, namespace=NS, bus=bus))
+            make = registry.NODES[role].node_factory()
+            nodes.append(make(context=context, namespace=NS, bus=bus))
         for node, role in zip(nodes, plan.roles):
             values = plan.values(role)
             entry = registry.NODES[role]

@@ -45,8 +45,12 @@ from dataclasses import dataclass, field
 from io import BytesIO, StringIO
 from pathlib import Path
 from typing import Any, BinaryIO
+
+from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
+from ruamel.yaml import YAML
+
 from quad_ros.bag import BROKEN_SUFFIX, RESERVE_NAME
-from quad_ros.bag.format import sync_folder
+from quad_ros.bag.format import BAG_VERSION, sync_folder, typestore
 
 
 #: What starts and ends every MCAP file.
@@ -243,13 +247,14 @@ def _decompress(data: bytes | memoryview, compression: str) -> bytes:
         return bytes(data)
     try:
         if compression == "zstd":
+            # The codec a chunk names, imported when a compressed bag has one.
             if sys.version_info >= (3, 14):
-                from compression import zstd  # noqa: PLC0415
+                from compression import zstd  # noqa: PLC0415 (the standard library's)
             else:
-                from backports import zstd  # noqa: PLC0415
+                from backports import zstd  # noqa: PLC0415 (its backport)
             return zstd.decompress(bytes(data))
         if compression == "lz4":
-            from lz4.frame import decompress  # noqa: PLC0415
+            from lz4.frame import decompress  # noqa: PLC0415 (as zstd above)
             return decompress(bytes(data))
     except Exception as error:  # a cut or overwritten chunk: its data do not decode
         raise _Cut(f"{compression} data do not decompress ({error})") from error
@@ -525,8 +530,6 @@ def _summary(scan: McapScan, metadata_yaml: str, offset: int) -> bytes:
 
 
 def _type_hash(msgtype: str) -> str:
-    from quad_ros.bag.format import typestore  # noqa: PLC0415  (rosbags' store loads in a second)
-
     store = typestore()
     return store.hash_rihs01(msgtype) if msgtype in store.fielddefs else ""
 
@@ -534,10 +537,6 @@ def _type_hash(msgtype: str) -> str:
 def bag_metadata(scan: McapScan, file_name: str) -> dict[str, Any]:
     """``rosbag2_bagfile_information`` for the chunks kept, as the recorder's
     writer (rosbags, version 9) writes it."""
-    from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos  # noqa: PLC0415
-
-    from quad_ros.bag.format import BAG_VERSION  # noqa: PLC0415
-
     counts = scan.counts
     count = scan.message_count
     start = scan.start_ns if count else 2**63 - 1
@@ -575,8 +574,6 @@ def bag_metadata(scan: McapScan, file_name: str) -> dict[str, Any]:
 
 
 def _yaml(document: Any) -> str:
-    from ruamel.yaml import YAML  # noqa: PLC0415  (what rosbags writes metadata.yaml with)
-
     yaml = YAML(typ="safe")
     yaml.default_flow_style = False
     text = StringIO()

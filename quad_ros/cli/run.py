@@ -30,7 +30,7 @@ from pathlib import Path
 
 from quad_ros import signals
 from quad_ros.ros import registry
-from quad_ros.run.plan import TRANSPORTS, WATCHDOG_S
+from quad_ros.run import TRANSPORTS, WATCHDOG_S
 
 
 def register(commands: argparse._SubParsersAction) -> None:

@@ -30,13 +30,19 @@ import time
 from pathlib import Path
 from typing import Any
 
-from quad_ros.report.document import REPORT_FILE
+import numpy as np
+
+from quad_ros.core.params.files import load_run_parameters, node_parameters, scenario_names
+from quad_ros.core.vehicle.wind import WindParams
+from quad_ros.report import sections
+from quad_ros.report.document import REPORT_FILE, Document
+from quad_ros.report.filter_cost import filter_costs_isolated
+from quad_ros.report.runs import QUICK_DURATION_S, Runner, set_parameter
+from quad_ros.report.sweeps import run_sweeps, seeded_scenarios
 
 
 def default_order() -> list[str]:
     """Every shipped scenario, the studies' order first."""
-    from quad_ros.core.params.files import scenario_names  # noqa: PLC0415
-
     studies = ["hover", "free_fall", "yaw_spin", "linear_vs_nonlinear", "mission",
                "mission_noisy"]
     names = scenario_names()
@@ -70,13 +76,6 @@ def write_report(out: Path, *, seed: int = 0, quick: bool = False,
         The ``report.md`` written.
     """
     # The report's modules pull in numpy, matplotlib and the graph: only when it runs.
-    from quad_ros.report.filter_cost import filter_costs_isolated  # noqa: PLC0415
-    from quad_ros.core.params.files import load_run_parameters, node_parameters  # noqa: PLC0415
-    from quad_ros.core.vehicle.wind import WindParams  # noqa: PLC0415
-    from quad_ros.report import sections  # noqa: PLC0415
-    from quad_ros.report.document import Document  # noqa: PLC0415
-    from quad_ros.report.runs import QUICK_DURATION_S, Runner, set_parameter  # noqa: PLC0415
-    from quad_ros.report.sweeps import run_sweeps, seeded_scenarios  # noqa: PLC0415
 
     started = time.perf_counter()
     out = Path(out)
@@ -142,8 +141,6 @@ def write_report(out: Path, *, seed: int = 0, quick: bool = False,
 
 
 def _json_default(value: Any) -> Any:
-    import numpy as np  # noqa: PLC0415
-
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray):

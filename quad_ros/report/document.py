@@ -23,6 +23,8 @@ import math
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
+from quad_ros.run.plots import DPI
+
 #: Name of the Markdown file, and of the folder of its figures, inside the output folder.
 REPORT_FILE = "report.md"
 FIGURE_FOLDER = "figures"
@@ -42,8 +44,6 @@ class Document:
 
     def save(self, fig, name: str) -> str:
         """Save ``fig`` as ``figures/name``; returns the relative link."""
-        from quad_ros.run.plots import DPI  # noqa: PLC0415 (matplotlib: only when a figure is saved)
-
         fig.savefig(self.figures / name, dpi=DPI, format="png")
         return f"{FIGURE_FOLDER}/{name}"
 

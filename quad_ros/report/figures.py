@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The report's own figures: what :mod:`quad_ros.run.plots` (a run's figures) has no counterpart for.
+"""The report's own figures: those :mod:`quad_ros.run.plots` (a run's figures) has none of.
 
 Analytic overlays (free fall, yaw spin), Q1 in 3D with body axes, linear
 against nonlinear and their divergence, the source's operating point, the
@@ -27,16 +27,18 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from quad_ros.run import plots
-from quad_ros.report.linear_models import model_gap
 from quad_ros.core.metrics.flight import NeesConsistency
+from quad_ros.core.vehicle.frames import rotation_matrix
 from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.core.vehicle.wind import gradient_fraction
+from quad_ros.report.linear_models import model_gap
 from quad_ros.report.runs import Flight
+from quad_ros.run import plots
 
 
 def free_fall_figure(result, analytic_m: np.ndarray, valid: np.ndarray):
     """Flown z against the analytic curve, and the error while airborne."""
-    fig, (top, bottom) = plots._rows(2, (10, 7))
+    fig, (top, bottom) = plots.stacked_axes(2, (10, 7))
     t = result.time_s
     top.plot(t, result.state[:, 2], color="tab:blue", lw=2.2, label="flown z (graph, RK4 1 kHz)")
     shown = analytic_m >= 0.0
@@ -50,14 +52,14 @@ def free_fall_figure(result, analytic_m: np.ndarray, valid: np.ndarray):
     bottom.set_ylim(1e-17, 1e-3)
     bottom.set_ylabel("error [m]")
     bottom.set_xlabel("time [s]")
-    plots._finish(fig, [top, bottom], plots._title(
+    plots.finish_figure(fig, [top, bottom], plots.figure_title(
         result, f"free fall against the analytic solution (max error {error.max():.1e} m)"))
     return fig
 
 
 def yaw_spin_figure(result, psi_ddot: float):
     """ψ against t²/2 (a line of slope ψ̈), the height, and the error to ψ̈t²/2."""
-    fig = plots._figure((12, 5))
+    fig = plots.new_figure((12, 5))
     left, mid, right = fig.subplots(1, 3, squeeze=True)
     t = result.time_s
     psi = np.unwrap(result.state[:, 8])
@@ -78,15 +80,14 @@ def yaw_spin_figure(result, psi_ddot: float):
     right.set_xlabel("time [s]")
     right.set_ylabel("error [rad]")
     right.set_title("error to the analytic yaw")
-    plots._finish(fig, [left, mid, right], plots._title(result, "yaw spin at constant altitude"))
+    plots.finish_figure(fig, [left, mid, right],
+                        plots.figure_title(result, "yaw spin at constant altitude"))
     return fig
 
 
 def body_frames_figure(results: Sequence[Any], frames: int = 12):
     """Q1 in 3D: each run's path with its body axes drawn at ``frames`` instants."""
-    from quad_ros.core.vehicle.frames import rotation_matrix  # noqa: PLC0415
-
-    fig = plots._figure((15, 5.6))
+    fig = plots.new_figure((15, 5.6))
     for column, result in enumerate(results):
         ax = fig.add_subplot(1, len(results), column + 1, projection="3d")
         p = result.state[:, 0:3]
@@ -98,7 +99,7 @@ def body_frames_figure(results: Sequence[Any], frames: int = 12):
                           arrow_length_ratio=0.15)
         ax.scatter(*p[0], color="tab:green", s=40, depthshade=False, label="start")
         ax.scatter(*p[-1], color="tab:red", marker="X", s=50, depthshade=False, label="end")
-        plots._equal_3d(ax, np.vstack([p, p + 0.7, p - 0.7]), min_half_span_m=1.0)
+        plots.equal_aspect_3d(ax, np.vstack([p, p + 0.7, p - 0.7]), min_half_span_m=1.0)
         ax.set_box_aspect((1.0, 1.0, 1.0), zoom=0.85)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
@@ -113,7 +114,7 @@ def body_frames_figure(results: Sequence[Any], frames: int = 12):
 
 def linear_vs_nonlinear_figure(flights: Sequence[Flight]):
     """Nonlinear plant and its linear twin, same commands: one column per error on γ1."""
-    fig = plots._figure((13, 8.5))
+    fig = plots.new_figure((13, 8.5))
     grid = fig.subplots(2, len(flights), sharex=True, squeeze=False)
     for column, flight in enumerate(flights):
         t, nl, lin = flight.result.time_s, flight.result.state, flight.twin
@@ -132,7 +133,7 @@ def linear_vs_nonlinear_figure(flights: Sequence[Flight]):
         grid[0, column].set_ylabel("position [m]")
         grid[1, column].set_ylabel("Euler angle, ZYX [rad]")
         grid[1, column].set_xlabel("time [s]")
-    plots._finish(fig, list(grid.flat),
+    plots.finish_figure(fig, list(grid.flat),
                   "Q2: nonlinear plant (solid) and linear twin at hover (dashed), same commands",
                   legend_columns=3)
     return fig
@@ -140,7 +141,7 @@ def linear_vs_nonlinear_figure(flights: Sequence[Flight]):
 
 def divergence_figure(flights: Sequence[Flight]):
     """Distance between the nonlinear and linear states against time, log scale."""
-    fig, (top, bottom) = plots._rows(2, (10, 7))
+    fig, (top, bottom) = plots.stacked_axes(2, (10, 7))
     colours = ("tab:blue", "tab:red", "tab:green")
     for flight, colour in zip(flights, colours):
         t, nl, lin = flight.result.time_s, flight.result.state, flight.twin
@@ -153,13 +154,14 @@ def divergence_figure(flights: Sequence[Flight]):
     top.set_ylabel("|p_nonlinear − p_linear| [m]")
     bottom.set_ylabel("|Θ_nonlinear − Θ_linear| [rad]")
     bottom.set_xlabel("time [s]")
-    plots._finish(fig, [top, bottom], "Q2: divergence of the linear model from the nonlinear one")
+    plots.finish_figure(fig, [top, bottom],
+                        "Q2: divergence of the linear model from the nonlinear one")
     return fig
 
 
 def operating_point_figure(hover, offline: dict[str, Any]):
     """Height under hover inputs: the true hover (graph) against the source's γ = 0 model."""
-    fig, (ax,) = plots._rows(1, (10, 5))
+    fig, (ax,) = plots.stacked_axes(1, (10, 5))
     t = offline["time_s"]
     ax.plot(hover.time_s, hover.state[:, 2], color="tab:blue", lw=3.0,
             label="nonlinear plant (graph run `hover`)")
@@ -170,14 +172,14 @@ def operating_point_figure(hover, offline: dict[str, Any]):
     ax.set_ylim(bottom=0.0)
     ax.set_ylabel("height z [m]")
     ax.set_xlabel("time [s]")
-    plots._finish(fig, [ax],
+    plots.finish_figure(fig, [ax],
                   "hover inputs γ_i = mg/(4k) from rest at 5 m: what each model predicts")
     return fig
 
 
 def eigenvalue_figure(design_set: dict[str, Any]):
     """Closed-loop eigenvalues of each design in the z-plane: the unit circle and a zoom at 1."""
-    fig = plots._figure((13, 6))
+    fig = plots.new_figure((13, 6))
     whole, zoom = fig.subplots(1, 2, squeeze=True)
     circle = np.exp(1j * np.linspace(0, 2 * np.pi, 721))
     styles = {"lqr": ("tab:blue", "o", "LQR (dlqr)"), "place": ("tab:red", "x", "pole placement")}
@@ -209,7 +211,7 @@ def eigenvalue_figure(design_set: dict[str, Any]):
     whole.set_xlabel("Re z")
     whole.set_ylabel("Im z")
     dt = next((d.dt_s for d in design_set.values() if not isinstance(d, str)), float("nan"))
-    plots._finish(fig, [whole, zoom], f"Q3: closed-loop eigenvalues of Ad − Bd K at {dt:g} s",
+    plots.finish_figure(fig, [whole, zoom], f"Q3: closed-loop eigenvalues of Ad − Bd K at {dt:g} s",
                   legend_axes=[whole])
     return fig
 
@@ -223,7 +225,7 @@ def nees_figure(result, blocks: Sequence[tuple[str, np.ndarray, NeesConsistency]
     against the one-sample band, a 1 s moving mean, and the time average
     against the band of a mean of the series' effective samples.
     """
-    fig, rows = plots._rows(len(blocks), (10, 3.75 * len(blocks)))
+    fig, rows = plots.stacked_axes(len(blocks), (10, 3.75 * len(blocks)))
     t = result.time_s
     period = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     window = max(1, int(round(1.0 / period)))
@@ -245,14 +247,14 @@ def nees_figure(result, blocks: Sequence[tuple[str, np.ndarray, NeesConsistency]
         ax.axhline(check.dof, color="tab:green", ls="--", lw=1.0, label=f"expected {check.dof}")
         ax.set_ylabel(f"NEES, {name}")
     rows[-1].set_xlabel("time [s]")
-    plots._finish(fig, rows, plots._title(result, "NEES of the estimate against truth"),
+    plots.finish_figure(fig, rows, plots.figure_title(result, "NEES of the estimate against truth"),
                   legend_columns=2, legend_location="upper right")
     return fig
 
 
 def wind_force_figure(vehicle: VehicleParams, wind_mps: float = 1.0):
     """Wind force along x against the vehicle's speed: the source's formula and ½ρC_D A|v_r|v_r."""
-    fig, (ax,) = plots._rows(1, (10, 5))
+    fig, (ax,) = plots.stacked_axes(1, (10, 5))
     v = np.linspace(-2.0, 3.0, 501)
     c = vehicle.wind_drag_factor
     seed = c * (v + wind_mps) ** 2
@@ -265,7 +267,7 @@ def wind_force_figure(vehicle: VehicleParams, wind_mps: float = 1.0):
     ax.axvline(wind_mps, color="0.5", ls=":", lw=1.0, label=f"v = v_wind = {wind_mps:g} m/s")
     ax.set_xlabel("vehicle velocity along the wind, v [m/s]")
     ax.set_ylabel("wind force on the vehicle [mN]")
-    plots._finish(fig, [ax], f"wind force for a {wind_mps:g} m/s wind (ρ = "
+    plots.finish_figure(fig, [ax], f"wind force for a {wind_mps:g} m/s wind (ρ = "
                   f"{vehicle.air_density_kgpm3:g} kg/m³, C_D = {vehicle.drag_coefficient:g}, "
                   f"A = {vehicle.frontal_area_m2:g} m²)")
     return fig
@@ -273,10 +275,8 @@ def wind_force_figure(vehicle: VehicleParams, wind_mps: float = 1.0):
 
 def gust_ramp_figure(wind) -> Any:
     """The gust along x: the source's down-ramp ``(t − t1)/(t1 − t2)`` and the corrected one."""
-    from quad_ros.core.vehicle.wind import gradient_fraction  # noqa: PLC0415
-
     p = wind
-    fig, (ax,) = plots._rows(1, (10, 4.5))
+    fig, (ax,) = plots.stacked_axes(1, (10, 4.5))
     t = np.linspace(0.0, p.gradient_t2_s + 10.0, 2001)
     vmax = p.gradient_max_mps[0]
     here = np.array([gradient_fraction(s, p.gradient_t0_s, p.gradient_t1_s, p.gradient_t2_s)
@@ -293,5 +293,5 @@ def gust_ramp_figure(wind) -> Any:
     ax.set_ylim(-abs(vmax) * 1.15, abs(vmax) * 1.2)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("gust, x component [m/s]")
-    plots._finish(fig, [ax], "the gradient (gust) part of the wind, x component")
+    plots.finish_figure(fig, [ax], "the gradient (gust) part of the wind, x component")
     return fig

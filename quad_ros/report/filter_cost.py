@@ -31,7 +31,10 @@ from typing import Any
 
 import numpy as np
 
+from quad_ros.core.estimation.settings import (extended_kalman_filter_from_params,
+                                               kalman_filter_from_params)
 from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.run.graph import PACKAGE_ROOT
 
 
 def filter_costs_isolated(vehicle: VehicleParams, estimator: dict[str, Any], dt_s: float,
@@ -42,8 +45,6 @@ def filter_costs_isolated(vehicle: VehicleParams, estimator: dict[str, Any], dt_
     their hand-offs cost milliseconds per call: one thread measures the filters,
     not the scheduler. A fresh process also leaves the graph runs' state out.
     """
-    from quad_ros.run.graph import PACKAGE_ROOT  # noqa: PLC0415
-
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     payload = json.dumps({"vehicle": dataclasses.asdict(vehicle), "estimator": estimator,
                           "dt_s": dt_s, "quick": quick})
@@ -73,9 +74,6 @@ def filter_costs(vehicle: VehicleParams, estimator: dict[str, Any], dt_s: float,
     batch of ``number`` calls, on a state near hover (slightly tilted and moving,
     so the EKF's Jacobians are generic).
     """
-    from quad_ros.core.estimation.settings import (extended_kalman_filter_from_params,  # noqa: PLC0415
-                                                   kalman_filter_from_params)
-
     number, repeat = (20, 3) if quick else (300, 9)
     x0 = [0.0, 0.0, 5.0, 0.2, -0.1, 0.05, 0.02, -0.01, 0.1, 0.01, 0.0, -0.01]
     gamma = [vehicle.hover_gamma + d for d in (0.01, -0.01, 0.005, 0.0)]

@@ -24,8 +24,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from quad_ros.core.vehicle.frames import wrap_angle
+from quad_ros.core.control.design import design_from_params, discretize, reachability_rank
 from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.vehicle.frames import wrap_angle
+from quad_ros.core.vehicle.linearize import hover_trim, jacobians, linear_dynamics
 from quad_ros.core.vehicle.params import VehicleParams
 
 
@@ -38,9 +40,6 @@ def seed_operating_point(vehicle: VehicleParams, x0: Sequence[float], dt_s: floa
     equilibrium), driven by the hover inputs; and the hover-trim linear model of
     this project for comparison. Both are exact ZOH recursions (constant input).
     """
-    from quad_ros.core.control.design import discretize, reachability_rank  # noqa: PLC0415
-    from quad_ros.core.vehicle.linearize import hover_trim, jacobians, linear_dynamics  # noqa: PLC0415
-
     x0 = np.asarray(x0, dtype=float)
     _, u_hover = hover_trim(vehicle)
     A0, B0 = jacobians(vehicle, x0, np.zeros(4))
@@ -64,8 +63,6 @@ def seed_operating_point(vehicle: VehicleParams, x0: Sequence[float], dt_s: floa
 
 def designs(vehicle: VehicleParams, controller: dict[str, Any], dt_s: float) -> dict[str, Any]:
     """LQR and pole-placement designs at ``dt_s`` (a failed design: its one-line reason)."""
-    from quad_ros.core.control.design import design_from_params  # noqa: PLC0415
-
     out: dict[str, Any] = {}
     for method in ("lqr", "place"):
         try:

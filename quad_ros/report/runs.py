@@ -28,8 +28,12 @@ from typing import Any, Callable
 
 import numpy as np
 
-from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.bag.reader import read_bag
 from quad_ros.core.params.files import node_parameters
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.run.graph import run
+from quad_ros.run.plan import plan_run
+from quad_ros.run.recorded import result_from_bag, state_of
 
 #: Sim seconds of every run in quick mode (free fall keeps its own 3 s).
 QUICK_DURATION_S = 4.0
@@ -72,9 +76,6 @@ def _stamps_ns(time_s: np.ndarray) -> np.ndarray:
 
 def _odometry_states(bag: Path, topic: str) -> dict[int, np.ndarray]:
     """Stamp (ns) -> 12-state vector of every Odometry recorded on ``topic``."""
-    from quad_ros.bag.reader import read_bag  # noqa: PLC0415
-    from quad_ros.run.recorded import state_of  # noqa: PLC0415
-
     states = {}
     for record in read_bag(bag):
         if record.topic == topic:
@@ -95,10 +96,6 @@ class Runner:
     def fly(self, scenario: str, *, label: str | None = None, profile: str = "default",
             change: Callable[[dict[str, dict[str, Any]]], None] | None = None) -> Flight:
         """Run ``scenario`` (its sections changed by ``change``) and read it back."""
-        from quad_ros.run.plan import plan_run  # noqa: PLC0415
-        from quad_ros.run.graph import run  # noqa: PLC0415
-        from quad_ros.run.recorded import result_from_bag  # noqa: PLC0415
-
         label = label or scenario
         plan = plan_run(scenario, seed=self.seed, profile=profile)
         if self.quick:

@@ -24,23 +24,25 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import shutil
 from typing import Sequence
 
 import numpy as np
 
-from quad_ros.run import plots
-from quad_ros.report.analytic import free_fall_analytic, yaw_acceleration, yaw_torque
-from quad_ros.report.linear_models import designs, model_gap, seed_operating_point
 from quad_ros.core.metrics import flight as metrics
 from quad_ros.core.metrics.flight import TRACKING_BAND_M
-from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.core.params.files import node_parameters
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.report.analytic import free_fall_analytic, yaw_acceleration, yaw_torque
 from quad_ros.report.document import FIGURE_FOLDER, Document, fmt, sci, table
 from quad_ros.report.figures import (body_frames_figure, divergence_figure, eigenvalue_figure,
                                      free_fall_figure, gust_ramp_figure, linear_vs_nonlinear_figure,
                                      nees_figure, operating_point_figure, wind_force_figure,
                                      yaw_spin_figure)
+from quad_ros.report.linear_models import designs, model_gap, seed_operating_point
 from quad_ros.report.runs import Flight
+from quad_ros.report.sweeps import FILTER_CONFIGURATIONS, SETTING
+from quad_ros.run import plots
 
 #: Columns of the metrics tables: (metrics.json key, heading, format).
 METRIC_COLUMNS = (
@@ -568,10 +570,6 @@ def spread(stats: dict | None, pattern: str) -> str:
 def many_runs(doc: Document, tables: Sequence, seeds: Sequence[int], data: dict) -> None:
     """Every seeded scenario over many seeds, one table per filter configuration, with
     the ANEES of each against its χ² bounds."""
-    import shutil  # noqa: PLC0415
-
-    from quad_ros.report.sweeps import FILTER_CONFIGURATIONS, SETTING  # noqa: PLC0415
-
     first, last = seeds[0], seeds[-1]
     doc.add("## Many runs: every seeded scenario over seeds", "",
             f"Each scenario whose flight depends on the seed (sensors in the loop, or wind) "

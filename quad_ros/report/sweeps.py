@@ -26,6 +26,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+from quad_ros.core.params.files import load_run_parameters, node_parameters
+from quad_ros.core.params.getters import get_bool
+from quad_ros.sweep.execute import dask_client, run_sweep
+from quad_ros.sweep.spec import SweepSpec, parse_setting
+
 #: The two filter configurations the report tables, by ``estimator.use_specific_force``:
 #: the source's 9×12 C (GPS position, IMU orientation, gyro rates) on its own, and
 #: with the IMU's specific force as a fourth update.
@@ -40,17 +45,12 @@ def depends_on_seed(sections: dict[str, dict[str, Any]]) -> bool:
     """Whether a run of these parameters draws random numbers: sensors in the loop
     (``scenario.estimator``) or wind. A run that draws none flies the same numbers
     on every seed."""
-    from quad_ros.core.params.getters import get_bool  # noqa: PLC0415
-    from quad_ros.core.params.files import node_parameters  # noqa: PLC0415
-
     shared = node_parameters(sections, "plant")
     return get_bool(shared, "scenario.estimator") or get_bool(shared, "wind.enabled")
 
 
 def seeded_scenarios(order: list[str]) -> list[str]:
     """The scenarios of ``order`` whose flight depends on the seed."""
-    from quad_ros.core.params.files import load_run_parameters  # noqa: PLC0415
-
     return [name for name in order if depends_on_seed(load_run_parameters(name, "default"))]
 
 
@@ -74,9 +74,6 @@ def run_sweeps(work: Path, scenarios: list[str], seeds: list[int], duration_s: f
                log: Callable[[str], None], workers: int | None = None) -> list[SweepTable]:
     """Sweep each of ``scenarios`` over ``seeds`` in both filter configurations into
     ``work/<scenario>/``, on one local cluster; ANEES plots are drawn."""
-    from quad_ros.sweep.spec import SweepSpec, parse_setting  # noqa: PLC0415
-    from quad_ros.sweep.execute import dask_client, run_sweep  # noqa: PLC0415
-
     setting = parse_setting(f"{SETTING}={','.join(FILTER_CONFIGURATIONS)}")
     client, cluster = dask_client(workers, None)
     tables = []

@@ -28,6 +28,9 @@ import math
 from typing import Any, Sequence
 
 import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
 
 from quad_ros.core.sensors.spec import UNKNOWN_COVARIANCE, SensorSpec
 from quad_ros.core.trajectory import Setpoint
@@ -52,8 +55,6 @@ _IDENTITY_QUATERNION = (0.0, 0.0, 0.0, 1.0)
 
 def stamp_from_ns(nanoseconds: int):
     """A ``builtin_interfaces/Time`` from integer nanoseconds (for rclpy messages)."""
-    from builtin_interfaces.msg import Time  # noqa: PLC0415
-
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
@@ -187,9 +188,6 @@ def setpoint_from_reference(msg: codecs.ReferenceRecord) -> Setpoint:
 def path_message(points, stamp_ns: int):
     """``nav_msgs/Path`` (an rclpy message: published once, latched) of
     ``[(t_s, (x, y, z)), …]``, each pose stamped with its planned time."""
-    from geometry_msgs.msg import PoseStamped  # noqa: PLC0415
-    from nav_msgs.msg import Path  # noqa: PLC0415
-
     msg = Path()
     msg.header.stamp = stamp_from_ns(stamp_ns)
     msg.header.frame_id = MAP_FRAME

@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import os
 
+from quad_ros.core.params.files import config_path
+
 #: The variables Fast DDS reads its XML profile file from.
 PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 #: The shipped profile, in ``config/``.
@@ -57,7 +59,6 @@ def use_discovery_profile() -> str | None:
         return None
     if any(os.environ.get(name) for name in PROFILE_VARIABLES):
         return None
-    from quad_ros.core.params.files import config_path  # noqa: PLC0415
 
     path = str(config_path(DISCOVERY_PROFILE))
     os.environ[PROFILE_VARIABLES[0]] = path

@@ -22,6 +22,11 @@ from typing import Any, Callable
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+try:  # rclpy's events executor, where the installed rclpy has it (Jazzy does, as experimental)
+    from rclpy.experimental import EventsExecutor
+except ImportError:
+    EventsExecutor = None
+
 
 
 def make_executor(context: rclpy.context.Context) -> Any:
@@ -47,9 +52,7 @@ def make_executor(context: rclpy.context.Context) -> Any:
     rclpy executor
         A new executor, with no node added yet.
     """
-    try:
-        from rclpy.experimental import EventsExecutor
-    except ImportError:
+    if EventsExecutor is None:
         return SingleThreadedExecutor(context=context)
     return EventsExecutor(context=context)
 

@@ -24,18 +24,17 @@ that does not answer, ``setup.py``'s console scripts, the README's table test.
 The sensors' entries, and the estimator's subscriptions to them, are derived
 from the sensors' specifications (:mod:`quad_ros.core.sensors`): adding a
 sensor adds nothing here. Those are built when ``NODES`` (every role's entry,
-in start order), ``VEHICLE_ROLES`` (the roles of one vehicle's graph) or
-``REPLACEABLE_ROLES`` (those a user's own node can take the place of,
-``quad-ros run --without``) is first read; :func:`console_scripts` needs the
-sensors' names only, and this module imports nothing of ROS nor of numpy
-(``setup.py`` reads it before anything is installed).
+in start order) is first read; the role lists and :func:`console_scripts` need
+the sensors' names only, and this module imports nothing of ROS nor of numpy
+(``setup.py`` reads it before anything is installed; ``--help`` lists the roles).
 """
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass, replace
-from functools import cache
-from typing import Any, Mapping
+from functools import cache, partial
+from typing import Any, Callable, Mapping
 
 from quad_ros.core import sensors
 
@@ -112,6 +111,18 @@ class NodeEntry:
     def entry_point(self) -> str:
         """The console script target, ``module:function``."""
         return f"{self.module}:{self.function}"
+
+    def main_source(self) -> str:
+        """Python source that runs the node's executable as its console script does
+        (``import sys`` first): ``from <module> import main; sys.exit(main())``."""
+        name = self.function.split(".")[0]  # a sensor's is mains.<sensor>
+        return f"from {self.module} import {name}; sys.exit({self.function}())"
+
+    def node_factory(self) -> Callable[..., Any]:
+        """What makes this role's node in a process: its class, with the role's own
+        arguments (imported here, when a graph is built: nothing of ROS before)."""
+        cls = getattr(importlib.import_module(self.module), self.cls)
+        return partial(cls, **dict(self.arguments)) if self.arguments else cls
 
     def publications(self, values: Mapping[str, Any]) -> list[Endpoint]:
         """The publications the node has with these parameter values."""
@@ -228,15 +239,16 @@ def _nodes() -> dict[str, NodeEntry]:
 
 
 def __getattr__(name: str) -> Any:
-    # NODES and the role lists, built from the sensors' specifications on first use.
+    # NODES, built from the sensors' specifications on first use.
     if name == "NODES":
         return _nodes()
-    if name == "VEHICLE_ROLES":
-        return tuple(role for role, entry in _nodes().items() if entry.per_vehicle)
-    if name == "REPLACEABLE_ROLES":
-        return tuple(role for role, entry in _nodes().items()
-                     if entry.per_vehicle and role != "plant")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+#: The roles a vehicle's graph is made of, in start order (from the sensors' names).
+VEHICLE_ROLES = ("plant", *sensors.NAMES, *(e.role for e in _AFTER_SENSORS if e.per_vehicle))
+#: The roles a user's own node can take the place of (``quad-ros run --without``).
+REPLACEABLE_ROLES = VEHICLE_ROLES[1:]
 
 
 def console_scripts() -> list[str]:

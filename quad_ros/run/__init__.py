@@ -12,4 +12,14 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""One run: its plan (no ROS), the graph that flies it in one process or many, and its outputs."""
+"""One run: its plan (no ROS), the graph that flies it in one process or many, and its outputs.
+
+The options every graph run takes are here, where the command line reads them
+without importing anything heavy.
+"""
+
+#: Wall seconds without a new tick after which a run is ended (``--watchdog``).
+WATCHDOG_S = 30.0
+#: The in-process transports.
+TRANSPORTS = ("bus", "rclpy")
+

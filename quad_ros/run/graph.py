@@ -39,24 +39,36 @@ with the name of the node that did not answer.
 from __future__ import annotations
 
 import gc
-import importlib
 import os
 import signal
 import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
-from functools import partial
 from pathlib import Path
 from typing import Any, Callable
 
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
 
-from quad_ros.ros import registry
 from quad_ros import signals
 from quad_ros.core.params.getters import ParameterError
-from quad_ros.run.plan import LINEAR_PLANT, LINEAR_REMAPS, RunPlan, write_parameter_file
+from quad_ros.nodes.base import release_time_source_clock
+from quad_ros.nodes.recorder import Recorder
+from quad_ros.ros import registry
+from quad_ros.ros.bus import LocalBus
+from quad_ros.ros.discovery import use_discovery_profile
+from quad_ros.ros.domain import DomainBusy, DomainClaim, domain_id, foreign_plants
+from quad_ros.ros.executor import make_executor
+from quad_ros.run.folder import prepare_output_folder
+from quad_ros.run import TRANSPORTS, WATCHDOG_S
+from quad_ros.run.plan import (LINEAR_PLANT, RunPlan, linear_remaps,
+                               write_parameter_file)
 from quad_ros.signals import die_with
-from quad_ros.run.plan import TRANSPORTS, WATCHDOG_S
 
 
 #: The folder holding this ``quad_ros`` package: node processes import the same code.
@@ -96,13 +108,6 @@ class RunOutcome:
         return sum(counts.get(key, 0) for name, counts in self.node_counts.items()
                    if name.endswith(("/plant", f"/{LINEAR_PLANT}"))
                    for key in ("commands_invalid", "commands_stale", "commands_duplicate"))
-
-
-def _node_class(role: str) -> Callable[..., Any]:
-    """What makes the node of ``role``: its class, with the role's own arguments."""
-    entry = registry.NODES[role]
-    cls = getattr(importlib.import_module(entry.module), entry.cls)
-    return partial(cls, **dict(entry.arguments)) if entry.arguments else cls
 
 
 class Progress:
@@ -197,15 +202,6 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
     """Every node in this process, on one executor: through a local bus
     (``transport="bus"``) or the middleware (``"rclpy"``). Runs until the scenario
     ends, the watchdog fires, or a signal."""
-    import rclpy  # noqa: PLC0415
-    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
-    from rclpy.parameter import Parameter  # noqa: PLC0415
-
-    from quad_ros.ros.executor import make_executor  # noqa: PLC0415
-    from quad_ros.nodes.base import release_time_source_clock  # noqa: PLC0415
-    from quad_ros.ros.bus import LocalBus  # noqa: PLC0415
-    from quad_ros.nodes.recorder import Recorder  # noqa: PLC0415
-
     if transport not in TRANSPORTS:
         raise ParameterError(f"transport must be one of {', '.join(TRANSPORTS)}, got {transport}")
     context = rclpy.Context()
@@ -221,18 +217,18 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
     try:
         for ns in plan.namespaces:
             for role in plan.roles:
-                nodes.append(_node_class(role)(context=context, namespace=ns, bus=bus))
+                nodes.append(registry.NODES[role].node_factory()(context=context, namespace=ns, bus=bus))
                 if role == "plant":
                     plants.append(nodes[-1])
         plant = plants[0]
         twin = clock = None
         if plan.shared_clock:
-            clock = _node_class("clock")(context=context, bus=bus)
+            clock = registry.NODES["clock"].node_factory()(context=context, bus=bus)
             nodes.append(clock)
         if plan.linear_twin:
-            twin = _node_class("plant")(
+            twin = registry.NODES["plant"].node_factory()(
                 context=context, namespace=plan.namespace, node_name=LINEAR_PLANT, bus=bus,
-                cli_args=["--ros-args", *[a for r in LINEAR_REMAPS for a in ("-r", r)]],
+                cli_args=["--ros-args", *[a for r in linear_remaps() for a in ("-r", r)]],
                 parameter_overrides=[Parameter("model", value="linear"),
                                      Parameter("autostart", value=False)])
             nodes.append(twin)
@@ -272,7 +268,7 @@ def run_in_process(plan: RunPlan, params_file: Path, bag_path: Path,
         progress = progress or Progress(plan, enabled=False)
         end = time.perf_counter() + timeout_s
         final_ns = plan.final_stamp_ns
-        per_tick = plan.per_tick_topics()
+        per_tick = plan.final_topics()
         latest = recorder.latest_stamps_ns
         last_tick, last_progress = -1, time.perf_counter()
         while not all(latest.get(name, -1) >= final_ns for name in per_tick):
@@ -333,8 +329,6 @@ def _shut_down(recorder: Any, executor: Any, nodes: list[Any], context: Any,
     is lost, then ``after_bag`` (the node processes), the executor and the nodes
     (``None`` entries are what was never made). A second signal meanwhile is
     ignored: the bag must be left readable."""
-    import rclpy  # noqa: PLC0415
-
     previous = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         if recorder is not None:
@@ -356,9 +350,7 @@ def node_command(role: str, params_file: Path, namespace: str,
                  extra: tuple[str, ...] = ()) -> list[str]:
     """The command line of one node process (the same entry as ``ros2 run quad_ros <role>``)."""
     entry = registry.NODES["plant" if role == LINEAR_PLANT else role]
-    name = entry.function.split(".")[0]  # a sensor's is mains.<sensor>
-    code = (f"import sys; sys.path.insert(0, {str(PACKAGE_ROOT)!r}); "
-            f"from {entry.module} import {name}; sys.exit({entry.function}())")
+    code = f"import sys; sys.path.insert(0, {str(PACKAGE_ROOT)!r}); {entry.main_source()}"
     return [sys.executable, "-c", code, "--ros-args", "--params-file", str(params_file),
             "-r", f"__ns:={namespace}", *extra]
 
@@ -367,15 +359,6 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
                   progress: Progress | None = None, timeout_s: float = 3600.0,
                   watchdog_s: float = WATCHDOG_S) -> RunOutcome:
     """Each node its own OS process; this process records and watches."""
-    import rclpy  # noqa: PLC0415
-    from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
-    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
-    from rclpy.node import Node  # noqa: PLC0415
-    from std_srvs.srv import Trigger  # noqa: PLC0415
-
-    from quad_ros.ros.executor import make_executor  # noqa: PLC0415
-    from quad_ros.nodes.recorder import Recorder  # noqa: PLC0415
-
     commands = {f"{ns}/{role}": node_command(role, params_file, ns)
                 for ns in plan.namespaces for role in plan.roles}
     start_services = [f"{ns}/plant/start" for ns in plan.namespaces]
@@ -384,7 +367,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
         start_services.append("/clock/start")
     if plan.linear_twin:
         start_services.append(f"{plan.namespace}/{LINEAR_PLANT}/start")
-        remaps = [a for r in LINEAR_REMAPS for a in ("-r", r)]
+        remaps = [a for r in linear_remaps() for a in ("-r", r)]
         commands[f"{plan.namespace}/{LINEAR_PLANT}"] = node_command(
             LINEAR_PLANT, params_file, plan.namespace,
             ("-r", f"__node:={LINEAR_PLANT}", *remaps, "-p", "model:=linear",
@@ -460,7 +443,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
         progress = progress or Progress(plan, enabled=False)
         end = time.perf_counter() + timeout_s
         final_ns = plan.final_stamp_ns
-        per_tick = plan.per_tick_topics()
+        per_tick = plan.final_topics()
         truth = f"{plan.namespace}/ground_truth/odom"
         plant_name = f"{plan.namespace}/plant"
         next_check, last_stamp, last_progress = 0.0, -1, time.perf_counter()
@@ -514,8 +497,6 @@ def run_processes(plan: RunPlan, params_file: Path, bag_path: Path,
 def _refuse_foreign_plants(node: Any, plan: RunPlan) -> None:
     """Raise :class:`~quad_ros.ros.domain.DomainBusy` when ``node`` sees a plant of
     another graph (started by hand, or on another host) in this run's namespaces."""
-    from quad_ros.ros.domain import DomainBusy, domain_id, foreign_plants  # noqa: PLC0415
-
     others = foreign_plants(node, plan.namespaces)
     if others:
         raise DomainBusy(
@@ -570,10 +551,6 @@ def run(plan: RunPlan, out: Path, *, processes: bool = False, progress: bool = T
     :class:`~quad_ros.run.folder.OutputFolderError` when ``out`` cannot take the
     run: both before anything is written.
     """
-    from quad_ros.ros.discovery import use_discovery_profile  # noqa: PLC0415
-    from quad_ros.ros.domain import DomainClaim  # noqa: PLC0415
-    from quad_ros.run.folder import prepare_output_folder  # noqa: PLC0415
-
     use_discovery_profile()  # this process's participant and the nodes'
 
     # Signals are raised between two spins, never inside a callback (quad_ros.signals).

@@ -22,28 +22,16 @@ from typing import Any
 
 import yaml
 
-from quad_ros.ros import registry
-from quad_ros.core.params.getters import ParameterError, get_bool, get_float, get_str, get_vector
+from quad_ros.core import sensors
 from quad_ros.core.params.files import load_run_parameters, merge_sections, node_parameters
+from quad_ros.core.params.getters import ParameterError, get_bool, get_float, get_str, get_vector
+from quad_ros.core.sensors.spec import due_at
 from quad_ros.core.trajectory import trajectory_from_params
+from quad_ros.ros import registry
 
 
 #: The second plant of ``linear_vs_nonlinear``: same commands, linear model, own topics.
 LINEAR_PLANT = "plant_linear"
-LINEAR_REMAPS = ("/clock:=linear/clock", "ground_truth/odom:=linear/ground_truth/odom",
-                 "ground_truth/accel:=linear/ground_truth/accel", "wind:=linear/wind",
-                 "ground_truth/touchdown:=linear/ground_truth/touchdown")
-
-#: The per-tick topics in the order a lockstep round produces them: the first one
-#: missing the stalled tick names the node that did not answer.
-ROUND_ORDER = ("ground_truth/odom", "imu/data", "gyro/data", "/clock", "reference",
-               "estimate/odom", "rotor_cmd")
-
-
-#: Wall seconds without a new tick after which a run is ended (``--watchdog``).
-WATCHDOG_S = 30.0
-#: The in-process transports.
-TRANSPORTS = ("bus", "rclpy")
 
 
 @dataclass
@@ -108,15 +96,55 @@ class RunPlan:
             wanted.update(self.vehicle_topics(namespace))
         return wanted
 
-    def per_tick_topics(self) -> list[str]:
-        """The topics that carry every tick: when each has the final one, the run is over."""
-        names = ["/clock"]
+    def round_roles(self) -> list[str]:
+        """The roles of a vehicle's graph in the order a lockstep round runs them: each
+        after the roles whose outputs of the tick it reads, the plant first. What the
+        plant waits for (the command) closes the round and orders nothing; ties keep
+        the registry's order."""
+        roles = list(self.graph_roles)
+        closing = {e.topic for e in registry.NODES["plant"].subscriptions(self.values("plant"))}
+        publishers = {e.topic: role for role in roles
+                      for e in registry.NODES[role].publications(self.values(role))}
+        needs = {role: {publishers[e.topic]
+                        for e in registry.NODES[role].subscriptions(self.values(role))
+                        if e.topic not in closing and publishers.get(e.topic, role) != role}
+                 for role in roles}
+        needs["plant"] = set()
+        ordered: list[str] = []
+        while len(ordered) < len(roles):
+            ready = [r for r in roles if r not in ordered and needs[r] <= set(ordered)]
+            if not ready:
+                raise ValueError(f"the roles {roles} read each other's outputs in a circle")
+            ordered.append(ready[0])
+        return ordered
+
+    def _sends_at(self, role: str, endpoint: registry.Endpoint, stamp_ns: int) -> bool:
+        """Whether ``role`` sends ``endpoint`` at the tick stamped ``stamp_ns``: every
+        tick, or a sensor's topic at the ticks its rate is due."""
+        if endpoint.per_tick:
+            return True
+        if role not in sensors.NAMES:
+            return False
+        rate = get_float(self.values(role), f"{role}_rate_hz")
+        period_ns = round(self.control_period_s * 1e9)
+        return due_at(rate, stamp_ns * 1e-9,
+                      (stamp_ns - period_ns) * 1e-9 if stamp_ns >= period_ns else None)
+
+    def tick_outputs(self, stamp_ns: int) -> list[tuple[str, str, str]]:
+        """``(namespace, role, absolute topic)`` of everything the graph sends at the tick
+        ``stamp_ns``, in the order of the round (:meth:`round_roles`), the shared clock
+        first."""
+        outputs = [("/", "clock", "/clock")] if self.shared_clock else []
         for namespace in self.namespaces:
-            for role in self.graph_roles:
+            for role in self.round_roles():
                 for endpoint in registry.NODES[role].publications(self.values(role)):
-                    if endpoint.per_tick and not endpoint.topic.startswith("/"):
-                        names.append(endpoint.resolve(namespace))
-        return names
+                    if self._sends_at(role, endpoint, stamp_ns):
+                        outputs.append((namespace, role, endpoint.resolve(namespace)))
+        return outputs
+
+    def final_topics(self) -> list[str]:
+        """The topics the final tick goes out on: when each has it, the run is over."""
+        return list(dict.fromkeys(topic for _, _, topic in self.tick_outputs(self.final_stamp_ns)))
 
     def latched_topics(self) -> dict[str, str]:
         """The topics whose last message is kept for late readers (the planned path)."""
@@ -130,16 +158,19 @@ class RunPlan:
 
     def silent_node(self, latest_ns: dict[str, int], stamp_ns: int) -> str:
         """The node that has not answered the tick at ``stamp_ns``, from the newest
-        stamp received on each topic."""
-        for namespace in self.namespaces:
-            for topic in ROUND_ORDER:
-                name = topic if topic.startswith("/") else f"{namespace}/{topic}"
-                if name in self.topics() and latest_ns.get(name, -1) < stamp_ns:
-                    role = registry.publisher_of(name, self.graph_roles, self.values,
-                                                 namespace) or "clock"
-                    left_out = " (left out: --without)" if role in self.without else ""
-                    return f"{namespace}/{role}{left_out}"
+        stamp received on each topic: the first, in the round's order, whose output of
+        that tick is missing."""
+        for namespace, role, topic in self.tick_outputs(stamp_ns):
+            if latest_ns.get(topic, -1) < stamp_ns:
+                left_out = " (left out: --without)" if role in self.without else ""
+                return f"{namespace.rstrip('/')}/{role}{left_out}"
         return "none (every topic has the tick)"
+
+
+def linear_remaps() -> list[str]:
+    """The linear twin's remappings (``--ros-args -r``): every topic the plant
+    publishes, under ``linear/``."""
+    return [f"{e.topic}:=linear/{e.topic.lstrip('/')}" for e in registry.NODES["plant"].publishes]
 
 
 def plan_run(scenario: str, *, seed: int | None = None, profile: str = "default",

@@ -160,7 +160,7 @@ def write_plots(result: FlightRecord, folder: Path) -> list[Path]:
 
 def trajectory_figure(result: FlightRecord) -> Figure:
     """Reference and flown path (and the estimate) in 3D, equal axis scaling."""
-    fig = _figure((8.5, 7.5))
+    fig = new_figure((8.5, 7.5))
     ax = fig.add_subplot(projection="3d")
     i = _draw_index(len(result.time_s))
     ref, flown = result.reference[i, 0:3], result.state[i, 0:3]
@@ -171,18 +171,18 @@ def trajectory_figure(result: FlightRecord) -> Figure:
                 label="estimate")
     ax.scatter(*flown[0], color="tab:green", marker="o", s=60, depthshade=False, label="start")
     ax.scatter(*flown[-1], color="tab:red", marker="X", s=80, depthshade=False, label="end")
-    _equal_3d(ax, np.vstack([ref, flown]))
+    equal_aspect_3d(ax, np.vstack([ref, flown]))
     ax.set_xlabel("x (east) [m]")
     ax.set_ylabel("y (north) [m]")
     ax.set_zlabel("z (up) [m]")
     ax.legend(loc="upper left")
-    ax.set_title(_title(result, "path in 3D (world ENU)"))
+    ax.set_title(figure_title(result, "path in 3D (world ENU)"))
     return fig
 
 
 def errors_figure(result: FlightRecord) -> Figure:
     """Tracking error norm with the 0.15 m band, and the per-axis errors."""
-    fig, (top, bottom) = _rows(2, (10, 7))
+    fig, (top, bottom) = stacked_axes(2, (10, 7))
     t, i = result.time_s, _draw_index(len(result.time_s))
     error = result.state[:, 0:3] - result.reference[:, 0:3]
     norm = np.linalg.norm(error, axis=1)
@@ -200,13 +200,13 @@ def errors_figure(result: FlightRecord) -> Figure:
     bottom.axhline(0.0, color="0.5", lw=0.6)
     bottom.set_ylabel("per-axis error [m]")
     bottom.set_xlabel("time [s]")
-    _finish(fig, [top, bottom], _title(result, "tracking error"))
+    finish_figure(fig, [top, bottom], figure_title(result, "tracking error"))
     return fig
 
 
 def inputs_figure(result: FlightRecord) -> Figure:
     """The four rotor commands, one row each, with their limits and the hover value."""
-    fig, rows = _rows(4, (10, 8.5))
+    fig, rows = stacked_axes(4, (10, 8.5))
     t, i, vehicle = result.time_s, _draw_index(len(result.time_s)), result.vehicle
     span = vehicle.gamma_max - vehicle.gamma_min
     for rotor, ax in enumerate(rows):
@@ -219,15 +219,15 @@ def inputs_figure(result: FlightRecord) -> Figure:
         ax.set_ylim(vehicle.gamma_min - 0.08 * span, vehicle.gamma_max + 0.08 * span)
         ax.set_ylabel(f"γ{rotor + 1} [rad²/s²]")
     rows[-1].set_xlabel("time [s]")
-    title = _title(result, "rotor commands γ = ω² (squared rotor speeds)")
-    _finish(fig, rows, title, legend_columns=2, legend_axes=rows[:1],
+    title = figure_title(result, "rotor commands γ = ω² (squared rotor speeds)")
+    finish_figure(fig, rows, title, legend_columns=2, legend_axes=rows[:1],
             legend_location="lower right")
     return fig
 
 
 def estimate_figure(result: FlightRecord) -> Figure:
     """Truth against estimate with the ±3σ band: position (left) and velocity (right)."""
-    fig = _figure((12, 9))
+    fig = new_figure((12, 9))
     grid = fig.subplots(3, 2, sharex=True, squeeze=False)
     for column, (offset, quantity, unit) in enumerate(((0, "p", "m"), (3, "v", "m/s"))):
         for axis in range(3):
@@ -237,14 +237,14 @@ def estimate_figure(result: FlightRecord) -> Figure:
         ax.set_xlabel("time [s]")
     grid[0, 0].set_title("position")
     grid[0, 1].set_title("velocity (never measured)")
-    _finish(fig, list(grid.flat), _title(result, "estimate against truth, ±3σ band"),
+    finish_figure(fig, list(grid.flat), figure_title(result, "estimate against truth, ±3σ band"),
             legend_axes=[grid[0, 0]])
     return fig
 
 
 def wind_figure(result: FlightRecord) -> Figure:
     """The true wind velocity components, world frame."""
-    fig, (ax,) = _rows(1, (10, 4.5))
+    fig, (ax,) = stacked_axes(1, (10, 4.5))
     t, i = result.time_s, _draw_index(len(result.time_s))
     wind = np.asarray(result.wind_mps)
     for axis in range(3):
@@ -253,13 +253,13 @@ def wind_figure(result: FlightRecord) -> Figure:
     ax.set_ylabel("wind velocity [m/s]")
     ax.set_xlabel("time [s]")
     calm = " (no wind)" if not np.any(wind) else ""
-    _finish(fig, [ax], _title(result, "wind velocity, world ENU" + calm))
+    finish_figure(fig, [ax], figure_title(result, "wind velocity, world ENU" + calm))
     return fig
 
 
 def states_figure(result: FlightRecord) -> Figure:
     """Position (with its reference), Euler angles and body rates against time."""
-    fig, (pos, angles, rates) = _rows(3, (10, 9))
+    fig, (pos, angles, rates) = stacked_axes(3, (10, 9))
     t, i = result.time_s, _draw_index(len(result.time_s))
     state = np.asarray(result.state)
     euler = np.degrees(state[:, 6:9])
@@ -277,7 +277,7 @@ def states_figure(result: FlightRecord) -> Figure:
     angles.set_ylabel("Euler angle, ZYX [deg]")
     rates.set_ylabel("body rate [deg/s]")
     rates.set_xlabel("time [s]")
-    _finish(fig, [pos, angles, rates], _title(result, "states"), legend_columns=2)
+    finish_figure(fig, [pos, angles, rates], figure_title(result, "states"), legend_columns=2)
     return fig
 
 
@@ -305,7 +305,7 @@ def _draw_index(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
     return index
 
 
-def _equal_3d(ax, points: np.ndarray, min_half_span_m: float = 0.5) -> None:
+def equal_aspect_3d(ax, points: np.ndarray, min_half_span_m: float = 0.5) -> None:
     """Same scale on the three axes: a cube around the points, at least 1 m wide."""
     finite = points[np.all(np.isfinite(points), axis=1)]
     if len(finite) == 0:
@@ -319,22 +319,22 @@ def _equal_3d(ax, points: np.ndarray, min_half_span_m: float = 0.5) -> None:
     ax.set_box_aspect((1.0, 1.0, 1.0))
 
 
-def _figure(size: tuple[float, float]) -> Figure:
+def new_figure(size: tuple[float, float]) -> Figure:
     """A figure on the Agg canvas with constrained (tight) layout."""
     fig = Figure(figsize=size, dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
 
 
-def _rows(count: int, size: tuple[float, float]) -> tuple[Figure, Sequence]:
+def stacked_axes(count: int, size: tuple[float, float]) -> tuple[Figure, Sequence]:
     """A figure with ``count`` stacked axes sharing the time axis."""
-    fig = _figure(size)
+    fig = new_figure(size)
     axes = fig.subplots(count, 1, sharex=True, squeeze=False)[:, 0]
     return fig, list(axes)
 
 
-def _finish(fig: Figure, axes: Sequence, title: str, legend_columns: int = 1,
-            legend_axes: Sequence | None = None, legend_location: str = "best") -> None:
+def finish_figure(fig: Figure, axes: Sequence, title: str, legend_columns: int = 1,
+                  legend_axes: Sequence | None = None, legend_location: str = "best") -> None:
     """Grid on every axis, legends, and the figure title."""
     for ax in axes:
         ax.grid(True, alpha=0.3)
@@ -343,7 +343,7 @@ def _finish(fig: Figure, axes: Sequence, title: str, legend_columns: int = 1,
     fig.suptitle(title)
 
 
-def _title(result: FlightRecord, what: str) -> str:
+def figure_title(result: FlightRecord, what: str) -> str:
     """Figure title naming the scenario and the seed."""
     return f"{result.scenario} (seed {result.seed}): {what}"
 

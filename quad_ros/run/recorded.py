@@ -38,11 +38,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rosbags.rosbag2 import Reader
 
-from quad_ros.core.vehicle.frames import quaternion_to_euler, rotation_matrix
-from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.bag.format import typestore
 from quad_ros.core.closed_loop import SimulationResult
 from quad_ros.core.metrics.streaming import FlightMetrics
+from quad_ros.core.vehicle.frames import quaternion_to_euler, rotation_matrix
+from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.ros.codecs import header_stamp_ns
 
 #: The per-vehicle topics a tick is made of, under the vehicle's namespace.
@@ -296,10 +298,6 @@ def read_ticks(bag_path: str | Path, namespace: str = "/quad",
     ValueError
         If the bag has no ground truth for the namespace.
     """
-    from rosbags.rosbag2 import Reader  # noqa: PLC0415
-
-    from quad_ros.bag.format import typestore  # noqa: PLC0415
-
     store = typestore()
     parts = {f"{namespace}/{part}": part for part in _PARTS}
     touchdown = f"{namespace}/{TOUCHDOWN}"

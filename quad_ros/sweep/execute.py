@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import logging
 import os
 import sys
 import time
@@ -63,7 +64,14 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
-from quad_ros.sweep.runs import write_atomically, finished, flatten_figures, read_run, run_one, write_run
+
+from distributed import Client, LocalCluster, as_completed
+from tqdm import tqdm
+
+from quad_ros.run.folder import OutputFolderError
+from quad_ros.sweep.consistency import Consistency, series_from_arrays
+from quad_ros.sweep.runs import (finished, flatten_figures, read_run, run_one, write_atomically,
+                                 write_run)
 from quad_ros.sweep.spec import IDENTITY, Job, SweepSpec, check_combinations, combinations
 from quad_ros.sweep.summary import summarise, write_outputs
 
@@ -79,8 +87,6 @@ TASKS_PER_THREAD = 2
 
 def prepare_sweep_folder(out: Path, spec: SweepSpec) -> None:
     """Make ``out`` and write ``sweep.json``; refuse a folder of another sweep."""
-    from quad_ros.run.folder import OutputFolderError  # noqa: PLC0415
-
     identity = spec.identity()
     path = out / SWEEP_FILE
     try:
@@ -121,10 +127,6 @@ def dask_client(workers: int | None, scheduler: str | None):
     """A Dask client and the cluster made for it: on the scheduler at ``scheduler``
     (no cluster made), else on a new local cluster of ``workers`` single-threaded
     processes (default: one per core)."""
-    import logging  # noqa: PLC0415
-
-    from distributed import Client, LocalCluster  # noqa: PLC0415
-
     if scheduler:
         try:
             return Client(scheduler, timeout="20s"), None
@@ -144,8 +146,6 @@ def run_sweep(spec: SweepSpec, out: Path, *, client=None, workers: int | None = 
     ``client``: a ``distributed.Client`` to use (else one is made from
     ``workers`` or ``scheduler``, and closed at the end).
     """
-    from quad_ros.sweep.consistency import Consistency, series_from_arrays  # noqa: PLC0415
-
     combos = combinations(spec.settings)
     check_combinations(spec, combos)
     prepare_sweep_folder(out, spec)
@@ -212,9 +212,6 @@ def _execute(client, spec: SweepSpec, todo: list[Job], runs_dir: Path, record,
     and recorded as it arrives, its CPU time appended to ``cpu``. Returns the number
     of runs that failed and the wall time from the first submission to the last
     result, s."""
-    from distributed import as_completed  # noqa: PLC0415
-    from tqdm import tqdm  # noqa: PLC0415
-
     def window() -> int:  # workers may join or leave a running cluster
         return TASKS_PER_THREAD * max(1, sum(client.nthreads().values()))
 

@@ -18,12 +18,23 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any, Mapping
+
+import numpy as np
+from domain_coordinator import domain_id
+
+from quad_ros import signals
+from quad_ros.core.closed_loop import simulate
+from quad_ros.run.outputs import core_figures, graph_figures, read_flights
+from quad_ros.run.plan import plan_run
+from quad_ros.sweep.consistency import Series, nees_of_run, series_to_arrays
 
 
 METRICS_FILE = "metrics.json"
@@ -45,8 +56,6 @@ def run_one(job: Mapping[str, Any]) -> dict[str, Any]:
     series as :func:`~quad_ros.sweep.consistency.series_to_arrays` arrays,
     "cpu_s": the CPU time the run took}``.
     """
-    import resource  # noqa: PLC0415
-
     def cpu_s() -> float:
         # The worker's own CPU, and its children's (a graph run's process) once waited for.
         own = resource.getrusage(resource.RUSAGE_SELF)
@@ -62,11 +71,6 @@ def run_one(job: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _run_core(job: Mapping[str, Any]) -> dict[str, Any]:
-    from quad_ros.sweep.consistency import series_to_arrays  # noqa: PLC0415
-    from quad_ros.run.outputs import core_figures  # noqa: PLC0415
-    from quad_ros.core.closed_loop import simulate  # noqa: PLC0415
-    from quad_ros.run.plan import plan_run  # noqa: PLC0415
-
     plan = plan_run(job["scenario"], seed=job["seed"], profile=job["profile"],
                     duration_s=job["duration_s"], overrides=job["overrides"])
     result = simulate(plan.sections, seed=plan.seed, duration_s=plan.duration_s)
@@ -79,8 +83,6 @@ def run_series(result: Any) -> dict[str, Any]:
     of each fusion channel where the run carries them (the core loop's
     ``result.extra["nis"]``: ``{channel: (dof, time_s, values)}``; the graph's
     estimator does not publish its innovations)."""
-    from quad_ros.sweep.consistency import Series, nees_of_run  # noqa: PLC0415
-
     series = nees_of_run(result.time_s, result.state, result.estimate, result.covariance)
     for channel, (dof, time_s, values) in sorted(result.extra.get("nis", {}).items()):
         series[f"nis.{channel}"] = Series(int(dof), time_s, values)
@@ -90,11 +92,6 @@ def run_series(result: Any) -> dict[str, Any]:
 def _run_graph(job: Mapping[str, Any]) -> dict[str, Any]:
     """The graph in a child process on a ROS domain of its own; its figures are read
     back from the run's folder."""
-    import numpy as np  # noqa: PLC0415
-    from domain_coordinator import domain_id  # noqa: PLC0415
-
-    from quad_ros.signals import die_with  # noqa: PLC0415
-
     folder = Path(job["folder"])
     if folder.exists():  # an unfinished earlier attempt: its run starts over
         shutil.rmtree(folder)
@@ -109,7 +106,7 @@ def _run_graph(job: Mapping[str, Any]) -> dict[str, Any]:
             outcome = subprocess.run(
                 [sys.executable, "-m", "quad_ros.sweep.runs", "--run-one"],
                 input=json.dumps(dict(job)), env=env, capture_output=True, text=True,
-                preexec_fn=die_with(os.getpid()), check=False)
+                preexec_fn=signals.die_with(os.getpid()), check=False)
         except BaseException as error:  # noqa: BLE001  (re-raised below, outside the block)
             outcome = error
     if isinstance(outcome, BaseException):
@@ -127,36 +124,22 @@ def _run_graph(job: Mapping[str, Any]) -> dict[str, Any]:
 def child_main() -> int:
     """``python -m quad_ros.sweep.runs --run-one``: one graph run of the job on stdin, in
     this process's ROS domain; writes the run's figures and series to its folder."""
-    from quad_ros import signals  # noqa: PLC0415
-
     signals.install()
     job = json.loads(sys.stdin.read())
-    from types import SimpleNamespace  # noqa: PLC0415
-
-    from quad_ros.sweep.consistency import nees_of_run, series_to_arrays  # noqa: PLC0415
-    from quad_ros.run.outputs import _metrics  # noqa: PLC0415
-    from quad_ros.core.vehicle.params import VehicleParams  # noqa: PLC0415
-    from quad_ros.core.params.files import node_parameters  # noqa: PLC0415
-    from quad_ros.run.plan import plan_run  # noqa: PLC0415
-    from quad_ros.run.graph import run  # noqa: PLC0415
-    from quad_ros.run.recorded import read_run  # noqa: PLC0415
+    # The graph: only a graph run's own process loads rclpy, never a worker.
+    from quad_ros.run.graph import run  # noqa: PLC0415 (rclpy)
 
     plan = plan_run(job["scenario"], seed=job["seed"], profile=job["profile"],
                     duration_s=job["duration_s"], overrides=job["overrides"])
     folder = Path(job["folder"])
     outcome = run(plan, folder, progress=False)
-    vehicle = VehicleParams.from_params(node_parameters(plan.sections, "plant"))
     # One pass of the bag, as quad-ros run reads it, keeping every tick for the NEES.
-    recorded = read_run(folder / "bag", scenario=plan.scenario, seed=plan.seed,
-                        vehicle=vehicle, namespace=plan.namespace,
-                        wall_time_s=outcome.wall_time_s,
-                        keep_s=[(0.0, plan.duration_s + 1.0)])
-    figures = _metrics(recorded, outcome, {
-        "scenario": plan.scenario, "seed": plan.seed, "profile": job["profile"],
-        "mode": "in_process (bus)", "lockstep": True, "without": [],
-        "message_counts": recorded.extra["message_counts"],
-        "ros_domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0"))}, sections=plan.sections)
-    every = SimpleNamespace(**recorded.kept)
+    flights = read_flights(plan, folder, wall_time_s=outcome.wall_time_s,
+                           keep_s=[(0.0, plan.duration_s + 1.0)])
+    figures = graph_figures(plan, outcome, flights, {
+        "profile": job["profile"], "mode": "in_process (bus)", "lockstep": True, "without": [],
+        "ros_domain_id": int(os.environ.get("ROS_DOMAIN_ID", "0"))})
+    every = SimpleNamespace(**flights[plan.namespace].kept)
     series = nees_of_run(every.time_s, every.state, every.estimate, every.covariance)
     write_run(folder, figures, series_to_arrays(series))
     return 0
@@ -177,8 +160,6 @@ def write_atomically(path: Path, write) -> None:
 def write_run(folder: Path, figures: Mapping[str, Any], series: Mapping[str, Any]) -> None:
     """A finished run's files: the series, then ``metrics.json`` (the mark of a
     finished run)."""
-    import numpy as np  # noqa: PLC0415
-
     folder.mkdir(parents=True, exist_ok=True)
     write_atomically(folder / SERIES_FILE, lambda file: np.savez_compressed(file, **series))
     text = json.dumps(figures, indent=2) + "\n"
@@ -196,8 +177,6 @@ def finished(folder: Path) -> bool:
 
 def read_run(folder: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     """The figures and series arrays of a finished run."""
-    import numpy as np  # noqa: PLC0415
-
     figures = json.loads((folder / METRICS_FILE).read_text())
     with np.load(folder / SERIES_FILE) as arrays:
         series = {name: arrays[name] for name in arrays.files}

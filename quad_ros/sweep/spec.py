@@ -23,6 +23,14 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
+import yaml
+
+from quad_ros.core.closed_loop import simulate
+from quad_ros.core.params.files import ParameterLoader, config_path, load_parameter_file
+from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.params.known_keys import check_known_keys
+from quad_ros.run.plan import plan_run
+
 
 #: What a sweep folder is tied to: a rerun must agree on each.
 IDENTITY = ("scenario", "profile", "mode", "duration_s")
@@ -38,8 +46,6 @@ MAX_SLUG = 96
 
 def parse_seeds(text: str) -> list[int]:
     """``0-99``, ``3``, ``0,5,7`` or ``0-9,20-29`` as a sorted list of distinct seeds."""
-    from quad_ros.core.params.getters import ParameterError  # noqa: PLC0415
-
     seeds: set[int] = set()
     for part in text.split(","):
         match = re.fullmatch(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?", part)
@@ -88,8 +94,6 @@ class Setting:
 
 
 def known_sections() -> dict[str, dict[str, Any]]:
-    from quad_ros.core.params.files import config_path, load_parameter_file  # noqa: PLC0415
-
     return load_parameter_file(config_path("default"))
 
 
@@ -113,12 +117,6 @@ def parse_setting(text: str, known: Mapping[str, Mapping[str, Any]] | None = Non
     file reads them (``true``, ``0.5``, ``[1.0, 2.0]``). An unknown key is one
     line naming the closest known one.
     """
-    from quad_ros.core.params.getters import ParameterError  # noqa: PLC0415
-    from quad_ros.core.params.files import ParameterLoader  # noqa: PLC0415
-    from quad_ros.core.params.known_keys import check_known_keys  # noqa: PLC0415
-
-    import yaml  # noqa: PLC0415
-
     known = known if known is not None else known_sections()
     key, sep, rest = text.partition("=")
     key = key.strip()
@@ -228,10 +226,6 @@ class SweepSpec:
 def check_combinations(spec: SweepSpec, combos: list[Combination]) -> None:
     """Build every combination's run as the core loop starts it (one tick), so a bad
     value is refused in one line before anything runs; sets each control period."""
-    from quad_ros.core.params.getters import ParameterError  # noqa: PLC0415
-    from quad_ros.core.closed_loop import simulate  # noqa: PLC0415
-    from quad_ros.run.plan import plan_run  # noqa: PLC0415
-
     for combo in combos:
         try:
             plan = plan_run(spec.scenario, seed=spec.seeds[0], profile=spec.profile,

@@ -16,11 +16,17 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 from pathlib import Path
 from typing import Any, Mapping
+
+import numpy as np
+
 from quad_ros.sweep.runs import SERIES_FILE, write_atomically
 from quad_ros.sweep.spec import Combination, SweepSpec
+from quad_ros.sweep.statistics import describe_rows, numeric_columns
 
 
 ROWS_FILE = "runs.csv"
@@ -36,8 +42,6 @@ def summarise(spec: SweepSpec, combos: list[Combination], rows: list[dict[str, A
     """``summary.json``: statistics of every figure over the runs that completed,
     overall, per value of each ``--set`` parameter and per combination, with the
     ANEES of each combination against its χ² bounds."""
-    from quad_ros.sweep.statistics import describe_rows, numeric_columns  # noqa: PLC0415
-
     ok = [row for row in rows if row["status"] == "ok"]
     columns = numeric_columns(ok, exclude=[*NOT_FIGURES, *(s.key for s in spec.settings)])
     by_parameter = {}
@@ -78,9 +82,6 @@ def _cell(value: Any) -> str:
 def write_rows(path: Path, rows: list[dict[str, Any]], first: list[str]) -> None:
     """``runs.csv``: one row per run, ``first`` columns first, then every figure in the
     order first seen; an empty cell where a run has no value."""
-    import csv  # noqa: PLC0415
-    import io  # noqa: PLC0415
-
     columns = list(first)
     for row in rows:
         columns.extend(name for name in row if name not in columns)
@@ -96,8 +97,6 @@ def write_outputs(out: Path, spec: SweepSpec, combos: list[Combination],
                   rows: list[dict[str, Any]], summary: dict[str, Any],
                   consistency: Mapping[str, Any], plots: bool) -> None:
     """``runs.csv``, ``summary.json``, ``consistency.npz`` and ``plots/``."""
-    import numpy as np  # noqa: PLC0415
-
     write_rows(out / ROWS_FILE, rows, ["run", "seed", *(s.key for s in spec.settings),
                                        "status", "error"])
     text = json.dumps(summary, indent=2, allow_nan=False, default=_no_nan) + "\n"
@@ -107,12 +106,11 @@ def write_outputs(out: Path, spec: SweepSpec, combos: list[Combination],
         arrays.update(consistency[combo.slug].arrays(prefix=f"{combo.slug}/"))
     write_atomically(out / SERIES_FILE, lambda file: np.savez(file, **arrays))
     if plots:
-        from quad_ros.sweep.figures import write_sweep_plots  # noqa: PLC0415
+        from quad_ros.sweep.figures import write_sweep_plots  # noqa: PLC0415 (matplotlib)
 
         write_sweep_plots(out / PLOTS_DIR, spec.settings, combos, rows, consistency)
 
 
 def _no_nan(value: Any) -> Any:
     raise TypeError(f"not JSON: {value!r}")
-
 

@@ -22,6 +22,7 @@ lockstep round latency is the wall time between two ticks of the plant.
 
 from __future__ import annotations
 
+import os
 import platform
 import statistics
 import tempfile
@@ -31,22 +32,21 @@ from typing import Any
 
 import numpy as np
 
+from quad_ros.core.closed_loop import run_scenario
+from quad_ros.run.graph import run, run_in_process
+from quad_ros.run.plan import plan_run, write_parameter_file
+
 
 SCENARIO = "mission_noisy"
 
 
 def _core_rtf(duration_s: float) -> float:
-    from quad_ros.core.closed_loop import run_scenario  # noqa: PLC0415
-
     result = run_scenario(SCENARIO, duration_s=duration_s)
     return duration_s / result.wall_time_s
 
 
 def _graph_run(duration_s: float, *, processes: bool = False, vehicles: int = 1,
                control_rate_hz: float | None = None) -> dict[str, Any]:
-    from quad_ros.run.plan import plan_run  # noqa: PLC0415
-    from quad_ros.run.graph import run  # noqa: PLC0415
-
     plan = plan_run(SCENARIO, duration_s=duration_s, vehicles=vehicles)
     if control_rate_hz is not None:
         shared = plan.sections["/**"]
@@ -66,9 +66,6 @@ def _graph_run(duration_s: float, *, processes: bool = False, vehicles: int = 1,
 def profile_in_process(duration_s: float) -> dict[str, float]:
     """One in-process run with every bus callback timed: µs per tick by callback
     (nested deliveries are queued, not nested, so the figures do not overlap)."""
-    from quad_ros.run.plan import plan_run, write_parameter_file  # noqa: PLC0415
-    from quad_ros.run.graph import run_in_process  # noqa: PLC0415
-
     plan = plan_run(SCENARIO, duration_s=duration_s)
     with tempfile.TemporaryDirectory(prefix="quad_ros_profile_") as folder:
         params_file = write_parameter_file(plan, Path(folder) / "params.yaml")
@@ -128,7 +125,6 @@ def run_bench(runs: int = 3, duration_s: float = 20.0, quick: bool = False,
 
 
 def _cpus() -> int:
-    import os  # noqa: PLC0415
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 
 

@@ -39,13 +39,12 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node, NodeNameNonExistentError
 
+from quad_ros.nodes.recorder import Recorder
 from quad_ros.ros.discovery import (DISCOVERY_WAIT_S, POLL_S, PUBLISHERS_SETTLE_S, SETTLE_S,
-                                     use_discovery_profile)
+                                    use_discovery_profile)
 from quad_ros.ros.executor import make_executor, spin_until
 from quad_ros.ros.message_types import import_message_type, message_to_yaml
 from quad_ros.ros.qos import echo_qos
-
-
 
 
 def wait_until_settled(look: Callable[[], Any], begun: Callable[[Any], bool],
@@ -316,8 +315,6 @@ def record(output: str | Path, topics: Sequence[Any] | None = None,
     dict of str to int
         Messages recorded, by topic.
     """
-    from quad_ros.nodes.recorder import Recorder
-
     deadline = None if duration_s is None else time.monotonic() + duration_s
     with _RosContext(context) as ros:
         recorder = Recorder(output, topics, use_sim_time=use_sim_time, context=ros.context)

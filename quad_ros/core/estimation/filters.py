@@ -69,15 +69,16 @@ from typing import Any, Callable
 import numpy as np
 from scipy.linalg import expm
 
-from quad_ros.core.vehicle.frames import wrap_angle
-from quad_ros.core.vehicle.model import (ATTITUDE, INPUT_SIZE, POSITION, RATES, STATE_SIZE,
-                                         clamp_inputs, nonlinear_rk4)
-from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION, INVALID_COVARIANCE
 from quad_ros.core.estimation.specific_force import (STILL_AIR, hover_specific_force_model,
                                                      resting_specific_force,
                                                      resting_specific_force_jacobian,
                                                      specific_force, specific_force_jacobian)
+from quad_ros.core.vehicle.frames import wrap_angle
+from quad_ros.core.vehicle.linearize import jacobians
+from quad_ros.core.vehicle.model import (ATTITUDE, INPUT_SIZE, POSITION, RATES, STATE_SIZE,
+                                         clamp_inputs, nonlinear_rk4)
+from quad_ros.core.vehicle.params import VehicleParams
 
 
 _ROWS: dict[tuple[int, int, int], np.ndarray] = {}
@@ -483,8 +484,6 @@ Jacobian = Callable[[VehicleParams, np.ndarray, np.ndarray], tuple[np.ndarray, n
 
 def _model_jacobians(params: VehicleParams, x: np.ndarray, gamma: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray]:
-    from quad_ros.core.vehicle.linearize import jacobians  # noqa: PLC0415 (written alongside; imported on use)
-
     return jacobians(params, x, gamma, STILL_AIR)
 
 

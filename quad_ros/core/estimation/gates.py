@@ -46,7 +46,9 @@ def gate_threshold(gate_sd: float, dof: int) -> float:
     tail = math.erfc(gate_sd / math.sqrt(2.0))
     if tail == 0.0:
         return math.inf
-    from scipy.special import chdtri  # noqa: PLC0415 (only filters built with gates need it)
+    # scipy.special takes a tenth of a second: the sensor nodes import this module for
+    # its names and never compute a quantile.
+    from scipy.special import chdtri  # noqa: PLC0415 (see above)
 
     return float(chdtri(dof, tail))
 

@@ -23,10 +23,12 @@ truth. Nested keys are flattened with dots, as rclpy does (``vehicle.mass_kg``).
 from __future__ import annotations
 
 import re
+import sys
 from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
+
 from quad_ros.core.params.getters import ParameterError
 
 
@@ -48,7 +50,6 @@ def config_path(name: str) -> Path:
     here = Path(__file__).resolve()
     if len(here.parents) > 6:
         candidates.append(here.parents[6] / "share" / "quad_ros" / "config" / file_name)
-    import sys  # noqa: PLC0415
 
     candidates.append(Path(sys.prefix) / "share" / "quad_ros" / "config" / file_name)
     for path in candidates:
