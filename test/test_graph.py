@@ -26,12 +26,11 @@ flies each scenario once.
 
 from __future__ import annotations
 
-import os
-
 import contextlib
 import gc
 import io
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -48,16 +47,19 @@ from scipy.linalg import expm
 
 from closed_forms import free_fall_height, free_fall_impact
 from quad_ros import cli
-from quad_ros.run import graph
-from quad_ros.run.plan import RunPlan, plan_run, write_parameter_file
-from quad_ros.ros import codecs
-from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.bag.format import typestore
-from quad_ros.core.vehicle.linearize import hover_trim, linear_dynamics
-from quad_ros.core.vehicle.params import VehicleParams
-from quad_ros.core.params.files import node_parameters
+from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.core.closed_loop import run_scenario
 from quad_ros.core.metrics import flight as metrics
+from quad_ros.core.params.files import node_parameters
+from quad_ros.core.vehicle.linearize import hover_trim, linear_dynamics
+from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.ros import codecs
+from quad_ros.run import graph
+from quad_ros.run.in_process import run_in_process
+from quad_ros.run.phases import RunOutcome
+from quad_ros.run.plan import RunPlan, plan_run, write_parameter_file
+from quad_ros.run.processes import run_processes
 from quad_ros.run.recorded import covariance_of, read_run, result_from_bag, state_of
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -108,7 +110,7 @@ class Run:
 
     plan: RunPlan
     out: Path
-    outcome: graph.RunOutcome | None = None
+    outcome: RunOutcome | None = None
     _records: list | None = field(default=None, repr=False)
     _raw: dict | None = field(default=None, repr=False)
     _canonical: dict = field(default_factory=dict, repr=False)
@@ -614,7 +616,7 @@ def test_slow_sensors_make_the_estimator_follow_clock_in_one_process_or_many(tmp
     for processes in (False, True):
         plan, out = slow_plan(), tmp_path / f"p{int(processes)}"
         params_file = write_parameter_file(plan, out / "params.yaml")
-        runner = graph.run_processes if processes else graph.run_in_process
+        runner = run_processes if processes else run_in_process
         runner(plan, params_file, out / "bag", timeout_s=30.0)
         runs.append(Run(plan, out))
     one, many = runs
@@ -625,10 +627,18 @@ def test_slow_sensors_make_the_estimator_follow_clock_in_one_process_or_many(tmp
 
 
 def test_processes_run_completes_every_tick(short_processes):
+    # Every output of every tick is in the bag: each stream at every tick, each sensor
+    # at the ticks its rate is due.
+    plan = short_processes.plan
     info = bag_info(short_processes.bag)
-    for name in short_processes.plan.final_topics():
+    sent: dict[str, int] = {}
+    for tick in range(plan.ticks):
+        for _, _, topic in plan.tick_outputs(round(tick * plan.control_period_s * 1e9)):
+            sent[topic] = sent.get(topic, 0) + 1
+    assert sent[f"{NS}/gps/fix"] == len(range(0, plan.ticks, 10))  # 10 Hz
+    for name in plan.final_topics():
         _, count = info["topics"][name]
-        assert count >= short_processes.plan.ticks, name
+        assert count >= sent[name], name
 
 
 # --- the ROS interface (SPEC §5) and time ------------------------------------------------

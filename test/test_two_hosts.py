@@ -37,10 +37,11 @@ from pathlib import Path
 
 import pytest
 
-from quad_ros.run import graph
-from quad_ros.run.plan import plan_run
 from quad_ros.bag.format import typestore
 from quad_ros.ros.codecs import header_stamp_ns
+from quad_ros.run import graph
+from quad_ros.run.plan import plan_run
+from quad_ros.run.processes import node_command
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The nodes on the second host.
@@ -155,7 +156,7 @@ def test_two_hosts_fly_the_same_messages_as_one_process_through_a_link_cut(hosts
         wait_for(params.exists, 60.0, "the bringup's params.yaml", bringup)
         for role in REMOTE:
             remote.append(subprocess.Popen(
-                ["ip", "netns", "exec", second, *graph.node_command(role, params, "/quad")],
+                ["ip", "netns", "exec", second, *node_command(role, params, "/quad")],
                 cwd=ROOT, env=host_env(), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                 stderr=subprocess.PIPE, text=True))
         # Mid-flight, as a /clock subscriber on the first host sees it.

@@ -34,7 +34,7 @@ import numpy as np
 from quad_ros.core.estimation.settings import (extended_kalman_filter_from_params,
                                                kalman_filter_from_params)
 from quad_ros.core.vehicle.params import VehicleParams
-from quad_ros.run.graph import PACKAGE_ROOT
+from quad_ros.run.processes import PACKAGE_ROOT
 
 
 def filter_costs_isolated(vehicle: VehicleParams, estimator: dict[str, Any], dt_s: float,

@@ -33,7 +33,8 @@ from typing import Any
 import numpy as np
 
 from quad_ros.core.closed_loop import run_scenario
-from quad_ros.run.graph import run, run_in_process
+from quad_ros.run.graph import run
+from quad_ros.run.in_process import run_in_process
 from quad_ros.run.plan import plan_run, write_parameter_file
 
 
