@@ -25,7 +25,7 @@ from geometry_msgs.msg import AccelStamped, Transform, Twist, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, JointState, NavSatFix
+from sensor_msgs.msg import FluidPressure, Imu, JointState, NavSatFix
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from quad_ros.ros import codecs
@@ -112,6 +112,14 @@ def make_navsatfix(frame: str, _child: str):
                                      tuple(v[3:12]), kind)
 
 
+def make_fluid_pressure(frame: str, _child: str):
+    msg, ns, (pressure, variance) = FluidPressure(), _random_ns(), _values(2)
+    _stamp(msg.header.stamp, ns)
+    msg.header.frame_id = frame
+    msg.fluid_pressure, msg.variance = pressure, variance
+    return msg, codecs.FluidPressureRecord(ns, frame, pressure, variance)
+
+
 def make_reference(frame: str, child: str):
     msg, ns, v = MultiDOFJointTrajectory(), _random_ns(), _values(19)
     _stamp(msg.header.stamp, ns)
@@ -153,7 +161,8 @@ def make_clock(_frame: str, _child: str):
 
 MAKERS = {
     codecs.ODOMETRY: make_odometry, codecs.ACCEL: make_accel, codecs.VECTOR3: make_vector3,
-    codecs.IMU: make_imu, codecs.NAVSATFIX: make_navsatfix, codecs.REFERENCE: make_reference,
+    codecs.IMU: make_imu, codecs.NAVSATFIX: make_navsatfix,
+    codecs.FLUID_PRESSURE: make_fluid_pressure, codecs.REFERENCE: make_reference,
     codecs.JOINT_STATE: make_joint_state, codecs.CLOCK: make_clock,
 }
 CASES = [(codec, frame, child) for codec in MAKERS for frame in FRAMES

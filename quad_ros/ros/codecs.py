@@ -112,6 +112,15 @@ class ImuRecord(NamedTuple):
     linear_acceleration_covariance: tuple  # 9
 
 
+class FluidPressureRecord(NamedTuple):
+    """``sensor_msgs/FluidPressure``."""
+
+    stamp_ns: int
+    frame_id: str
+    fluid_pressure: float  # Pa
+    variance: float  # Pa²; 0: unknown, as the message defines it
+
+
 class ReferenceRecord(NamedTuple):
     """The first point of a ``trajectory_msgs/MultiDOFJointTrajectory`` (world frame)."""
 
@@ -206,6 +215,8 @@ def _stamped_layout(kind: str, *texts: str) -> struct.Struct:
         layout.doubles(6 if kind == "accel" else 3)
     elif kind == "imu":
         layout.doubles(4 + 9 + 3 + 9 + 3 + 9)
+    elif kind == "fluidpressure":
+        layout.doubles(2)
     elif kind == "navsatfix":
         layout.scalar("b", 1)
         layout.scalar("H", 2)
@@ -374,6 +385,18 @@ def _decode_navsatfix(data: bytes) -> NavSatFixRecord:
                            reader.scalar("B", 1))
 
 
+def _encode_fluid_pressure(r: FluidPressureRecord) -> bytes:
+    return ENCAPSULATION + _stamped_layout("fluidpressure", r.frame_id).pack(
+        *_split_ns(r.stamp_ns), *_string_args(r.frame_id), r.fluid_pressure, r.variance)
+
+
+def _decode_fluid_pressure(data: bytes) -> FluidPressureRecord:
+    reader = _Reader(data)
+    stamp, frame = reader.time_ns(), reader.string()
+    pressure, variance = reader.doubles(2)
+    return FluidPressureRecord(stamp, frame, pressure, variance)
+
+
 @lru_cache(maxsize=16)
 def _reference_layout(frame_id: str, joint_names: tuple) -> struct.Struct:
     layout = _Layout()
@@ -462,6 +485,8 @@ VECTOR3 = Codec("geometry_msgs/msg/Vector3Stamped", Vector3Record, _encode_vecto
 IMU = Codec("sensor_msgs/msg/Imu", ImuRecord, _encode_imu, _decode_imu)
 NAVSATFIX = Codec("sensor_msgs/msg/NavSatFix", NavSatFixRecord, _encode_navsatfix,
                   _decode_navsatfix)
+FLUID_PRESSURE = Codec("sensor_msgs/msg/FluidPressure", FluidPressureRecord,
+                       _encode_fluid_pressure, _decode_fluid_pressure)
 REFERENCE = Codec("trajectory_msgs/msg/MultiDOFJointTrajectory", ReferenceRecord,
                   _encode_reference, _decode_reference)
 JOINT_STATE = Codec("sensor_msgs/msg/JointState", JointStateRecord, _encode_joint_state,
@@ -469,7 +494,7 @@ JOINT_STATE = Codec("sensor_msgs/msg/JointState", JointStateRecord, _encode_join
 
 #: Codec by ROS type name.
 CODECS = {codec.type_name: codec for codec in (
-    CLOCK, ODOMETRY, ACCEL, VECTOR3, IMU, NAVSATFIX, REFERENCE, JOINT_STATE)}
+    CLOCK, ODOMETRY, ACCEL, VECTOR3, IMU, NAVSATFIX, FLUID_PRESSURE, REFERENCE, JOINT_STATE)}
 
 
 def header_stamp_ns(data: bytes) -> int | None:
