@@ -144,7 +144,7 @@ def test_in_one_process_every_node_shows_the_wiring_of_its_registry_entry(tool, 
         for role in plan.roles:
             entry = registry.NODES[role]
             cls = getattr(__import__(entry.module, fromlist=[entry.cls]), entry.cls)
-            nodes.append(cls(context=context, namespace=NS, bus=bus))
+            nodes.append(cls(context=context, namespace=NS, bus=bus, **dict(entry.arguments)))
         for node, role in zip(nodes, plan.roles):
             values = plan.values(role)
             entry = registry.NODES[role]
