@@ -46,14 +46,16 @@
     # IMU sample rate (orientation and specific force), Hz (at most control_rate_hz).
     imu_rate_hz: 100.0
     gyro_rate_hz: 100.0              # gyro sample rate (body rates), Hz (at most control_rate_hz)
+    baro_rate_hz: 20.0               # barometer sample rate (static pressure), Hz (at most control_rate_hz)
     # WGS84 origin of the map frame: the GPS reports around it, the estimator
-    # converts fixes back with it.
+    # converts fixes back with it; the barometer's pressure is that of its
+    # altitude plus the height.
     map_datum:
       latitude_deg: 47.397742        # WGS84 latitude of the map frame's origin, deg
       longitude_deg: 8.545594        # WGS84 longitude of the map frame's origin, deg
       altitude_m: 488.0              # WGS84 altitude of the map frame's origin, m
     # Seed of the whole run, combined with each random component's own seed
-    # (wind, GPS, IMU, gyro): one integer reproduces every random stream.
+    # (wind, GPS, IMU, gyro, barometer): one integer reproduces every random stream.
     run_seed: 0
     # Where the vehicle starts, 12 values: position x, y, z (m, world ENU), velocity
     # (m/s, world), roll, pitch, yaw (rad, ZYX Euler) and body rates (rad/s).
@@ -65,8 +67,8 @@
     scenario:
       name: custom                   # name of the scenario the run plays, set by each scenario overlay
       duration_s: 0.0                # length of the run in sim time, s; 0: until the reference ends
-      # Run the GPS, IMU, gyro and estimator even when the controller does not use the
-      # estimate.
+      # Run the sensors (GPS, IMU, gyro, barometer) and the estimator even when the
+      # controller does not use the estimate.
       estimator: true
 
 /**/plant:
@@ -179,6 +181,34 @@
       outliers_s: [0.0, 0.0]
       outlier_radps: 0.0             # size of the error added to each gyro sample in the outlier window, rad/s
 
+/**/baro:
+  ros__parameters:
+    # Standard deviation of the barometer's pressure noise, Pa (> 0: the message
+    # reads a variance of 0 as unknown). 1.2 Pa is about 0.1 m of height.
+    sigma_pa: 1.2
+    # Constant offset of the barometer's pressure, Pa, which the estimator does not
+    # know: about -0.087 m of height per Pa at the datum.
+    bias_pa: 0.0
+    seed: 5                          # seed of the barometer noise stream, combined with run_seed
+    # Faults (quad_ros/core/sensors/faults.py), windows [start, end) of sim time in s,
+    # equal values (the default [0.0, 0.0]) meaning no fault.
+    faults:
+      # Barometer outage window [start, end), s: each sample in it is sent with a
+      # NaN pressure and a variance of 0 (unknown); [0.0, 0.0]: none.
+      outage_s: [0.0, 0.0]
+      # Stuck barometer window [start, end), s: each sample in it repeats the last
+      # sample sent before it, stamped anew; [0.0, 0.0]: none.
+      stuck_s: [0.0, 0.0]
+      # Barometer bias window [start, end) in which pressure_bias_pa is added, s;
+      # [0.0, 0.0]: none.
+      bias_s: [0.0, 0.0]
+      pressure_bias_pa: [0.0]        # offset added to each barometer pressure in the bias window, Pa
+      # Barometer outlier window [start, end), s: every sample in it gets an error of
+      # pressure_outlier_pa, of either sign at random; [0.0, 0.0]: none.
+      outliers_s: [0.0, 0.0]
+      # Size of the error added to each barometer pressure in the outlier window, Pa.
+      pressure_outlier_pa: 0.0
+
 /**/estimator:
   ros__parameters:
     # Estimator: kf (linear Kalman filter, hover model) | ekf (extended, nonlinear model).
@@ -186,6 +216,10 @@
     # Fuse the IMU specific force (it reads the drag, hence the velocity);
     # false: GPS position, IMU orientation and gyro rates only.
     use_specific_force: true
+    # Fuse the barometer's height (one value, the ISA pressure inverted; its
+    # constant offset bias_pa is unknown to the filter). Off until many runs
+    # show the estimate is better with it.
+    use_baro: false
     clamp_to_ground: true            # keep the estimate at z >= 0: the vehicle never goes below the ground
     # Ground contact: the filter knows when the vehicle rests on the ground (its
     # height, velocity, roll, pitch and rates held at zero, the accelerometer reading
@@ -244,6 +278,7 @@
       # model keeps the NIS under about 25 in the shipped runs.
       specific_force_sd: 5.0
       gyro_sd: 5.0                   # gate of the gyro rate update, in standard deviations
+      baro_sd: 5.0                   # gate of the barometric height update, in standard deviations
 
 /**/controller:
   ros__parameters:

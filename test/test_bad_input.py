@@ -41,6 +41,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from quad_ros import cli
+from quad_ros.core import sensors
 from quad_ros.run.plan import plan_run, write_parameter_file
 from quad_ros.ros import conversions, registry, codecs
 from quad_ros.core.vehicle.params import VehicleParams
@@ -49,6 +50,7 @@ from quad_ros.nodes.plant import PlantNode
 from quad_ros.nodes.sensor import sensor_node
 
 GpsNode = sensor_node("gps")
+BaroNode = sensor_node("baro")
 
 ROOT = Path(__file__).resolve().parents[1]
 HOVER = VehicleParams().hover_gamma
@@ -256,6 +258,8 @@ def test_the_start_service_starts_the_plant_for_a_default_client(rig):
 BAD_PARAMETERS = {
     "gps sigma_m negative": (GpsNode, "sigma_m", [-0.5, 0.5, 0.5], "sigma_m[0]"),
     "gps sigma_m too short": (GpsNode, "sigma_m", [0.5, 0.5], "sigma_m"),
+    # FluidPressure reads a variance of 0 as unknown: a barometer has noise.
+    "baro sigma_pa 0": (BaroNode, "sigma_pa", 0.0, "sigma_pa"),
     "plant realtime_factor 0": (PlantNode, "realtime_factor", 0.0, "realtime_factor"),
     "plant model unknown": (PlantNode, "model", "quadratic", "model"),
     "plant mass negative": (PlantNode, "vehicle.mass_kg", -0.3, "vehicle.mass_kg"),
@@ -404,7 +408,7 @@ def test_quad_ros_run_with_a_bad_option_says_why_in_one_line(tmp_path, capfd, ca
 
 
 def test_a_node_says_its_publishers_are_matched_only_once_its_readers_are_there(tmp_path):
-    # mission_noisy: the three sensors read the plant's ground truth. Nobody reads
+    # mission_noisy: the sensors read the plant's ground truth. Nobody reads
     # it yet, nor commands the plant: it names what it waits for, and says on
     # /diagnostics that it is not matched; once they come, it says it is.
     params = write_parameter_file(plan_run("mission_noisy"), tmp_path / "p.yaml")
@@ -419,7 +423,8 @@ def test_a_node_says_its_publishers_are_matched_only_once_its_readers_are_there(
         executor.add_node(node)
     try:
         missing = plant.unmatched()
-        assert "/quad/ground_truth/odom (0 of 3)" in missing
+        readers = sum("odom" in spec.inputs for spec in sensors.specs())
+        assert f"/quad/ground_truth/odom (0 of {readers})" in missing
         assert "/quad/rotor_cmd (no publisher)" in missing
         for _ in range(20):
             executor.spin_once(timeout_sec=0.01)

@@ -41,7 +41,7 @@ from quad_ros.core.timing import tick_stamp_ns
 from quad_ros.core.metrics.faults import fault_figures, window_metrics
 from quad_ros.core import sensors
 from quad_ros.core.sensors.faults import SensorFaults, Window, faults_from_params
-from quad_ros.core.sensors.spec import Truth
+from quad_ros.core.sensors.spec import RateSchedule, Truth
 from quad_ros.core.vehicle.frames import quaternion_to_euler
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.params.known_keys import check_known_keys
@@ -53,10 +53,6 @@ from quad_ros.core.geodesy import GeodeticDatum, fix_to_enu
 from quad_ros.core.closed_loop import run_scenario, simulate
 from quad_ros.ros.bus import LocalBus
 from quad_ros.nodes.sensor import sensor_node
-
-GpsNode = sensor_node("gps")
-GyroNode = sensor_node("gyro")
-ImuNode = sensor_node("imu")
 
 #: The sensors that can fail: every sensor of the catalog.
 FAULTY_SENSORS = sensors.NAMES
@@ -98,16 +94,30 @@ def measure(sensor, name: str, t: float):
 
 
 def is_invalid(sample) -> bool:
-    """Whether a sample carries the outage markers: no fix, or every covariance it
-    carries marked not provided (REP-145)."""
+    """Whether a sample carries the outage markers: no fix, no pressure of a variance
+    unknown (0, as FluidPressure says it), or every covariance it carries marked
+    not provided (REP-145)."""
     if hasattr(sample, "status"):
         return sample.status == STATUS_NO_FIX
+    if hasattr(sample, "variance_pa2"):
+        return math.isnan(sample.fluid_pressure_pa) and sample.variance_pa2 == 0.0
     covariances = [v for k, v in vars_of(sample).items() if k.endswith("covariance")]
     return all(c[0] == -1.0 for c in covariances)
 
 
 def vars_of(sample) -> dict:
     return {name: getattr(sample, name) for name in type(sample).__slots__}
+
+
+def rate_of(sensor: str) -> float:
+    """The sensor's rate in the default profile, Hz."""
+    return sensors.spec_of(sensor).params.from_params(values_of(sensor)).rate_hz
+
+
+def due_ticks(sensor: str, ticks: int) -> list[int]:
+    """The control ticks (100 Hz) at which the sensor samples, of the first ``ticks``."""
+    schedule = RateSchedule(rate_of(sensor))
+    return [k for k in range(ticks) if schedule.due(k * CONTROL_DT_S)]
 
 
 def sample_run(name: str, duration_s: float = 3.0, run_seed: int = RUN_SEED, **faults
@@ -130,6 +140,8 @@ def fields(sample) -> list[np.ndarray]:
     if hasattr(sample, "orientation_xyzw"):
         return [np.array(quaternion_to_euler(*sample.orientation_xyzw)),
                 np.array(sample.specific_force_body_mps2)]
+    if hasattr(sample, "fluid_pressure_pa"):
+        return [np.array([sample.fluid_pressure_pa])]
     return [np.array(sample.rates_body_radps)]
 
 
@@ -141,10 +153,12 @@ def in_window(stamp_ns: int, window=WINDOW) -> bool:
 BIAS = {"gps": {"bias_m": [1.0, -2.0, 0.5]},
         "imu": {"orientation_bias_rad": [0.02, -0.03, 0.05],
                 "specific_force_bias_mps2": [0.3, -0.2, 0.1]},
-        "gyro": {"bias_radps": [0.01, 0.02, -0.03]}}
+        "gyro": {"bias_radps": [0.01, 0.02, -0.03]},
+        "baro": {"pressure_bias_pa": [15.0]}}
 OUTLIERS = {"gps": {"outlier_m": 5.0},
             "imu": {"orientation_outlier_rad": 0.2, "specific_force_outlier_mps2": 3.0},
-            "gyro": {"outlier_radps": 0.5}}
+            "gyro": {"outlier_radps": 0.5},
+            "baro": {"pressure_outlier_pa": 40.0}}
 
 
 # --- parameters ----------------------------------------------------------------------------
@@ -158,8 +172,9 @@ def test_the_defaults_mean_no_fault_and_only_gps_outage_ships_one():
         sections = load_run_parameters(scenario)
         active = {sensor: faults_from_params(sensor, node_parameters(sections, sensor)).windows
                   for sensor in FAULTY_SENSORS}
-        expected = ({"gps": {"outage": Window(*OUTAGE)}, "imu": {}, "gyro": {}}
-                    if scenario == "gps_outage" else {s: {} for s in FAULTY_SENSORS})
+        expected = {s: {} for s in FAULTY_SENSORS}
+        if scenario == "gps_outage":
+            expected["gps"] = {"outage": Window(*OUTAGE)}
         assert active == expected, scenario
 
 
@@ -206,7 +221,11 @@ def test_fault_keys_of_another_sensor_or_misspelt_are_refused_with_the_right_nam
         check_known_keys({"/**/gps": {"faults.bias_radps": [0.1, 0.0, 0.0]}})
     with pytest.raises(ParameterError, match="did you mean 'faults.outage_s'"):
         check_known_keys({"/**/imu": {"faults.outage": [1.0, 2.0]}})
-    with pytest.raises(ParameterError, match="belongs to /\\*\\*/gps"):
+    with pytest.raises(ParameterError, match="'faults.pressure_bias_pa' in /\\*\\*/gps "
+                                             "belongs to /\\*\\*/baro"):
+        check_known_keys({"/**/gps": {"faults.pressure_bias_pa": [1.0]}})
+    # A key every sensor has: the message names the first of their sections by name.
+    with pytest.raises(ParameterError, match=f"belongs to /\\*\\*/{min(FAULTY_SENSORS)}:"):
         check_known_keys({"/**": {"faults.outage_s": [1.0, 2.0]}})
 
 
@@ -246,7 +265,7 @@ def faulty_and_clean(sensor: str, kind: str, **extra):
     faulty = sample_run(sensor, **{f"{kind}_s": list(WINDOW)}, **extra)
     assert faulty.keys() == clean.keys()  # an outage still answers every due tick
     inside = [s for s in clean if in_window(s)]
-    assert len(inside) == {"gps": 10}.get(sensor, 100)  # 1 s of samples at the sensor's rate
+    assert len(inside) == round(rate_of(sensor))  # 1 s of samples at the sensor's rate
     for stamp in clean:
         if not in_window(stamp):
             assert faulty[stamp] == clean[stamp], stamp  # the nominal stream is untouched
@@ -271,6 +290,9 @@ def test_an_outage_sends_the_invalid_markers_at_every_due_tick_of_its_window(sen
             assert sample.specific_force_covariance == (-1.0,) + (0.0,) * 8
             assert sample.orientation_xyzw == (0.0, 0.0, 0.0, 1.0)
             assert sample.specific_force_body_mps2 == (0.0, 0.0, 0.0)
+        elif sensor == "baro":
+            assert math.isnan(sample.fluid_pressure_pa) and sample.variance_pa2 == 0.0
+            assert clean[stamp].variance_pa2 > 0.0
         else:
             assert sample.covariance == (-1.0,) + (0.0,) * 8
             assert sample.rates_body_radps == (0.0, 0.0, 0.0)
@@ -307,8 +329,12 @@ def test_outliers_add_errors_of_their_size_in_random_directions(sensor):
             assert abs(np.linalg.norm(error) - size) < tolerance
             directions.append(error / size)
     directions = np.array(directions)
-    # Random directions: no two alike, spread over the sphere (mean near zero).
-    assert len({tuple(np.round(d, 6)) for d in directions}) == len(directions)
+    # Random directions: no two alike, spread over the sphere (mean near zero); on a
+    # field of one value, either sign.
+    if directions.shape[1] > 1:
+        assert len({tuple(np.round(d, 6)) for d in directions}) == len(directions)
+    else:
+        assert set(np.round(directions[:, 0], 9)) == {-1.0, 1.0}
     assert np.linalg.norm(directions.mean(axis=0)) < 5.0 / math.sqrt(len(directions))
 
 
@@ -360,8 +386,7 @@ def context():
     rclpy.try_shutdown(context=ctx)
 
 
-NODES = {"gps": (GpsNode, "gps/fix"), "imu": (ImuNode, "imu/data"),
-         "gyro": (GyroNode, "gyro/data")}
+NODES = {name: (sensor_node(name), sensors.spec_of(name).topic) for name in FAULTY_SENSORS}
 
 
 def feed(context, sensor: str, ticks: int, overrides: dict) -> tuple[object, list]:
@@ -407,14 +432,15 @@ def test_a_sensor_node_in_outage_answers_each_due_tick_with_the_core_loops_messa
     node, sent = feed(context, sensor, 41, overrides)
     try:
         expected = expected_messages(sensor, 41, overrides)
-        due = {"gps": 5}.get(sensor, 41)  # every due tick answered, in the outage too
-        assert [r.stamp_ns for r in sent] == [r.stamp_ns for r in expected] and len(sent) == due
-        codec = codecs.CODECS[{"gps": "sensor_msgs/msg/NavSatFix"}.get(sensor,
-                                                                     "sensor_msgs/msg/Imu")]
+        due = due_ticks(sensor, 41)  # every due tick answered, in the outage too
+        assert len(due) == math.floor(0.4 * rate_of(sensor)) + 1  # t = 0 to 0.4 s
+        assert [r.stamp_ns for r in sent] == [r.stamp_ns for r in expected]
+        assert [r.stamp_ns for r in sent] == [tick_stamp_ns(k, 10, 0.001) for k in due]
+        codec = codecs.CODECS[sensors.spec_of(sensor).message]
         # Byte for byte (NaN != NaN, so not as records): the node sends the core's samples.
         assert [codec.encode(r) for r in sent] == [codec.encode(r) for r in expected]
         lost = [r for r in sent if 100_000_000 <= r.stamp_ns < 250_000_000]
-        assert len(lost) == {"gps": 2}.get(sensor, 15)
+        assert len(lost) == sum(10 <= k < 25 for k in due) > 0
         for record in lost:
             if sensor == "gps":
                 assert record.status == STATUS_NO_FIX and math.isnan(record.latitude)
@@ -422,6 +448,8 @@ def test_a_sensor_node_in_outage_answers_each_due_tick_with_the_core_loops_messa
             elif sensor == "imu":
                 assert record.orientation_covariance[0] == -1.0
                 assert record.linear_acceleration_covariance[0] == -1.0
+            elif sensor == "baro":
+                assert math.isnan(record.fluid_pressure) and record.variance == 0.0
             else:
                 assert record.angular_velocity_covariance[0] == -1.0
     finally:

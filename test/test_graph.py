@@ -55,7 +55,8 @@ from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.bag.format import typestore
 from quad_ros.core.vehicle.linearize import hover_trim, linear_dynamics
 from quad_ros.core.vehicle.params import VehicleParams
-from quad_ros.core.params.files import node_parameters
+from quad_ros.core import sensors
+from quad_ros.core.params.files import load_profile, node_parameters
 from quad_ros.core.closed_loop import run_scenario
 from quad_ros.core.metrics import flight as metrics
 from quad_ros.run.recorded import covariance_of, read_run, result_from_bag, state_of
@@ -73,16 +74,30 @@ SPEC_TOPICS = {
     f"{NS}/gps/fix": "sensor_msgs/msg/NavSatFix",
     f"{NS}/imu/data": "sensor_msgs/msg/Imu",
     f"{NS}/gyro/data": "sensor_msgs/msg/Imu",
+    f"{NS}/baro/pressure": "sensor_msgs/msg/FluidPressure",
     f"{NS}/estimate/odom": "nav_msgs/msg/Odometry",
     f"{NS}/reference": "trajectory_msgs/msg/MultiDOFJointTrajectory",
     f"{NS}/path": "nav_msgs/msg/Path",
     f"{NS}/rotor_cmd": "sensor_msgs/msg/JointState",
 }
 #: Topics whose content depends on the run seed (sensor noise, random wind) ...
-NOISY_TOPICS = (f"{NS}/gps/fix", f"{NS}/imu/data", f"{NS}/gyro/data", f"{NS}/estimate/odom",
-                f"{NS}/wind", f"{NS}/ground_truth/odom", f"{NS}/rotor_cmd")
+NOISY_TOPICS = (f"{NS}/gps/fix", f"{NS}/imu/data", f"{NS}/gyro/data", f"{NS}/baro/pressure",
+                f"{NS}/estimate/odom", f"{NS}/wind", f"{NS}/ground_truth/odom", f"{NS}/rotor_cmd")
 #: ... and those that do not.
 SEEDLESS_TOPICS = ("/clock", f"{NS}/reference", f"{NS}/path")
+#: Each sensor's topic and the control ticks between two of its samples, from the
+#: default profile's rates (GPS 10 Hz: every 10th tick; IMU and gyro every tick).
+TICKS_PER_SAMPLE = {
+    f"{NS}/{sensors.spec_of(name).topic}":
+        round(load_profile("default", name)["control_rate_hz"]
+              / load_profile("default", name)[f"{name}_rate_hz"])
+    for name in sensors.NAMES}
+
+
+def ticks_with(topic: str, ticks: int) -> range:
+    """The ticks at which a run of ``ticks`` ticks records ``topic`` (a per-tick
+    topic's or a sensor's)."""
+    return range(0, ticks, TICKS_PER_SAMPLE.get(topic, 1))
 
 
 def stamp_ns(msg) -> int:
@@ -546,8 +561,8 @@ def test_same_seed_gives_the_same_bytes_on_every_topic(short_a, short_b):
     assert set(short_a.plan.topics()) - set(short_a.raw) <= {f"{NS}/ground_truth/touchdown"}
     for topic in short_a.raw:
         a, b = short_a.canonical(topic), short_b.canonical(topic)
-        assert len(a) == short_a.plan.ticks or topic.endswith(
-            ("/path", "/gps/fix", "/ground_truth/touchdown")), topic
+        assert len(a) == len(ticks_with(topic, short_a.plan.ticks)) or topic.endswith(
+            ("/path", "/ground_truth/touchdown")), topic
         assert a == b, topic
         stripped = ([m.rstrip(b"\0") for m in short_a.raw[topic][1]]
                     == [m.rstrip(b"\0") for m in short_b.raw[topic][1]])
@@ -638,8 +653,9 @@ def test_every_spec_topic_is_recorded_with_its_type_count_and_qos(noisy):
     info = bag_info(noisy.bag)
     ticks = noisy.plan.ticks
     assert ticks == 9998
-    expected = {name: ticks for name in SPEC_TOPICS}
-    expected[f"{NS}/gps/fix"] = len(range(0, ticks, 10))  # 10 Hz
+    expected = {name: len(ticks_with(name, ticks)) for name in SPEC_TOPICS}
+    assert expected[f"{NS}/gps/fix"] == len(range(0, ticks, 10))  # 10 Hz
+    assert expected[f"{NS}/baro/pressure"] == len(range(0, ticks, 5))  # 20 Hz
     expected[f"{NS}/path"] = 1
     for name, msgtype in SPEC_TOPICS.items():
         assert name in info["topics"], name
@@ -661,10 +677,10 @@ def test_stamps_are_sim_time_from_zero(noisy):
              for m in noisy.messages("/clock")]
     assert clock == [k * TICK_NS for k in range(ticks)]
     for name in SPEC_TOPICS:
-        if name in ("/clock", f"{NS}/rotor_cmd", f"{NS}/path", f"{NS}/gps/fix"):
+        if name in ("/clock", f"{NS}/rotor_cmd", f"{NS}/path"):
             continue
         stamps = [stamp_ns(m) for m in noisy.messages(name)]
-        assert stamps == clock, name
+        assert stamps == [k * TICK_NS for k in ticks_with(name, ticks)], name
     gps = [stamp_ns(m) for m in noisy.messages(f"{NS}/gps/fix")]
     assert gps == [k * TICK_NS for k in range(0, ticks, 10)]
     path = noisy.messages(f"{NS}/path")[0]

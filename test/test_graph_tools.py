@@ -561,6 +561,7 @@ RUN_TOPICS = {
     "/quad/gps/fix": "sensor_msgs/msg/NavSatFix",
     "/quad/imu/data": "sensor_msgs/msg/Imu",
     "/quad/gyro/data": "sensor_msgs/msg/Imu",
+    "/quad/baro/pressure": "sensor_msgs/msg/FluidPressure",
     "/quad/estimate/odom": "nav_msgs/msg/Odometry",
     "/quad/reference": "trajectory_msgs/msg/MultiDOFJointTrajectory",
     "/quad/path": "nav_msgs/msg/Path",

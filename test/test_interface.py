@@ -301,7 +301,7 @@ def test_every_writable_parameter_set_while_flying_and_the_rates_refused(tool, t
             asker.spin_until(future.done, what=f"an answer of {asking[0]}")
             return future.result()
 
-        for role in ("plant", "gps", "imu", "gyro", "estimator", "controller", "reference"):
+        for role in registry.VEHICLE_ROLES:
             asking[0] = role
             client = AsyncParameterClient(asker.node, f"{NS}/{role}")
             asker.spin_until(client.services_are_ready, what=f"{role}'s parameter services")

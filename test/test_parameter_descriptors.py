@@ -30,6 +30,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from quad_ros.core import sensors
 from quad_ros.core.params.read_only import READ_ONLY_KEYS, read_only_reason
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.params.files import load_profile
@@ -43,13 +44,10 @@ from quad_ros.nodes.plant import PlantNode
 from quad_ros.nodes.reference import ReferenceNode
 from quad_ros.nodes.sensor import sensor_node
 
-GpsNode = sensor_node("gps")
-GyroNode = sensor_node("gyro")
-ImuNode = sensor_node("imu")
-
-NODE_CLASSES = {cls.ROLE: cls for cls in (PlantNode, GpsNode, ImuNode, GyroNode, EstimatorNode,
-                                          ControllerNode, ReferenceNode, ClockNode)}
-ROLES = ("plant", "gps", "imu", "gyro", "estimator", "controller", "reference")
+NODE_CLASSES = {cls.ROLE: cls for cls in (PlantNode, *map(sensor_node, sensors.NAMES),
+                                          EstimatorNode, ControllerNode, ReferenceNode,
+                                          ClockNode)}
+ROLES = ("plant", *sensors.NAMES, "estimator", "controller", "reference")
 
 
 class Probe(Node):
@@ -160,7 +158,7 @@ def test_double_ranges_are_the_getters_bounds(probes, role, key, low, high):
 
 @pytest.mark.parametrize("role, key", [
     ("plant", "run_seed"), ("plant", "wind.seed"), ("gps", "seed"), ("imu", "seed"),
-    ("gyro", "seed"),
+    ("gyro", "seed"), ("baro", "seed"),
 ])
 def test_seeds_have_an_integer_range_from_zero(probes, role, key):
     (bounds,) = describe(probes[role], key).integer_range
@@ -188,6 +186,7 @@ def test_lists_strings_booleans_and_unbounded_numbers_have_no_range(probes, role
     ("controller", "r_diag", "4 numbers, each > 0"),
     ("plant", "vehicle.inertia_kgm2", "3 numbers, each > 0"),
     ("gps", "sigma_m", "3 numbers, each >= 0"),
+    ("baro", "sigma_pa", "> 0"),
     ("plant", "vehicle.linear_drag_nspm", ""),  # the range says it all
 ])
 def test_what_a_range_cannot_say_is_in_words(probes, role, key, text):
@@ -240,7 +239,8 @@ def test_each_structural_key_of_the_brief_is_read_only(probes, role, key):
     ("plant", "realtime_factor"), ("estimator", "process_sigma.rate_radps2"),
     ("estimator", "clamp_to_ground"), ("controller", "q_diag"), ("controller", "method"),
     ("reference", "mission.circle_radius_m"), ("reference", "offset_m"), ("gps", "sigma_m"),
-    ("imu", "specific_force_sigma_mps2"), ("gyro", "sigma_radps"),
+    ("imu", "specific_force_sigma_mps2"), ("gyro", "sigma_radps"), ("baro", "sigma_pa"),
+    ("baro", "bias_pa"),
     ("controller", "poles"),  # read with method: place, and method may change
 ])
 def test_tuning_keys_the_node_applies_stay_writable(probes, role, key):
@@ -314,6 +314,7 @@ def test_descriptions_stand_alone_with_their_unit(probes, role):
     ("plant", "physics_rate_hz", "Plant integration rate: physics steps per second"),
     ("gps", "seed", "Seed of the GPS noise stream"),  # the gps section's, not the imu's
     ("imu", "seed", "Seed of the IMU noise stream"),
+    ("baro", "seed", "Seed of the barometer noise stream"),
     ("plant", "wind.seed", "Seed of the wind's random stream"),
     ("estimator", "process_sigma.position_mps", "Process noise on the position, m/s/sqrt(Hz)"),
 ])

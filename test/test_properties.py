@@ -37,7 +37,9 @@ from hypothesis import strategies as st
 
 from quad_ros.run.plan import plan_run, write_parameter_file
 from quad_ros.ros import conversions, codecs
+from quad_ros.core import sensors
 from quad_ros.core.sensors import checks
+from quad_ros.core.sensors.baro import pressure_pa
 from quad_ros.core.vehicle.frames import euler_to_quaternion
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.core.sensors.spec import UNKNOWN_COVARIANCE, diagonal_covariance
@@ -53,13 +55,16 @@ TICK_NS = 10_000_000  # the default profile's control period
 DATUM = GeodeticDatum()
 HOVER_SPEED = math.sqrt(VehicleParams().hover_gamma)
 CHANNELS = {"gps": ("gps",), "imu": ("imu_orientation", "imu_specific_force"),
-            "gyro": ("gyro",)}
+            "gyro": ("gyro",), "baro": ("baro",)}
+#: The control ticks between two samples of each sensor (GPS 10 Hz, baro 20 Hz).
+EVERY = {"gps": 10, "imu": 1, "gyro": 1, "baro": 5}
 
 
 @pytest.fixture(scope="module")
 def context(tmp_path_factory):
-    # A long scenario: the examples never reach its end.
-    plan = plan_run("mission_noisy", seed=0, duration_s=3600.0)
+    # A long scenario: the examples never reach its end. Every sensor fused.
+    plan = plan_run("mission_noisy", seed=0, duration_s=3600.0,
+                    overrides={"/**/estimator": {"use_baro": True}})
     params = write_parameter_file(plan, tmp_path_factory.mktemp("properties") / "p.yaml")
     ctx = rclpy.Context()
     rclpy.init(args=["test_properties", "--ros-args", "--params-file", str(params)], context=ctx)
@@ -147,13 +152,20 @@ GYRO_FIELDS = st.fixed_dictionaries({
     "linear_acceleration": st.just((0.0, 0.0, 0.0)),
     "linear_acceleration_covariance": st.just(UNKNOWN_COVARIANCE),
 })
-FIELDS = {"gps": GPS_FIELDS, "imu": IMU_FIELDS, "gyro": GYRO_FIELDS}
+#: The pressure of a height within ±0.2 m of the ground (inside the gate of the
+#: estimate there), or any value; a variance of (1.2 Pa)², the message's unknown
+#: (0), REP-145's −1, or any value.
+NEAR_PRESSURE = st.floats(pressure_pa(DATUM.altitude_m + 0.2), pressure_pa(DATUM.altitude_m - 0.2))
+BARO_FIELDS = st.fixed_dictionaries({
+    "frame_id": FRAMES,
+    "fluid_pressure": st.one_of(NEAR_PRESSURE, NEAR_PRESSURE, ANY_FLOAT),
+    "variance": st.one_of(st.just(1.44), st.just(1.44), st.just(0.0), st.just(-1.0), ANY_FLOAT),
+})
+FIELDS = {"gps": GPS_FIELDS, "imu": IMU_FIELDS, "gyro": GYRO_FIELDS, "baro": BARO_FIELDS}
 
 
 def record(sensor: str, fields: dict, stamp_ns: int):
-    if sensor == "gps":
-        return codecs.NavSatFixRecord(stamp_ns=stamp_ns, **fields)
-    return codecs.ImuRecord(stamp_ns=stamp_ns, **fields)
+    return codecs.CODECS[sensors.spec_of(sensor).message].record(stamp_ns=stamp_ns, **fields)
 
 
 COMMAND = st.fixed_dictionaries({
@@ -167,14 +179,14 @@ COMMAND = st.fixed_dictionaries({
 EXTRA_STAMPS = st.one_of(
     st.tuples(st.just("stale"), st.integers(2, 50)),        # that many ticks back
     st.tuples(st.just("between"), st.integers(1, TICK_NS - 1)),  # ns after a tick
-    st.tuples(st.just("gps_not_due"), st.integers(0, 30)),  # ticks ahead, GPS not due there
+    st.tuples(st.just("not_due"), st.integers(0, 30)),  # ticks ahead, the sensor not due there
     st.tuples(st.just("negative"), st.integers(1, 2 ** 40)),  # ns before t = 0
     st.tuples(st.just("huge"), st.sampled_from([2 ** 63 - 1, 2 ** 62 + 1])))
-EXTRA = st.sampled_from(["gps", "imu", "gyro"]).flatmap(
+EXTRA = st.sampled_from(sensors.NAMES).flatmap(
     lambda sensor: st.tuples(st.just(sensor), EXTRA_STAMPS, FIELDS[sensor]))
 TICK = st.fixed_dictionaries({
     "command": COMMAND,
-    "gps": GPS_FIELDS, "imu": IMU_FIELDS, "gyro": GYRO_FIELDS,
+    **FIELDS,
     "extras": st.lists(EXTRA, max_size=3),
 })
 
@@ -187,7 +199,8 @@ def finite_fields(sensor: str, fields: dict, channel: str) -> bool:
     keys = {"gps": ("latitude", "longitude", "altitude", "position_covariance"),
             "imu_orientation": ("orientation", "orientation_covariance"),
             "imu_specific_force": ("linear_acceleration", "linear_acceleration_covariance"),
-            "gyro": ("angular_velocity", "angular_velocity_covariance")}[channel]
+            "gyro": ("angular_velocity", "angular_velocity_covariance"),
+            "baro": ("fluid_pressure", "variance")}[channel]
     values = []
     for key in keys:
         value = fields[key]
@@ -211,7 +224,7 @@ def test_the_estimator_takes_any_sensor_message_and_estimates_every_tick(estimat
         stamp = k * TICK_NS
         before = dict(node.counts)
         expected = {channel: 0 for channels in CHANNELS.values() for channel in channels}
-        stale = {"gps": 0, "imu": 0, "gyro": 0}
+        stale = dict.fromkeys(CHANNELS, 0)
         if k > 0:  # the command applied since the last tick, whatever it holds
             node._on_command(codecs.JointStateRecord(stamp - TICK_NS, "base_link", position=(),
                                                    effort=(), **tick_input["command"]))
@@ -224,8 +237,8 @@ def test_the_estimator_takes_any_sensor_message_and_estimates_every_tick(estimat
                 extra_stamp = max(0, k - offset) * TICK_NS
             elif kind == "between":
                 extra_stamp = stamp + offset
-            elif kind == "gps_not_due":
-                if sensor != "gps" or (k + offset) % 10 == 0:
+            elif kind == "not_due":
+                if (k + offset) % EVERY[sensor] == 0:
                     continue  # IMU and gyro are due at every tick, GPS at every 10th
                 extra_stamp = (k + offset) * TICK_NS
             elif kind == "negative":
@@ -238,7 +251,7 @@ def test_the_estimator_takes_any_sensor_message_and_estimates_every_tick(estimat
                 for channel in CHANNELS[sensor]:
                     expected[channel] += 1
             node._on_input(sensor, record(sensor, fields, extra_stamp))
-        due = ["gps"] * (k % 10 == 0) + ["imu", "gyro"]
+        due = [sensor for sensor in sensors.NAMES if k % EVERY[sensor] == 0]
         for sensor in due:
             node._on_input(sensor, record(sensor, tick_input[sensor], stamp))
             for channel in CHANNELS[sensor]:
@@ -331,7 +344,8 @@ def test_input_that_is_no_record_at_all_costs_one_count_behind_the_guard(plant, 
 
 @pytest.mark.parametrize("garbage", [None, "gps/fix", 3.5, (1, 2, 3)])
 def test_input_that_is_no_record_at_all_costs_the_estimator_one_count(estimator, garbage):
-    for sensor in ("gps", "imu", "gyro"):
+    assert list(estimator.sensors) == list(sensors.NAMES)
+    for sensor in estimator.sensors:
         guarded = estimator.guard(f"{sensor}/data", lambda m, s=sensor: estimator._on_input(s, m))
         errors, tick, x = estimator.counts["callback_errors"], estimator.tick, estimator.filter.x
         guarded(garbage)  # never raises

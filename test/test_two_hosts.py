@@ -37,14 +37,15 @@ from pathlib import Path
 
 import pytest
 
+from quad_ros.core import sensors
 from quad_ros.run import graph
 from quad_ros.run.plan import plan_run
 from quad_ros.bag.format import typestore
 from quad_ros.ros.codecs import header_stamp_ns
 
 ROOT = Path(__file__).resolve().parents[1]
-#: The nodes on the second host.
-REMOTE = ("gps", "imu", "gyro", "estimator", "controller")
+#: The nodes on the second host: every sensor, the estimator and the controller.
+REMOTE = (*sensors.NAMES, "estimator", "controller")
 SCENARIO, SEED, DURATION_S = "mission_noisy", 5, 12.0
 #: How long the link is down, s: the fault itself, not a wait for an event.
 CUT_S = 2.0

@@ -33,7 +33,7 @@ if TYPE_CHECKING:
     from quad_ros.core.sensors.spec import SensorSpec
 
 #: Every sensor, in the order the estimator fuses them.
-NAMES = ("gps", "imu", "gyro")
+NAMES = ("gps", "imu", "gyro", "baro")
 
 
 @cache
