@@ -38,6 +38,8 @@ from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION, INVALID_COVARIA
 from quad_ros.core.geodesy import GeodeticDatum
 from quad_ros.core.params.files import load_profile, load_run_parameters, merge_sections
 from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.params.limits import check_limits
+from quad_ros.core.params.read_only import read_only_reason
 from quad_ros.core.rng import make_rng
 from quad_ros.core.sensors.baro import (BaroParams, BaroSample, BaroSensor, fuse_height,
                                         height_m, pressure_pa, pressure_slope_papm)
@@ -170,6 +172,25 @@ def test_a_missing_rate_names_the_key():
     del values["baro_rate_hz"]
     with pytest.raises(ParameterError, match="'baro_rate_hz'"):
         BaroParams.from_params(values)
+
+
+# Two rules outside the sensor's files that still name the first three sensors.
+
+
+@pytest.mark.xfail(strict=True, reason="check_limits bounds the rates of gps, imu and gyro by "
+                                       "name, not those of every sensor of the catalog")
+def test_the_rate_is_at_most_the_control_rate():
+    values = {**load_profile("default", "baro"), "baro_rate_hz": 200.0}
+    with pytest.raises(ParameterError, match="'baro_rate_hz'"):
+        check_limits(values)
+
+
+@pytest.mark.xfail(strict=True, reason="READ_ONLY_KEYS names use_specific_force only: use_baro "
+                                       "set false while running leaves the estimator subscribed "
+                                       "to a sensor it has no rate for (KeyError 'baro' at its "
+                                       "next tick)")
+def test_use_baro_is_read_only_while_running():
+    assert read_only_reason("use_baro") is not None
 
 
 # --- the height update ----------------------------------------------------------------------
