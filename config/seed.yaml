@@ -10,6 +10,7 @@
     gps_rate_hz: 10.0
     imu_rate_hz: 10.0
     gyro_rate_hz: 10.0
+    baro_rate_hz: 10.0
 /**/gps:
   ros__parameters:
     sigma_m: [1.0, 1.0, 1.0]

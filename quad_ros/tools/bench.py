@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from quad_ros.core import sensors
 from quad_ros.core.closed_loop import run_scenario
 from quad_ros.run.graph import run
 from quad_ros.run.in_process import run_in_process
@@ -53,7 +54,7 @@ def _graph_run(duration_s: float, *, processes: bool = False, vehicles: int = 1,
         shared = plan.sections["/**"]
         shared["control_rate_hz"] = float(control_rate_hz)
         # A sensor samples a tick's truth at most once: no faster than the ticks.
-        for sensor in ("gps", "imu", "gyro"):
+        for sensor in sensors.NAMES:
             key = f"{sensor}_rate_hz"
             shared[key] = min(float(shared[key]), float(control_rate_hz))
         plan.control_period_s = 1.0 / control_rate_hz

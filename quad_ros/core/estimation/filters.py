@@ -108,12 +108,15 @@ def _inverse(S: np.ndarray) -> np.ndarray | None:
     """``S⁻¹`` of an innovation covariance (m, m), or ``None`` when ``S`` is not
     positive definite (or not finite): then no update can use it.
 
-    3×3, the size of every sensor's update, by cofactors on floats: half the
-    time of ``numpy.linalg.inv``, and as accurate for a well-conditioned
-    positive definite ``S``; its leading minors tell whether it is one
-    (Sylvester). Other sizes go through a Cholesky factorisation for the test,
-    then ``numpy.linalg.inv``.
+    1×1 by its reciprocal; 3×3, the size of most sensors' updates, by cofactors
+    on floats: half the time of ``numpy.linalg.inv``, and as accurate for a
+    well-conditioned positive definite ``S``; its leading minors tell whether it
+    is one (Sylvester). Other sizes go through a Cholesky factorisation for the
+    test, then ``numpy.linalg.inv``.
     """
+    if S.shape == (1, 1):
+        s = float(S[0, 0])
+        return np.array([[1.0 / s]]) if s > 0.0 and math.isfinite(s) else None
     if S.shape == (3, 3):
         (a, b, c), (d, e, f), (g, h, i) = S.tolist()
         c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from typing import Any, Callable, Mapping
 
+from quad_ros.core import sensors
 from quad_ros.core.params.getters import ParameterError, get_float
 
 
@@ -50,8 +51,7 @@ def check_limits(values: Mapping[str, Any]) -> None:
 
     Of the keys present in ``values`` (every node has the shared rates):
     ``physics_rate_hz`` <= :data:`MAX_PHYSICS_RATE_HZ`; ``control_rate_hz`` <=
-    ``physics_rate_hz``; ``gps_rate_hz``, ``imu_rate_hz``, ``gyro_rate_hz`` <=
-    ``control_rate_hz``; ``mission.circle_laps``, ``circle.laps`` <=
+    ``physics_rate_hz``; every sensor's ``<sensor>_rate_hz`` <= ``control_rate_hz``; ``mission.circle_laps``, ``circle.laps`` <=
     :data:`MAX_LAPS`; at most :data:`MAX_VEHICLES` entries in ``vehicles``.
     Each bound is read through a getter, so :func:`parameter_constraints` of a
     builder that calls this (see ``quad_ros.nodes.parameters``) declares it.
@@ -71,7 +71,7 @@ def check_limits(values: Mapping[str, Any]) -> None:
         control = _bounded(
             "a control tick is a whole number of physics steps (physics_rate_hz)",
             get_float, values, "control_rate_hz", maximum=physics, **positive)
-    for sensor in ("gps", "imu", "gyro"):
+    for sensor in sensors.NAMES:
         if f"{sensor}_rate_hz" in values:
             _bounded(f"the {sensor} samples the state the plant publishes once a control tick "
                      "(control_rate_hz)",

@@ -17,6 +17,9 @@
 from __future__ import annotations
 
 from fnmatch import fnmatchcase
+from functools import cache
+
+from quad_ros.core import sensors
 
 
 
@@ -41,7 +44,6 @@ READ_ONLY_KEYS: tuple[tuple[str, str], ...] = (
     ("clock", "who publishes /clock is settled when the graph starts"),
     ("trajectory", "the path kind is fixed for the run: its duration and landing point "
                    "follow from it"),
-    ("use_specific_force", "it fixes the estimator's measurement model for the run"),
     ("run_seed", "every random stream is seeded once, at start, so that a run repeats"),
     ("initial_state", "the start state is used once, when the run starts"),
     ("scenario.*", "the scenario (its name, length and nodes) is fixed for the run"),
@@ -57,6 +59,19 @@ READ_ONLY_KEYS: tuple[tuple[str, str], ...] = (
 )
 
 
+@cache
+def fusion_switches() -> dict[str, str]:
+    """The estimator's booleans that switch a sensor's fusion channel on
+    (``use_specific_force`` …), from the sensors' specifications, with the reason each
+    is read-only: the estimator's subscriptions and schedule follow from them."""
+    return {channel.enabled_by: f"it decides at start whether the estimator fuses the "
+                                f"{channel.label}, so what it subscribes to and waits for"
+            for spec in sensors.specs() for channel in spec.channels if channel.enabled_by}
+
+
 def read_only_reason(key: str) -> str | None:
-    """Why ``key`` is read-only while running (see :data:`READ_ONLY_KEYS`), or ``None``."""
-    return next((reason for pattern, reason in READ_ONLY_KEYS if fnmatchcase(key, pattern)), None)
+    """Why ``key`` is read-only while running (:data:`READ_ONLY_KEYS`, or a fusion
+    switch of :func:`fusion_switches`), or ``None``."""
+    reason = next((reason for pattern, reason in READ_ONLY_KEYS if fnmatchcase(key, pattern)),
+                  None)
+    return reason if reason is not None else fusion_switches().get(key)
