@@ -248,7 +248,7 @@
 /**/controller:
   ros__parameters:
     # Control law (quad_ros/core/control/): lqr (full-state feedback around the
-    # feed-forward, gain from method).
+    # feed-forward, gain from method) | se3 (geometric tracking on SE(3), gains se3.*).
     law: lqr
     # LQR gain design: lqr (discrete LQR, control.dlqr) | place (pole placement, control.place).
     method: lqr
@@ -303,6 +303,20 @@
     # Closed-loop poles for method place: 12 distinct poles in the discrete
     # z-plane, inside the unit circle.
     poles: [0.90, 0.905, 0.91, 0.915, 0.92, 0.925, 0.93, 0.935, 0.94, 0.945, 0.95, 0.955]
+    # Geometric tracking on SE(3) (law se3, quad_ros/core/control/se3.py): the force
+    # m(-kp e_p - kd e_v + a_d + g z) + k_d v_d sets the thrust and the body z axis,
+    # the attitude loop turns the body onto it.
+    se3:
+      # SE(3) position gain (x, y, z): acceleration per m of position error, 1/s^2.
+      kp_position: [1.0, 1.0, 4.0]
+      # SE(3) velocity gain (x, y, z): acceleration per m/s of velocity error, 1/s.
+      kd_position: [2.0, 2.0, 4.0]
+      # SE(3) attitude gain (body x, y, z): angular acceleration per rad of attitude
+      # error, rad/s^2 per rad.
+      kp_attitude: [16.0, 16.0, 4.0]
+      # SE(3) body-rate gain (body x, y, z): angular acceleration per rad/s of rate
+      # error, 1/s.
+      kd_attitude: [8.0, 8.0, 4.0]
 
 /**/reference:
   ros__parameters:

@@ -22,6 +22,7 @@ this folder and its line here.
 """
 
 from quad_ros.core.control.lqr import LqrLaw
+from quad_ros.core.control.se3 import Se3Law
 
 #: Every control law, by its ``controller.law`` name.
-LAWS = {law.name: law for law in (LqrLaw,)}
+LAWS = {law.name: law for law in (LqrLaw, Se3Law)}
