@@ -305,18 +305,27 @@
     poles: [0.90, 0.905, 0.91, 0.915, 0.92, 0.925, 0.93, 0.935, 0.94, 0.945, 0.95, 0.955]
     # Geometric tracking on SE(3) (law se3, quad_ros/core/control/se3.py): the force
     # m(-kp e_p - kd e_v + a_d + g z) + k_d v_d sets the thrust and the body z axis,
-    # the attitude loop turns the body onto it.
+    # the attitude loop turns the body onto it. Tuned on seeds 0-9 of mission_noisy:
+    # on the estimate the tracking error is mostly the estimate's (about 0.09 m), and
+    # stiffer gains win a millimetre or two there while they feed its noise to the
+    # rotors. These track as well as the LQR on the estimate, better on ground truth
+    # (mission: rmse 0.015 m against 0.024 m), and no rotor command reaches a limit.
     se3:
       # SE(3) position gain (x, y, z): acceleration per m of position error, 1/s^2.
-      kp_position: [1.0, 1.0, 4.0]
-      # SE(3) velocity gain (x, y, z): acceleration per m/s of velocity error, 1/s.
-      kd_position: [2.0, 2.0, 4.0]
+      # Horizontal 2 (natural frequency 1.4 rad/s with kd_position), vertical 4.
+      kp_position: [2.0, 2.0, 4.0]
+      # SE(3) velocity gain (x, y, z): acceleration per m/s of velocity error, 1/s;
+      # the drag adds k_d/m = 0.67 1/s of its own.
+      kd_position: [3.0, 3.0, 4.0]
       # SE(3) attitude gain (body x, y, z): angular acceleration per rad of attitude
-      # error, rad/s^2 per rad.
-      kp_attitude: [16.0, 16.0, 4.0]
+      # error, rad/s^2 per rad. The inertia (1 kg m^2 about x and y) leaves at most
+      # about 0.37 rad/s^2 of roll or pitch acceleration within the rotor limits: 12
+      # spends it on a 0.03 rad error (at 16 the first estimate's roll noise, on the
+      # ground before take-off, drove a rotor to its limit).
+      kp_attitude: [12.0, 12.0, 4.0]
       # SE(3) body-rate gain (body x, y, z): angular acceleration per rad/s of rate
-      # error, 1/s.
-      kd_attitude: [8.0, 8.0, 4.0]
+      # error, 1/s (critical damping with kp_attitude: 2 sqrt(kp)).
+      kd_attitude: [7.0, 7.0, 4.0]
 
 /**/reference:
   ros__parameters:
