@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The geometric tracking law on SE(3) (Lee, Leok, McClamroch, CDC 2010), as RotorPy's ``SE3Control``.
+"""Geometric tracking on SE(3) (Lee, Leok, McClamroch, CDC 2010), as RotorPy's ``SE3Control``.
 
 The position loop asks for a force, the attitude loop turns the body's z axis
 onto it, on the rotation matrices themselves (no Euler angles, no small-angle
@@ -87,7 +87,7 @@ def desired_axes(fx: float, fy: float, fz: float, cos_yaw: float, sin_yaw: float
 
 
 def attitude_error(axes: Axes, desired: Axes) -> tuple[float, float, float]:
-    """``e_R = ½ vee(R_desᵀ R − Rᵀ R_des)``, body frame, from the columns of ``R`` and ``R_des``.
+    """``e_R = ½ vee(R_desᵀ R − Rᵀ R_des)`` (body frame) from the columns of ``R``, ``R_des``.
 
     Element (i, j) of ``R_desᵀ R`` is ``b_des,i · b_j``, so
     ``e_R = ½ (b3_des·b2 − b2_des·b3, b1_des·b3 − b3_des·b1, b2_des·b1 − b1_des·b2)``.
