@@ -39,7 +39,8 @@ run once each at start, to learn their keys' ranges. Those behind writable
 choices are not by default: a pole placement (``method: place``) takes most
 of a second, which every controller process would pay at start. Without them
 a node that reads a writable choice keeps its unread keys writable (a branch
-might read them; the builder checks them when it does); a test runs the full
+might read them; the builder checks them when it does), but for those that
+only a read-only choice's branch reads (``se3.*`` under ``law: lqr``); a test runs the full
 exploration (``explore_writable=True``) for every role and requires the same
 read-only flags.
 
@@ -232,10 +233,14 @@ def declare_parameters(node: Node, role: str, build: Builder,
     writable_switches = [switch for switch in runs.switches if not _is_fixed(switch)]
     read = (runs.keys_read(lambda switch: not _is_fixed(switch))
             if explore_writable or not writable_switches else None)
+    # Even then, a key only the branch of a read-only switch reads (law: se3 reads
+    # se3.*) cannot take effect while another branch runs.
+    fixed_branches = set().union(*(checked for (switch, _), checked in runs.branches.items()
+                                   if _is_fixed(switch))) - set(runs.first)
     values: dict[str, Any] = {}
     for key in sorted(start):
         reason = read_only_reason(key)
-        if reason is None and read is not None and key not in read:
+        if reason is None and (key not in read if read is not None else key in fixed_branches):
             reason = f"the {role} node does not apply it at run time"
         descriptor = parameter_descriptor(role, key, defaults[key], constraints, reason)
         try:
