@@ -1,4 +1,4 @@
-# quad_ros parameters, `default` profile (SPEC §3). An ordinary ROS 2 parameter
+# quad_ros parameters, `default` profile (docs/parameters.md). An ordinary ROS 2 parameter
 # file: pass it with `--ros-args --params-file config/default.yaml`.
 # Values every node needs sit under /**; each node's own under /**/<node>.
 # The numerical core reads this same file: it is the one source of truth.
@@ -13,7 +13,7 @@
 /**:
   ros__parameters:
     use_sim_time: true               # nodes run on the simulated time of /clock
-    # Vehicle (SPEC §2; the course template's defaults). gamma is a rotor's input,
+    # Vehicle (docs/model.md; the course template's defaults). gamma is a rotor's input,
     # its speed squared; thrust and yaw torque are linear in it.
     vehicle:
       gravity_mps2: 9.8              # gravitational acceleration g, m/s^2
@@ -73,7 +73,7 @@
 
 /**/plant:
   ros__parameters:
-    model: nonlinear                 # plant dynamics: nonlinear (SPEC §2) | linear (Jacobian at hover)
+    model: nonlinear                 # plant dynamics: nonlinear (docs/model.md) | linear (Jacobian at hover)
     # Lockstep: advance a tick only once the graph has answered the last one
     # (true), or pace the ticks by the wall clock (false).
     lockstep: true
@@ -88,7 +88,7 @@
     # again (a late joiner or a lost message then costs time, never a stall), s.
     tick_timeout_s: 0.25
     wind:
-      enabled: false                 # add the wind force (constant, gust and random parts, SPEC §3)
+      enabled: false                 # add the wind force (constant, gust and random parts, docs/model.md)
       constant_mps: [0.02, 0.02, 0.0]  # constant part of the wind velocity, world ENU (x, y, z), m/s
       gradient_t0_s: 20.0            # sim time the gust starts to rise, s
       gradient_t1_s: 30.0            # sim time the gust peaks at gradient_max_mps, s
@@ -263,7 +263,7 @@
       velocity_mps: 0.5              # standard deviation of the initial velocity estimate per axis, m/s
       attitude_rad: 0.1              # standard deviation of the initial Euler angle estimate per angle, rad
       rate_radps: 0.1                # standard deviation of the initial body rate estimate per axis, rad/s
-    # Innovation gates (SPEC section 8), as a flight estimator gates each fusion:
+    # Innovation gates (docs/faults.md), as a flight estimator gates each fusion:
     # an update whose normalised innovation squared is above the chi-square
     # quantile of its dimension, at the probability that a normal value lies
     # within the gate's number of standard deviations, is rejected and the filter
@@ -367,7 +367,7 @@
     trajectory: mission              # path to fly: mission (the course path) | hover (hold a point) | circle
     offset_m: [0.0, 0.0, 0.0]        # the whole path moved by this (one vehicle of several), world ENU, m
     yaw_rad: 0.0                     # heading held throughout, rad (ENU: 0 faces east)
-    # The course path (SPEC §4). Every leg starts and ends at rest; speed ramps
+    # The course path (docs/model.md, "Paths"). Every leg starts and ends at rest; speed ramps
     # are raised cosines with peak acceleration max_acceleration_mps2 (on the
     # circle, tangential plus centripetal stays within it).
     mission:

@@ -3,7 +3,7 @@
 # mission_noisy (Q4: the course mission on the Kalman estimate, wind on) with
 # the GPS lost for 10 s half-way round the circle, which the mission flies from
 # 26.3 s to 61.1 s: the estimator flies through on prediction (IMU and gyro) and
-# takes the fixes again when they return (SPEC section 8).
+# takes the fixes again when they return (docs/faults.md).
 /**:
   ros__parameters:
     scenario:

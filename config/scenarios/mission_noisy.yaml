@@ -1,7 +1,7 @@
 # Scenario overlay: pass after the profile, e.g.
 #   --params-file config/default.yaml --params-file config/scenarios/NAME.yaml
 # Q4: the course mission flown on the Kalman estimate from GPS, IMU and gyro,
-# with the wind of SPEC section 3.
+# with the wind of docs/model.md.
 /**:
   ros__parameters:
     scenario:

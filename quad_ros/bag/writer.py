@@ -55,7 +55,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
 from quad_ros.bag.repair import finalise_in_place
-from quad_ros.bag.format import BAG_VERSION, COMPRESSIONS, normalise_type_name, offered_qos, typestore
+from quad_ros.bag.format import (BAG_VERSION, COMPRESSIONS, normalise_type_name, offered_qos,
+                                 typestore)
 from quad_ros.bag import RESERVE_NAME
 from quad_ros.bag.format import sync_folder
 

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``quad-ros topics``, ``echo`` and ``record``: ``ros2 topic`` and ``ros2 bag`` where there is no ``ros2``.
+"""``quad-ros topics``, ``echo`` and ``record``: ``ros2 topic`` and ``ros2 bag`` without ``ros2``.
 
 Thin equivalents of ``ros2 topic list -t``, ``ros2 topic echo`` and ``ros2 bag
 record`` (:mod:`quad_ros.tools.topics`), for machines that have rclpy and the

@@ -103,7 +103,7 @@ class SimulationResult:
             contacts=self.contacts)
 
     def metrics(self) -> dict[str, Any]:
-        """The figures of ``metrics.json`` (SPEC §7) for this run.
+        """The figures of ``metrics.json`` (docs/interface.md, "Outputs") for this run.
 
         Computed by the accumulators a run read back from its bag goes through
         (:mod:`quad_ros.core.metrics.streaming`), so both give the same figures.
@@ -239,12 +239,14 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
         wind_mps=np.array(winds, dtype=float).reshape(ticks, 3),
         estimate=np.array(estimates, dtype=float) if estimator else None,
         covariance=np.array(covariances, dtype=float) if estimator else None,
-        vehicle=vehicle, landing_target_m=np.asarray(reference.sample(reference.duration_s).position_m),
+        vehicle=vehicle,
+        landing_target_m=np.asarray(reference.sample(reference.duration_s).position_m),
         contacts=contacts,
         extra={**controller.law.figures(),
                **({"estimator_counts": counts,
                    "nis": {channel: (dof, np.array(times), np.array(values))
-                           for channel, (dof, times, values) in nis.items()}} if estimator else {})},
+                           for channel, (dof, times, values) in nis.items()}}
+                        if estimator else {})},
     )
     result.wall_time_s = time.perf_counter() - started
     return result

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Reference trajectories (SPEC §4): the course mission, a hover and a horizontal circle.
+"""Reference trajectories: the course mission, a hover and a horizontal circle (docs/model.md).
 
 A trajectory is a chain of segments laid end to end in time: holds, straight
 lines and circular arcs. Every moving segment starts and ends at rest and moves
@@ -360,7 +360,7 @@ def mission_trajectory(
     descent_speed_mps: float = 0.1,
     yaw_rad: float = 0.0,
 ) -> Trajectory:
-    """The course path (SPEC §4); points in m, times in s, speeds in m/s.
+    """The course path (docs/model.md, "Paths"); points in m, times in s, speeds in m/s.
 
     Climb to ``climb_to_m``, hold ``hold_s``, fly to the circle's entry point
     ``circle_center_m + circle_radius_m·circle_start_direction``, fly

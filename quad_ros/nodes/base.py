@@ -82,7 +82,7 @@ def default_values(role: str) -> dict[str, Any]:
 
 
 def sim_time_overrides(kwargs: dict[str, Any]) -> None:
-    """Make a node run on sim time whatever its command line says (SPEC §5): an
+    """Make a node run on sim time whatever its command line says (docs/interface.md): an
     explicit override wins over ``--ros-args`` ones."""
     overrides = list(kwargs.pop("parameter_overrides", None) or [])
     overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, True))
@@ -252,7 +252,7 @@ class QuadNode(Node):
         def guarded(record: Any) -> None:
             try:
                 callback(record)
-            except Exception as error:  # noqa: BLE001 - SPEC §8: no input may crash a node
+            except Exception as error:  # noqa: BLE001 - no input may crash a node (docs/faults.md)
                 if not self.context.ok():
                     return  # shutting down: publishing may fail, and nothing is lost
                 self.counts["callback_errors"] += 1

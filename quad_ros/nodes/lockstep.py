@@ -23,7 +23,7 @@ on the data, never on timing: the same seed gives the same bytes, in one
 process or many.
 
 A node acts on each stamp at most once. When a tick is offered again (the
-plant does so when its command does not come in time, SPEC §6), the inputs of
+plant does so when its command does not come in time, docs/interface.md), the inputs of
 a tick already answered arrive a second time: the node then sends the answer
 it gave again, unchanged, so a message lost on the way is replaced and nothing
 is computed twice (no second random draw, no second filter update). Inputs of

@@ -30,9 +30,9 @@ plant waits for the command stamped ``t_k`` and only then integrates to
 A command for another tick, or a second one for the same tick, is dropped,
 counted and logged (rate-limited). When no command comes within
 ``tick_timeout_s`` of wall time, the tick is offered again: a late joiner or a
-lost message costs time, never a stall (SPEC §6). Real time (``lockstep:
-false``): a wall-clock timer steps the plant at ``control_rate_hz ×
-realtime_factor`` with the latest valid command, whatever its stamp.
+lost message costs time, never a stall (docs/interface.md, "Time and lockstep").
+Real time (``lockstep: false``): a wall-clock timer steps the plant at
+``control_rate_hz × realtime_factor`` with the latest valid command, whatever its stamp.
 
 A command with NaN, an infinity, a negative speed or the wrong names or length
 is refused with one rate-limited error line and counted; the plant keeps its
@@ -113,7 +113,8 @@ class PlantNode(QuadNode):
         self._watch = self.create_timer(c.tick_timeout_s, self._offer_again_if_stuck,
                                         clock=self._wall)
         self.get_logger().info(
-            f"{c.model} model, {'lockstep' if c.lockstep else f'real time x{c.realtime_factor:g}'}, "
+            f"{c.model} model, "
+            f"{'lockstep' if c.lockstep else f'real time x{c.realtime_factor:g}'}, "
             f"physics {1.0 / c.physics_dt_s:g} Hz, {c.steps_per_tick} steps per tick, "
             f"wind {'on' if c.wind.enabled else 'off'}")
 

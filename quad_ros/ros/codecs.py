@@ -15,7 +15,7 @@
 """The graph's messages as plain records, and their CDR bytes.
 
 A node of this graph handles a stream message as a small named tuple holding
-exactly the fields of the ROS message (SPEC §5), and the bytes on the wire are
+exactly the fields of the ROS message (docs/interface.md), and the bytes on the wire are
 the standard CDR encoding of that ROS type (little endian, XCDR1, as rmw
 Fast DDS and rclpy's ``serialize_message`` write it). So any ROS tool reads
 them as ``nav_msgs/Odometry``, ``sensor_msgs/Imu``, …, and the nodes never

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Conversions between the core's plain numbers and the graph's messages (SPEC §5).
+"""Conversions between the core's plain numbers and the graph's messages (docs/interface.md).
 
 The messages are the records of :mod:`quad_ros.ros.codecs`: the fields of the
 standard ROS types, encoded as their CDR on the codecs. Frames follow
@@ -170,7 +170,7 @@ def sensor_sample(spec: SensorSpec, msg: Any) -> Any:
 
 
 def reference_message(setpoint, stamp_ns: int) -> codecs.ReferenceRecord:
-    """One-point ``trajectory_msgs/MultiDOFJointTrajectory``: pose, velocity, acceleration (world)."""
+    """One-point ``trajectory_msgs/MultiDOFJointTrajectory``: pose, velocity, acceleration."""
     return codecs.ReferenceRecord(
         stamp_ns, MAP_FRAME, (BODY_FRAME,), tuple(float(v) for v in setpoint.position_m),
         tuple(euler_to_quaternion(0.0, 0.0, setpoint.yaw_rad)),
@@ -195,13 +195,14 @@ def path_message(points, stamp_ns: int):
         pose = PoseStamped()
         pose.header.stamp = stamp_from_ns(seconds_to_ns(t_s))
         pose.header.frame_id = MAP_FRAME
-        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in position)
+        point = pose.pose.position
+        point.x, point.y, point.z = (float(v) for v in position)
         pose.pose.orientation.w = 1.0
         msg.poses.append(pose)
     return msg
 
 
-#: ``rotor_cmd``'s joint names, rotor i first (SPEC §5).
+#: ``rotor_cmd``'s joint names, rotor i first (docs/interface.md).
 ROTOR_NAMES = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")
 
 

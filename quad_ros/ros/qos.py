@@ -23,7 +23,7 @@ from typing import Any, Callable
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
 
-#: The graph's streams (SPEC §5): reliable, and volatile, so a tool that joins
+#: The graph's streams (docs/interface.md, "QoS"): reliable, and volatile, so a tool that joins
 #: late sees fresh messages, never a replay of history. Lockstep keeps one
 #: message per topic in flight; the depth is room for real-time bursts.
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,

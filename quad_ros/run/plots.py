@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""PNG figures of a run, written to ``plots/`` (SPEC §7).
+"""PNG figures of a run, written to ``plots/`` (docs/interface.md, "Outputs").
 
 :func:`write_plots` takes any object with the attributes of
 :class:`quad_ros.core.closed_loop.SimulationResult` (see :class:`FlightRecord`),

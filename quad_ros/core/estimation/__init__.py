@@ -12,4 +12,4 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""State estimation (Q4): the Kalman filters, their process noise and gates, and the fusion of each tick."""
+"""State estimation (Q4): the Kalman filters, their noise and gates, and each tick's fusion."""

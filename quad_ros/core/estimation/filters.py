@@ -21,7 +21,7 @@ seed's 9×12 ``C`` (:data:`MEASUREMENT_MATRIX`): position (GPS), Euler angles
 sensors run at different rates, so each has its own update on its rows of
 ``C``; all three in one step give the same result as one update with the
 stacked ``C``. The state update is ``x̂ ← x̂⁻ + L(y − C x̂⁻)`` with one matrix
-``C`` in the gain as well (the seed's mix of ``H`` and ``C`` is SPEC §2 item 4).
+``C`` in the gain as well (the seed's mix of ``H`` and ``C`` is correction 4 of docs/model.md).
 
 The IMU's specific force is an optional fourth measurement. With linear drag,
 ``f = Rᵀ(p̈ + g ẑ) = [0, 0, kΣγ/m] − (k_d/m)·Rᵀṗ + Rᵀ F_wind/m``: gravity and
@@ -32,7 +32,7 @@ Measurement covariances are arguments of each update, because in the running
 system they arrive with every message.
 
 Ground contact (``ground_height_m``). The plant holds a vehicle at rest on the
-ground (SPEC §2: height, velocity, roll, pitch and rates at zero) while its
+ground (docs/model.md, "The vehicle": height, velocity, roll, pitch and rates at zero) while its
 thrust cannot lift it, and there its accelerometer reads the ground's support,
 ``f = Rᵀ g ẑ``, not the thrust and drag of flight. The filter knows it is
 there (:attr:`on_ground`) from the start when the prior is on the ground, and
@@ -133,7 +133,7 @@ def _inverse(S: np.ndarray) -> np.ndarray | None:
         return None
 
 
-#: The states the ground holds at zero while the vehicle rests (SPEC §2): height,
+#: The states the ground holds at zero while the vehicle rests (docs/model.md): height,
 #: velocity, roll, pitch and body rates; the horizontal position and the yaw stay.
 GROUND_HELD = np.array([2, 3, 4, 5, 6, 7, 9, 10, 11])
 
@@ -188,7 +188,7 @@ class _KalmanEstimator:
         self._nis = 0.0  # of the last update (none yet)
         self.reset(x0, P0)
         self.vehicle = vehicle
-        #: Whether the estimate is kept at or above the ground z = 0 (SPEC §2).
+        #: Whether the estimate is kept at or above the ground z = 0 (docs/model.md).
         self.clamp_to_ground = bool(clamp_to_ground)
         #: Estimated height at or below which idle rotors mean the vehicle rests on
         #: the ground, m; ``None``: the filter knows no ground contact.
@@ -510,7 +510,8 @@ class ExtendedKalmanFilter(_KalmanEstimator):
     P0 : array_like, shape (12, 12)
     x0 : array_like, shape (12,)
     jacobian : callable ``(params, x, γ) -> (A, B)``, optional
-        Continuous Jacobians; default :func:`quad_ros.core.vehicle.linearize.jacobians` in still air.
+        Continuous Jacobians; default :func:`quad_ros.core.vehicle.linearize.jacobians`
+        in still air.
     clamp_to_ground, ground_height_m
         As for :class:`HoverKalmanFilter`.
     """

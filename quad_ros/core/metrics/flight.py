@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Figures of merit of a flight, computed from time series (SPEC §7, ``metrics.json``).
+"""Figures of merit of a flight, computed from time series (``metrics.json``, docs/interface.md).
 
 Everything here takes plain arrays sampled at the control rate, so the same
 functions serve the no-ROS closed loop and the recorded messages of the graph.

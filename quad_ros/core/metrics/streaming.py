@@ -230,7 +230,7 @@ class ExactQuantiles:
 
 
 class FlightMetrics:
-    """The figures of ``metrics.json`` (SPEC §7) of a run, fed in consecutive chunks.
+    """The figures of ``metrics.json`` (docs/interface.md) of a run, fed in consecutive chunks.
 
     Parameters
     ----------

@@ -12,4 +12,4 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Parameters: the ROS parameter files of ``config/``, their validated getters, and what a node declares."""
+"""Parameters: the files of ``config/``, their validated getters, and what a node declares."""

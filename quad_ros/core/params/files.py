@@ -125,7 +125,8 @@ def load_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
     sections: dict[str, dict[str, Any]] = {}
     for pattern, body in document.items():
         if not isinstance(body, Mapping) or not isinstance(body.get("ros__parameters"), Mapping):
-            raise ParameterError(f"parameter file {path}: section '{pattern}' has no ros__parameters")
+            raise ParameterError(
+                f"parameter file {path}: section '{pattern}' has no ros__parameters")
         sections[str(pattern)] = flatten(body["ros__parameters"])
     return sections
 

@@ -237,7 +237,8 @@ def get_vector(values: Mapping[str, Any], key: str, length: int | None = None, *
     numbers = []
     for index, item in enumerate(raw):
         if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
-            raise ParameterError(f"parameter '{key}[{index}]' must be a finite number, got {item!r}")
+            raise ParameterError(
+                f"parameter '{key}[{index}]' must be a finite number, got {item!r}")
         _check_range(f"{key}[{index}]", float(item), minimum, maximum, exclusive_minimum)
         numbers.append(float(item))
     return tuple(numbers)

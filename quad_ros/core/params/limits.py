@@ -51,8 +51,9 @@ def check_limits(values: Mapping[str, Any]) -> None:
 
     Of the keys present in ``values`` (every node has the shared rates):
     ``physics_rate_hz`` <= :data:`MAX_PHYSICS_RATE_HZ`; ``control_rate_hz`` <=
-    ``physics_rate_hz``; every sensor's ``<sensor>_rate_hz`` <= ``control_rate_hz``; ``mission.circle_laps``, ``circle.laps`` <=
-    :data:`MAX_LAPS`; at most :data:`MAX_VEHICLES` entries in ``vehicles``.
+    ``physics_rate_hz``; every sensor's ``<sensor>_rate_hz`` <= ``control_rate_hz``;
+    ``mission.circle_laps``, ``circle.laps`` <= :data:`MAX_LAPS`; at most
+    :data:`MAX_VEHICLES` entries in ``vehicles``.
     Each bound is read through a getter, so :func:`parameter_constraints` of a
     builder that calls this (see ``quad_ros.nodes.parameters``) declares it.
 

@@ -74,7 +74,7 @@ def all_finite(numbers: list[float]) -> bool:
 
 
 def checked_values(values: Any, length: int) -> tuple[str | None, list[float] | None]:
-    """``(None, values as floats)``, or ``(reason, None)``: not ``length`` numbers, or not finite."""
+    """``(None, values as floats)``, or ``(reason, None)``: not ``length`` finite numbers."""
     numbers = floats(values, length)
     if numbers is None:
         return INVALID, None

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Sensor faults of a scenario (SPEC §8): outage, stuck, bias and a burst of outliers.
+"""Sensor faults of a scenario (docs/faults.md): outage, stuck, bias and a burst of outliers.
 
 Each sensor node's ``faults`` parameter group (``/**/gps`` … in
 ``config/default.yaml``) describes its faults, each over a window of sim time

@@ -12,4 +12,4 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The vehicle: its constants, its nonlinear model, frames, linearisation and the air it flies in."""
+"""The vehicle: its constants, nonlinear model, frames, linearisation and the air it flies in."""

@@ -15,7 +15,7 @@
 """Jacobian linearisation of the nonlinear model (Q2) and the linear plant model.
 
 The operating point of the hover studies is the hover equilibrium, with every
-``γ_i = mg/(4k)``; the seed's ``γ_i = 0`` is not an equilibrium (SPEC §2 item 1).
+``γ_i = mg/(4k)``; the seed's ``γ_i = 0`` is not an equilibrium (correction 1 of docs/model.md).
 :func:`jacobians` gives the analytic ``A = ∂f/∂x`` and ``B = ∂f/∂γ`` of
 :func:`quad_ros.core.vehicle.model.derivative` at any operating point, and
 :class:`LinearModel` turns them into a drop-in ``dynamics`` for

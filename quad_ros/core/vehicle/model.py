@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The nonlinear 12-state quadcopter model of SPEC §2, its RK4 integrator and ground contact.
+"""The nonlinear 12-state quadcopter model (docs/model.md), its RK4 integrator and ground contact.
 
 State ``x = [px, py, pz, vx, vy, vz, φ, θ, ψ, ωx, ωy, ωz]``: world (ENU) position in
 m and velocity in m/s, ZYX Euler angles in rad, body (FLU) angular rates in rad/s.
@@ -69,7 +69,7 @@ def derivative(x: Sequence[float], gamma: Sequence[float], params: VehicleParams
     params : VehicleParams
     wind_mps : sequence of 3 floats, or None
         Wind velocity in the world frame, m/s. The force is
-        ``F = ½ρC_D A |v_rel| v_rel`` with ``v_rel = v_wind − ṗ`` (SPEC §2 item 2),
+        ``F = ½ρC_D A |v_rel| v_rel`` with ``v_rel = v_wind − ṗ`` (correction 2 of docs/model.md),
         so with a wind of zero it is the quadratic drag of still air. ``None``
         leaves the air model out: the course template's model of Q1–Q3, whose
         only drag is the linear ``k_d``.

@@ -24,7 +24,7 @@ from quad_ros.core.params.getters import ParameterError, get_float, get_positive
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """Physical constants of the quadcopter (SPEC §2), SI units.
+    """Physical constants of the quadcopter (docs/model.md), SI units.
 
     Attributes
     ----------
@@ -36,7 +36,7 @@ class VehicleParams:
     inertia_kgm2 : diagonal of I, (Ixx, Iyy, Izz), kg·m².
     yaw_torque_coefficient : b, reaction torque in N·m per unit of γ.
     gamma_min, gamma_max : limits of each γ_i.
-    air_density_kgpm3 : ρ, kg/m³ (the seed writes kg m², SPEC §2 item 3).
+    air_density_kgpm3 : ρ, kg/m³ (the seed writes kg m², correction 3 of docs/model.md).
     frontal_area_m2 : A, windward area, m².
     drag_coefficient : C_D of the wind force, dimensionless.
     """
@@ -56,7 +56,7 @@ class VehicleParams:
 
     @property
     def hover_gamma(self) -> float:
-        """γ_i that holds hover: mg/(4k) (0.735 with the defaults; SPEC §2 item 1)."""
+        """γ_i that holds hover: mg/(4k), 0.735 with the defaults (docs/model.md, correction 1)."""
         return self.mass_kg * self.gravity_mps2 / (4.0 * self.thrust_coefficient)
 
     @property

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Wind velocity in the world frame (SPEC §3, the seed's Q4 wind model).
+"""Wind velocity in the world frame (docs/model.md, "Wind"; the course's Q4 wind model).
 
 ``v_wind(t) = v_const + v_gradient(t) + v_random(t)``, per ENU axis, in m/s:
 
