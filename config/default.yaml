@@ -244,7 +244,7 @@
       # Process noise on the velocity, m/s^2/sqrt(Hz): unmodelled acceleration
       # (the wind force, the quadratic air drag the hover model leaves out: up to
       # about 0.02 m/s^2 here). Tuned over seeds 0-99 of mission_noisy in both
-      # filter configurations (README, "Tuning"): 0.1 let the 9x12 C filter's velocity
+      # filter configurations (docs/results.md, "Tuning"): 0.1 let the 9x12 C filter's velocity
       # wander with each GPS fix (estimate rmse 0.171 m), 0.01 averages the GPS over
       # seconds (0.096 m) and is as good with the specific force.
       velocity_mps2: 0.01
