@@ -63,7 +63,7 @@ from quad_ros.run.plan import RunPlan, plan_run, write_parameter_file
 from quad_ros.run.processes import run_processes
 from quad_ros.run.recorded import covariance_of, read_run, result_from_bag, state_of
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 VEHICLE = VehicleParams()
 NS = "/quad"
 TICK_NS = 10_000_000  # the control period of the default profile, 100 Hz

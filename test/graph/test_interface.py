@@ -44,7 +44,7 @@ from quad_ros.ros import registry
 from quad_ros.bag.reader import bag_info
 from quad_ros.ros.bus import LocalBus
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NS = "/quad"
 #: Endpoints every rclpy node has besides its own.
 STANDARD_PUBLICATIONS = {"/parameter_events", "/rosout", "/diagnostics"}

@@ -44,7 +44,7 @@ from quad_ros.run import graph
 from quad_ros.run.plan import plan_run
 from quad_ros.run.processes import node_command
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 #: The nodes on the second host: every sensor, the estimator and the controller.
 REMOTE = (*sensors.NAMES, "estimator", "controller")
 SCENARIO, SEED, DURATION_S = "mission_noisy", 5, 12.0

@@ -52,7 +52,7 @@ from quad_ros.nodes.sensor import sensor_node
 GpsNode = sensor_node("gps")
 BaroNode = sensor_node("baro")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 HOVER = VehicleParams().hover_gamma
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 

@@ -49,7 +49,7 @@ from quad_ros.ros.message_types import import_message_type, message_to_yaml
 from quad_ros.ros.executor import make_executor, spin_until
 from quad_ros.nodes.recorder import Recorder
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: A deep, reliable stream without history for late subscribers, and one with it.
 VOLATILE_STREAM = QoSProfile(depth=1000, durability=DurabilityPolicy.VOLATILE)

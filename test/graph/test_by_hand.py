@@ -35,7 +35,7 @@ from quad_ros.ros import registry
 from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.core.params.files import config_path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def child_env() -> dict[str, str]:

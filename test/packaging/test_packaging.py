@@ -48,7 +48,7 @@ import pytest
 
 from quad_ros.core import sensors
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = "quad_ros"
 
 #: Node executable -> entry point: one executable per node, each sensor of the catalog's

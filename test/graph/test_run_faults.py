@@ -35,7 +35,7 @@ from quad_ros.cli import run as cli_run
 from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.ros.domain import DomainBusy, DomainClaim, domain_id
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NS = "/quad"
 
 

@@ -52,7 +52,7 @@ from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.bag.format import typestore
 from quad_ros.bag.repair import RESERVE_NAME, repair_bag, scan_mcap
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 #: The runs of this module: the noisy mission, 20 s of it.
 SCENARIO, SEED, DURATION_S = "mission_noisy", 0, 20.0
 #: A killed run is killed once its bag has grown past this: two chunks or more.

@@ -42,7 +42,7 @@ from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.bag.format import offered_qos
 from quad_ros.bag.repair import repair_bag, scan_mcap
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 

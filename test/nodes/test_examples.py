@@ -40,7 +40,7 @@ from quad_ros.core.vehicle.model import derivative
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.ros import conversions
 
-EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "pd_controller.py"
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "pd_controller.py"
 LANDING_TARGET_M = np.array([2.5, 2.5, 0.0])
 
 
