@@ -14,6 +14,9 @@
 
 """Test set-up shared by every module.
 
+* Each test is marked with its kind, the folder it sits in (``core``,
+  ``nodes``, ``graph``, ``tools``, ``packaging``; the markers are registered in
+  setup.cfg): ``pytest -m core`` runs the numerical core's tests.
 * quad_ros is imported first, so its single-threaded BLAS setting applies
   before any test module loads numpy.
 * Each test module runs on a ROS domain of its own, reserved for as long as
@@ -30,14 +33,31 @@ inherit them, so a test needs nothing more than ``os.environ``.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 
 import quad_ros  # noqa: F401
 
+#: The folders of test/, each a kind of test and the marker its tests get.
+KINDS = ("core", "nodes", "graph", "tools", "packaging")
+HERE = Path(__file__).resolve().parent
+
 #: The domain the caller chose, if any: it wins over the reserved ones.
 CALLER_DOMAIN = os.environ.get("ROS_DOMAIN_ID")
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark each test with the kind of its folder; a test outside them is an error,
+    as no choice by kind would run it."""
+    for item in items:
+        path = Path(item.path).resolve()
+        kind = path.relative_to(HERE).parts[0] if path.is_relative_to(HERE) else None
+        if kind not in KINDS:
+            raise pytest.UsageError(f"{item.nodeid}: a test module belongs in one of the "
+                                    f"folders {', '.join(KINDS)} of test/")
+        item.add_marker(kind)
 
 
 def ros_domain_id() -> int:
