@@ -28,6 +28,12 @@
 
 rclpy reads both variables when a context is initialised, and node processes
 inherit them, so a test needs nothing more than ``os.environ``.
+
+* ``context``: an rclpy context of the module's own, initialised with the
+  module's ``ros_args`` (none, unless the module overrides that fixture, to
+  give a parameter file say).
+
+Plain helpers (no fixtures) are in helpers.py.
 """
 
 from __future__ import annotations
@@ -60,11 +66,6 @@ def pytest_collection_modifyitems(config, items):
         item.add_marker(kind)
 
 
-def ros_domain_id() -> int:
-    """The ROS domain of the test module running now."""
-    return int(os.environ["ROS_DOMAIN_ID"])
-
-
 @pytest.fixture(scope="module", autouse=True)
 def ros_domain():
     """Reserve an unused ROS domain for this module and put it in ``ROS_DOMAIN_ID``."""
@@ -79,3 +80,22 @@ def ros_domain():
             yield domain
         finally:
             os.environ.pop("ROS_DOMAIN_ID", None)
+
+
+@pytest.fixture(scope="module")
+def ros_args() -> list[str]:
+    """The arguments the module's rclpy ``context`` is initialised with; a module
+    overrides this fixture to start its nodes from a parameter file."""
+    return []
+
+
+@pytest.fixture(scope="module")
+def context(ros_domain, ros_args):
+    """An rclpy context of the module's own, on its ROS domain; shut down after the
+    module's last test."""
+    import rclpy  # noqa: PLC0415  (the core's tests run without ROS)
+
+    ctx = rclpy.Context()
+    rclpy.init(args=ros_args, context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)

@@ -29,7 +29,6 @@ import math
 
 import numpy as np
 import pytest
-import rclpy
 from rclpy.parameter import Parameter
 
 from quad_ros import cli
@@ -376,14 +375,6 @@ def test_a_sensor_stuck_from_its_first_sample_holds_that_one():
 
 
 # --- the nodes -------------------------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, args=[])
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 NODES = {name: (sensor_node(name), sensors.spec_of(name).topic) for name in FAULTY_SENSORS}

@@ -26,7 +26,6 @@ import math
 
 import numpy as np
 import pytest
-import rclpy
 from rclpy.parameter import Parameter
 from scipy.spatial.transform import Rotation
 
@@ -313,14 +312,6 @@ def test_noisy_mission_on_the_estimate_in_the_wind(noisy_mission):
 
 
 # --- through the controller node ------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(args=[], context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def test_the_controller_node_flies_se3_when_told_at_start(context):

@@ -35,12 +35,7 @@ from quad_ros.ros import registry
 from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.core.params.files import config_path
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def child_env() -> dict[str, str]:
-    """This module's ROS domain (set by the conftest fixture) and this tree."""
-    return {**os.environ, "PYTHONPATH": str(ROOT)}
+from helpers import ROOT, clock_ns, subprocess_env
 
 
 class Probe:
@@ -56,7 +51,7 @@ class Probe:
         self.executor.add_node(self.node)
 
     def _on_clock(self, msg: Clock) -> None:
-        self.t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.t = clock_ns(msg) * 1e-9
 
     def nodes(self) -> set[str]:
         return {f"{ns.rstrip('/')}/{name}"
@@ -107,7 +102,7 @@ def test_nodes_started_by_hand_start_at_once_and_the_plant_ends_the_run(tmp_path
             [sys.executable, "-c", code, "--ros-args", "--params-file",
              str(config_path("default")), "--params-file", str(overlay),
              "-r", "__ns:=/quad"],
-            cwd=ROOT, env=child_env(), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+            cwd=ROOT, env=subprocess_env(), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE, text=True)
 
     try:
@@ -159,7 +154,7 @@ def test_ctrl_c_of_a_processes_run_ends_every_node_with_130_and_a_readable_bag(t
     child = subprocess.Popen(
         [sys.executable, "-m", "quad_ros.cli", "run", "mission_noisy", "--processes",
          "--out", str(out), "--quiet", "--no-plots"],
-        cwd=ROOT, env=child_env(), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+        cwd=ROOT, env=subprocess_env(), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:

@@ -25,7 +25,7 @@ import pytest
 
 from quad_ros.ros import discovery as dds
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import subprocess_env
 NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 
 
@@ -76,6 +76,8 @@ node = Node("announced")
 other = rclpy.Context()
 rclpy.init(context=other)
 probe = Node("probe", context=other)
+# No event announces a discovery to rclpy (Node.wait_for_node looks every 0.1 s too):
+# look for the other node for up to 5 s, long enough for the shipped profile.
 end = time.time() + 5
 while time.time() < end and ("announced", "/") not in probe.get_node_names_and_namespaces():
     time.sleep(0.05)
@@ -84,8 +86,7 @@ print(("announced", "/") in probe.get_node_names_and_namespaces())
     seen = {}
     for name, profile in (("shipped", dds.os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"]),
                           ("off", str(off))):
-        env = {**dds.os.environ, "FASTRTPS_DEFAULT_PROFILES_FILE": profile,
-               "PYTHONPATH": str(ROOT)}
+        env = subprocess_env(FASTRTPS_DEFAULT_PROFILES_FILE=profile)
         seen[name] = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                                     text=True, timeout=60).stdout.strip()
     assert seen == {"shipped": "True", "off": "False"}

@@ -30,7 +30,6 @@ import contextlib
 import gc
 import io
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -63,25 +62,10 @@ from quad_ros.run.plan import RunPlan, plan_run, write_parameter_file
 from quad_ros.run.processes import run_processes
 from quad_ros.run.recorded import covariance_of, read_run, result_from_bag, state_of
 
-ROOT = Path(__file__).resolve().parents[2]
-VEHICLE = VehicleParams()
-NS = "/quad"
-TICK_NS = 10_000_000  # the control period of the default profile, 100 Hz
+from helpers import INTERFACE_TOPICS, NS, ROOT, clock_ns, stamp_ns, subprocess_env
 
-#: SPEC §5, written out here rather than taken from the code under test.
-SPEC_TOPICS = {
-    "/clock": "rosgraph_msgs/msg/Clock",
-    f"{NS}/ground_truth/odom": "nav_msgs/msg/Odometry",
-    f"{NS}/wind": "geometry_msgs/msg/Vector3Stamped",
-    f"{NS}/gps/fix": "sensor_msgs/msg/NavSatFix",
-    f"{NS}/imu/data": "sensor_msgs/msg/Imu",
-    f"{NS}/gyro/data": "sensor_msgs/msg/Imu",
-    f"{NS}/baro/pressure": "sensor_msgs/msg/FluidPressure",
-    f"{NS}/estimate/odom": "nav_msgs/msg/Odometry",
-    f"{NS}/reference": "trajectory_msgs/msg/MultiDOFJointTrajectory",
-    f"{NS}/path": "nav_msgs/msg/Path",
-    f"{NS}/rotor_cmd": "sensor_msgs/msg/JointState",
-}
+VEHICLE = VehicleParams()
+TICK_NS = 10_000_000  # the control period of the default profile, 100 Hz
 #: Topics whose content depends on the run seed (sensor noise, random wind) ...
 NOISY_TOPICS = (f"{NS}/gps/fix", f"{NS}/imu/data", f"{NS}/gyro/data", f"{NS}/baro/pressure",
                 f"{NS}/estimate/odom", f"{NS}/wind", f"{NS}/ground_truth/odom", f"{NS}/rotor_cmd")
@@ -100,20 +84,6 @@ def ticks_with(topic: str, ticks: int) -> range:
     """The ticks at which a run of ``ticks`` ticks records ``topic`` (a per-tick
     topic's or a sensor's)."""
     return range(0, ticks, TICKS_PER_SAMPLE.get(topic, 1))
-
-
-def stamp_ns(msg) -> int:
-    stamp = msg.header.stamp
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def subprocess_env(domain: int | None = None) -> dict[str, str]:
-    """The environment of a child process: this tree first, this module's ROS domain
-    (or ``domain``)."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    if domain is not None:
-        env["ROS_DOMAIN_ID"] = str(domain)
-    return env
 
 
 # --- runs -------------------------------------------------------------------------------
@@ -144,8 +114,7 @@ class Run:
             for record in read_bag(self.bag):
                 msg = record.message
                 stamp = (stamp_ns(msg) if hasattr(msg, "header") else
-                         msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
-                         if hasattr(msg, "clock") else None)
+                         clock_ns(msg) if hasattr(msg, "clock") else None)
                 if stamp is not None and (record.topic, stamp) in seen:
                     continue
                 seen.add((record.topic, stamp))
@@ -663,17 +632,17 @@ def test_every_spec_topic_is_recorded_with_its_type_count_and_qos(noisy):
     info = bag_info(noisy.bag)
     ticks = noisy.plan.ticks
     assert ticks == 9998
-    expected = {name: len(ticks_with(name, ticks)) for name in SPEC_TOPICS}
+    expected = {name: len(ticks_with(name, ticks)) for name in INTERFACE_TOPICS}
     assert expected[f"{NS}/gps/fix"] == len(range(0, ticks, 10))  # 10 Hz
     assert expected[f"{NS}/baro/pressure"] == len(range(0, ticks, 5))  # 20 Hz
     expected[f"{NS}/path"] = 1
-    for name, msgtype in SPEC_TOPICS.items():
+    for name, msgtype in INTERFACE_TOPICS.items():
         assert name in info["topics"], name
         assert info["topics"][name] == (msgtype, expected[name]), name
     metadata = yaml.safe_load((noisy.bag / "metadata.yaml").read_text())
     qos = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
            for t in metadata["rosbag2_bagfile_information"]["topics_with_message_count"]}
-    for name in SPEC_TOPICS:
+    for name in INTERFACE_TOPICS:
         assert qos[name] and all(p["reliability"] == "reliable" for p in qos[name]), name
         # Streams are volatile: a tool that joins late gets no history (SPEC §5);
         # only the planned path is latched.
@@ -683,10 +652,9 @@ def test_every_spec_topic_is_recorded_with_its_type_count_and_qos(noisy):
 
 def test_stamps_are_sim_time_from_zero(noisy):
     ticks = noisy.plan.ticks
-    clock = [int(m.clock.sec) * 1_000_000_000 + int(m.clock.nanosec)
-             for m in noisy.messages("/clock")]
+    clock = [clock_ns(m) for m in noisy.messages("/clock")]
     assert clock == [k * TICK_NS for k in range(ticks)]
-    for name in SPEC_TOPICS:
+    for name in INTERFACE_TOPICS:
         if name in ("/clock", f"{NS}/rotor_cmd", f"{NS}/path"):
             continue
         stamps = [stamp_ns(m) for m in noisy.messages(name)]
@@ -798,7 +766,7 @@ def sim_time_into(run: dict):
     """A /clock callback keeping the latest sim time in ``run["t"]`` (one parameter:
     rclpy passes the message info to callbacks that take two)."""
     def on_clock(msg) -> None:
-        run["t"] = msg.clock.sec + msg.clock.nanosec * 1e-9
+        run["t"] = clock_ns(msg) * 1e-9
 
     return on_clock
 
@@ -917,7 +885,7 @@ class ClockProbe:
         self.arrivals: list[tuple[int, float]] = []
         self.node.create_subscription(
             Clock, "/clock", lambda m: self.arrivals.append(
-                (int(m.clock.sec) * 1_000_000_000 + int(m.clock.nanosec), time.perf_counter())),
+                (clock_ns(m), time.perf_counter())),
             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
 import sys
 import time
@@ -44,8 +43,7 @@ from quad_ros.ros import registry
 from quad_ros.bag.reader import bag_info
 from quad_ros.ros.bus import LocalBus
 
-ROOT = Path(__file__).resolve().parents[2]
-NS = "/quad"
+from helpers import NS, ROOT, clock_ns, subprocess_env
 #: Endpoints every rclpy node has besides its own.
 STANDARD_PUBLICATIONS = {"/parameter_events", "/rosout", "/diagnostics"}
 
@@ -103,7 +101,7 @@ def start_run(out: Path, *options: str) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "quad_ros.cli", "run", "mission_noisy", "--out", str(out),
          "--quiet", "--no-plots", *options],
-        cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdin=subprocess.DEVNULL,
+        cwd=ROOT, env=subprocess_env(), stdin=subprocess.DEVNULL,
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -120,7 +118,7 @@ def sim_time_follower(tool: Tool) -> list[float]:
     latest = [-1.0]
 
     def on_clock(msg: Clock) -> None:
-        latest[0] = msg.clock.sec + msg.clock.nanosec * 1e-9
+        latest[0] = clock_ns(msg) * 1e-9
 
     # As rclpy's time source listens: best effort, depth 1.
     tool.node.create_subscription(Clock, "/clock", on_clock, QoSProfile(
@@ -249,7 +247,7 @@ def test_the_example_pd_controller_flies_the_mission_in_place_of_the_built_in_on
     example = subprocess.Popen(
         [sys.executable, str(ROOT / "examples" / "pd_controller.py"), "--ros-args",
          "-r", "__ns:=/quad", "-p", "use_sim_time:=true"],
-        cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdin=subprocess.DEVNULL,
+        cwd=ROOT, env=subprocess_env(), stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         code, _, stderr = finish(child)

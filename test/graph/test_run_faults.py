@@ -32,16 +32,9 @@ import pytest
 
 from quad_ros import cli
 from quad_ros.cli import run as cli_run
-from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.ros.domain import DomainBusy, DomainClaim, domain_id
 
-ROOT = Path(__file__).resolve().parents[2]
-NS = "/quad"
-
-
-def child_env() -> dict[str, str]:
-    """This module's ROS domain (set by the conftest fixture) and this tree."""
-    return {**os.environ, "PYTHONPATH": str(ROOT)}
+from helpers import NS, ROOT, check_readable_bag, subprocess_env, wait_for_exit
 
 
 class Bringup:
@@ -54,7 +47,7 @@ class Bringup:
         self.child = subprocess.Popen(
             [sys.executable, "-m", "quad_ros.cli", "run", scenario, "--out", str(out),
              "--quiet", "--no-plots", *args],
-            cwd=ROOT, env=child_env(), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+            cwd=ROOT, env=subprocess_env(), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
             stderr=subprocess.PIPE, text=True,
             # As from a terminal, whatever the test runner's own SIGINT disposition is.
             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
@@ -117,14 +110,6 @@ def alive(pid: int) -> bool:
     return state != "Z"
 
 
-def check_readable_bag(out: Path) -> dict:
-    """The bag was finalised: metadata.yaml agrees with what the reader finds."""
-    assert (out / "bag" / "metadata.yaml").is_file()
-    info = bag_info(out / "bag")
-    assert info["message_count"] == len(read_bag(out / "bag")) > 0
-    return info
-
-
 def one_line(stderr: str, prefix: str) -> str:
     """The only line of ``stderr`` starting with ``prefix`` (and no traceback)."""
     assert "Traceback" not in stderr and "[FATAL]" not in stderr, stderr[-3000:]
@@ -151,7 +136,7 @@ def test_a_killed_node_ends_the_run_naming_it_with_metrics_and_a_readable_bag(tm
     assert code == 1
     figures = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert figures["ended"] == f"node {NS}/estimator exited with code -9"
-    check_readable_bag(tmp_path / "out")
+    check_readable_bag(tmp_path / "out" / "bag")
     assert not [name for name, pid in nodes.items() if alive(pid)]
     # Reported, not asserted: speed is measured by the bench, not by tests.
     print(f"run ended {seen - killed:.2f} s after the estimator was killed")
@@ -165,11 +150,8 @@ def test_no_node_process_outlives_the_bringup_whatever_signal_ends_it(tmp_path, 
     assert len(nodes) == 7  # plant, three sensors, estimator, controller, reference
     run.child.send_signal(signum)
     run.finish()
-    deadline = time.perf_counter() + 30.0
-    while any(alive(pid) for pid in nodes.values()):
-        assert time.perf_counter() < deadline, \
-            [name for name, pid in nodes.items() if alive(pid)]
-        time.sleep(0.05)  # polling the process table for the event
+    left = wait_for_exit(nodes.values(), timeout_s=30.0)
+    assert not left, [name for name, pid in nodes.items() if pid in left]
 
 
 # --- signals during start-up -----------------------------------------------------------------
@@ -245,7 +227,7 @@ def test_a_killed_run_leaves_its_domain_free(tmp_path):
     holder = subprocess.Popen(
         [sys.executable, "-c", "import sys; from quad_ros.ros.domain import DomainClaim; "
          "c = DomainClaim(domain=230); print('held', flush=True); sys.stdin.read()"],
-        cwd=ROOT, env=child_env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        cwd=ROOT, env=subprocess_env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline() == "held\n"
         with pytest.raises(DomainBusy, match=f"process {holder.pid}"):

@@ -44,7 +44,7 @@ from quad_ros.run import graph
 from quad_ros.run.plan import plan_run
 from quad_ros.run.processes import node_command
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import ROOT, subprocess_env, wait_for
 #: The nodes on the second host: every sensor, the estimator and the controller.
 REMOTE = (*sensors.NAMES, "estimator", "controller")
 SCENARIO, SEED, DURATION_S = "mission_noisy", 5, 12.0
@@ -109,8 +109,8 @@ def hosts():
 
 def host_env() -> dict[str, str]:
     """One ROS domain (this module's) over the network, UDP only, this tree's code."""
-    return {**os.environ, "PYTHONPATH": str(ROOT), "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
-            "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
+    return subprocess_env(ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET",
+                          FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
 
 
 def messages(bag: Path) -> dict[str, list[bytes]]:
@@ -132,15 +132,6 @@ def messages(bag: Path) -> dict[str, list[bytes]]:
     return found
 
 
-def wait_for(condition, timeout_s: float, what: str, *children: subprocess.Popen) -> None:
-    deadline = time.perf_counter() + timeout_s
-    while not condition():
-        for child in children:
-            assert child.poll() is None, f"{what}: a process ended with {child.returncode}"
-        assert time.perf_counter() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.02)  # polling files and processes for the event
-
-
 def test_two_hosts_fly_the_same_messages_as_one_process_through_a_link_cut(hosts, tmp_path):
     first, second, link = hosts
     out = tmp_path / "two_hosts"
@@ -154,7 +145,7 @@ def test_two_hosts_fly_the_same_messages_as_one_process_through_a_link_cut(hosts
     remote: list[subprocess.Popen] = []
     try:
         params = out / "params.yaml"
-        wait_for(params.exists, 60.0, "the bringup's params.yaml", bringup)
+        wait_for(params.exists, "the bringup's params.yaml", 60.0, bringup)
         for role in REMOTE:
             remote.append(subprocess.Popen(
                 ["ip", "netns", "exec", second, *node_command(role, params, "/quad")],
@@ -168,7 +159,7 @@ def test_two_hosts_fly_the_same_messages_as_one_process_through_a_link_cut(hosts
         assert probe.returncode == 0, probe.stderr[-2000:]
         assert bringup.poll() is None, "the run ended before the link was cut"
         assert ip("link", "set", link, "down", netns=first).returncode == 0
-        time.sleep(CUT_S)
+        time.sleep(CUT_S)  # the outage itself lasts this long: no event to wait for
         assert ip("link", "set", link, "up", netns=first).returncode == 0
         _, stderr = bringup.communicate(timeout=180)
     finally:

@@ -22,7 +22,6 @@ bad parameter file; ``quad-ros run`` with an unknown scenario or a bad option.
 
 from __future__ import annotations
 
-import os
 import math
 import subprocess
 import sys
@@ -49,16 +48,13 @@ from quad_ros.nodes.controller import ControllerNode
 from quad_ros.nodes.plant import PlantNode
 from quad_ros.nodes.sensor import sensor_node
 
+from helpers import ROOT, stamp_ns, subprocess_env
+
 GpsNode = sensor_node("gps")
 BaroNode = sensor_node("baro")
 
-ROOT = Path(__file__).resolve().parents[2]
 HOVER = VehicleParams().hover_gamma
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-
-
-def subprocess_env() -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": str(ROOT)}
 
 
 @pytest.fixture(scope="module")
@@ -69,16 +65,9 @@ def params_file(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def context(params_file):
-    ctx = rclpy.Context()
-    rclpy.init(args=["test_bad_input", "--ros-args", "--params-file", str(params_file)],
-               context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
-def stamp_ns(msg) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+def ros_args(params_file) -> list[str]:
+    """The module's context starts its nodes from ``hover``'s parameters."""
+    return ["test_bad_input", "--ros-args", "--params-file", str(params_file)]
 
 
 class Rig:

@@ -46,6 +46,8 @@ from quad_ros.nodes.plant import PlantNode
 from quad_ros.nodes.reference import ReferenceNode
 from quad_ros.nodes.sensor import sensor_node
 
+from helpers import restamped, stamp_ns
+
 GpsNode = sensor_node("gps")
 GyroNode = sensor_node("gyro")
 ImuNode = sensor_node("imu")
@@ -55,15 +57,6 @@ TICK_NS = 10_000_000
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 #: What ``ros2 topic pub`` offers: reliable, volatile, depth 10.
 PUB_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
-
-def stamp_ns(msg) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-
-
-def restamped(msg, stamp: int):
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-    return msg
 
 
 class Relay:

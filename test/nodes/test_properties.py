@@ -31,7 +31,6 @@ import math
 
 import numpy as np
 import pytest
-import rclpy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -61,15 +60,13 @@ EVERY = {"gps": 10, "imu": 1, "gyro": 1, "baro": 5}
 
 
 @pytest.fixture(scope="module")
-def context(tmp_path_factory):
-    # A long scenario: the examples never reach its end. Every sensor fused.
+def ros_args(tmp_path_factory) -> list[str]:
+    """The module's context starts its nodes from a long scenario (the examples never
+    reach its end) with every sensor fused."""
     plan = plan_run("mission_noisy", seed=0, duration_s=3600.0,
                     overrides={"/**/estimator": {"use_baro": True}})
     params = write_parameter_file(plan, tmp_path_factory.mktemp("properties") / "p.yaml")
-    ctx = rclpy.Context()
-    rclpy.init(args=["test_properties", "--ros-args", "--params-file", str(params)], context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
+    return ["test_properties", "--ros-args", "--params-file", str(params)]
 
 
 @pytest.fixture(scope="module")

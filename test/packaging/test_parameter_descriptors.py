@@ -25,7 +25,6 @@ import re
 import types
 
 import pytest
-import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -75,14 +74,6 @@ class Probe(Node):
 
     def set(self, name, value):
         return self.set_parameters([Parameter(name, value=value)])[0]
-
-
-@pytest.fixture(scope="module")
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, args=[])
-    yield ctx
-    rclpy.shutdown(context=ctx)
 
 
 @pytest.fixture(scope="module")

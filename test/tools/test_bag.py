@@ -17,12 +17,10 @@ and by SIGKILL, and a storage that fails."""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import pytest
@@ -42,7 +40,7 @@ from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.bag.format import offered_qos
 from quad_ros.bag.repair import repair_bag, scan_mcap
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import subprocess_env, wait_for
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -270,7 +268,7 @@ WRITE_UNTIL_SIGNAL = textwrap.dedent("""
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_leaves_every_message_written_before_it_readable(tmp_path, signum):
     path = tmp_path / "bag"
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = subprocess_env()
     child = subprocess.Popen([sys.executable, "-c", WRITE_UNTIL_SIGNAL, str(path)],
                              stdout=subprocess.PIPE, text=True, env=env)
     try:
@@ -327,7 +325,7 @@ INTERRUPT_AT_RANDOM = textwrap.dedent("""
 
 
 def test_bags_interrupted_at_random_moments_all_close(tmp_path):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = subprocess_env()
     done = subprocess.run([sys.executable, "-c", INTERRUPT_AT_RANDOM, str(tmp_path)],
                           capture_output=True, text=True, env=env, timeout=60)
     assert done.returncode == 0, done.stderr[-2000:]
@@ -336,15 +334,14 @@ def test_bags_interrupted_at_random_moments_all_close(tmp_path):
 
 def test_sigkill_leaves_every_whole_chunk_for_repair(tmp_path):
     path = tmp_path / "bag"
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = subprocess_env()
     child = subprocess.Popen([sys.executable, "-c", WRITE_UNTIL_SIGNAL, str(path)],
                              stdout=subprocess.DEVNULL, env=env)
     try:
         # Two chunks of 1 MiB and more: wait for the file to grow past them.
-        deadline = time.monotonic() + 60
-        while not (path / "bag.mcap").exists() or (path / "bag.mcap").stat().st_size < 2**21:
-            assert child.poll() is None and time.monotonic() < deadline
-            time.sleep(0.002)  # a poll interval
+        wait_for(lambda: (path / "bag.mcap").exists()
+                 and (path / "bag.mcap").stat().st_size >= 2**21,
+                 "a bag file of two chunks", 60, child)
         size = (path / "bag.mcap").stat().st_size
         child.send_signal(signal.SIGKILL)
         child.wait(timeout=20)
@@ -407,7 +404,7 @@ LIMITS = {"within the third chunk": (3_500_000, 2), "within the second's indexes
 def test_a_storage_error_stops_the_bag_closed_with_what_was_written(tmp_path, where):
     path = tmp_path / "bag"
     limit, chunks = LIMITS[where]  # bytes the bag file may hold
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = subprocess_env()
     done = subprocess.run([sys.executable, "-c", WRITE_UNTIL_STOPPED, str(path), str(limit)],
                           capture_output=True, text=True, env=env, timeout=120)
     assert done.returncode == 0 and done.stderr == "", done.stderr[-3000:]

@@ -32,7 +32,6 @@ import signal
 import struct
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -52,20 +51,13 @@ from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.bag.format import typestore
 from quad_ros.bag.repair import RESERVE_NAME, repair_bag, scan_mcap
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import ROOT, subprocess_env, wait_for, wait_for_exit
 #: The runs of this module: the noisy mission, 20 s of it.
 SCENARIO, SEED, DURATION_S = "mission_noisy", 0, 20.0
 #: A killed run is killed once its bag has grown past this: two chunks or more.
 KILL_AT_BYTES = 2_500_000
 #: What the mcap library raises for a file that ends too soon.
 READ_ERRORS = (McapError, EOFError, ValueError, KeyError, OSError, struct.error)
-
-
-def subprocess_env(domain: int | None = None) -> dict[str, str]:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    if domain is not None:
-        env["ROS_DOMAIN_ID"] = str(domain)
-    return env
 
 
 # --- what the mcap library reads ------------------------------------------------------
@@ -337,17 +329,12 @@ def test_a_cut_bag_of_zstd_chunks_is_repaired_too(tmp_path):
 # --- a run killed with SIGKILL --------------------------------------------------------
 
 
-def wait_for_size(path: Path, size: int, child: subprocess.Popen, timeout_s: float) -> int:
-    """Wait until ``path`` holds ``size`` bytes or more; return its size."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        with contextlib.suppress(FileNotFoundError):
-            now = path.stat().st_size
-            if now >= size:
-                return now
-        assert child.poll() is None, f"the run ended with code {child.returncode}"
-        assert time.monotonic() < deadline, f"{path} did not grow to {size} bytes"
-        time.sleep(0.002)  # a poll interval, not a wait for something to happen
+def file_size(path: Path) -> int:
+    """The size of ``path`` in bytes, 0 while it is not there."""
+    try:
+        return path.stat().st_size
+    except FileNotFoundError:
+        return 0
 
 
 def node_processes_of(out: Path) -> list[int]:
@@ -377,7 +364,10 @@ def killed(request, tmp_path_factory):
              *options], cwd=ROOT, env=subprocess_env(domain), stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         try:
-            size = wait_for_size(out / "bag" / "bag.mcap", KILL_AT_BYTES, child, 120)
+            bag_file = out / "bag" / "bag.mcap"
+            wait_for(lambda: file_size(bag_file) >= KILL_AT_BYTES,
+                     f"{bag_file} of {KILL_AT_BYTES} bytes", 120, child)
+            size = file_size(bag_file)
             child.send_signal(signal.SIGKILL)
             child.wait(timeout=30)
         finally:
@@ -386,10 +376,7 @@ def killed(request, tmp_path_factory):
                 child.wait()
         # The node processes end with the bringup (SIGTERM on its death): wait for
         # them, so nothing of this run outlives the fixture.
-        deadline = time.monotonic() + 30
-        while node_processes_of(out):
-            assert time.monotonic() < deadline, node_processes_of(out)
-            time.sleep(0.01)
+        assert not wait_for_exit(node_processes_of(out), timeout_s=30.0)
     return {"bag": out / "bag", "size_at_kill": size, "mode": request.param,
             "code": child.returncode}
 

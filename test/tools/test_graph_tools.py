@@ -17,13 +17,11 @@
 from __future__ import annotations
 
 import io
-import os
 import signal
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -49,19 +47,12 @@ from quad_ros.ros.message_types import import_message_type, message_to_yaml
 from quad_ros.ros.executor import make_executor, spin_until
 from quad_ros.nodes.recorder import Recorder
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import INTERFACE_TOPICS, subprocess_env, wait_for
+
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: A deep, reliable stream without history for late subscribers, and one with it.
 VOLATILE_STREAM = QoSProfile(depth=1000, durability=DurabilityPolicy.VOLATILE)
 HISTORY_STREAM = QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-@pytest.fixture(scope="module")
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 @pytest.fixture
@@ -105,22 +96,10 @@ class Repeater:
         self._thread.join()
 
 
-def wait_for(condition, what: str, timeout_s: float = 20.0) -> None:
-    """Return once ``condition()`` is true; fail after ``timeout_s`` seconds."""
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        assert time.monotonic() < deadline, f"no {what} after {timeout_s} s"
-        time.sleep(0.005)
-
-
 def wait_for_matches(publisher, minimum: int = 1, timeout_s: float = 20.0) -> None:
     """Return once ``publisher`` is matched with ``minimum`` subscriptions."""
     wait_for(lambda: publisher.get_subscription_count() >= minimum,
              f"{minimum} subscriptions matched on {publisher.topic_name}", timeout_s)
-
-
-def child_env() -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": str(ROOT)}
 
 
 def test_import_message_type():
@@ -494,10 +473,10 @@ def test_quad_ros_echo_once_in_another_process(node):
     try:
         done = subprocess.run(
             [sys.executable, "-c", code, "/cli_test/chatter", "--once", "--timeout", "20"],
-            capture_output=True, text=True, env=child_env(), timeout=30)
+            capture_output=True, text=True, env=subprocess_env(), timeout=30)
         missing = subprocess.run(
             [sys.executable, "-c", code, "/cli_test/nothing", "--timeout", "0.5"],
-            capture_output=True, text=True, env=child_env(), timeout=30)
+            capture_output=True, text=True, env=subprocess_env(), timeout=30)
     finally:
         repeater.stop()
     assert done.returncode == 0, done.stderr
@@ -517,7 +496,7 @@ def test_recorder_executable_leaves_a_readable_bag_on_ctrl_c(node, context, tmp_
     child = subprocess.Popen(
         [sys.executable, "-m", "quad_ros.nodes.recorder", "--ros-args",
          "-p", f"output:={bag}", "-p", f"topics:=[{topic}]", "-p", "use_sim_time:=false"],
-        env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        env=subprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     executor = make_executor(context)
     executor.add_node(node)
     try:
@@ -553,19 +532,9 @@ def test_recorder_executable_leaves_a_readable_bag_on_ctrl_c(node, context, tmp_
 
 # Against a running quad_ros graph ---------------------------------------------------
 
-#: The types every run publishes (SPEC); /quad/rotor_cmd is checked on its own.
-RUN_TOPICS = {
-    "/clock": "rosgraph_msgs/msg/Clock",
-    "/quad/ground_truth/odom": "nav_msgs/msg/Odometry",
-    "/quad/wind": "geometry_msgs/msg/Vector3Stamped",
-    "/quad/gps/fix": "sensor_msgs/msg/NavSatFix",
-    "/quad/imu/data": "sensor_msgs/msg/Imu",
-    "/quad/gyro/data": "sensor_msgs/msg/Imu",
-    "/quad/baro/pressure": "sensor_msgs/msg/FluidPressure",
-    "/quad/estimate/odom": "nav_msgs/msg/Odometry",
-    "/quad/reference": "trajectory_msgs/msg/MultiDOFJointTrajectory",
-    "/quad/path": "nav_msgs/msg/Path",
-}
+#: The types every run publishes (docs/interface.md); /quad/rotor_cmd is checked on its own.
+RUN_TOPICS = {name: msgtype for name, msgtype in INTERFACE_TOPICS.items()
+              if name != "/quad/rotor_cmd"}
 #: Either type of the rotor commands (the topic is moving to JointState).
 ROTOR_CMD_TYPES = ({"std_msgs/msg/Float64MultiArray"}, {"sensor_msgs/msg/JointState"})
 
@@ -593,7 +562,7 @@ def quad_run(ros_domain, tmp_path_factory):
         child = subprocess.Popen(
             [sys.executable, "-m", "quad_ros.cli", "run", "mission_noisy", "--realtime",
              "--duration", "60", "--quiet", "--no-plots", "--out", str(folder / "out")],
-            env=child_env(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
+            env=subprocess_env(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
     try:
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
@@ -638,7 +607,7 @@ class TestAgainstARun:
 
     def test_quad_ros_topics_prints_every_topic_of_the_run(self, quad_run):
         done = subprocess.run([sys.executable, "-m", "quad_ros.cli", "topics", "--wait", "40"],
-                              capture_output=True, text=True, env=child_env(),
+                              capture_output=True, text=True, env=subprocess_env(),
                               stdin=subprocess.DEVNULL, timeout=55)
         assert done.returncode == 0, done.stderr
         printed = dict(line.split(" ", 1) for line in done.stdout.splitlines())

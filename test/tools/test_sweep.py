@@ -43,7 +43,7 @@ from quad_ros.sweep.consistency import (POSE_INDEX, TWIST_INDEX, AverageSeries, 
                                         nees_of_run)
 from quad_ros.core.params.getters import ParameterError
 
-from conftest import ros_domain_id
+from helpers import ros_domain_id
 
 SEEDS = [0, 1, 2]
 VALUES = ["true", "false"]

@@ -1,0 +1,134 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Plain helpers the test modules share (fixtures are in conftest.py).
+
+Where the tree is, the environment of a child process, the stamps of
+messages, waiting for a condition or for processes to end, the topics of the
+ROS interface, and what the bag of a run must hold. Nothing here imports ROS
+at import time: the core's tests use it without rclpy.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import subprocess
+import time
+from pathlib import Path
+from typing import Callable
+
+#: The root of the tree under test (the folder holding quad_ros/ and test/).
+ROOT = Path(__file__).resolve().parents[1]
+
+#: The namespace of the vehicle of a one-vehicle run.
+NS = "/quad"
+
+#: The topics of a one-vehicle run and their types, as docs/interface.md
+#: ("Nodes and topics") lists them: written out here rather than taken from the
+#: code under test.
+INTERFACE_TOPICS = {
+    "/clock": "rosgraph_msgs/msg/Clock",
+    f"{NS}/ground_truth/odom": "nav_msgs/msg/Odometry",
+    f"{NS}/wind": "geometry_msgs/msg/Vector3Stamped",
+    f"{NS}/gps/fix": "sensor_msgs/msg/NavSatFix",
+    f"{NS}/imu/data": "sensor_msgs/msg/Imu",
+    f"{NS}/gyro/data": "sensor_msgs/msg/Imu",
+    f"{NS}/baro/pressure": "sensor_msgs/msg/FluidPressure",
+    f"{NS}/estimate/odom": "nav_msgs/msg/Odometry",
+    f"{NS}/reference": "trajectory_msgs/msg/MultiDOFJointTrajectory",
+    f"{NS}/path": "nav_msgs/msg/Path",
+    f"{NS}/rotor_cmd": "sensor_msgs/msg/JointState",
+}
+
+
+def ros_domain_id() -> int:
+    """The ROS domain of the test module running now (conftest's ``ros_domain``)."""
+    return int(os.environ["ROS_DOMAIN_ID"])
+
+
+def subprocess_env(domain: int | None = None, **variables: str) -> dict[str, str]:
+    """The environment of a child process: this tree's code first, on this module's
+    ROS domain (``ROS_DOMAIN_ID``, reserved by conftest's ``ros_domain``) or on
+    ``domain``, with ``variables`` on top."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), **variables}
+    if domain is not None:
+        env["ROS_DOMAIN_ID"] = str(domain)
+    return env
+
+
+def stamp_ns(msg) -> int:
+    """The header stamp of a message, in nanoseconds."""
+    stamp = msg.header.stamp
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def clock_ns(msg) -> int:
+    """The time a ``rosgraph_msgs/Clock`` message carries, in nanoseconds."""
+    return int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec)
+
+
+def restamped(msg, stamp: int):
+    """``msg`` with its header stamp set to ``stamp`` nanoseconds."""
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
+    return msg
+
+
+def wait_for(condition: Callable[[], object], what: str, timeout_s: float = 20.0,
+             *children: subprocess.Popen) -> None:
+    """Return once ``condition()`` is true; fail after ``timeout_s`` seconds, or as soon
+    as one of ``children`` ends. For what no event announces (a file that grows, a
+    process table, another participant's discovery), so it looks every few ms."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        for child in children:
+            assert child.poll() is None, f"{what}: a process ended with {child.returncode}"
+        assert time.monotonic() < deadline, f"no {what} after {timeout_s} s"
+        time.sleep(0.005)  # the interval between two looks, not a wait for the event
+
+
+def wait_for_exit(pids, timeout_s: float = 30.0) -> list[int]:
+    """Wait until every process of ``pids`` (not necessarily children of this one) has
+    ended, each on its pidfd's event; return those still running after ``timeout_s``."""
+    fds = {}
+    for pid in pids:
+        try:
+            fds[os.pidfd_open(pid)] = pid
+        except ProcessLookupError:
+            pass  # gone already
+    poller = select.poll()
+    for fd in fds:
+        poller.register(fd, select.POLLIN)
+    running = set(fds)
+    deadline = time.monotonic() + timeout_s
+    try:
+        while running and (remaining := deadline - time.monotonic()) > 0:
+            for fd, _ in poller.poll(remaining * 1000):
+                poller.unregister(fd)
+                running.discard(fd)
+        return [fds[fd] for fd in running]
+    finally:
+        for fd in fds:
+            os.close(fd)
+
+
+def check_readable_bag(bag: Path) -> dict:
+    """The bag was closed: its metadata.yaml is there and counts what a reader finds.
+    Returns ``bag_info`` of it."""
+    from quad_ros.bag.reader import bag_info, read_bag  # noqa: PLC0415  (no ROS for the core)
+
+    assert (bag / "metadata.yaml").is_file(), f"no metadata.yaml in {bag}"
+    info = bag_info(bag)
+    assert info["message_count"] == len(read_bag(bag)) > 0
+    return info
