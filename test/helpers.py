@@ -16,12 +16,14 @@
 
 Where the tree is, the environment of a child process, the stamps of
 messages, waiting for a condition or for processes to end, the topics of the
-ROS interface, and what the bag of a run must hold. Nothing here imports ROS
-at import time: the core's tests use it without rclpy.
+ROS interface, what the bag of a run must hold, and a moving vehicle for the
+sensors' tests. Nothing here imports ROS at import time: the core's tests use
+it without rclpy.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import select
 import subprocess
@@ -132,3 +134,44 @@ def check_readable_bag(bag: Path) -> dict:
     info = bag_info(bag)
     assert info["message_count"] == len(read_bag(bag)) > 0
     return info
+
+
+# --- a moving vehicle, for the sensors' tests ---------------------------------------------
+
+
+def moving_truth(t: float) -> list[float]:
+    """A 12-state at ``t`` s that moves, turns and spins, so no two samples are alike."""
+    return [math.sin(t), math.cos(t), 1.0 + 0.1 * t, math.cos(t), -math.sin(t), 0.1,
+            0.1 * math.sin(t), 0.05 * math.cos(t), 0.2 * t,
+            0.1 * math.cos(t), -0.2 * math.cos(t), 0.3 * math.sin(t)]
+
+
+def moving_acceleration(t: float) -> tuple[float, float, float]:
+    """The acceleration of :func:`moving_truth` at ``t`` s, m/s², world frame."""
+    return (-math.sin(t), -math.cos(t), 0.0)
+
+
+#: Per sensor, a bias of each field for the fault tests (units of the field's key).
+FAULT_BIAS = {"gps": {"bias_m": [1.0, -2.0, 0.5]},
+              "imu": {"orientation_bias_rad": [0.02, -0.03, 0.05],
+                      "specific_force_bias_mps2": [0.3, -0.2, 0.1]},
+              "gyro": {"bias_radps": [0.01, 0.02, -0.03]},
+              "baro": {"pressure_bias_pa": [15.0]}}
+
+
+def sensor_values(sensor: str, **faults) -> dict:
+    """The sensor's parameters in the default profile with ``faults.<key>`` set from
+    ``faults``."""
+    from quad_ros.core.params.files import load_profile  # noqa: PLC0415  (helpers load fast)
+
+    values = load_profile("default", sensor)
+    values.update({f"faults.{key}": value for key, value in faults.items()})
+    return values
+
+
+def due_ticks(values: dict, sensor: str, ticks: int) -> list[int]:
+    """The control ticks, of the first ``ticks``, at which ``sensor`` samples, from its
+    rate and the control rate in ``values`` (a node's parameters): those at a whole
+    number of the sensor's periods."""
+    per_tick = values[f"{sensor}_rate_hz"] / values["control_rate_hz"]
+    return [k for k in range(ticks) if abs(k * per_tick - round(k * per_tick)) < 1e-9]

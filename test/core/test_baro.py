@@ -15,10 +15,11 @@
 """The barometer: the ISA formula and its inverse against independent references,
 the noise and the offset, its parameters, the height update's checks and its
 analytic effect on the filter, and the mission flown with and without it in the
-core loop and through the graph.
+core loop (through the graph: ``graph/test_baro.py``).
 
 Its faults, its codec and its node's parameters are covered with the other
-sensors' (``test_faults.py``, ``test_wire.py``, ``test_parameter_descriptors.py``).
+sensors' (``test_faults.py``, ``nodes/test_wire.py``,
+``packaging/test_parameter_descriptors.py``).
 """
 
 from __future__ import annotations
@@ -303,9 +304,9 @@ def due_samples(rate_hz: float, ticks: int, period_s: float) -> int:
 
 
 @pytest.fixture(scope="module")
-def missions():
+def missions(mission_noisy):
     sections = load_run_parameters("mission_noisy")
-    return {"without": simulate(sections, seed=0),
+    return {"without": mission_noisy,
             "with": simulate(merge_sections(sections, USE_BARO), seed=0)}
 
 
@@ -339,42 +340,12 @@ def test_without_use_baro_the_estimator_is_the_one_of_the_catalog_without_it(
         missions, monkeypatch):
     sections = load_run_parameters("mission_noisy")
     default = missions["without"]
-    off = simulate(merge_sections(sections, {"/**/estimator": {"use_baro": False}}), seed=0)
+    # use_baro: false is the default: the same parameters, so the same flight.
+    assert merge_sections(sections, {"/**/estimator": {"use_baro": False}}) == sections
     monkeypatch.setattr(sensors, "NAMES", tuple(n for n in sensors.NAMES if n != "baro"))
     before = simulate(sections, seed=0)
-    for other in (off, before):
-        assert figures(other) == figures(default)
-        np.testing.assert_array_equal(other.estimate, default.estimate)
-        np.testing.assert_array_equal(other.covariance, default.covariance)
-        assert other.extra["estimator_counts"] == default.extra["estimator_counts"]
+    assert figures(before) == figures(default)
+    np.testing.assert_array_equal(before.estimate, default.estimate)
+    np.testing.assert_array_equal(before.covariance, default.covariance)
+    assert before.extra["estimator_counts"] == default.extra["estimator_counts"]
     assert not any(k.startswith("baro") for k in default.extra["estimator_counts"])
-
-
-def test_the_graph_fuses_the_barometer_as_the_core_loop_does(tmp_path):
-    from quad_ros.bag.reader import read_bag  # noqa: PLC0415
-    from quad_ros.core.params.files import node_parameters  # noqa: PLC0415
-    from quad_ros.core.vehicle.params import VehicleParams  # noqa: PLC0415
-    from quad_ros.run import graph  # noqa: PLC0415
-    from quad_ros.run.plan import plan_run  # noqa: PLC0415
-    from quad_ros.run.recorded import result_from_bag  # noqa: PLC0415
-
-    plan = plan_run("mission_noisy", seed=0, duration_s=3.0, overrides=USE_BARO)
-    outcome = graph.run(plan, tmp_path / "out", progress=False)
-    assert not outcome.interrupted and outcome.ended is None
-    pressures = {}
-    for record in read_bag(tmp_path / "out" / "bag"):
-        if record.topic == f"{plan.namespace}/baro/pressure":
-            stamp = record.message.header.stamp
-            pressures.setdefault(stamp.sec * 1_000_000_000 + stamp.nanosec, record.message)
-    assert list(pressures) == [k * 50_000_000 for k in range(61)]  # 20 Hz over 3 s
-    assert all(m.variance == pytest.approx(1.44) for m in pressures.values())
-    core = simulate(plan.sections, seed=0, duration_s=3.0)
-    vehicle = VehicleParams.from_params(node_parameters(plan.sections, "plant"))
-    recorded = result_from_bag(tmp_path / "out" / "bag", scenario=plan.scenario, seed=0,
-                               vehicle=vehicle, namespace=plan.namespace)
-    assert np.max(np.abs(recorded.estimate - core.estimate)) < 1e-9
-    assert np.max(np.abs(recorded.state - core.state)) < 1e-9
-    counts = outcome.node_counts[f"{plan.namespace}/estimator"]
-    expected = core.extra["estimator_counts"]
-    assert {key: counts[key] for key in expected} == expected
-    assert expected["baro_accepted"] == 61 and expected["baro_rejected"] == 0

@@ -22,7 +22,6 @@ import numpy as np
 import pytest
 from scipy.linalg import expm, solve_discrete_are
 
-from quad_ros.ros.registry import NODES
 from quad_ros.core.control.design import (UnreachableSystemError, check_reachable,
                                           closed_loop_eigenvalues, design_from_params, discretize,
                                           lqr_gain, place_gain, reachability_matrix,
@@ -242,17 +241,3 @@ def test_zoh_reachability_and_lqr_agree_with_python_control(hover, controller_va
     Q, R = np.diag(controller_values["q_diag"]), np.diag(controller_values["r_diag"])
     expected, _, _ = control.dlqr(Ad, Bd, Q, R)
     np.testing.assert_allclose(lqr_gain(Ad, Bd, Q, R), expected, rtol=1e-12, atol=1e-12)
-
-
-def test_no_node_but_a_pole_placing_controller_imports_python_control():
-    # python-control takes seconds to import (it brings matplotlib): a node process
-    # started by hand must not wait for it.
-    import subprocess
-    import sys
-
-    code = ("import sys, quad_ros.nodes.{m}; "
-            "print('control' in sys.modules, 'matplotlib' in sys.modules)")
-    for module in {entry.module.rsplit(".", 1)[1] for entry in NODES.values()}:
-        found = subprocess.run([sys.executable, "-c", code.format(m=module)],
-                               capture_output=True, text=True, check=True).stdout.split()
-        assert found == ["False", "False"], module

@@ -12,9 +12,10 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Sensor faults (SPEC §8): parameters, what each fault does to the samples, the
-sensor nodes' messages, the figures through a fault, and the ``gps_outage``
-scenario's targets in the core loop and through the graph.
+"""Sensor faults (docs/faults.md) in the core: parameters, what each fault does to
+the samples, and the figures through a fault (the sensor nodes' messages:
+``nodes/test_faults.py``; the ``gps_outage`` scenario's targets and its flight
+through the graph: ``graph/test_faults.py``).
 
 Each fault is checked against a sensor without faults on the same seed: the
 two must agree on every sample outside the fault's window, bit for bit.
@@ -22,25 +23,17 @@ two must agree on every sample outside the fault's window, bit for bit.
 
 from __future__ import annotations
 
-import contextlib
-import io
-import json
 import math
 
 import numpy as np
 import pytest
-from rclpy.parameter import Parameter
 
-from quad_ros import cli
-from quad_ros.run.plan import plan_run
-from quad_ros.ros import conversions, codecs
-from quad_ros.bag.reader import read_bag
 from quad_ros.core.sensors.config import sensor_config
 from quad_ros.core.timing import tick_stamp_ns
 from quad_ros.core.metrics.faults import fault_figures, window_metrics
 from quad_ros.core import sensors
 from quad_ros.core.sensors.faults import SensorFaults, Window, faults_from_params
-from quad_ros.core.sensors.spec import RateSchedule, Truth
+from quad_ros.core.sensors.spec import Truth
 from quad_ros.core.vehicle.frames import quaternion_to_euler
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.params.known_keys import check_known_keys
@@ -49,9 +42,9 @@ from quad_ros.core.params.files import (load_profile, load_run_parameters, node_
 from quad_ros.core.sensors.gps import (COVARIANCE_TYPE_DIAGONAL_KNOWN, COVARIANCE_TYPE_UNKNOWN,
                                        STATUS_FIX, STATUS_NO_FIX)
 from quad_ros.core.geodesy import GeodeticDatum, fix_to_enu
-from quad_ros.core.closed_loop import run_scenario, simulate
-from quad_ros.ros.bus import LocalBus
-from quad_ros.nodes.sensor import sensor_node
+from quad_ros.core.closed_loop import run_scenario
+
+from helpers import FAULT_BIAS, moving_acceleration, moving_truth, sensor_values
 
 #: The sensors that can fail: every sensor of the catalog.
 FAULTY_SENSORS = sensors.NAMES
@@ -61,8 +54,6 @@ RUN_SEED = 7
 CONTROL_DT_S = 0.01
 #: The window the per-fault tests put their fault in, s.
 WINDOW = (1.0, 2.0)
-#: Seeds of the gps_outage targets.
-TARGET_SEEDS = range(10)
 #: The outage of the gps_outage scenario, s.
 OUTAGE = (40.0, 50.0)
 
@@ -70,26 +61,8 @@ OUTAGE = (40.0, 50.0)
 # --- a moving vehicle, sampled by the core sensors ------------------------------------
 
 
-def truth(t: float) -> list[float]:
-    """A 12-state that moves, turns and spins, so no two samples are alike."""
-    return [math.sin(t), math.cos(t), 1.0 + 0.1 * t, math.cos(t), -math.sin(t), 0.1,
-            0.1 * math.sin(t), 0.05 * math.cos(t), 0.2 * t,
-            0.1 * math.cos(t), -0.2 * math.cos(t), 0.3 * math.sin(t)]
-
-
-def acceleration(t: float) -> tuple[float, float, float]:
-    return (-math.sin(t), -math.cos(t), 0.0)
-
-
-def values_of(sensor: str, **faults) -> dict:
-    """The sensor's default parameters with ``faults.<key>`` set from ``faults``."""
-    values = load_profile("default", sensor)
-    values.update({f"faults.{key}": value for key, value in faults.items()})
-    return values
-
-
 def measure(sensor, name: str, t: float):
-    return sensor.measure(Truth(truth(t), acceleration(t), G))
+    return sensor.measure(Truth(moving_truth(t), moving_acceleration(t), G))
 
 
 def is_invalid(sample) -> bool:
@@ -110,19 +83,13 @@ def vars_of(sample) -> dict:
 
 def rate_of(sensor: str) -> float:
     """The sensor's rate in the default profile, Hz."""
-    return sensors.spec_of(sensor).params.from_params(values_of(sensor)).rate_hz
-
-
-def due_ticks(sensor: str, ticks: int) -> list[int]:
-    """The control ticks (100 Hz) at which the sensor samples, of the first ``ticks``."""
-    schedule = RateSchedule(rate_of(sensor))
-    return [k for k in range(ticks) if schedule.due(k * CONTROL_DT_S)]
+    return sensors.spec_of(sensor).params.from_params(sensor_values(sensor)).rate_hz
 
 
 def sample_run(name: str, duration_s: float = 3.0, run_seed: int = RUN_SEED, **faults
                ) -> dict[int, object]:
     """``{stamp_ns: sample}`` of the sensor over ``duration_s``, sampled on the control ticks."""
-    sensor = sensor_config(name, values_of(name, **faults)).make_sensor(run_seed)
+    sensor = sensor_config(name, sensor_values(name, **faults)).make_sensor(run_seed)
     samples = {}
     for k in range(int(round(duration_s / CONTROL_DT_S)) + 1):
         t = k * CONTROL_DT_S
@@ -148,12 +115,7 @@ def in_window(stamp_ns: int, window=WINDOW) -> bool:
     return round(window[0] * 1e9) <= stamp_ns < round(window[1] * 1e9)
 
 
-#: Per sensor, a bias and an outlier size of each field (units of the field's key).
-BIAS = {"gps": {"bias_m": [1.0, -2.0, 0.5]},
-        "imu": {"orientation_bias_rad": [0.02, -0.03, 0.05],
-                "specific_force_bias_mps2": [0.3, -0.2, 0.1]},
-        "gyro": {"bias_radps": [0.01, 0.02, -0.03]},
-        "baro": {"pressure_bias_pa": [15.0]}}
+#: Per sensor, an outlier size of each field (units of the field's key).
 OUTLIERS = {"gps": {"outlier_m": 5.0},
             "imu": {"orientation_outlier_rad": 0.2, "specific_force_outlier_mps2": 3.0},
             "gyro": {"outlier_radps": 0.5},
@@ -201,15 +163,15 @@ def test_the_gps_outage_lies_on_the_mission_circle():
 ])
 def test_a_bad_fault_parameter_is_refused_in_one_line_naming_it(sensor, key, value, message):
     with pytest.raises(ParameterError) as error:
-        sensor_config(sensor, values_of(sensor, **{key: value}))
+        sensor_config(sensor, sensor_values(sensor, **{key: value}))
     assert message in str(error.value) and "\n" not in str(error.value)
 
 
 def test_an_unknown_sensor_is_refused():
     with pytest.raises(ParameterError, match="unknown sensor 'lidar'"):
-        faults_from_params("lidar", values_of("gps"))
+        faults_from_params("lidar", sensor_values("gps"))
     with pytest.raises(ParameterError, match="unknown sensor 'lidar'"):
-        sensor_config("lidar", values_of("gps"))
+        sensor_config("lidar", sensor_values("gps"))
     with pytest.raises(ParameterError, match="unknown sensor 'lidar'"):
         SensorFaults("lidar")
 
@@ -247,7 +209,7 @@ def test_a_window_is_start_included_end_excluded_on_whole_nanoseconds():
 @pytest.mark.parametrize("sensor", FAULTY_SENSORS)
 def test_without_faults_the_sensor_gives_the_clean_samples_bit_for_bit(sensor):
     spec = sensors.spec_of(sensor)
-    params = spec.params.from_params(values_of(sensor))
+    params = spec.params.from_params(sensor_values(sensor))
     plain = spec.model.seeded(params, RUN_SEED)
     faulty = sample_run(sensor)
     clean = {}
@@ -307,8 +269,8 @@ def test_a_stuck_sensor_repeats_its_last_sample_before_the_window(sensor):
 
 @pytest.mark.parametrize("sensor", FAULTY_SENSORS)
 def test_a_bias_adds_its_offset_to_every_sample_of_its_window(sensor):
-    faulty, clean, inside = faulty_and_clean(sensor, "bias", **BIAS[sensor])
-    offsets = [np.array(v) for v in BIAS[sensor].values()]
+    faulty, clean, inside = faulty_and_clean(sensor, "bias", **FAULT_BIAS[sensor])
+    offsets = [np.array(v) for v in FAULT_BIAS[sensor].values()]
     # The GPS goes through WGS84 and back: a round trip is good to well under a micrometre.
     tolerance = 1e-6 if sensor == "gps" else 1e-12
     for stamp in inside:
@@ -374,94 +336,6 @@ def test_a_sensor_stuck_from_its_first_sample_holds_that_one():
     assert samples[500_000_000] != first
 
 
-# --- the nodes -------------------------------------------------------------------------------
-
-
-NODES = {name: (sensor_node(name), sensors.spec_of(name).topic) for name in FAULTY_SENSORS}
-
-
-def feed(context, sensor: str, ticks: int, overrides: dict) -> tuple[object, list]:
-    """A sensor node on a local bus fed ``ticks`` ticks of :func:`truth`; returns it and
-    the records it published."""
-    node_class, topic = NODES[sensor]
-    bus = LocalBus()
-    node = node_class(context=context, bus=bus, parameter_overrides=[
-        Parameter("run_seed", value=RUN_SEED),
-        *(Parameter(f"faults.{k}", value=v) for k, v in overrides.items())])
-    sent: list = []
-    bus.subscribe(f"/quad/{topic}", sent.append)
-    for k in range(ticks):
-        stamp = tick_stamp_ns(k, 10, 0.001)
-        bus.publish("/quad/ground_truth/odom", conversions.odometry_from_state(truth(k * 0.01), stamp))
-        bus.publish("/quad/ground_truth/accel", conversions.accel_stamped(acceleration(k * 0.01),
-                                                                       stamp))
-        bus.drain()
-    return node, sent
-
-
-def expected_messages(sensor: str, ticks: int, overrides: dict) -> list:
-    """What the core sensor behind the same faults sends for the truth the node gets
-    (the IMU reads its attitude back from the Odometry's quaternion, as the node does)."""
-    core = sensor_config(sensor, values_of(sensor, **overrides)).make_sensor(RUN_SEED)
-    sent = []
-    for k in range(ticks):
-        stamp = tick_stamp_ns(k, 10, 0.001)
-        odom = conversions.odometry_from_state(truth(k * 0.01), stamp)
-        if not core.due(stamp * 1e-9):
-            continue
-        sample = core.measure(Truth(conversions.state_from_odometry(odom),
-                                    acceleration(k * 0.01), G))
-        sent.append(conversions.sensor_message(sensors.spec_of(sensor), sample, stamp))
-    return sent
-
-
-@pytest.mark.parametrize("sensor", FAULTY_SENSORS)
-def test_a_sensor_node_in_outage_answers_each_due_tick_with_the_core_loops_messages(
-        context, sensor):
-    overrides = {"outage_s": [0.1, 0.25], "bias_s": [0.25, 0.3],
-                 **{k: v for k, v in BIAS[sensor].items()}}
-    node, sent = feed(context, sensor, 41, overrides)
-    try:
-        expected = expected_messages(sensor, 41, overrides)
-        due = due_ticks(sensor, 41)  # every due tick answered, in the outage too
-        assert len(due) == math.floor(0.4 * rate_of(sensor)) + 1  # t = 0 to 0.4 s
-        assert [r.stamp_ns for r in sent] == [r.stamp_ns for r in expected]
-        assert [r.stamp_ns for r in sent] == [tick_stamp_ns(k, 10, 0.001) for k in due]
-        codec = codecs.CODECS[sensors.spec_of(sensor).message]
-        # Byte for byte (NaN != NaN, so not as records): the node sends the core's samples.
-        assert [codec.encode(r) for r in sent] == [codec.encode(r) for r in expected]
-        lost = [r for r in sent if 100_000_000 <= r.stamp_ns < 250_000_000]
-        assert len(lost) == sum(10 <= k < 25 for k in due) > 0
-        for record in lost:
-            if sensor == "gps":
-                assert record.status == STATUS_NO_FIX and math.isnan(record.latitude)
-                assert record.position_covariance_type == COVARIANCE_TYPE_UNKNOWN
-            elif sensor == "imu":
-                assert record.orientation_covariance[0] == -1.0
-                assert record.linear_acceleration_covariance[0] == -1.0
-            elif sensor == "baro":
-                assert math.isnan(record.fluid_pressure) and record.variance == 0.0
-            else:
-                assert record.angular_velocity_covariance[0] == -1.0
-    finally:
-        node.destroy_node()
-
-
-def test_faults_can_be_set_at_run_time_and_a_bad_window_is_refused(context):
-    node, _ = feed(context, "gps", 1, {})
-    try:
-        assert not node.config.faults.any
-        result = node.set_parameters([Parameter("faults.outage_s", value=[12.0, 22.0])])[0]
-        assert result.successful, result.reason
-        assert node.config.faults.outage == Window(12.0, 22.0)
-        assert not node.describe_parameters(["faults.outage_s"])[0].read_only
-        result = node.set_parameters([Parameter("faults.stuck_s", value=[5.0, 4.0])])[0]
-        assert not result.successful and "'faults.stuck_s'" in result.reason
-        assert node.config.faults.stuck == Window()
-    finally:
-        node.destroy_node()
-
-
 # --- the figures through a fault --------------------------------------------------------------
 
 
@@ -512,80 +386,3 @@ def test_a_run_without_faults_has_no_fault_figures():
     assert fault_figures(load_run_parameters("mission_noisy"), result) == {}
     assert fault_figures(load_run_parameters("gps_outage"), None) == {
         "faults": {"gps": {"outage": {"window_s": list(OUTAGE)}}}}
-
-
-# --- gps_outage: the targets ----------------------------------------------------------------
-#
-# These need an estimator that predicts through a fix flagged NO_FIX instead of
-# fusing it (SPEC §8).
-
-
-def outage_figures(seed: int) -> tuple[dict, object]:
-    sections = load_run_parameters("gps_outage")
-    result = simulate(sections, seed=seed)
-    return fault_figures(sections, result)["faults"]["gps"]["outage"], result
-
-
-@pytest.fixture(scope="module")
-def outage_runs():
-    return {seed: outage_figures(seed) for seed in TARGET_SEEDS}
-
-
-@pytest.mark.parametrize("seed", TARGET_SEEDS)
-def test_gps_outage_is_flown_on_prediction_and_recovers(outage_runs, seed):
-    figures, result = outage_runs[seed]
-    print(seed, {k: v for k, v in figures.items() if k != "window_s"})
-    assert figures["samples"] == 1000  # 10 s at the control rate
-    assert figures["max_error_m"] < 1.0
-    assert figures["inside_3sigma"] is True  # the 3σ band holds the truth at every sample
-    assert figures["recovery_s"] is not None and figures["recovery_s"] <= 5.0
-    # The position covariance grows through the outage, and once fixes return it
-    # gives back at least three quarters of that growth within 5 s.
-    inside = (result.time_s >= OUTAGE[0] - 1e-9) & (result.time_s < OUTAGE[1] - 1e-9)
-    sigma = np.sqrt(result.covariance[inside][:, [0, 1, 2], [0, 1, 2]])
-    assert np.all(np.diff(sigma, axis=0) >= -1e-12)
-    assert figures["sigma_end_m"] > 1.3 * figures["sigma_start_m"]
-    after = np.flatnonzero(result.time_s >= OUTAGE[1] + 5.0 - 1e-9)[0]
-    sigma_after = np.max(np.sqrt(np.diag(result.covariance[after])[0:3]))
-    growth = figures["sigma_end_m"] - figures["sigma_start_m"]
-    assert sigma_after - figures["sigma_start_m"] < 0.25 * growth
-    assert result.metrics()["landing_error_m"] < 0.2
-
-
-def test_gps_outage_through_the_graph_marks_the_fixes_and_agrees_with_the_core(tmp_path):
-    duration = OUTAGE[1] + 6.0
-    out = tmp_path / "out"
-    stdout = io.StringIO()
-    with contextlib.redirect_stdout(stdout):
-        code = cli.main(["run", "gps_outage", "--out", str(out), "--quiet", "--no-plots",
-                         "--seed", "0", "--duration", str(duration)])
-    assert code == 0
-    figures = json.loads((out / "metrics.json").read_text())
-    assert figures["ended"] is None and figures["scenario"] == "gps_outage"
-    fixes = {}  # the first of each stamp (a tick offered again repeats its messages)
-    for record in read_bag(out / "bag"):
-        if record.topic == "/quad/gps/fix":
-            stamp = record.message.header.stamp
-            fixes.setdefault(stamp.sec * 1_000_000_000 + stamp.nanosec, record.message)
-    stamps, fixes = list(fixes), list(fixes.values())
-    assert stamps == [k * 100_000_000 for k in range(int(duration * 10) + 1)]
-    for stamp, fix in zip(stamps, fixes):
-        lost = in_window(stamp, OUTAGE)
-        assert (fix.status.status == STATUS_NO_FIX) == lost, stamp
-        assert (fix.position_covariance_type == COVARIANCE_TYPE_UNKNOWN) == lost, stamp
-        assert all(math.isnan(v) for v in (fix.latitude, fix.longitude, fix.altitude)) == lost
-    assert sum(in_window(s, OUTAGE) for s in stamps) == 100
-    # The graph flies what the core loop flies, and reports the same figures.
-    plan = plan_run("gps_outage", seed=0, duration_s=duration)
-    core = simulate(plan.sections, seed=0, duration_s=duration)
-    core_figures = fault_figures(plan.sections, core)["faults"]["gps"]["outage"]
-    graph_figures = figures["faults"]["gps"]["outage"]
-    assert graph_figures.keys() == core_figures.keys()
-    for key, value in core_figures.items():
-        if isinstance(value, float):
-            assert graph_figures[key] == pytest.approx(value, abs=1e-9), key
-        else:
-            assert graph_figures[key] == value, key
-    assert graph_figures["max_error_m"] < 1.0 and graph_figures["inside_3sigma"] is True
-    assert "gps outage [40, 50) s: max error" in stdout.getvalue()
-

@@ -13,7 +13,8 @@
 # limitations under the License.
 
 """The SE(3) law (``controller.law: se3``): its algebra and signs against the model's
-derivative, its refusals, and its flights of the course mission in the core loop.
+derivative, its refusals, and its flights of the course mission in the core loop
+(the controller node flying it: ``nodes/test_se3.py``).
 
 Measured with the shipped gains (the bounds below leave a margin): on ``mission``
 (ground truth, no wind) tracking rmse 0.0151 m, largest error 0.066 m, landed
@@ -26,7 +27,6 @@ import math
 
 import numpy as np
 import pytest
-from rclpy.parameter import Parameter
 from scipy.spatial.transform import Rotation
 
 from quad_ros.core.closed_loop import simulate
@@ -309,28 +309,3 @@ def test_noisy_mission_on_the_estimate_in_the_wind(noisy_mission):
     v, gamma = result.vehicle, result.gamma
     assert gamma.min() >= v.gamma_min and gamma.max() <= v.gamma_max
     assert m["input_saturation_pct"] == 0.0
-
-
-# --- through the controller node ------------------------------------------------------
-
-
-def test_the_controller_node_flies_se3_when_told_at_start(context):
-    from quad_ros.nodes.controller import ControllerNode
-
-    node = ControllerNode(context=context, namespace="se3_probe",
-                          parameter_overrides=[Parameter("law", value="se3")])
-    try:
-        built = node.config.law.law
-        assert isinstance(built, Se3Law) and built.name == "se3"
-        assert {name: getattr(built, name) for name in GAINS} == GAINS
-        assert node.get_parameter("law").value == "se3"
-        # Its gains are the ones applied at run time; the LQR's are not read.
-        describe = node.describe_parameters(["se3.kp_attitude", "q_diag"])
-        assert not describe[0].read_only and describe[1].read_only
-        assert describe[0].additional_constraints == "3 numbers, each >= 0"
-        # The node's own law answers as the core one does.
-        state = hovering((0.0, 0.0, 4.9), (0.01, 0.0, 0.0))
-        setpoint = at([0.0, 0.0, 5.0])
-        assert node.config.law.track(state, setpoint) == law().track(state, setpoint)
-    finally:
-        node.destroy_node()

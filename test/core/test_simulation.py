@@ -36,11 +36,6 @@ def mission():
     return run_scenario("mission", seed=0)
 
 
-@pytest.fixture(scope="module")
-def mission_noisy():
-    return run_scenario("mission_noisy", seed=0)
-
-
 def test_mission_on_ground_truth_tracks_within_0_15_m(mission):
     figures = mission.metrics()
     # Issue targets (Q3): ≥ 99 % of samples within 0.15 m, rmse ≤ 0.05 m.

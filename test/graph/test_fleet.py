@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Several vehicles on one lockstep clock, and the benchmark command."""
+"""Several vehicles on one lockstep clock."""
 
 from __future__ import annotations
 
@@ -71,25 +71,3 @@ def test_noisy_vehicles_get_their_own_noise():
 def test_zero_vehicles_is_refused():
     with pytest.raises(ParameterError, match="vehicles"):
         plan_run("mission", vehicles=0)
-
-
-def test_bench_quick_writes_the_figures(tmp_path):
-    out = tmp_path / "bench.json"
-    assert cli.main(["bench", "--quick", "--profile", "--runs", "1", "--duration", "1",
-                     "--json", str(out)]) == 0
-    report = json.loads(out.read_text())
-    for key in ("rtf_core", "rtf_in_process", "graph_overhead", "round_latency_ms"):
-        assert key in report
-    assert report["rtf_core"] > 0 and report["rtf_in_process"] > 0
-    assert report["graph_overhead"] == pytest.approx(report["rtf_core"] / report["rtf_in_process"])
-    assert report["round_latency_ms"]["p99"] >= report["round_latency_ms"]["p50"] > 0
-    # Each median is of the runs listed beside it.
-    for key in ("rtf_core", "rtf_in_process"):
-        assert len(report["every_run"][key]) == report["runs_per_figure"] == 1
-        assert report[key] == report["every_run"][key][0]
-    # The profile times the roles' callbacks; together they fit in a tick's wall time.
-    profile = dict(report["profile_us_per_tick"])
-    tick_us = profile.pop("(wall time of a tick)")
-    for role in ("plant.", "estimator.", "controller.", "gyro.", "Recorder"):
-        assert any(name.startswith(role) for name in profile), role
-    assert 0 < sum(profile.values()) < tick_us

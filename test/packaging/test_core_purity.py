@@ -53,3 +53,17 @@ def test_importing_the_whole_core_loads_no_ros_module():
             + "print(','.join(bad))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_the_cores_tests_run_without_rclpy():
+    # test/core holds the tests of the numerical core alone: collecting them, with
+    # their fixtures and helpers, loads no rclpy (messages they may build, as the
+    # core's callers do).
+    tests = Path(__file__).resolve().parents[1]
+    code = ("import sys, pytest\n"
+            f"code = pytest.main(['--collect-only', '-q', '-p', 'no:cacheprovider', "
+            f"{str(tests / 'core')!r}])\n"
+            "print(code, sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=tests.parent).stdout
+    assert out.strip().splitlines()[-1] == "0 []", out[-2000:]

@@ -13,8 +13,9 @@
 # limitations under the License.
 
 """The package's layout holds: no import cycle, no private name used across modules,
-imports at the top of a module unless a comment says what waiting saves, and the
-command's help quick.
+imports at the top of a module unless a comment says what waiting saves, the
+command's help quick, and a node's start free of the pole-placing controller's
+python-control.
 
 Read from the source with :mod:`ast`, every import statement counts, wherever it
 is (a function-level import is a dependency too).
@@ -31,6 +32,7 @@ from pathlib import Path
 import pytest
 
 import quad_ros
+from quad_ros.ros import registry
 
 PACKAGE = Path(quad_ros.__file__).parent
 ROOT = PACKAGE.parent
@@ -178,3 +180,14 @@ def test_help_imports_no_numpy_rclpy_or_dask(argv):
                          check=True, cwd=ROOT).stdout
     print(f"quad-ros {' '.join(argv)}: {time.perf_counter() - started:.2f} s")
     assert out.strip().splitlines()[-1] == "[]"
+
+
+def test_no_node_but_a_pole_placing_controller_imports_python_control():
+    # python-control takes seconds to import (it brings matplotlib): a node process
+    # started by hand must not wait for it.
+    code = ("import sys, quad_ros.nodes.{m}; "
+            "print('control' in sys.modules, 'matplotlib' in sys.modules)")
+    for module in {entry.module.rsplit(".", 1)[1] for entry in registry.NODES.values()}:
+        found = subprocess.run([sys.executable, "-c", code.format(m=module)],
+                               capture_output=True, text=True, check=True).stdout.split()
+        assert found == ["False", "False"], module

@@ -14,8 +14,10 @@
 
 """Quality targets of the four studies, on the core closed loop, for seeds 0-4.
 
-The core loop reproduces the node graph's numbers, so these are the graph's
-figures too. Targets:
+The core loop reproduces the node graph's numbers (``test_graph.py`` holds it
+to 1e-9), so these are the graph's figures: whole flights, here without the
+cost of the middleware (the figures' building blocks: ``core/test_flight_metrics.py``).
+Targets:
 
 - ``mission`` (Q3, feedback on ground truth), default profile: at least 99 %
   of the samples within 0.15 m of the reference, tracking rmse at most 0.05 m.
@@ -96,69 +98,6 @@ def assert_completes_and_lands(result, scenario, profile):
     figures = result.metrics()
     assert figures["first_touchdown_speed_mps"] is not None
     return figures
-
-
-# --- the NEES band ----------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("dof, confidence, low, high", [
-    # Two-sided quantiles from the χ² tables.
-    (12, 0.95, 4.404, 23.337),
-    (3, 0.95, 0.216, 9.348),
-    (2, 0.95, 0.0506, 7.378),
-    (1, 0.95, 0.000982, 5.024),
-    (12, 0.99, 3.074, 28.300),
-])
-def test_nees_band_is_the_chi_square_quantiles(dof, confidence, low, high):
-    band = metrics.nees_band(dof, confidence)
-    assert band == pytest.approx((low, high), rel=2e-3)  # the tables' rounding
-
-
-def test_nees_band_of_a_mean_narrows_around_the_dof():
-    # The mean of 40 runs of 12 dof: χ²(480)/40.
-    assert metrics.nees_band(12, 0.95, samples=40) == pytest.approx((10.530, 13.565), abs=1e-3)
-    assert metrics.nees_band(12, samples=5) == pytest.approx((8.096, 16.660), abs=1e-3)
-    widths = [np.subtract(*metrics.nees_band(12, samples=n)[::-1]) for n in (1, 10, 100, 1000)]
-    assert all(a > b for a, b in zip(widths, widths[1:]))
-    low, high = metrics.nees_band(12, samples=10_000)
-    assert low < 12.0 < high and high - low < 0.2
-
-
-@pytest.mark.parametrize("kwargs", [{"dof": 0}, {"dof": 2.5}, {"dof": 12, "samples": 0},
-                                    {"dof": 12, "confidence": 1.0},
-                                    {"dof": 12, "confidence": 0.0}])
-def test_nees_band_rejects_bad_arguments(kwargs):
-    with pytest.raises(ValueError):
-        metrics.nees_band(**kwargs)
-
-
-def test_nees_inside_pct_is_the_confidence_for_a_consistent_filter():
-    rng = np.random.default_rng(7)
-    root = rng.normal(size=(12, 12))
-    P = 0.01 * (root @ root.T / 12 + 0.1 * np.eye(12))  # small: no yaw error to wrap
-    errors = rng.standard_normal((40_000, 12)) @ np.linalg.cholesky(P).T
-    covariance = np.broadcast_to(P, (len(errors), 12, 12))
-    state = np.zeros((len(errors), 12))
-    consistent = metrics.nees_series(state, errors, covariance)
-    assert metrics.nees_inside_pct(consistent) == pytest.approx(95.0, abs=0.5)
-    # A filter that claims twice the variance puts its NEES under the band,
-    # one that claims half of it over the band.
-    assert metrics.nees_inside_pct(consistent / 2) < 80.0
-    assert metrics.nees_inside_pct(consistent * 2) < 80.0
-
-
-def test_touchdown_is_the_landing_impact_not_a_later_hop():
-    z = np.r_[0.0, 0.0, np.linspace(0.0, 2.0, 20)[1:], np.linspace(2.0, 0.02, 20), 0.0,
-              0.0, 3e-4, 0.0, 0.0]
-    state = np.zeros((len(z), 12))
-    state[:, 2] = z
-    state[:, 5] = -0.01  # hops are slow
-    impact = len(z) - 5  # the first sample at z = 0 after the descent
-    state[impact - 1, 5] = -0.12
-    figures = metrics.landing_metrics(np.arange(len(z)) * 0.1, state, np.zeros(3))
-    assert figures["touchdown_speed_mps"] == pytest.approx(0.12)
-    assert figures["touchdown_time_s"] == pytest.approx(impact * 0.1)
-    assert figures["first_touchdown_speed_mps"] == pytest.approx(0.12)
 
 
 # --- Q3: the mission on ground truth, default profile --------------------------------------
