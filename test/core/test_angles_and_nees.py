@@ -172,7 +172,8 @@ def test_consistency_check_passes_a_right_covariance_and_fails_a_wrong_one():
     one_sample = metrics.nees_band(12)
     held_by_one_sample_band = 0
     effective = []
-    for _ in range(200):
+    rounds = 200
+    for _ in range(rounds):
         errors = ar1(rng, 0.99, (10_000, 12))
         nees = np.sum(errors ** 2, axis=1)  # P = I: eᵀP⁻¹e
         right = metrics.nees_consistency(nees)
@@ -190,7 +191,7 @@ def test_consistency_check_passes_a_right_covariance_and_fails_a_wrong_one():
     assert share["1.5x too large"].get("cautious", 0.0) >= 0.99
     assert share["1.5x too small"].get("overconfident", 0.0) >= 0.99
     # The one-sample band [4.40, 23.34] cannot tell: it holds every cautious mean.
-    assert held_by_one_sample_band == 200
+    assert held_by_one_sample_band == rounds
 
 
 def test_consistency_figures_of_a_known_series():

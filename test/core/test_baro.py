@@ -314,7 +314,11 @@ def test_the_mission_flies_on_the_barometer_with_every_sample_fused(missions):
     result = missions["with"]
     counts = result.extra["estimator_counts"]
     ticks = len(result.time_s)
-    assert counts["baro_accepted"] == due_samples(20.0, ticks, 0.01) == len(range(0, ticks, 5))
+    rates = load_profile("default", "baro")
+    rate_hz, period_s = rates["baro_rate_hz"], 1.0 / rates["control_rate_hz"]
+    every = round(rates["control_rate_hz"] / rate_hz)  # ticks between two samples
+    assert counts["baro_accepted"] == due_samples(rate_hz, ticks, period_s) == len(
+        range(0, ticks, every))
     assert counts["baro_rejected"] == 0
     assert not any(v for k, v in counts.items() if k.endswith("_rejected"))
     dof, _, nis = result.extra["nis"]["baro"]

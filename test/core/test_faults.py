@@ -339,9 +339,13 @@ def test_a_sensor_stuck_from_its_first_sample_holds_that_one():
 # --- the figures through a fault --------------------------------------------------------------
 
 
+#: The synthetic series: 10 s at 100 Hz.
+SYNTHETIC_DT_S, SYNTHETIC_S = 0.01, 10.0
+
+
 def synthetic(error_x, sigma_x):
     """Truth at rest, estimate off by ``error_x`` along x, σ ``sigma_x`` on each axis."""
-    t = np.arange(0, 1001) * 0.01
+    t = np.arange(0, round(SYNTHETIC_S / SYNTHETIC_DT_S) + 1) * SYNTHETIC_DT_S
     state = np.zeros((t.size, 12))
     estimate = state.copy()
     estimate[:, 0] = error_x(t)
@@ -360,7 +364,7 @@ def test_window_figures_against_a_known_error():
 
     t, state, estimate, covariance = synthetic(error, lambda t: np.where(t < 4, 0.2, 0.1))
     figures = window_metrics(t, state, estimate, covariance, Window(2.0, 4.0))
-    assert figures["samples"] == 200
+    assert figures["samples"] == round((4.0 - 2.0) / SYNTHETIC_DT_S)  # the ticks of [2, 4)
     assert figures["max_error_m"] == pytest.approx(0.498, abs=1e-9)
     assert figures["max_sigma_ratio"] == pytest.approx(0.498 / 0.2, abs=1e-9)
     assert figures["inside_3sigma"] is True

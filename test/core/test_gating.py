@@ -287,32 +287,43 @@ def test_the_filter_predicts_through_refused_fixes_and_the_position_covariance_g
     assert np.trace(f.P[0:3, 0:3]) < variances[-1]
 
 
+#: The fixes without a fix, by sim time [start, end), s, and the run's length.
+NO_FIX_S = (10.0, 13.0)
+LOST_RUN_S = 20.0
+
+
 def test_the_core_loop_flies_fixes_without_a_fix_on_prediction(monkeypatch):
-    # From 10 s to 13 s every fix says NO_FIX and puts the vehicle 1 km east (what a
+    # Every fix of NO_FIX_S says NO_FIX and puts the vehicle 1 km east (what a
     # receiver without a fix might send): none is fused, and the estimate stays close.
     measure = GpsSensor.measure
 
     def lost(self, truth):
         fix = measure(self, truth)
-        if 10.0 <= self.schedule.next_time_s - self.schedule.period_s < 13.0:
+        if NO_FIX_S[0] <= self.schedule.next_time_s - self.schedule.period_s < NO_FIX_S[1]:
             lat, lon, alt = enu_to_fix(np.add(truth.state[0:3], (1000.0, 0.0, 0.0)),
                                        self.params.datum)
             return GpsFix(lat, lon, alt, fix.covariance_enu_m2, status=STATUS_NO_FIX)
         return fix
 
     monkeypatch.setattr(GpsSensor, "measure", lost)
-    result = simulate(load_run_parameters("mission_noisy"), seed=0, duration_s=20.0)
+    sections = load_run_parameters("mission_noisy")
+    result = simulate(sections, seed=0, duration_s=LOST_RUN_S)
     counts = result.extra["estimator_counts"]
-    assert counts["gps_rejected_no_fix"] == counts["gps_rejected"] == 30
-    assert counts["gps_accepted"] == 201 - 30
+    # The fixes of the run (t = 0 to its end) and of the window, at the GPS's rate.
+    rate_hz = load_profile("default", "gps")["gps_rate_hz"]
+    fixes = math.floor(LOST_RUN_S * rate_hz + 1e-9) + 1
+    lost_fixes = round((NO_FIX_S[1] - NO_FIX_S[0]) * rate_hz)
+    assert counts["gps_rejected_no_fix"] == counts["gps_rejected"] == lost_fixes
+    assert counts["gps_accepted"] == fixes - lost_fixes
     error = np.linalg.norm(result.estimate[:, 0:3] - result.state[:, 0:3], axis=1)
     print("largest estimate error, m:", error.max())
     assert error.max() < 0.5
     # The position variance grows through the gap, and shrinks again once fixes return.
     variance = np.trace(result.covariance[:, 0:3, 0:3], axis1=1, axis2=2)
-    gap = variance[1000:1300]  # t = 10 s to 12.99 s: the fixes are refused
+    start, end = (int(np.searchsorted(result.time_s, t - 1e-9)) for t in NO_FIX_S)
+    gap = variance[start:end]  # the ticks of the window: the fixes are refused
     assert np.all(np.diff(gap) > 0.0) and gap[-1] > 1.4 * gap[0]
-    assert variance[1300] < 0.99 * gap[-1]  # the fix of t = 13 s is fused
+    assert variance[end] < 0.99 * gap[-1]  # the fix at the window's end is fused
 
 
 # --- counts and schedules --------------------------------------------------------------------

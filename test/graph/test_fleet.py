@@ -24,6 +24,7 @@ import pytest
 from quad_ros import cli
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.closed_loop import run_scenario
+from quad_ros.core.params.files import load_profile
 from quad_ros.run.plan import plan_run
 
 DURATION_S = 4.0
@@ -40,7 +41,7 @@ def fleet(tmp_path_factory):
 
 def test_each_vehicle_has_its_namespace_and_one_clock_is_shared(fleet):
     counts = fleet["message_counts"]
-    ticks = int(round(DURATION_S / 0.01)) + 1
+    ticks = plan_run("mission", vehicles=3, duration_s=DURATION_S).ticks
     # A tick offered again (its command late, on a busy machine) is recorded again.
     again = {ns: fleet["node_counts"][f"{ns}/plant"]["ticks_offered_again"]
              for ns in ("/quad1", "/quad2", "/quad3")}
@@ -53,7 +54,7 @@ def test_each_vehicle_has_its_namespace_and_one_clock_is_shared(fleet):
 
 def test_vehicles_start_apart_and_fly_the_same_path_moved(fleet):
     alone = run_scenario("mission", duration_s=DURATION_S).state[-1, 0:3]
-    spacing = 3.0  # vehicle_spacing_m of the default profile
+    spacing = load_profile("default", "plant")["vehicle_spacing_m"]
     for i, (name, figures) in enumerate(sorted(fleet["vehicles"].items())):
         expected = alone + np.array([i * spacing, 0.0, 0.0])
         assert np.allclose(figures["final_position_m"], expected, atol=1e-9), name

@@ -80,6 +80,18 @@ TICKS_PER_SAMPLE = {
     for name in sensors.NAMES}
 
 
+def every_tick(run: Run, t: np.ndarray) -> bool:
+    """``t`` holds each tick of the run's scenario once, from 0 to its end."""
+    period = run.plan.control_period_s
+    return (len(t) == run.plan.ticks and abs(t[-1] - run.plan.duration_s) <= period / 2
+            and np.allclose(t, np.arange(len(t)) * period, rtol=0, atol=1e-12))
+
+
+def samples_over(duration_s: float, rate_hz: float) -> int:
+    """How many samples a sensor of ``rate_hz`` takes from t = 0 to ``duration_s``."""
+    return int(np.floor(duration_s * rate_hz + 1e-9)) + 1
+
+
 def ticks_with(topic: str, ticks: int) -> range:
     """The ticks at which a run of ``ticks`` ticks records ``topic`` (a per-tick
     topic's or a sensor's)."""
@@ -273,7 +285,7 @@ def short_processes(tmp_path_factory):
 
 def test_hover_stays_put(hover):
     t, x = hover.truth()
-    assert len(t) == hover.plan.ticks == 1001
+    assert every_tick(hover, t)
     assert np.array_equal(x[0], [0, 0, 5, 0, 0, 0, 0, 0, 0, 0, 0, 0])
     assert np.max(np.abs(x - x[0])) < 1e-9
     assert np.allclose(hover.commands(), VEHICLE.hover_gamma, rtol=0, atol=1e-15)
@@ -281,7 +293,7 @@ def test_hover_stays_put(hover):
 
 def test_free_fall_follows_the_analytic_curve_then_rests_on_the_ground(free_fall):
     t, x = free_fall.truth()
-    assert len(t) == free_fall.plan.ticks == 301
+    assert every_tick(free_fall, t)
     assert np.all(free_fall.commands() == 0.0)
     airborne = free_fall_height(t) > 0
     assert 100 < airborne.sum() < len(t) - 100  # it does touch down within the run
@@ -309,7 +321,7 @@ def test_free_fall_touchdown_is_the_impact_between_two_ticks(free_fall):
 
 def test_yaw_spin_accelerates_at_1_radps2_at_constant_height(yaw_spin):
     t, x = yaw_spin.truth()
-    assert len(t) == yaw_spin.plan.ticks == 501
+    assert every_tick(yaw_spin, t)
     assert np.max(np.abs(np.unwrap(x[:, 8]) - 0.5 * t ** 2)) < 1e-9
     assert np.max(np.abs(x[:, 11] - t)) < 1e-9      # ψ̇ = t
     assert np.max(np.abs(x[:, 2] - 5.0)) < 1e-9
@@ -333,8 +345,7 @@ def test_linear_vs_nonlinear_records_both_plants_on_the_same_commands(linear_vs_
     run = linear_vs_nonlinear
     t, nonlinear = run.truth()
     t_lin, linear = run.truth(f"{NS}/linear/ground_truth/odom")
-    assert len(t) == len(t_lin) == run.plan.ticks == 501
-    assert np.array_equal(t, t_lin)
+    assert every_tick(run, t) and np.array_equal(t, t_lin)
     gamma = VEHICLE.hover_gamma + np.array([0.01, 0.0, 0.0, 0.0])
     commands = run.commands()
     assert len(commands) == run.plan.ticks
@@ -414,7 +425,8 @@ def test_noisy_mission_tracks_on_the_estimate_within_the_measured_bounds(noisy):
     assert figures["touchdown_time_s"] == core["touchdown_time_s"]
     t, x = noisy.truth()
     landed = t >= figures["touchdown_time_s"]
-    assert landed.sum() > 200 and np.all(x[landed, 2] == 0.0)
+    # At rest from the touchdown to the end, two seconds and more.
+    assert landed.sum() * noisy.plan.control_period_s > 2.0 and np.all(x[landed, 2] == 0.0)
     assert figures["final_position_m"][2] == 0.0
     assert np.linalg.norm(np.subtract(figures["final_position_m"][0:2], [2.5, 2.5])) <= 0.1
 
@@ -430,6 +442,7 @@ def test_the_accelerometer_truth_is_under_the_wind_published_with_it(noisy):
     by_stamp = {name: {stamp_ns(m): m for m in noisy.messages(f"{NS}/{name}")}
                 for name in ("ground_truth/accel", "wind", "rotor_cmd")}
     commands = by_stamp["rotor_cmd"]
+    redraw_ns = round(noisy.plan.values("plant")["wind.random_period_s"] * 1e9)
     airborne = mismatches = redraws = 0
     previous = None
     for msg in noisy.messages(f"{NS}/ground_truth/odom"):
@@ -441,11 +454,13 @@ def test_the_accelerometer_truth_is_under_the_wind_published_with_it(noisy):
             expected = derivative(list(x), list(gamma), VEHICLE, (w.x, w.y, w.z))[3:6]
             a = by_stamp["ground_truth/accel"][stamp].accel.linear
             airborne += 1
-            redraws += stamp % 100_000_000 == 0
+            redraws += stamp % redraw_ns == 0
             mismatches += not np.allclose([a.x, a.y, a.z], expected, rtol=0, atol=1e-9)
         previous = stamp
     print({"airborne ticks": airborne, "at redraws": redraws, "mismatches": mismatches})
-    assert airborne > 9000 and redraws > 900
+    # Most of the flight is airborne, and so are most redraws.
+    assert airborne > 0.9 * noisy.plan.ticks
+    assert redraws > 0.9 * airborne * noisy.plan.control_period_s / (redraw_ns * 1e-9)
     assert mismatches == 0
 
 
@@ -502,7 +517,9 @@ def test_graph_reproduces_the_core_closed_loop(short_a):
     counts = short_a.outcome.node_counts[f"{NS}/estimator"]
     expected = core.extra["estimator_counts"]
     assert {key: counts[key] for key in expected} == expected
-    assert expected["gps_accepted"] == 31 and expected["imu_specific_force_accepted"] == 300
+    # Every fix, and every specific force but tick 0's (no command applied before it).
+    assert expected["gps_accepted"] == len(ticks_with(f"{NS}/gps/fix", short_a.plan.ticks))
+    assert expected["imu_specific_force_accepted"] == short_a.plan.ticks - 1
     assert not any(v for k, v in counts.items() if "rejected" in k or k == "callback_errors")
 
 
@@ -605,9 +622,10 @@ def test_slow_sensors_make_the_estimator_follow_clock_in_one_process_or_many(tmp
         runs.append(Run(plan, out))
     one, many = runs
     topic = f"{NS}/estimate/odom"
-    assert len(one.canonical(topic)) == one.plan.ticks == 51
+    assert len(one.canonical(topic)) == one.plan.ticks  # every tick estimated
     assert many.canonical(topic) == one.canonical(topic)
-    assert len(one.raw[f"{NS}/imu/data"][1]) == 26  # t = 0, 0.02, …, 0.5
+    imu_rate = one.plan.sections["/**"]["imu_rate_hz"]
+    assert len(one.raw[f"{NS}/imu/data"][1]) == samples_over(one.plan.duration_s, imu_rate)
 
 
 def test_processes_run_completes_every_tick(short_processes):
@@ -619,7 +637,8 @@ def test_processes_run_completes_every_tick(short_processes):
     for tick in range(plan.ticks):
         for _, _, topic in plan.tick_outputs(round(tick * plan.control_period_s * 1e9)):
             sent[topic] = sent.get(topic, 0) + 1
-    assert sent[f"{NS}/gps/fix"] == len(range(0, plan.ticks, 10))  # 10 Hz
+    gps_rate = plan.values("gps")["gps_rate_hz"]
+    assert sent[f"{NS}/gps/fix"] == samples_over(plan.duration_s, gps_rate)
     for name in plan.final_topics():
         _, count = info["topics"][name]
         assert count >= sent[name], name
@@ -631,10 +650,11 @@ def test_processes_run_completes_every_tick(short_processes):
 def test_every_spec_topic_is_recorded_with_its_type_count_and_qos(noisy):
     info = bag_info(noisy.bag)
     ticks = noisy.plan.ticks
-    assert ticks == 9998
     expected = {name: len(ticks_with(name, ticks)) for name in INTERFACE_TOPICS}
-    assert expected[f"{NS}/gps/fix"] == len(range(0, ticks, 10))  # 10 Hz
-    assert expected[f"{NS}/baro/pressure"] == len(range(0, ticks, 5))  # 20 Hz
+    for sensor in ("gps", "baro"):  # the slower sensors, by time rather than by ticks
+        rate = noisy.plan.values(sensor)[f"{sensor}_rate_hz"]
+        topic = f"{NS}/{sensors.spec_of(sensor).topic}"
+        assert expected[topic] == samples_over(noisy.plan.duration_s, rate), sensor
     expected[f"{NS}/path"] = 1
     for name, msgtype in INTERFACE_TOPICS.items():
         assert name in info["topics"], name
@@ -660,7 +680,8 @@ def test_stamps_are_sim_time_from_zero(noisy):
         stamps = [stamp_ns(m) for m in noisy.messages(name)]
         assert stamps == [k * TICK_NS for k in ticks_with(name, ticks)], name
     gps = [stamp_ns(m) for m in noisy.messages(f"{NS}/gps/fix")]
-    assert gps == [k * TICK_NS for k in range(0, ticks, 10)]
+    gps_period_ns = round(1e9 / noisy.plan.values("gps")["gps_rate_hz"])
+    assert gps == list(range(0, clock[-1] + 1, gps_period_ns))
     path = noisy.messages(f"{NS}/path")[0]
     assert stamp_ns(path) == 0
     planned = [stamp_ns(p) for p in path.poses]
@@ -744,9 +765,12 @@ def test_metrics_json_equals_the_array_figures_of_every_recorded_tick(noisy):
     assert written["final_position_m"] == pytest.approx(list(state[-1, 0:3]), rel=1e-12)
 
     # The series kept for the plots: evenly thinned, the first and last tick kept.
+    plot_ticks = 100
     recorded = read_run(noisy.bag, scenario="mission_noisy", seed=0, vehicle=vehicle,
-                        plot_ticks=100)
-    assert recorded.ticks == len(ticks) and 50 <= len(recorded.time_s) <= 101
+                        plot_ticks=plot_ticks)
+    # Thinned by a whole stride: between half the ticks asked for and one more (the last).
+    assert recorded.ticks == len(ticks)
+    assert plot_ticks // 2 <= len(recorded.time_s) <= plot_ticks + 1
     index = np.rint(recorded.time_s / noisy.plan.control_period_s).astype(int)
     assert index[0] == 0 and recorded.time_s[-1] == time_s[-1]
     assert set(np.diff(index[:-1])) == {recorded.stride}

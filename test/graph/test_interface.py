@@ -209,7 +209,8 @@ def test_a_late_echo_gets_fresh_messages_and_a_default_publisher_commands_the_pl
 
 
 def test_a_second_command_publisher_in_lockstep_is_dropped_and_counted(tool, tmp_path):
-    child = start_run(tmp_path / "out", "--duration", "20")
+    plan = plan_run("mission_noisy", duration_s=20.0)
+    child = start_run(tmp_path / "out", "--duration", str(plan.duration_s))
     try:
         now = sim_time_follower(tool)
         tool.spin_until(lambda: now[0] >= 0.5, what="the run to start")
@@ -232,9 +233,11 @@ def test_a_second_command_publisher_in_lockstep_is_dropped_and_counted(tool, tmp
     figures = json.loads((tmp_path / "out" / "metrics.json").read_text())
     plant = figures["node_counts"][f"{NS}/plant"]
     dropped = plant["commands_stale"] + plant["commands_duplicate"]
-    # One command stepped each tick, no tick twice: the second commander's (or, where
-    # it came first, the controller's) went to the drop count.
-    assert plant["commands_accepted"] == 2000 and figures["sim_time_s"] == pytest.approx(20.0)
+    # One command stepped each tick but the last (whose command moves nothing), no tick
+    # twice: the second commander's (or, where it came first, the controller's) went
+    # to the drop count.
+    assert plant["commands_accepted"] == plan.ticks - 1
+    assert figures["sim_time_s"] == pytest.approx(plan.duration_s)
     assert sent == 20 and dropped >= sent // 2, plant
     assert figures["rejected_commands"] == dropped
     # Rotors off for a tick would have shown: the mission flew as usual.
@@ -243,7 +246,9 @@ def test_a_second_command_publisher_in_lockstep_is_dropped_and_counted(tool, tmp
 
 def test_the_example_pd_controller_flies_the_mission_in_place_of_the_built_in_one(tmp_path):
     """``--without controller`` and the shipped plain-rclpy PD node in its place."""
-    child = start_run(tmp_path / "out", "--without", "controller", "--duration", "40")
+    plan = plan_run("mission_noisy", duration_s=40.0)
+    child = start_run(tmp_path / "out", "--without", "controller", "--duration",
+                      str(plan.duration_s))
     example = subprocess.Popen(
         [sys.executable, str(ROOT / "examples" / "pd_controller.py"), "--ros-args",
          "-r", "__ns:=/quad", "-p", "use_sim_time:=true"],
@@ -260,7 +265,7 @@ def test_the_example_pd_controller_flies_the_mission_in_place_of_the_built_in_on
     assert figures["ended"] is None
     assert figures["tracking_rmse_m"] < 0.15 and figures["tracking_max_error_m"] < 0.4
     info = bag_info(tmp_path / "out" / "bag")
-    assert info["topics"][f"{NS}/rotor_cmd"][1] >= 4001  # one command per tick, 40 s
+    assert info["topics"][f"{NS}/rotor_cmd"][1] >= plan.ticks  # one command per tick
 
 
 # --- ros2 param set: every writable parameter during a lockstep run -----------------------

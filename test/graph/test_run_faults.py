@@ -33,6 +33,7 @@ import pytest
 from quad_ros import cli
 from quad_ros.cli import run as cli_run
 from quad_ros.ros.domain import DomainBusy, DomainClaim, domain_id
+from quad_ros.run.plan import plan_run
 
 from helpers import NS, ROOT, check_readable_bag, subprocess_env, wait_for_exit
 
@@ -147,7 +148,7 @@ def test_no_node_process_outlives_the_bringup_whatever_signal_ends_it(tmp_path, 
     run = Bringup(tmp_path / "out", "--processes")
     run.wait_for_line("[quad.plant]: started")
     nodes = run.node_pids()
-    assert len(nodes) == 7  # plant, three sensors, estimator, controller, reference
+    assert len(nodes) == len(plan_run("mission_noisy").roles)  # a process per node
     run.child.send_signal(signum)
     run.finish()
     left = wait_for_exit(nodes.values(), timeout_s=30.0)

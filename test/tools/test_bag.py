@@ -120,9 +120,9 @@ def test_round_trip_keeps_bytes_counts_and_order(mission_bag):
 
 
 def test_read_bag_deserialises_field_values(mission_bag):
-    path, _ = mission_bag
+    path, written = mission_bag
     messages = read_bag(path)
-    assert len(messages) == 211
+    assert len(messages) == sum(len(items) for items in written.values())
     assert [m.timestamp_ns for m in messages] == sorted(m.timestamp_ns for m in messages)
     odom = [m for m in messages if m.topic == "/quad/ground_truth/odom"]
     assert {m.msgtype for m in odom} == {"nav_msgs/msg/Odometry"}
@@ -132,7 +132,7 @@ def test_read_bag_deserialises_field_values(mission_bag):
     assert last.child_frame_id == "base_link"
     assert last.twist.covariance[35] == 0.25
     imus = read_bag(path, topics=["/quad/imu/data"])
-    assert len(imus) == 10
+    assert len(imus) == len(written["/quad/imu/data"])
     assert imus[3].message.angular_velocity.z == pytest.approx(0.03)
     assert imus[3].message.orientation_covariance[0] == -1.0
     assert imus[3].message.header.frame_id == "base_link"
@@ -151,17 +151,17 @@ def test_bytes_in_the_bag_deserialise_with_rclpy_too(mission_bag):
 
 
 def test_metadata_is_rosbag2_version_9_with_mcap_storage(mission_bag):
-    path, _ = mission_bag
+    path, written = mission_bag
     info = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["version"] == 9
     assert info["storage_identifier"] == "mcap"
-    assert info["message_count"] == 211
+    assert info["message_count"] == sum(len(items) for items in written.values())
     assert info["relative_file_paths"] == ["bag.mcap"]
     # The room kept to close the bag on a full disk is given back.
     assert sorted(p.name for p in path.iterdir()) == ["bag.mcap", "metadata.yaml"]
     assert (path / "bag.mcap").read_bytes()[:8] == b"\x89MCAP0\r\n"
     topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
-    assert topics["/quad/imu/data"]["message_count"] == 10
+    assert topics["/quad/imu/data"]["message_count"] == len(written["/quad/imu/data"])
     imu_meta = topics["/quad/imu/data"]["topic_metadata"]
     assert imu_meta["type"] == "sensor_msgs/msg/Imu"
     assert imu_meta["serialization_format"] == "cdr"
@@ -172,7 +172,8 @@ def test_metadata_is_rosbag2_version_9_with_mcap_storage(mission_bag):
     assert latched["depth"] == 1
     (default,) = topics["/clock"]["topic_metadata"]["offered_qos_profiles"]
     assert default["durability"] == "volatile"
-    assert bag_info(path)["topics"]["/quad/ground_truth/odom"] == ("nav_msgs/msg/Odometry", 100)
+    assert bag_info(path)["topics"]["/quad/ground_truth/odom"] == (
+        "nav_msgs/msg/Odometry", len(written["/quad/ground_truth/odom"]))
 
 
 def test_offered_qos_accepts_rclpy_profiles_and_metadata_yaml():
@@ -190,15 +191,15 @@ def test_offered_qos_accepts_rclpy_profiles_and_metadata_yaml():
 
 
 def test_zstd_chunks_round_trip(tmp_path):
-    path = tmp_path / "zstd"
+    path, count = tmp_path / "zstd", 2000
     with BagWriter(path, compression="zstd") as bag:
         bag.add_topic("/quad/ground_truth/odom", "nav_msgs/msg/Odometry")
-        for i in range(2000):
+        for i in range(count):
             bag.write("/quad/ground_truth/odom", i, serialize_message(odometry(i)))
     messages = read_bag(path)
-    assert len(messages) == 2000
-    assert messages[1234].message.pose.pose.position.x == 617.0
-    plain = 2000 * len(serialize_message(odometry(0)))
+    assert len(messages) == count
+    assert messages[1234].message.pose.pose.position.x == 0.5 * 1234
+    plain = count * len(serialize_message(odometry(0)))
     assert (path / "zstd.mcap").stat().st_size < plain / 4
 
 

@@ -274,9 +274,10 @@ def test_quad_ros_bag_repair_reports_what_it_recovered_and_refuses_what_it_canno
     first = out.splitlines()[0]
     count = len(rosbags_reads(folder))
     dropped = at - scan_mcap(folder / "bag.mcap.broken").good_end
-    # Every topic the run records has its connection at the start of the bag.
+    # Every topic the run records has its connection at the start of the bag: the
+    # repaired bag has them all, those of the run's plan.
     topics = len(plan_run(SCENARIO, seed=SEED, duration_s=DURATION_S).topics())
-    assert topics == 12
+    assert topics == len(bag_info(reference)["topics"]) == len(bag_info(folder)["topics"])
     assert first == (f"recovered {count} messages on {topics} topics "
                      f"({dropped} bytes dropped at the end)")
     assert 0 < dropped < 2 * 2**20  # less than the chunk that was cut

@@ -42,14 +42,16 @@ from quad_ros.sweep.spec import SweepSpec, check_combinations, combinations, par
 from quad_ros.sweep.consistency import (POSE_INDEX, TWIST_INDEX, AverageSeries, Consistency, Series,
                                         nees_of_run)
 from quad_ros.core.params.getters import ParameterError
+from quad_ros.run.plan import plan_run
 
 from helpers import ros_domain_id
 
 SEEDS = [0, 1, 2]
 VALUES = ["true", "false"]
 SETTING = "estimator.use_specific_force"
-CORE_ARGS = ["sweep", "mission_noisy", "--core", "--seeds", "0-2", "--duration", "5",
-             "--set", f"{SETTING}={','.join(VALUES)}", "--quiet"]
+DURATION_S = 5.0
+CORE_ARGS = ["sweep", "mission_noisy", "--core", "--seeds", f"{SEEDS[0]}-{SEEDS[-1]}",
+             "--duration", str(DURATION_S), "--set", f"{SETTING}={','.join(VALUES)}", "--quiet"]
 #: Figures whose worst run is the smallest (the others': the largest).
 HIGHER_IS_BETTER = {"within_0_15m_pct", "nees_inside_pct", "real_time_factor"}
 
@@ -163,6 +165,7 @@ def test_summary_statistics_are_those_of_the_rows(core_sweep):
 
 def test_anees_of_the_sweep_is_the_average_of_its_runs_nees(core_sweep):
     summary = json.loads((core_sweep / "summary.json").read_text())
+    ticks = plan_run("mission_noisy", duration_s=DURATION_S).ticks  # a NEES per tick
     with np.load(core_sweep / "consistency.npz") as sweep_arrays:
         for combo in summary["combinations"]:
             runs = [core_sweep / "runs" / combo["folder"] / f"seed-{s}" for s in SEEDS]
@@ -175,14 +178,16 @@ def test_anees_of_the_sweep_is_the_average_of_its_runs_nees(core_sweep):
                 average = np.mean(np.array(series, dtype=float), axis=0)
                 name = f"{combo['folder']}/nees.{block}"
                 assert np.allclose(sweep_arrays[f"{name}.average"], average, rtol=1e-12)
-                assert np.all(sweep_arrays[f"{name}.runs"] == 3)
-                low, high = chi2.ppf([0.025, 0.975], 3 * dof) / 3
+                runs_n = len(SEEDS)
+                assert np.all(sweep_arrays[f"{name}.runs"] == runs_n)
+                low, high = chi2.ppf([0.025, 0.975], runs_n * dof) / runs_n
                 assert np.allclose(sweep_arrays[f"{name}.low"], low)
                 assert np.allclose(sweep_arrays[f"{name}.high"], high)
                 inside = 100.0 * np.mean((average >= low) & (average <= high))
                 block_summary = combo["consistency"][f"nees.{block}"]
                 assert block_summary["inside_pct"] == pytest.approx(inside)
-                assert block_summary["runs"] == 3 and block_summary["steps"] == 501
+                assert block_summary["runs"] == runs_n
+                assert block_summary["steps"] == len(average) == ticks
     # ANIS: one NIS per update whose innovation the filter computed, fused or gated.
     for combo in summary["combinations"]:
         channels = {"gps", "imu_orientation", "gyro"} | (
