@@ -25,8 +25,10 @@
   by the caller (``ROS_DOMAIN_ID=7 make test``) is kept as it is.
 * Discovery stays on this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``)
   unless the caller chose a range.
+* Log lines have rclpy's default format, with the wall time of each record
+  (``RCUTILS_CONSOLE_OUTPUT_FORMAT``): tests read them.
 
-rclpy reads both variables when a context is initialised, and node processes
+rclpy reads these variables when a context is initialised, and node processes
 inherit them, so a test needs nothing more than ``os.environ``.
 
 * ``context``: an rclpy context of the module's own, initialised with the
@@ -52,6 +54,7 @@ HERE = Path(__file__).resolve().parent
 #: The domain the caller chose, if any: it wins over the reserved ones.
 CALLER_DOMAIN = os.environ.get("ROS_DOMAIN_ID")
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ["RCUTILS_CONSOLE_OUTPUT_FORMAT"] = "[{severity}] [{time}] [{name}]: {message}"
 
 
 def pytest_collection_modifyitems(config, items):

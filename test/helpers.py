@@ -15,16 +15,17 @@
 """Plain helpers the test modules share (fixtures are in conftest.py).
 
 Where the tree is, the environment of a child process, the stamps of
-messages, waiting for a condition or for processes to end, the topics of the
-ROS interface, what the bag of a run must hold, and a moving vehicle for the
-sensors' tests. Nothing here imports ROS at import time: the core's tests use
-it without rclpy.
+messages, waiting for a condition or for processes to end, rate-limited log
+lines, the topics of the ROS interface, what the bag of a run must hold, and
+a moving vehicle for the sensors' tests. Nothing here imports ROS at import
+time: the core's tests use it without rclpy.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import re
 import select
 import subprocess
 import time
@@ -123,6 +124,38 @@ def wait_for_exit(pids, timeout_s: float = 30.0) -> list[int]:
     finally:
         for fd in fds:
             os.close(fd)
+
+
+#: A line of rclpy's console output in the format conftest sets:
+#: ``[SEVERITY] [seconds since the epoch] [logger]: message``.
+LOG_LINE = re.compile(r"^\[(?P<severity>[A-Z]+)\] \[(?P<time>\d+\.\d+)\] "
+                      r"\[(?P<logger>[^\]]*)\]: (?P<message>.*)$")
+
+
+def log_records(err: str, severity: str, text: str = "") -> list[tuple[float, str]]:
+    """(wall time of the record, s; its message) of each ``severity`` line of
+    ``err`` (``"WARN"``, ``"ERROR"``, ...) whose message holds ``text``."""
+    found = []
+    for line in err.splitlines():
+        match = LOG_LINE.match(line)
+        if match and match["severity"] == severity and text in match["message"]:
+            found.append((float(match["time"]), match["message"]))
+    return found
+
+
+#: How much sooner than its period a rate-limited line may be stamped: the time
+#: between the limit reading its clock and the logger stamping the line (the
+#: process may be preempted in between on a busy machine).
+STAMP_SLACK_S = 0.1
+
+
+def check_rate_limited(records: list[tuple[float, str]], period_s: float, what: str) -> None:
+    """Lines limited to one per ``period_s`` of wall time: at least one, and any two in
+    a row at least the period apart by the stamps the logger gave them."""
+    assert records, f"no line {what}"
+    times = [t for t, _ in records]
+    gaps = [later - earlier for earlier, later in zip(times, times[1:])]
+    assert all(gap >= period_s - STAMP_SLACK_S for gap in gaps), (what, gaps)
 
 
 def check_readable_bag(bag: Path) -> dict:

@@ -48,13 +48,15 @@ from quad_ros.nodes.controller import ControllerNode
 from quad_ros.nodes.plant import PlantNode
 from quad_ros.nodes.sensor import sensor_node
 
-from helpers import ROOT, stamp_ns, subprocess_env
+from helpers import ROOT, check_rate_limited, log_records, stamp_ns, subprocess_env
 
 GpsNode = sensor_node("gps")
 BaroNode = sensor_node("baro")
 
 HOVER = VehicleParams().hover_gamma
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+#: The plant's lines about bad input repeat at most once a second (wall time).
+RATE_LIMIT_S = 1.0
 
 
 @pytest.fixture(scope="module")
@@ -171,9 +173,10 @@ def test_bad_commands_in_a_row_keep_the_command_before_them(rig, capfd):
     # Every tick applied the climb command: z(t) rises as with constant thrust (> 5 m).
     heights = [m.pose.pose.position.z for m in rig.truth]
     assert heights == sorted(heights) and heights[-1] > 5.0 + 1e-4
-    # Rate-limited: a burst of bad commands gives one line, not one per message.
-    errors = [line for line in capfd.readouterr().err.splitlines() if "[ERROR]" in line]
-    assert len(errors) == 1
+    # Rate-limited: a line at the first bad command, then at most one a second.
+    errors = log_records(capfd.readouterr().err, "ERROR", "keeping the last valid command")
+    check_rate_limited(errors, RATE_LIMIT_S, "for the bad commands")
+    assert BAD_COMMANDS[next(iter(BAD_COMMANDS))][2] in errors[0][1]
 
 
 def test_a_command_for_another_tick_or_a_second_one_is_dropped_and_counted(rig, capfd):
@@ -190,9 +193,9 @@ def test_a_command_for_another_tick_or_a_second_one_is_dropped_and_counted(rig, 
     rig.command([HOVER_SPEED] * 4)
     assert rig.plant.tick == 2 and rig.plant.gamma == pytest.approx([HOVER] * 4, abs=1e-15)
     err = capfd.readouterr().err
-    warnings = [line for line in err.splitlines() if "[WARN]" in line and "dropped" in line]
-    assert 1 <= len(warnings) <= 2, err  # rate-limited
-    assert "a second command for that tick" in warnings[0]
+    warnings = log_records(err, "WARN", "dropped")
+    check_rate_limited(warnings, RATE_LIMIT_S, f"for the dropped commands in {err}")
+    assert "a second command for that tick" in warnings[0][1]
 
 
 def test_bytes_that_are_no_joint_state_are_dropped_with_one_line(rig, capfd):
@@ -210,9 +213,9 @@ def test_bytes_that_are_no_joint_state_are_dropped_with_one_line(rig, capfd):
     rig.spin_until(lambda: rig.plant.counts.get("malformed_messages", 0) == 3)
     rig.command([HOVER_SPEED] * 4)  # the graph goes on
     err = capfd.readouterr().err
-    errors = [line for line in err.splitlines() if "[ERROR]" in line]
-    assert len(errors) == 1, err  # rate-limited: one line for the burst
-    assert "dropped a malformed sensor_msgs/msg/JointState" in errors[0]
+    errors = log_records(err, "ERROR")
+    check_rate_limited(errors, RATE_LIMIT_S, f"for the malformed messages in {err}")
+    assert "dropped a malformed sensor_msgs/msg/JointState" in errors[0][1]
     assert "Traceback" not in err
     assert rig.plant.counts["commands_accepted"] == 2 and rig.plant.tick == 2
     assert rig.plant.gamma == pytest.approx([HOVER] * 4, abs=1e-15)

@@ -46,17 +46,32 @@ from quad_ros.nodes.plant import PlantNode
 from quad_ros.nodes.reference import ReferenceNode
 from quad_ros.nodes.sensor import sensor_node
 
-from helpers import restamped, stamp_ns
+from helpers import check_rate_limited, due_ticks, log_records, restamped, stamp_ns
 
 GpsNode = sensor_node("gps")
 GyroNode = sensor_node("gyro")
 ImuNode = sensor_node("imu")
 
 DURATION_S = 3.0
-TICK_NS = 10_000_000
+TICK_NS = 10_000_000  # the default profile's control period
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 #: What ``ros2 topic pub`` offers: reliable, volatile, depth 10.
 PUB_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+#: The estimator's warnings repeat at most once a second (wall time) for each
+#: channel and reason.
+RATE_LIMIT_S = 1.0
+
+
+def check_warned(err: str, text: str, counted: bool = True) -> None:
+    """The estimator's warnings holding ``text``: the first as the first such message
+    came, the next ones at most once per RATE_LIMIT_S. A rejection's line says how
+    many so far (``counted``): the first says one."""
+    records = log_records(err, "WARN", text)
+    check_rate_limited(records, RATE_LIMIT_S, f"{text!r} in {err}")
+    if counted:
+        assert ", 1 so far;" in records[0][1], records[0]
 
 
 class Relay:
@@ -150,34 +165,36 @@ def rig_with(tmp_path):
         rig.close()
 
 
-def warnings_about(err: str, text: str) -> list[str]:
-    return [line for line in err.splitlines() if "[WARN]" in line and text in line]
+#: The GPS fixes spoiled, by tick (the GPS samples every 10th): a NaN latitude
+#: (t = 0.5-0.9 s); no fix and 1 km east (t = 1-2.4 s).
+NAN_LATITUDE = range(50, 100)
+NO_FIX = range(100, 250)
+#: Copies of the fix of tick 250 stamped where the GPS is not due: at tick 255, and
+#: at tick 250 plus 1 ns (no tick at all).
+NOT_DUE_STAMPS = (255 * TICK_NS, 250 * TICK_NS + 1)
+#: A copy of the fix of tick 260 stamped at tick 240, estimated already by then.
+STALE_STAMPS = (240 * TICK_NS,)
 
 
 def test_bad_fixes_are_refused_counted_and_logged_once_and_the_run_flies_on(rig_with, capfd):
-    # GPS ticks are every 10th: ticks 50-90 (t = 0.5-0.9 s) NaN latitude; ticks 100-240
-    # (t = 1-2.4 s) no fix, 1 km east; the fix of tick 250 copied to tick 255 (GPS not
-    # due), to tick 250 plus 1 ns (no tick), and the fix of tick 260 copied to tick
-    # 240 (estimated already).
     def spoil(sensor, tick, msg):
         if sensor != "gps":
             return [msg]
-        if 50 <= tick < 100:
+        if tick in NAN_LATITUDE:
             msg.latitude = math.nan
-        elif 100 <= tick < 250:
+        elif tick in NO_FIX:
             msg.status.status = NavSatStatus.STATUS_NO_FIX
             msg.longitude += 1000.0 / (111_320.0 * math.cos(math.radians(msg.latitude)))
         elif tick == 250:
-            not_due = restamped(NavSatFix(), 255 * TICK_NS)
-            off_grid = restamped(NavSatFix(), 250 * TICK_NS + 1)
-            for copy in (not_due, off_grid):
+            copies = [restamped(NavSatFix(), stamp) for stamp in NOT_DUE_STAMPS]
+            for copy in copies:
                 copy.latitude, copy.longitude, copy.altitude = (msg.latitude, msg.longitude,
                                                                 msg.altitude)
                 copy.position_covariance = msg.position_covariance
                 copy.position_covariance_type = msg.position_covariance_type
-            return [msg, not_due, off_grid]
+            return [msg, *copies]
         elif tick == 260:
-            return [msg, restamped(NavSatFix(), 240 * TICK_NS)]
+            return [msg, *(restamped(NavSatFix(), stamp) for stamp in STALE_STAMPS)]
         return [msg]
 
     rig = rig_with(spoil)
@@ -185,18 +202,22 @@ def test_bad_fixes_are_refused_counted_and_logged_once_and_the_run_flies_on(rig_
     counts = rig.fly()
     err = capfd.readouterr().err
     print({k: v for k, v in counts.items() if k.startswith("gps")})
-    assert counts["gps_rejected_nonfinite"] == 5
-    assert counts["gps_rejected_no_fix"] == 15
-    assert counts["gps_rejected_not_due"] == 2
-    assert counts["gps_rejected"] == 5 + 15 + 2
-    assert counts["gps_stale"] == 1
-    assert counts["gps_accepted"] == 31 - 5 - 15  # t = 0, 0.1, ..., 3.0
+    fixes = due_ticks(rig.plan.values("gps"), "gps", rig.plan.ticks)
+    nonfinite = sum(tick in NAN_LATITUDE for tick in fixes)
+    no_fix = sum(tick in NO_FIX for tick in fixes)
+    assert counts["gps_rejected_nonfinite"] == nonfinite > 0
+    assert counts["gps_rejected_no_fix"] == no_fix > 0
+    assert counts["gps_rejected_not_due"] == len(NOT_DUE_STAMPS)
+    assert counts["gps_rejected"] == nonfinite + no_fix + len(NOT_DUE_STAMPS)
+    assert counts["gps_stale"] == len(STALE_STAMPS)
+    assert counts["gps_accepted"] == len(fixes) - nonfinite - no_fix  # every other fix
     assert counts["callback_errors"] == 0
     for key in ("imu_orientation", "imu_specific_force", "gyro"):
         assert counts[f"{key}_rejected"] == 0
-    # One line per reason as it starts (the next ones at most once a second), no traceback.
-    assert 1 <= len(warnings_about(err, "GPS fix rejected: nonfinite")) <= 2, err
-    assert 1 <= len(warnings_about(err, "GPS fix rejected: no_fix")) <= 3, err
+    # One line per reason as it starts, the next ones at most once a second; no traceback.
+    for reason in ("nonfinite", "no_fix", "not_due"):
+        check_warned(err, f"GPS fix rejected: {reason}")
+    check_warned(err, "a tick estimated already", counted=False)
     assert "Traceback" not in err and "[ERROR]" not in err, err
     # Observation: the no-fix fixes 1 km off were fused (287 m estimate error).
     errors = rig.relay.position_errors_m()
@@ -205,17 +226,23 @@ def test_bad_fixes_are_refused_counted_and_logged_once_and_the_run_flies_on(rig_
     assert np.all(np.isfinite(rig.estimator.filter.x))
 
 
+#: The IMU samples spoiled, by tick (the IMU samples every tick): a NaN quaternion;
+#: a specific force of 1e9 m/s²; both fields marked unknown (covariance element
+#: 0 = -1, as in an outage).
+NAN_QUATERNION = range(20, 30)
+HUGE_FORCE = range(40, 50)
+UNKNOWN = range(60, 70)
+
+
 def test_bad_imu_samples_are_refused_field_by_field_and_the_run_flies_on(rig_with, capfd):
-    # IMU every tick: ticks 20-29 a NaN quaternion; 40-49 a specific force of 1e9 m/s²;
-    # 60-69 both fields marked unknown (covariance element 0 = -1, as in an outage).
     def spoil(sensor, tick, msg):
         if sensor != "imu":
             return [msg]
-        if 20 <= tick < 30:
+        if tick in NAN_QUATERNION:
             msg.orientation.x = math.nan
-        elif 40 <= tick < 50:
+        elif tick in HUGE_FORCE:
             msg.linear_acceleration.z = 1e9
-        elif 60 <= tick < 70:
+        elif tick in UNKNOWN:
             msg.orientation_covariance[0] = -1.0
             msg.linear_acceleration_covariance[0] = -1.0
         return [msg]
@@ -225,16 +252,26 @@ def test_bad_imu_samples_are_refused_field_by_field_and_the_run_flies_on(rig_wit
     counts = rig.fly()
     err = capfd.readouterr().err
     print({k: v for k, v in counts.items() if k.startswith("imu")})
-    assert counts["imu_orientation_rejected_nonfinite"] == 10
-    assert counts["imu_specific_force_rejected_innovation"] == 10
-    assert counts["imu_orientation_rejected_unknown_covariance"] == 10
-    assert counts["imu_specific_force_rejected_unknown_covariance"] == 10
-    assert counts["imu_orientation_rejected"] == counts["imu_specific_force_rejected"] == 20
-    assert counts["imu_orientation_accepted"] == 301 - 20
-    assert counts["imu_specific_force_accepted"] == 300 - 20  # none at tick 0: no command yet
+    samples = due_ticks(rig.plan.values("imu"), "imu", rig.plan.ticks)
+
+    def spoilt(ticks: range) -> int:
+        return sum(tick in ticks for tick in samples)
+
+    assert counts["imu_orientation_rejected_nonfinite"] == spoilt(NAN_QUATERNION) > 0
+    assert counts["imu_specific_force_rejected_innovation"] == spoilt(HUGE_FORCE) > 0
+    assert counts["imu_orientation_rejected_unknown_covariance"] == spoilt(UNKNOWN) > 0
+    assert counts["imu_specific_force_rejected_unknown_covariance"] == spoilt(UNKNOWN)
+    orientation = spoilt(NAN_QUATERNION) + spoilt(UNKNOWN)
+    force = spoilt(HUGE_FORCE) + spoilt(UNKNOWN)
+    assert counts["imu_orientation_rejected"] == orientation
+    assert counts["imu_specific_force_rejected"] == force
+    assert counts["imu_orientation_accepted"] == len(samples) - orientation
+    # None at tick 0: the specific force needs the command applied since the last tick.
+    assert counts["imu_specific_force_accepted"] == len(samples) - 1 - force
     assert counts["gps_rejected"] == counts["gyro_rejected"] == counts["callback_errors"] == 0
-    assert len(warnings_about(err, "IMU orientation rejected: nonfinite")) == 1, err
-    assert len(warnings_about(err, "IMU specific force rejected: innovation")) == 1, err
+    check_warned(err, "IMU orientation rejected: nonfinite")
+    check_warned(err, "IMU specific force rejected: innovation")
+    check_warned(err, "IMU orientation rejected: unknown_covariance")
     assert "Traceback" not in err and "[ERROR]" not in err, err
     # Observation: the 1e9 m/s² specific force moved the estimate 1.3e7 m.
     errors = rig.relay.position_errors_m()
