@@ -23,6 +23,7 @@ time: the core's tests use it without rclpy.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
@@ -167,6 +168,46 @@ def check_readable_bag(bag: Path) -> dict:
     info = bag_info(bag)
     assert info["message_count"] == len(read_bag(bag)) > 0
     return info
+
+
+#: Topics with one message per tick that an interrupted run must hold up to its end.
+PER_TICK_TOPICS = (f"{NS}/ground_truth/odom", f"{NS}/estimate/odom", f"{NS}/rotor_cmd")
+
+
+def check_interrupted_run(out: Path, plan, flown_at_least_s: float | None = None) -> dict:
+    """A run stopped mid-flight left a readable bag that holds every tick from the
+    first to where the run stopped, and its metrics.json says so.
+
+    The run's own account of its length (metrics.json's ``sim_time_s``, the last
+    tick it flew or recorded) gives the ticks the bag must hold: its /clock is
+    ticks 0, 1, ... with none missing, as many as that length gives and fewer than
+    the whole scenario's; each per-tick stream as many again. The last tick's
+    messages may still be in flight when the signal comes, hence two ticks of
+    slack. With ``flown_at_least_s``, the run flew at least that long (what a probe
+    saw on /clock before the signal was sent). Returns metrics.json's figures.
+    """
+    from quad_ros.bag.reader import read_bag  # noqa: PLC0415  (no ROS for the core)
+
+    info = check_readable_bag(out / "bag")
+    figures = json.loads((out / "metrics.json").read_text())
+    assert figures["interrupted"] is True
+    period_ns = round(plan.control_period_s * 1e9)
+    flown = round(figures["sim_time_s"] / plan.control_period_s) + 1
+    assert 0 < flown < plan.ticks, figures["sim_time_s"]  # stopped before the end
+    if flown_at_least_s is not None:
+        assert figures["sim_time_s"] >= flown_at_least_s - 1e-9
+    # A tick offered again (its command late, on a busy machine) repeats its messages:
+    # each tick is counted once, by its stamp.
+    stamps: dict[str, set[int]] = {name: set() for name in ("/clock", *PER_TICK_TOPICS)}
+    for record in read_bag(out / "bag", topics=list(stamps)):
+        msg = record.message
+        stamps[record.topic].add(clock_ns(msg) if record.topic == "/clock" else stamp_ns(msg))
+    for name, found in stamps.items():
+        ticks = len(found)
+        assert sorted(found) == [k * period_ns for k in range(ticks)], f"{name}: a tick missing"
+        assert abs(ticks - flown) <= 2, (name, ticks, flown)
+        assert info["topics"][name][1] >= ticks, name
+    return figures
 
 
 # --- a moving vehicle, for the sensors' tests ---------------------------------------------

@@ -17,7 +17,6 @@ stopped by Ctrl-C: what a user sees from the outside."""
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -32,10 +31,10 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from quad_ros.ros import registry
-from quad_ros.bag.reader import bag_info, read_bag
 from quad_ros.core.params.files import config_path
+from quad_ros.run.plan import plan_run
 
-from helpers import ROOT, clock_ns, subprocess_env
+from helpers import ROOT, check_interrupted_run, clock_ns, subprocess_env
 
 
 class Probe:
@@ -169,8 +168,8 @@ def test_ctrl_c_of_a_processes_run_ends_every_node_with_130_and_a_readable_bag(t
     assert child.returncode == 130, stderr[-2000:]
     assert "Traceback" not in stderr and "[FATAL]" not in stderr, stderr[-2000:]
     assert processes_naming(str(out / "params.yaml")) == []  # none outlives the run
-    figures = json.loads((out / "metrics.json").read_text())
-    assert figures["interrupted"] is True
-    info = bag_info(out / "bag")
-    assert info["message_count"] == len(read_bag(out / "bag")) > 0
-    assert 200 <= info["topics"]["/clock"][1] < 9998
+    # The bag holds every tick up to where the run stopped, as many as its recorded
+    # length (the last tick its recorder got) gives, short of the whole mission. How
+    # far that is past the 2 s the probe saw depends on how far the recorder, another
+    # subscriber of the node processes, had come when Ctrl-C arrived: not checked.
+    check_interrupted_run(out, plan_run("mission_noisy"))

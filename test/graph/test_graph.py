@@ -62,7 +62,8 @@ from quad_ros.run.plan import RunPlan, plan_run, write_parameter_file
 from quad_ros.run.processes import run_processes
 from quad_ros.run.recorded import covariance_of, read_run, result_from_bag, state_of
 
-from helpers import INTERFACE_TOPICS, NS, ROOT, clock_ns, stamp_ns, subprocess_env
+from helpers import (INTERFACE_TOPICS, NS, ROOT, check_interrupted_run, clock_ns, stamp_ns,
+                     subprocess_env)
 
 VEHICLE = VehicleParams()
 TICK_NS = 10_000_000  # the control period of the default profile, 100 Hz
@@ -854,24 +855,17 @@ def interrupted(tmp_path_factory):
     return runs
 
 
-def check_readable_bag(r) -> None:
-    bag = r["out"] / "bag"
-    assert (bag / "metadata.yaml").is_file(), f"no metadata.yaml; exit code {r['code']}"
-    info = bag_info(bag)
-    records = read_bag(bag)
-    assert info["message_count"] == len(records) > 0
-    counts = {name: count for name, (_, count) in info["topics"].items()}
-    ticks = counts["/clock"]
-    assert 200 <= ticks < 9998  # interrupted mid-flight, two seconds or more in
-    # Nothing received is lost: every tick's answer is there (the last may be in flight).
-    for name in (f"{NS}/ground_truth/odom", f"{NS}/estimate/odom", f"{NS}/rotor_cmd"):
-        assert abs(counts[name] - ticks) <= 2, name
+def check_left_by_the_signal(r) -> None:
+    """The run flew past the moment the probe saw (the plant's own time, which put it
+    on /clock), and its bag holds every tick up to where it stopped."""
+    assert (r["out"] / "bag" / "metadata.yaml").is_file(), f"exit code {r['code']}"
+    check_interrupted_run(r["out"], plan_run("mission_noisy"), flown_at_least_s=r["at_s"])
 
 
 def test_ctrl_c_leaves_a_readable_bag(interrupted):
     for r in interrupted:
         if r["signal"] == signal.SIGINT:
-            check_readable_bag(r)
+            check_left_by_the_signal(r)
 
 
 def test_ctrl_c_and_sigterm_exit_130_and_143_with_metrics_and_no_traceback(interrupted):
@@ -886,7 +880,7 @@ def test_ctrl_c_and_sigterm_exit_130_and_143_with_metrics_and_no_traceback(inter
 def test_sigterm_leaves_a_readable_bag(interrupted):
     for r in interrupted:
         if r["signal"] == signal.SIGTERM:
-            check_readable_bag(r)
+            check_left_by_the_signal(r)
 
 
 # --- real time ---------------------------------------------------------------------------
