@@ -40,6 +40,7 @@ Plain helpers (no fixtures) are in helpers.py.
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
@@ -71,13 +72,28 @@ def pytest_collection_modifyitems(config, items):
 
 @pytest.fixture(scope="module", autouse=True)
 def ros_domain():
-    """Reserve an unused ROS domain for this module and put it in ``ROS_DOMAIN_ID``."""
+    """Reserve an unused ROS domain for this module and put it in ``ROS_DOMAIN_ID``.
+
+    A quad_ros graph started outside the coordinator (``ROS_DOMAIN_ID=3 quad-ros
+    run`` in another terminal) holds its domain's claim without the coordinator's
+    reservation: such a domain is kept reserved, so as not to be offered again,
+    and the next one taken."""
     if CALLER_DOMAIN:
         yield int(CALLER_DOMAIN)
         return
     from domain_coordinator import domain_id  # noqa: PLC0415
+    from quad_ros.ros.domain import DomainBusy, DomainClaim  # noqa: PLC0415
 
-    with domain_id() as domain:
+    with contextlib.ExitStack() as reserved:
+        for _ in range(100):
+            domain = reserved.enter_context(domain_id())
+            try:
+                DomainClaim(domain).release()
+            except DomainBusy:
+                continue
+            break
+        else:
+            raise RuntimeError("every ROS domain the coordinator offers runs a quad_ros graph")
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         try:
             yield domain

@@ -17,7 +17,9 @@ and by SIGKILL, and a storage that fails."""
 
 from __future__ import annotations
 
+import os
 import signal
+import struct
 import subprocess
 import sys
 import textwrap
@@ -333,16 +335,42 @@ def test_bags_interrupted_at_random_moments_all_close(tmp_path):
     assert done.stdout.split() == ["rounds", "40"]
 
 
+#: MCAP: the file's magic, a record's header (opcode u8, body length u64), a chunk's opcode.
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+RECORD_HEADER = struct.Struct("<BQ")
+CHUNK_OPCODE = 0x06
+
+
+def whole_chunks(path: Path) -> int:
+    """How many chunk records ``path`` holds whole so far, by walking the MCAP records'
+    headers from the start (the format's layout, not the package's reader)."""
+    if not path.exists():
+        return 0
+    count = 0
+    with path.open("rb") as stream:
+        size = os.fstat(stream.fileno()).st_size
+        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            return 0
+        offset = len(MCAP_MAGIC)
+        while offset + RECORD_HEADER.size <= size:
+            stream.seek(offset)
+            opcode, length = RECORD_HEADER.unpack(stream.read(RECORD_HEADER.size))
+            end = offset + RECORD_HEADER.size + length
+            if end > size:
+                break  # the record being written
+            count += opcode == CHUNK_OPCODE
+            offset = end
+    return count
+
+
 def test_sigkill_leaves_every_whole_chunk_for_repair(tmp_path):
     path = tmp_path / "bag"
     env = subprocess_env()
     child = subprocess.Popen([sys.executable, "-c", WRITE_UNTIL_SIGNAL, str(path)],
                              stdout=subprocess.DEVNULL, env=env)
     try:
-        # Two chunks of 1 MiB and more: wait for the file to grow past them.
-        wait_for(lambda: (path / "bag.mcap").exists()
-                 and (path / "bag.mcap").stat().st_size >= 2**21,
-                 "a bag file of two chunks", 60, child)
+        # Two whole chunks on disk, however fast the writer goes.
+        wait_for(lambda: whole_chunks(path / "bag.mcap") >= 2, "two whole chunks", 60, child)
         size = (path / "bag.mcap").stat().st_size
         child.send_signal(signal.SIGKILL)
         child.wait(timeout=20)
