@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Measurement checks and innovation gates in the core (SPEC §8).
+"""Measurement checks and innovation gates in the core (docs/faults.md).
 
 The gate against its analytic values (the NIS of a known update, the χ²
 quantile of a gate in standard deviations, from scipy.stats); outliers, NaN

@@ -61,7 +61,8 @@ def test_hover_trim(params):
     x0, u0 = hover_trim(params, (1.0, 2.0, 5.0), yaw_rad=0.4)
     assert x0.shape == (12,) and u0.shape == (4,)
     np.testing.assert_array_equal(x0, [1, 2, 5, 0, 0, 0, 0, 0, 0.4, 0, 0, 0])
-    # γ_i = mg/(4k) = 0.3·9.8/4, not the seed's 0 (SPEC §2 item 1).
+    # γ_i = mg/(4k) = 0.3·9.8/4, not the seed's 0 (docs/model.md, "Corrections to the
+    # source", 1).
     np.testing.assert_allclose(u0, [0.735] * 4, rtol=1e-15)
     assert np.max(np.abs(derivative(x0, u0, params))) < 1e-14
 

@@ -60,7 +60,8 @@ def at_height(z: float, **entries: float) -> list[float]:
 
 
 def test_default_profile_is_the_course_vehicle(params):
-    # SPEC §2 numbers, typed here independently of the parameter file.
+    # The numbers of docs/model.md, "The vehicle", typed here independently of the
+    # parameter file.
     assert (params.gravity_mps2, params.mass_kg, params.arm_length_m) == (9.8, 0.3, 0.25)
     assert (params.thrust_coefficient, params.linear_drag_nspm) == (1.0, 0.2)
     assert params.inertia_kgm2 == (1.0, 1.0, 0.4)
@@ -76,7 +77,7 @@ def test_hover_trim_is_an_equilibrium(params, yaw):
 
 
 def test_seed_zero_input_is_not_an_equilibrium(params):
-    # SPEC §2 item 1: with γ = 0 the vehicle falls at g.
+    # docs/model.md, "Corrections to the source", 1: with γ = 0 the vehicle falls at g.
     xdot = derivative(at_height(5.0), [0.0] * 4, params)
     assert xdot[5] == pytest.approx(-9.8, abs=1e-15)
 
@@ -283,7 +284,7 @@ def test_translational_acceleration_uses_the_rotation_of_frames(params):
 
 
 def test_euler_kinematics_inverts_w(params):
-    # Θ̇ = W⁻¹ω: W·Θ̇ gives back ω, with W as written in SPEC §2.
+    # Θ̇ = W⁻¹ω: W·Θ̇ gives back ω, with W as docs/model.md writes it ("The vehicle").
     rng = np.random.default_rng(5)
     for _ in range(20):
         x = list(rng.uniform(-1.2, 1.2, 12))
@@ -310,7 +311,7 @@ def test_wind_force_is_quadratic_in_relative_velocity(params, velocity, wind):
     R = np.array(rotation_matrix(0.0, 0.0, 0.0))
     linear_part = (R @ [0, 0, sum(gamma)] / 0.3 - [0, 0, 9.8] - 0.2 / 0.3 * np.array(velocity))
     rel = np.array(wind) - np.array(velocity)
-    factor = 0.5 * 1.225 * 0.08 * 0.1  # ½ ρ C_D A, SPEC §3 defaults, kg/m
+    factor = 0.5 * 1.225 * 0.08 * 0.1  # ½ ρ C_D A, docs/model.md "Wind" defaults, kg/m
     force = factor * np.linalg.norm(rel) * rel
     np.testing.assert_allclose(with_wind[3:6] * 0.3, (linear_part * 0.3) + force, atol=1e-14)
     # The wind touches only the translational acceleration.

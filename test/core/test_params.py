@@ -37,7 +37,7 @@ from quad_ros.core.vehicle.wind import WindParams
 
 def test_default_profile_holds_the_course_template_vehicle():
     vehicle = VehicleParams.from_params(load_profile("default"))
-    assert vehicle == VehicleParams()  # the dataclass defaults are SPEC §2's
+    assert vehicle == VehicleParams()  # the dataclass defaults: docs/model.md, "The vehicle"
     assert vehicle.hover_gamma == pytest.approx(0.3 * 9.8 / 4)
     assert vehicle.wind_drag_factor == pytest.approx(0.5 * 1.225 * 0.08 * 0.1)
 

@@ -290,7 +290,7 @@ def test_default_profile_gives_the_specified_sensors():
     gps = GpsParams.from_params(load_profile("default", "gps"))
     imu = ImuParams.from_params(load_profile("default", "imu"))
     gyro = GyroParams.from_params(load_profile("default", "gyro"))
-    # SPEC §3, default profile.
+    # docs/model.md, "Sensors": the default profile.
     assert (gps.rate_hz, gps.sigma_m) == (10.0, (0.5, 0.5, 0.5))
     assert (imu.rate_hz, imu.orientation_sigma_rad, imu.specific_force_sigma_mps2) == (
         100.0, 0.01, 0.05)

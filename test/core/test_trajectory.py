@@ -32,7 +32,7 @@ CRUISE_MPS = 0.5
 MAX_ACCELERATION_MPS2 = 0.25
 DESCENT_MPS = 0.1
 
-# Course points of SPEC §4, in flight order.
+# Course points of docs/model.md, "Paths", in flight order.
 COURSE_POINTS = [(0.0, 0.0, 0.0), (0.0, 0.0, 5.0), (0.0, 2.5, 5.0), (0.0, 0.0, 7.5),
                  (0.0, -2.5, 5.0), (0.0, 0.0, 2.5), (0.0, 2.5, 5.0), (2.5, 2.5, 2.5),
                  (2.5, 2.5, 0.0)]

@@ -26,7 +26,7 @@ from quad_ros.core.params.files import load_profile
 from quad_ros.core.rng import make_rng
 from quad_ros.core.vehicle.wind import WindModel, WindParams, gradient_fraction
 
-#: Gust of the default profile (SPEC §3).
+#: Gust of the default profile (docs/model.md, "Wind").
 GUST = dict(gradient_t0_s=20.0, gradient_t1_s=30.0, gradient_t2_s=40.0,
             gradient_max_mps=(1.0, 0.5, 0.0))
 #: Normal quantile of the bounds below: |Z| > 5 has probability 5.7e-7.

@@ -17,8 +17,8 @@
 What is checked comes from the bag (deserialised by rosbags, not rclpy): the
 published ground truth against the analytic solutions of Q1 and Q2, the
 missions against the quality targets, the graph against the no-ROS core loop,
-determinism (same seed, same bytes; one process or many), the SPEC §5
-interface, the ``quad-ros run`` outputs, Ctrl-C and real-time pacing.
+determinism (same seed, same bytes; one process or many), the ROS interface
+(docs/interface.md), the ``quad-ros run`` outputs, Ctrl-C and real-time pacing.
 
 Runs are shared between tests through module fixtures, so the whole file
 flies each scenario once.
@@ -645,10 +645,10 @@ def test_processes_run_completes_every_tick(short_processes):
         assert count >= sent[name], name
 
 
-# --- the ROS interface (SPEC §5) and time ------------------------------------------------
+# --- the ROS interface (docs/interface.md) and time -----------------------------------------
 
 
-def test_every_spec_topic_is_recorded_with_its_type_count_and_qos(noisy):
+def test_every_interface_topic_is_recorded_with_its_type_count_and_qos(noisy):
     info = bag_info(noisy.bag)
     ticks = noisy.plan.ticks
     expected = {name: len(ticks_with(name, ticks)) for name in INTERFACE_TOPICS}
@@ -665,7 +665,8 @@ def test_every_spec_topic_is_recorded_with_its_type_count_and_qos(noisy):
            for t in metadata["rosbag2_bagfile_information"]["topics_with_message_count"]}
     for name in INTERFACE_TOPICS:
         assert qos[name] and all(p["reliability"] == "reliable" for p in qos[name]), name
-        # Streams are volatile: a tool that joins late gets no history (SPEC §5);
+        # Streams are volatile: a tool that joins late gets no history (docs/interface.md,
+        # "QoS");
         # only the planned path is latched.
         durability = "transient_local" if name.endswith("/path") else "volatile"
         assert all(p["durability"] == durability for p in qos[name]), name

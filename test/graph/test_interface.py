@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The graph as the ROS tools and users' own nodes meet it (SPEC §5–6), with rclpy.
+"""The graph as the ROS tools and users' own nodes meet it, with rclpy (docs/interface.md:
+"Nodes and topics", "QoS", "Time and lockstep").
 
 Each check here does what a tool does with its default settings: a subscriber
 that picks its QoS the way Jazzy's ``ros2 topic echo`` does, a publisher with

@@ -14,7 +14,7 @@
 
 """What ends or refuses a run from outside: a node killed, the bringup killed, a
 signal during start-up, a second graph on the domain, an output folder that
-cannot take the run (SPEC §8)."""
+cannot take the run (docs/faults.md)."""
 
 from __future__ import annotations
 

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Bad input (SPEC §8): one clear line naming what is wrong, never a traceback, and the
+"""Bad input (docs/faults.md): one clear line naming what is wrong, never a traceback, and the
 running graph keeps its last valid state.
 
 Covered: rotor commands with NaN, infinities or the wrong length sent to a running

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Bad sensor messages in a running graph (SPEC §8): refused, counted, logged once, flown through.
+"""Bad sensor messages in a running graph (docs/faults.md): refused, counted, logged once,
+flown through.
 
 The whole vehicle graph of ``mission_noisy`` runs in this process on plain
 rclpy, with the GPS and the IMU publishing on ``gps/raw`` and ``imu/raw``

@@ -14,7 +14,7 @@
 
 """Packaging: every node is an executable where ``ros2 run quad_ros <node>`` looks.
 
-Three installs are checked (SPEC §1, §7):
+Three installs are checked (README.md; docs/interface.md, "Outputs"):
 
 * the wheel that ``pip install .`` builds: console scripts for ``bin/`` plus
   one executable launcher per node in ``lib/quad_ros/``, the ament index
