@@ -31,11 +31,10 @@
 rclpy reads these variables when a context is initialised, and node processes
 inherit them, so a test needs nothing more than ``os.environ``.
 
-* ``context``: an rclpy context of the module's own, initialised with the
-  module's ``ros_args`` (none, unless the module overrides that fixture, to
-  give a parameter file say).
-
-Plain helpers (no fixtures) are in helpers.py.
+The ``context`` fixture is an rclpy context of the module's own, initialised
+with the module's ``ros_args`` (none, unless the module overrides that fixture
+to give a parameter file, say). Plain helpers, no fixtures, are in helpers.py;
+fixtures of one folder's tests in that folder's conftest.py.
 """
 
 from __future__ import annotations
