@@ -1,12 +1,14 @@
 # The two commands of the quick start: `make run` and `make test`.
 # Both create .venv from the pinned requirements when it is missing (and only
-# then), install the package into it, then run or test.
+# then), install the package into it, then run or test. `make test-fast` runs
+# the quick part of the suite while working: the numerical core and the single
+# nodes (test/core, test/nodes), under 90 s.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test report bench clean
+.PHONY: run test test-fast report bench clean
 
 $(STAMP): requirements.txt constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,8 +26,12 @@ $(VENV)/.package: $(STAMP) $(SOURCES)
 run: $(VENV)/.package
 	$(BIN)/quad-ros run mission_noisy
 
+# The whole suite (test/: core, nodes, graph, tools, packaging), as CI runs it.
 test: $(VENV)/.package
 	$(BIN)/python -m pytest -q
+
+test-fast: $(VENV)/.package
+	$(BIN)/python -m pytest -q -m "core or nodes" test/core test/nodes
 
 report: $(VENV)/.package
 	$(BIN)/quad-ros report --out report
