@@ -22,8 +22,8 @@ Figures that :mod:`quad_ros.run.plots` draws are reused; the few drawn here
 (:mod:`.figures`) are the ones it has no counterpart for (analytic overlays,
 linear against nonlinear, eigenvalues, NEES, the source's formulas against the
 corrected ones). A handful of numbers are computed offline with the core
-(:mod:`.analytic`, :mod:`.linear_models`, :mod:`.filter_cost`), and the report says so: the source's operating
-point γ = 0, the controller designs and the filter costs.
+(:mod:`.analytic`, :mod:`.linear_models`, :mod:`.filter_cost`), and the report says
+so: the source's operating point γ = 0, the controller designs and the filter costs.
 
 ``quick=True`` shortens every run to a few seconds and skips the ``seed``-profile
 table, but still writes every section and figure (for tests).

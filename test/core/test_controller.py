@@ -68,7 +68,8 @@ def test_command_is_clamped_and_wraps_yaw():
     r, gamma_ff = controller.reference_and_feed_forward(at([0, 0, 5], yaw=np.pi - 0.01))
     x = list(r)
     x[2] -= 100.0  # huge error saturates
-    assert all(VEHICLE.gamma_min <= g <= VEHICLE.gamma_max for g in controller.command(x, r, gamma_ff))
+    commands = controller.command(x, r, gamma_ff)
+    assert all(VEHICLE.gamma_min <= g <= VEHICLE.gamma_max for g in commands)
     y = list(r)
     y[8] = -np.pi + 0.01  # 0.02 rad away across the ±π seam, not 2π − 0.02
     k = np.zeros((4, 12))

@@ -46,7 +46,8 @@ def test_mission_on_ground_truth_tracks_within_0_15_m(mission):
 
 def test_mission_passes_the_course_waypoints(mission):
     positions = mission.state[:, 0:3]
-    for waypoint in [(0, 0, 5), (0, 2.5, 5), (0, 0, 7.5), (0, -2.5, 5), (0, 0, 2.5), (2.5, 2.5, 2.5)]:
+    for waypoint in [(0, 0, 5), (0, 2.5, 5), (0, 0, 7.5), (0, -2.5, 5), (0, 0, 2.5),
+                     (2.5, 2.5, 2.5)]:
         closest = np.min(np.linalg.norm(positions - np.array(waypoint), axis=1))
         assert closest < 0.15, f"never within 0.15 m of {waypoint} (closest {closest:.3f} m)"
 

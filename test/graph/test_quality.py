@@ -136,7 +136,7 @@ def test_noisy_mission_nees_is_close_to_consistent_as_measured(noisy_missions, s
     # against the band of a mean of the run's N/τ effective samples, and the
     # share of samples in the one-sample band [4.40, 23.34]. A consistent filter
     # has its time average in the first (12 on average) and 95 % of its samples in
-    # the second. Tuned over 100 seeds (README, "Tuning"), the filter is close: on
+    # the second. Tuned over 100 seeds (docs/results.md, "Tuning"), the filter is close: on
     # seeds 0-4 the time average is 9.5-10.9 (two seeds inside their band, three
     # just under it: the covariance 1.10-1.26 times too large), never above it;
     # 72-79 % of the samples are inside the one-sample band, the misses more often

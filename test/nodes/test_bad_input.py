@@ -207,7 +207,8 @@ def test_bytes_that_are_no_joint_state_are_dropped_with_one_line(rig, capfd):
     capfd.readouterr()
     raw = rig.node.create_publisher(JointState, "rotor_cmd", 10)
     rig.spin_until(lambda: raw.get_subscription_count() >= 1)
-    good = codecs.JOINT_STATE.encode(conversions.rotor_command([HOVER] * 4, stamp_ns(rig.truth[-1])))
+    good = codecs.JOINT_STATE.encode(
+        conversions.rotor_command([HOVER] * 4, stamp_ns(rig.truth[-1])))
     for data in (good[:-9], good[:6], b"\x00\x00\x00\x00" + good[4:]):
         raw.publish(data)
     rig.spin_until(lambda: rig.plant.counts.get("malformed_messages", 0) == 3)

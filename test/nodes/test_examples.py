@@ -17,9 +17,9 @@
 Its control law is flown in the project's core closed loop as a law of its own
 (``simulate(..., law=...)``, inside the controller's landing: Q3, the course
 mission on ground truth, 1 kHz physics, 100 Hz control, no wind; and Q4 on the
-estimate in the wind), through the same Odometry conversion the node makes. Its signs are checked against the model's
-derivative rather than against the law's own algebra. No ROS graph is needed:
-the node's message helpers build messages without a context.
+estimate in the wind), through the same Odometry conversion the node makes. Its signs
+are checked against the model's derivative rather than against the law's own
+algebra. No ROS graph is needed: the node's message helpers build messages without a context.
 
 Measured with the default gains (the bounds below leave a modest margin):
 tracking rmse 0.024 m, largest error 0.093 m (entering the circle), landed

@@ -62,7 +62,8 @@ def test_report_has_every_section(quick):
                     "### What the source's operating point gives", "## Q3",
                     "### The mission on ground truth", "## Q4", "### Wind",
                     "### Consistency: NEES", "## EKF against the linear Kalman filter",
-                    "## Every scenario's metrics", "## Many runs", "## One run of each scenario", "### `default` profile", "### `seed` profile",
+                    "## Every scenario's metrics", "## Many runs", "## One run of each scenario",
+                    "### `default` profile", "### `seed` profile",
                     "## What the source got wrong"):
         assert heading in text, heading
     corrections = text[text.index("## What the source got wrong"):]

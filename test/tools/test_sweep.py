@@ -38,7 +38,8 @@ import pytest
 from scipy.stats import chi2
 
 from quad_ros import cli
-from quad_ros.sweep.spec import SweepSpec, check_combinations, combinations, parse_seeds, parse_setting
+from quad_ros.sweep.spec import (SweepSpec, check_combinations, combinations, parse_seeds,
+                                 parse_setting)
 from quad_ros.sweep.consistency import (POSE_INDEX, TWIST_INDEX, AverageSeries, Consistency, Series,
                                         nees_of_run)
 from quad_ros.core.params.getters import ParameterError
