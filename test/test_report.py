@@ -148,6 +148,43 @@ def test_many_run_tables_give_each_seeded_scenario_in_both_configurations(quick)
             total["above_pct"] == pytest.approx(100.0)
 
 
+def test_sensor_table_is_the_catalog(quick):
+    # A row per sensor of the catalog, in its order, with the rate and the fusion the
+    # profiles' parameters give.
+    from quad_ros.core import sensors
+
+    _, text = quick
+    rows = _table_rows(text, "## Q4")
+    assert list(rows) == list(sensors.NAMES)
+    default = load_run_parameters("mission_noisy")
+    seed = load_run_parameters("mission_noisy", "seed")
+    estimator = node_parameters(default, "estimator")
+    for spec in sensors.specs():
+        cells = rows[spec.name]
+        for sections, cell in ((default, cells[1]), (seed, cells[3])):
+            rate = spec.params.from_params(node_parameters(sections, spec.name)).rate_hz
+            assert float(cell) == rate
+        for channel in spec.channels:
+            assert channel.label in cells[5]
+            assert ("off" in cells[5]) == (not channel.enabled(estimator))
+        assert spec.topic in cells[6]
+    assert "`baro`" in text and "1.2 Pa" in rows["baro"][2]
+
+
+def test_q3_names_what_computes_the_gain(quick):
+    # The text says what lqr_gain calls, and what the tests check it against.
+    import inspect
+
+    from quad_ros.core.control.design import lqr_gain
+
+    _, text = quick
+    q3 = text[text.index("## Q3"):text.index("## Q4")]
+    assert "solve_discrete_are" in inspect.getsource(lqr_gain)
+    assert "`scipy.linalg.solve_discrete_are`" in q3
+    assert "computes K with `control.dlqr`" not in q3
+    assert "python-control's `control.dlqr` (to 1e-12" in q3
+
+
 def test_printed_numbers(quick):
     path, text = quick
     free_fall = re.search(r"Free-fall max error .*?\*\*([0-9.e+-]+) m\*\*", text, re.S)

@@ -113,12 +113,13 @@ def write_report(out: Path, *, seed: int = 0, quick: bool = False,
     links = {"operating_point": sections.q2(doc, flights["linear_vs_nonlinear"], large,
                                             flights["hover"], data)}
     sections.q3(doc, flights["mission"], placed, data)
-    links["nees"] = sections.q4(doc, noisy, load_run_parameters("mission_noisy", "seed"), data)
+    seed_sections = load_run_parameters("mission_noisy", "seed")
+    links["nees"] = sections.q4(doc, noisy, seed_sections, data)
     costs = filter_costs_isolated(noisy.vehicle, node_parameters(noisy.plan.sections, "estimator"),
                                   noisy.plan.control_period_s, quick)
     sections.filters(doc, noisy, ekf, costs, data)
     default_rows = [*flights.values(), large, placed, ekf]
-    sections.every_scenario(doc, default_rows, seed_flights, noisy)
+    sections.every_scenario(doc, default_rows, seed_flights, noisy, seed_sections)
     sections.corrections(doc, links, noisy.vehicle,
                          WindParams.from_params(node_parameters(noisy.plan.sections, "plant")))
 

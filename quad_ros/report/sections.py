@@ -29,8 +29,10 @@ from typing import Sequence
 
 import numpy as np
 
+from quad_ros.core import sensors
 from quad_ros.core.metrics import flight as metrics
 from quad_ros.core.metrics.flight import TRACKING_BAND_M
+from quad_ros.core.params.descriptions import unit_of
 from quad_ros.core.params.files import node_parameters
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.report.analytic import free_fall_analytic, yaw_acceleration, yaw_torque
@@ -219,12 +221,19 @@ def q3(doc: Document, mission: Flight, placed: Flight, data: dict) -> None:
     data["spectral_radius"] = {m: (d.spectral_radius if not isinstance(d, str) else None)
                                for m, d in here.items()}
     doc.add("## Q3: discrete full-state feedback on ground truth", "",
-            f"The controller node discretises the hover model by zero-order hold at its period "
-            f"({dt:g} s), checks reachability and computes K with `control.dlqr` (the default) "
-            "or `control.place` (`method: place`, the 12 poles of the YAML); "
-            "γ = γ_hover − K(x − r), clamped to the input limits, with thrust and attitude "
-            "feed-forward from the setpoint. The designs below are computed with the core from "
-            "the same parameters the node reads.", "",
+            f"The controller node (`controller.law: {controller['law']}`) discretises the hover "
+            f"model by zero-order hold at its period ({dt:g} s; the matrix exponential, "
+            "`scipy.linalg.expm`), checks reachability and computes K. With `method: lqr` (the "
+            "default) K is the discrete LQR gain K = (BdᵀXBd + R)⁻¹BdᵀXAd, X the stabilising "
+            "solution of the discrete algebraic Riccati equation from "
+            "`scipy.linalg.solve_discrete_are`; the tests check it against python-control's "
+            "`control.dlqr` (to 1e-12 at 1, 10 and 100 ms, the ZOH model against "
+            "`control.c2d`) and its cost against x₀ᵀXx₀ over a simulated run. With "
+            "`method: place` K is python-control's `control.place` on the 12 poles of the YAML. "
+            "γ = γ_ff − K(x − r), clamped to the input limits: the feed-forward γ_ff (the "
+            "thrust) and the roll and pitch of r fly the setpoint's velocity and acceleration "
+            "(`use_feed_forward`; without it γ_ff = γ_hover). The designs below are computed "
+            "with the core from the same parameters the node reads.", "",
             f"Reachability: rank of [Bd, Ad·Bd, …, Ad¹¹·Bd] = **{lqr.rank}** of 12 at {dt:g} s "
             "(reachable).", "")
     rows = []
@@ -252,9 +261,8 @@ def q3(doc: Document, mission: Flight, placed: Flight, data: dict) -> None:
     doc.figure(eigenvalue_figure(here), "q3_eigenvalues.png",
                "Closed-loop eigenvalues of both designs in the z-plane")
     doc.add("### The mission on ground truth", "",
-            "The course path (climb to 5 m, hold, a vertical circle of radius 2.5 m, move to "
-            "(2.5, 2.5, 2.5), descend at 0.1 m/s and land), flown with the controller reading "
-            "`ground_truth/odom`:", "")
+            f"The course path ({mission_path(mission.plan.sections)}), flown with the "
+            "controller reading `ground_truth/odom`:", "")
     doc.add(*metrics_table([mission, placed]))
     doc.figure(plots.trajectory_figure(mission.result), "q3_mission_3d.png",
                "Q3 mission (LQR on ground truth): reference and flown path in 3D")
@@ -262,42 +270,72 @@ def q3(doc: Document, mission: Flight, placed: Flight, data: dict) -> None:
                "Q3 mission: tracking error against time")
 
 
+def mission_path(sections: dict) -> str:
+    """The course path of these parameters in words: its legs, from the ``mission.*``
+    parameters of the reference."""
+    values = node_parameters(sections, "reference")
+
+    def point(key: str) -> str:
+        return "(" + ", ".join(f"{v:g}" for v in values[f"mission.{key}"]) + ")"
+
+    axis = np.asarray(values["mission.circle_axis"], dtype=float)
+    tilt = abs(axis[2]) / np.linalg.norm(axis)
+    plane = "horizontal" if tilt == 1.0 else "vertical" if tilt == 0.0 else "tilted"
+    laps = values["mission.circle_laps"]
+    return (f"from {point('start_m')} climb to {point('climb_to_m')}, hold "
+            f"{values['mission.hold_s']:g} s, {laps:g} lap{'' if laps == 1 else 's'} of a "
+            f"{plane} circle of radius {values['mission.circle_radius_m']:g} m, move to "
+            f"{point('after_circle_m')}, descend at {values['mission.descent_speed_mps']:g} m/s "
+            f"and land at {point('landing_m')}")
+
+
+#: Units the parameter names' suffixes give beyond :data:`~quad_ros.core.params.descriptions.
+#: UNIT_SUFFIXES` (which has no pressure).
+EXTRA_UNITS = (("_pa", "Pa"),)
+
+
+def _unit(name: str) -> str:
+    unit = unit_of(name) or next((u for suffix, u in EXTRA_UNITS if name.endswith(suffix)), "")
+    return unit.replace("^2", "²")
+
+
+def sensor_noise(spec, sections: dict) -> tuple[float, str]:
+    """A sensor's rate, Hz, and its noise: every ``*sigma*`` field of its parameters,
+    as its node reads them from ``sections``."""
+    params = spec.params.from_params(node_parameters(sections, spec.name))
+    parts = []
+    for item in dataclasses.fields(params):
+        if "sigma" not in item.name:
+            continue
+        value = getattr(params, item.name)
+        text = ", ".join(f"{v:g}" for v in value) if isinstance(value, tuple) else f"{value:g}"
+        what = item.name.split("sigma")[0].strip("_").replace("_", " ")
+        parts.append(f"{what + ' ' if what else ''}{text} {_unit(item.name)}".strip())
+    return params.rate_hz, ", ".join(parts)
+
+
 def sensor_table(sections_default: dict, sections_seed: dict | None) -> list[str]:
-    def one(sections):
-        gps = node_parameters(sections, "gps")
-        imu = node_parameters(sections, "imu")
-        gyro = node_parameters(sections, "gyro")
-        sigma = gps["sigma_m"]
-        return {
-            "gps": (f"{gps['gps_rate_hz']:g}", f"{sigma[0]:g}, {sigma[1]:g}, {sigma[2]:g} m"),
-            "orientation": (f"{imu['imu_rate_hz']:g}", f"{imu['orientation_sigma_rad']:g} rad"),
-            "force": (f"{imu['imu_rate_hz']:g}", f"{imu['specific_force_sigma_mps2']:g} m/s²"),
-            "gyro": (f"{gyro['gyro_rate_hz']:g}", f"{gyro['sigma_radps']:g} rad/s"),
-        }
-    here = one(sections_default)
-    seed = one(sections_seed) if sections_seed is not None else None
-    what = {
-        "gps": ("GPS (`gps`)", "position p, ENU (C rows 1–3)",
-                "`sensor_msgs/NavSatFix` on `gps/fix`"),
-        "orientation": ("IMU (`imu`)", "orientation Θ, as an AHRS gives it (C rows 4–6)",
-                        "`sensor_msgs/Imu` on `imu/data`"),
-        "force": ("IMU (`imu`)", "specific force, body frame (optional update)",
-                  "`sensor_msgs/Imu` on `imu/data`"),
-        "gyro": ("gyro (`gyro`)", "body rates ω (C rows 7–9)",
-                 "`sensor_msgs/Imu` on `gyro/data` (rates only)"),
-    }
+    """The sensors of the catalog (:data:`quad_ros.core.sensors.NAMES`), one row each:
+    what it measures, its rate and noise in each profile, what the estimator of
+    ``sections_default`` fuses of it, and its message."""
+    estimator = node_parameters(sections_default, "estimator")
     rows = []
-    for key, (node, measured, message) in what.items():
-        row = [node, measured, here[key][0], here[key][1]]
-        if seed is not None:
-            row += [seed[key][0], seed[key][1]]
-        rows.append(row + [message])
-    rows.append(["–", "velocity ṗ: **not measured**, from the filter", "–", "–",
-                 *(["–", "–"] if seed is not None else []), "–"])
+    for spec in sensors.specs():
+        rate, noise = sensor_noise(spec, sections_default)
+        row = [f"`{spec.name}`", spec.summary, f"{rate:g}", noise]
+        if sections_seed is not None:
+            rate_seed, noise_seed = sensor_noise(spec, sections_seed)
+            row += [f"{rate_seed:g}", noise_seed]
+        fused = [channel.label if channel.enabled(estimator)
+                 else f"{channel.label}: off (`{channel.enabled_by}: false`)"
+                 for channel in spec.channels]
+        rows.append(row + ["; ".join(fused),
+                           f"`{spec.message.replace('/msg/', '/')}` on `{spec.topic}`"])
     headings = ["sensor", "measures", "rate [Hz]", "noise σ"]
-    if seed is not None:
+    if sections_seed is not None:
         headings += ["rate, `seed` [Hz]", "σ, `seed`"]
-    return table(headings + ["message"], rows, align="l" * len(headings + ["message"]))
+    headings += ["fused by the estimator", "message"]
+    return table(headings, rows, align="l" * len(headings))
 
 
 def q4(doc: Document, noisy: Flight, seed_sections: dict, data: dict) -> str:
@@ -309,9 +347,11 @@ def q4(doc: Document, noisy: Flight, seed_sections: dict, data: dict) -> str:
             "equations, with filterpy as the tests' reference) on the ZOH hover model, with "
             "the 9×12 C of the source (position, attitude, rates) and the IMU's specific "
             "force as a fourth, optional update. Each sensor is its own node with its own "
-            "rate, noise and seed. Sensors of the `default` profile (this "
-            "section's runs) and of the `seed` profile, from the YAML files:", "")
-    doc.add(*sensor_table(noisy.plan.sections, seed_sections))
+            "rate, noise and seed. The sensors of the catalog, with their rates and noise in "
+            "the `default` profile (this section's runs) and the `seed` profile, from the YAML "
+            "files, and what this section's estimator fuses of each:", "")
+    doc.add(*sensor_table(noisy.plan.sections, seed_sections),
+            "The velocity ṗ is not measured: it comes out of the filter.", "")
     doc.add("### Wind", "",
             "v_wind = v_const + v_gradient(t) + v_random(t), world frame, and "
             "F_wind = ½ρC_D A|v_rel|v_rel with v_rel = v_wind − ṗ: constant "
@@ -449,8 +489,29 @@ def filters(doc: Document, kf: Flight, ekf: Flight, costs: dict, data: dict) -> 
                      "specific-force update", "rate update", "per tick"], rows))
 
 
+def seed_profile(sections_default: dict, sections_seed: dict) -> str:
+    """What the ``seed`` profile changes, in words: the control period, each sensor's
+    noise where it differs from ``default`` (and which keep theirs), and the rates."""
+    period = 1.0 / node_parameters(sections_seed, "plant")["control_rate_hz"]
+    changed, kept, rates = [], [], set()
+    for spec in sensors.specs():
+        rate, noise = sensor_noise(spec, sections_seed)
+        rates.add(rate)
+        if noise != sensor_noise(spec, sections_default)[1]:
+            changed.append(f"`{spec.name}` {noise}")
+        else:
+            kept.append(f"`{spec.name}` ({noise})")
+    sampled = (f"each sensor sampled once per control period ({1.0 / period:g} Hz)"
+               if rates == {1.0 / period} else
+               "sensors sampled at " + ", ".join(f"{r:g}" for r in sorted(rates)) + " Hz")
+    return (f"control period {period:g} s; the source's noise on the channels it measures "
+            f"({'; '.join(changed)})"
+            + (f", the noise of {'; '.join(kept)} as in `default`" if kept else "")
+            + f"; {sampled}")
+
+
 def every_scenario(doc: Document, default_rows: list[Flight], seed_flights: list[Flight],
-                   noisy: Flight) -> None:
+                   noisy: Flight, seed_sections: dict) -> None:
     """The metrics of every run, ``default`` then ``seed`` profile (none in quick mode)."""
     doc.add("## Every scenario's metrics", "",
             "The figures of each run's `metrics.json`, measured from the recorded messages "
@@ -462,9 +523,8 @@ def every_scenario(doc: Document, default_rows: list[Flight], seed_flights: list
             "their tracking figures only say how far they went.", "",
             "### `default` profile", "", *metrics_table(default_rows),
             "### `seed` profile", "",
-            "The source's own choices: control period 0.1 s and zero-mean unit-variance noise on "
-            "every measured channel (GPS 1 m, orientation 1 rad, specific force 1 m/s², rates "
-            "1 rad/s), each sensor sampled once per control period.", "")
+            f"The source's own choices: {seed_profile(noisy.plan.sections, seed_sections)}.",
+            "")
     if not seed_flights:
         doc.add("*Skipped in quick mode.*", "")
         return
