@@ -29,7 +29,7 @@ from quad_ros.core.metrics import flight as metrics
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.core.params.files import load_run_parameters, node_parameters, scenario_names
-from quad_ros.report.sections import METRIC_COLUMNS
+from quad_ros.report.sections import METRIC_COLUMNS, SWEEP_COLUMNS
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 IMAGE_LINK = re.compile(r"!\[[^\]]*\]\(([^)\s]+)\)")
@@ -169,6 +169,23 @@ def test_sensor_table_is_the_catalog(quick):
             assert ("off" in cells[5]) == (not channel.enabled(estimator))
         assert spec.topic in cells[6]
     assert "`baro`" in text and "1.2 Pa" in rows["baro"][2]
+
+
+def test_landing_error_only_where_the_path_lands(quick):
+    # circle ends in the air (config/default.yaml's circle.*: a lap at 5 m, then hold):
+    # the tables give it no landing error, report.json keeps the figure.
+    path, text = quick
+    landing = [key for key, _, _ in METRIC_COLUMNS].index("landing_error_m")
+    one_run = _table_rows(text, "## One run of each scenario")
+    assert one_run["circle"][landing] == "–" and one_run["hover"][landing] == "–"
+    float(one_run["mission_noisy"][landing])
+    swept = [key for key, _, _ in SWEEP_COLUMNS].index("landing_error_m")
+    many = _table_rows(text, "### `estimator.use_specific_force: true`")
+    assert many["circle"][swept] == "–" and SPREAD.match(many["mission_noisy"][swept])
+    data = json.loads((path.parent / "report.json").read_text())["many_runs"]["scenarios"]
+    assert data["circle"]["true"]["lands"] is False and data["mission_noisy"]["true"]["lands"]
+    assert data["circle"]["true"]["metrics"]["landing_error_m"]["count"] == 2
+    assert "ends in the air (`circle`)" in text
 
 
 def test_q3_names_what_computes_the_gain(quick):

@@ -25,7 +25,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import shutil
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -43,7 +43,7 @@ from quad_ros.report.figures import (body_frames_figure, divergence_figure, eige
                                      yaw_spin_figure)
 from quad_ros.report.linear_models import designs, model_gap, seed_operating_point
 from quad_ros.report.runs import Flight
-from quad_ros.report.sweeps import FILTER_CONFIGURATIONS, SETTING
+from quad_ros.report.sweeps import FILTER_CONFIGURATIONS, SETTING, ends_on_the_ground
 from quad_ros.run import plots
 
 #: Columns of the metrics tables: (metrics.json key, heading, format).
@@ -64,11 +64,34 @@ LARGE_ERROR = 0.5
 SEED_CONTROL_PERIOD_S = 0.1
 
 
+def landing_cell(value: Any, pattern: str, lands: bool) -> str:
+    """A landing error as the tables give it: a dash where the path ends in the air,
+    whose ``landing_error_m`` is the distance from its last point, not a landing's."""
+    return fmt(value, pattern) if lands else "–"
+
+
+def in_the_air(names: Sequence[str]) -> list[str]:
+    """The note under a table with rows whose path ends in the air (none: no note)."""
+    if not names:
+        return []
+    return [f"Landing error: – where the path ends in the air ({', '.join(names)}): no "
+            "landing to measure (report.json keeps `landing_error_m`, the distance from the "
+            "path's last point).", ""]
+
+
 def metrics_table(flights: Sequence[Flight]) -> list[str]:
-    """Markdown table of the metrics.json figures of each flight."""
-    rows = [[f"`{f.label}`", *(fmt(f.metrics.get(key), pattern)
-                               for key, _, pattern in METRIC_COLUMNS)] for f in flights]
-    return table(["scenario", *(heading for _, heading, _ in METRIC_COLUMNS)], rows)
+    """Markdown table of the metrics.json figures of each flight, and the note on the
+    landing error of the flights whose path ends in the air."""
+    rows, airborne = [], []
+    for f in flights:
+        lands = ends_on_the_ground(f.plan.sections)
+        if not lands:
+            airborne.append(f"`{f.label}`")
+        rows.append([f"`{f.label}`", *(
+            landing_cell(f.metrics.get(key), pattern, lands) if key == "landing_error_m"
+            else fmt(f.metrics.get(key), pattern) for key, _, pattern in METRIC_COLUMNS)])
+    return (table(["scenario", *(heading for _, heading, _ in METRIC_COLUMNS)], rows)
+            + in_the_air(airborne))
 
 
 def q1(doc: Document, hover: Flight, fall: Flight, spin: Flight, data: dict) -> None:
@@ -639,22 +662,25 @@ def many_runs(doc: Document, tables: Sequence, seeds: Sequence[int], data: dict)
             "standard deviation over the runs, the worst run in brackets. The other scenarios "
             "draw no random number: every seed flies their one run, in the table below.", "")
     data["many_runs"] = {"seeds": [first, last], "scenarios": {}}
+    airborne = [f"`{sweep.scenario}`" for sweep in tables if not sweep.lands]
     for value, name in FILTER_CONFIGURATIONS.items():
         rows, anees = [], []
         for sweep in tables:
             combo = sweep.combination(value)
             stats = combo["metrics"]
-            rows.append([f"`{sweep.scenario}`",
-                         *(spread(stats.get(key), pattern) for key, _, pattern in SWEEP_COLUMNS)])
+            rows.append([f"`{sweep.scenario}`", *(
+                spread(stats.get(key), pattern) if sweep.lands or key != "landing_error_m"
+                else "–" for key, _, pattern in SWEEP_COLUMNS)])
             total = combo["consistency"].get("nees.total", {})
             anees.append(f"`{sweep.scenario}` {fmt(total.get('inside_pct'), '{:.1f}')} % "
                          f"({fmt(total.get('below_pct'), '{:.1f}')} % below, "
                          f"{fmt(total.get('above_pct'), '{:.1f}')} % above)")
             data["many_runs"]["scenarios"].setdefault(sweep.scenario, {})[value] = {
                 "runs": combo["runs"], "metrics": {k: stats.get(k) for k, _, _ in SWEEP_COLUMNS},
-                "consistency": combo["consistency"]}
+                "consistency": combo["consistency"], "lands": sweep.lands}
         doc.add(f"### `{SETTING}: {value}`: {name}", "",
                 *table(["scenario", *(heading for _, heading, _ in SWEEP_COLUMNS)], rows),
+                *in_the_air(airborne),
                 "Steps of the 12-state ANEES inside its 95 % χ² bounds: " + "; ".join(anees)
                 + ".", "")
         if tables:  # the consistency plot of the first scenario (the studies' mission_noisy)

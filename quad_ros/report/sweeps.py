@@ -28,6 +28,7 @@ from typing import Any, Callable
 
 from quad_ros.core.params.files import load_run_parameters, node_parameters
 from quad_ros.core.params.getters import get_bool
+from quad_ros.core.trajectory import trajectory_from_params
 from quad_ros.sweep.execute import dask_client, run_sweep
 from quad_ros.sweep.spec import SweepSpec, parse_setting
 
@@ -54,6 +55,14 @@ def seeded_scenarios(order: list[str]) -> list[str]:
     return [name for name in order if depends_on_seed(load_run_parameters(name, "default"))]
 
 
+def ends_on_the_ground(sections: dict[str, dict[str, Any]]) -> bool:
+    """Whether the reference path of these parameters ends on the ground (z = 0): a
+    landing. ``landing_error_m`` is the distance from the path's last point, so for
+    a path that ends in the air (``circle``, a hover setpoint) it is no landing's."""
+    path = trajectory_from_params(node_parameters(sections, "reference"))
+    return path.sample(path.duration_s).position_m[2] <= 0.0
+
+
 @dataclass
 class SweepTable:
     """One scenario swept over seeds, per filter configuration."""
@@ -61,6 +70,8 @@ class SweepTable:
     scenario: str
     folder: Path
     summary: dict[str, Any]
+    #: Whether the scenario's path ends on the ground (:func:`ends_on_the_ground`).
+    lands: bool = True
 
     def combination(self, value: str) -> dict[str, Any]:
         """The summary of the runs with ``use_specific_force`` at ``value``."""
@@ -86,7 +97,8 @@ def run_sweeps(work: Path, scenarios: list[str], seeds: list[int], duration_s: f
             if outcome.failed:
                 raise RuntimeError(f"sweep of {scenario}: {outcome.failed} runs failed "
                                    f"(see {work / scenario / 'runs.csv'})")
-            tables.append(SweepTable(scenario, work / scenario, outcome.summary))
+            lands = ends_on_the_ground(load_run_parameters(scenario, "default"))
+            tables.append(SweepTable(scenario, work / scenario, outcome.summary, lands))
     finally:
         client.close()
         if cluster is not None:
