@@ -29,7 +29,7 @@ from quad_ros.core.metrics import flight as metrics
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.core.params.files import load_run_parameters, node_parameters, scenario_names
-from quad_ros.report.sections import METRIC_COLUMNS, SWEEP_COLUMNS
+from quad_ros.report.sections import LAW_COLUMNS, METRIC_COLUMNS, SWEEP_COLUMNS
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 IMAGE_LINK = re.compile(r"!\[[^\]]*\]\(([^)\s]+)\)")
@@ -62,7 +62,8 @@ def test_report_has_every_section(quick):
                     "### What the source's operating point gives", "## Q3",
                     "### The mission on ground truth", "## Q4", "### Wind",
                     "### Consistency: NEES", "## EKF against the linear Kalman filter",
-                    "## Every scenario's metrics", "## Many runs", "## One run of each scenario", "### `default` profile", "### `seed` profile",
+                    "## Every scenario's metrics", "## Many runs", "### `controller.law`",
+                    "## One run of each scenario", "### `default` profile", "### `seed` profile",
                     "## What the source got wrong"):
         assert heading in text, heading
     corrections = text[text.index("## What the source got wrong"):]
@@ -146,6 +147,66 @@ def test_many_run_tables_give_each_seeded_scenario_in_both_configurations(quick)
         total = data["scenarios"]["mission_noisy"][value]["consistency"]["nees.total"]
         assert total["runs"] == 2 and total["inside_pct"] + total["below_pct"] + \
             total["above_pct"] == pytest.approx(100.0)
+
+
+def test_control_law_table_gives_each_law_over_the_seeds(quick):
+    # One row per law of controller.law on mission_noisy's own parameters, each cell
+    # the mean ± std (worst) of report.json; the own law's runs are the many-run
+    # table's (not flown again), the others' as the core loop flies those seeds.
+    from quad_ros.core.closed_loop import simulate
+    from quad_ros.core.control import LAWS
+    from quad_ros.run.plan import plan_run
+    from quad_ros.report.runs import QUICK_DURATION_S
+
+    path, text = quick
+    data = json.loads((path.parent / "report.json").read_text())
+    laws = data["control_laws"]
+    assert (laws["scenario"], laws["seeds"], laws["own"]) == ("mission_noisy", [0, 1], "lqr")
+    assert set(laws["laws"]) == set(LAWS)
+    assert laws["runs_flown"] == 2 * (len(LAWS) - 1)
+    swept = sum(combo["runs"] for scenario in data["many_runs"]["scenarios"].values()
+                for combo in scenario.values())
+    assert f"{swept + laws['runs_flown']} runs of the core loop" in text  # the header's count
+    rows = _table_rows(text, "### `controller.law`")
+    assert set(rows) == set(LAWS)
+    keys = [key for key, _, _ in LAW_COLUMNS]
+    assert keys == ["tracking_rmse_m", "tracking_p95_m", "estimation_rmse_m", "landing_error_m",
+                    "touchdown_speed_mps"]
+    many = data["many_runs"]["scenarios"]["mission_noisy"]["true"]["metrics"]
+    assert laws["laws"]["lqr"]["metrics"] == {key: many[key] for key in keys}
+    flown = {}
+    for law in LAWS:
+        flown[law] = []
+        for seed in (0, 1):
+            plan = plan_run("mission_noisy", seed=seed, duration_s=QUICK_DURATION_S,
+                            overrides={"/**/controller": {"law": law}})
+            flown[law].append(simulate(plan.sections, seed=plan.seed,
+                                       duration_s=plan.duration_s).metrics())
+        stats = laws["laws"][law]["metrics"]
+        assert len(rows[law]) == len(keys)
+        for key, cell in zip(keys[:3], rows[law]):
+            values = [figures[key] for figures in flown[law]]
+            assert stats[key]["mean"] == pytest.approx(np.mean(values), rel=1e-12)
+            assert stats[key]["worst"] == pytest.approx(max(values), rel=1e-12)
+            mean, std, worst = (float(g) for g in SPREAD.match(cell).groups())
+            assert (mean, worst) == pytest.approx((stats[key]["mean"], stats[key]["worst"]),
+                                                  abs=5e-4)
+            assert 0.0 < mean <= worst < 0.05  # 4 s of the climb, on the estimate
+    tracking = {law: [f["tracking_rmse_m"] for f in flown[law]] for law in LAWS}
+    assert tracking["se3"] != tracking["lqr"]  # the law changes the flight
+    paired = laws["paired"]["se3"]["tracking_rmse_m"]
+    assert paired["count"] == 2
+    assert paired["smaller"] == sum(s < q for s, q in zip(tracking["se3"], tracking["lqr"]))
+    assert paired["mean"] == pytest.approx(np.mean(tracking["se3"]) - np.mean(tracking["lqr"]),
+                                           rel=1e-9)
+    # The sentence under the table quotes report.json's means.
+    found = re.search(r"SE\(3\) against LQR, the means: tracking RMSE ([0-9.]+) m against "
+                      r"([0-9.]+) m", text)
+    assert found, "no sentence under the control-law table"
+    assert float(found.group(1)) == pytest.approx(
+        laws["laws"]["se3"]["metrics"]["tracking_rmse_m"]["mean"], abs=5e-5)
+    assert float(found.group(2)) == pytest.approx(
+        laws["laws"]["lqr"]["metrics"]["tracking_rmse_m"]["mean"], abs=5e-5)
 
 
 def test_sensor_table_is_the_catalog(quick):

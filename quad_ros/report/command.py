@@ -38,7 +38,8 @@ from quad_ros.report import sections
 from quad_ros.report.document import REPORT_FILE, Document
 from quad_ros.report.filter_cost import filter_costs_isolated
 from quad_ros.report.runs import QUICK_DURATION_S, Runner, set_parameter
-from quad_ros.report.sweeps import run_sweeps, seeded_scenarios
+from quad_ros.report.sweeps import (LAW_SCENARIO, compare_laws, run_sweeps, seeded_scenarios,
+                                    sweep_cluster)
 
 
 def default_order() -> list[str]:
@@ -100,11 +101,16 @@ def write_report(out: Path, *, seed: int = 0, quick: bool = False,
         seed_flights = [] if quick else [runner.fly(name, profile="seed")
                                          for name in default_order()]
         sweep_seeds = list(SWEEP_SEEDS)[:2] if quick else list(SWEEP_SEEDS)
-        sweeps = run_sweeps(Path(scratch) / "sweeps", seeded_scenarios(default_order()),
-                            sweep_seeds, QUICK_DURATION_S if quick else None, log, workers)
+        work, duration_s = Path(scratch) / "sweeps", QUICK_DURATION_S if quick else None
+        with sweep_cluster(workers) as client:
+            sweeps = run_sweeps(client, work, seeded_scenarios(default_order()), sweep_seeds,
+                                duration_s, log)
+            laws = compare_laws(client, work, LAW_SCENARIO, sweeps, sweep_seeds, duration_s, log)
+        log(f"control laws on {laws.scenario}: {laws.runs} runs in {laws.wall_time_s:.0f} s")
         # The headline: written first, read first.
         headline = Document(out)
         sections.many_runs(headline, sweeps, sweep_seeds, data)
+        sections.control_laws(headline, laws, sweep_seeds, data)
     runs_wall = time.perf_counter() - started
     noisy = flights["mission_noisy"]
     log("figures and tables")
@@ -130,7 +136,7 @@ def write_report(out: Path, *, seed: int = 0, quick: bool = False,
     duration = ("every run shortened to at most "
                 f"{QUICK_DURATION_S:g} s of sim time (quick mode)" if quick
                 else "every run at its full duration")
-    sweep_runs = sum(sweep.summary["runs"] for sweep in sweeps)
+    sweep_runs = sum(sweep.summary["runs"] for sweep in sweeps) + laws.runs
     lines = (sections.header(runner.count, sweep_runs, seed, duration, total) + headline.lines
              + sections.one_run_each(seed, default_rows) + doc.lines
              + sections.footer(seed, quick))

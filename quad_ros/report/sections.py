@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The report's sections, each written from its flights: Q1–Q4, EKF against KF, the corrections.
+"""The report's sections, each written from its flights: Q1–Q4, EKF against KF, the corrections,
+and the many-run tables (the filter configurations, the control laws).
 
 Each function adds its Markdown (and figures) to a
 :class:`~quad_ros.report.document.Document` and its numbers to ``data``
@@ -30,6 +31,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from quad_ros.core import sensors
+from quad_ros.core.control import LAWS
 from quad_ros.core.metrics import flight as metrics
 from quad_ros.core.metrics.flight import TRACKING_BAND_M
 from quad_ros.core.params.descriptions import unit_of
@@ -43,7 +45,8 @@ from quad_ros.report.figures import (body_frames_figure, divergence_figure, eige
                                      yaw_spin_figure)
 from quad_ros.report.linear_models import designs, model_gap, seed_operating_point
 from quad_ros.report.runs import Flight
-from quad_ros.report.sweeps import FILTER_CONFIGURATIONS, SETTING, ends_on_the_ground
+from quad_ros.report.sweeps import (FILTER_CONFIGURATIONS, LAW_SETTING, SETTING, LawComparison,
+                                    ends_on_the_ground)
 from quad_ros.run import plots
 
 #: Columns of the metrics tables: (metrics.json key, heading, format).
@@ -256,7 +259,9 @@ def q3(doc: Document, mission: Flight, placed: Flight, data: dict) -> None:
             "γ = γ_ff − K(x − r), clamped to the input limits: the feed-forward γ_ff (the "
             "thrust) and the roll and pitch of r fly the setpoint's velocity and acceleration "
             "(`use_feed_forward`; without it γ_ff = γ_hover). The designs below are computed "
-            "with the core from the same parameters the node reads.", "",
+            "with the core from the same parameters the node reads (over seeds, against "
+            + ", ".join(f"`{LAW_SETTING}: {law}`" for law in LAWS if law != controller["law"])
+            + ", in the many-run tables above).", "",
             f"Reachability: rank of [Bd, Ad·Bd, …, Ad¹¹·Bd] = **{lqr.rank}** of 12 at {dt:g} s "
             "(reachable).", "")
     rows = []
@@ -693,3 +698,111 @@ def many_runs(doc: Document, tables: Sequence, seeds: Sequence[int], data: dict)
                            "average normalised innovation of each sensor over the runs, at each "
                            "step, against its 95 % χ² bounds")
                 doc.add(f"![{caption}]({FIGURE_FOLDER}/{target})", "", f"*{caption}*", "")
+
+
+#: Columns of the control-law table: the many-run columns of how the vehicle flies,
+#: estimates and lands, not those of the filter's consistency.
+LAW_COLUMNS = tuple(column for column in SWEEP_COLUMNS
+                    if column[0] in ("tracking_rmse_m", "tracking_p95_m", "estimation_rmse_m",
+                                     "landing_error_m", "touchdown_speed_mps"))
+#: How the text names each law of ``controller.law`` (another law: its name).
+LAW_NAMES = {"lqr": "LQR", "se3": "SE(3)"}
+
+
+def _law_name(law: str) -> str:
+    return LAW_NAMES.get(law, law)
+
+
+def paired_difference(first: Sequence[dict], second: Sequence[dict], key: str) -> dict:
+    """``key`` of the runs of ``second`` less those of ``first``, seed by seed, over the
+    seeds both flew: count, mean and sample standard deviation of the difference, and
+    on how many seeds ``second`` has the smaller value."""
+    def values(rows: Sequence[dict]) -> dict[int, float]:
+        return {row["seed"]: row[key] for row in rows
+                if row.get("status") == "ok" and row.get(key) is not None}
+
+    mine, other = values(first), values(second)
+    seeds = sorted(set(mine) & set(other))
+    difference = np.array([other[seed] - mine[seed] for seed in seeds], dtype=float)
+    if not seeds:
+        return {"count": 0}
+    return {"count": len(seeds), "mean": float(np.mean(difference)),
+            "std": float(np.std(difference, ddof=1)) if len(seeds) > 1 else 0.0,
+            "smaller": int(np.count_nonzero(difference < 0.0))}
+
+
+def _against(laws: dict, key: str, pair: Sequence[str], unit: str) -> str | None:
+    """``a unit against b unit (n % lower)``: the mean of ``key`` with the second law of
+    ``pair``, then with the first, and the relative change; ``None`` where a law has no
+    value of it."""
+    first, second = (laws[law]["metrics"].get(key) or {} for law in pair)
+    if not first.get("count") or not second.get("count"):
+        return None
+    text = f"{second['mean']:.4f} {unit} against {first['mean']:.4f} {unit}"
+    if first["mean"]:
+        change = 100.0 * (second["mean"] - first["mean"]) / first["mean"]
+        text += (f" ({abs(change):.0f} % {'lower' if change < 0 else 'higher'})"
+                 if round(abs(change)) >= 1 else " (within 1 %)")
+    return text
+
+
+def control_laws(doc: Document, comparison: LawComparison, seeds: Sequence[int],
+                 data: dict) -> None:
+    """The scenario over the seeds with each control law: one table, and what it shows."""
+    first, last = seeds[0], seeds[-1]
+    scenario, own = comparison.scenario, comparison.own
+    others = [runs.law for runs in comparison.laws if runs.law != own]
+    names = " against ".join(_law_name(runs.law) for runs in comparison.laws)
+    record = data["control_laws"] = {
+        "scenario": scenario, "seeds": [first, last], "own": own, "lands": comparison.lands,
+        "runs_flown": comparison.runs, "wall_time_s": comparison.wall_time_s, "laws": {},
+        "paired": {}}
+    rows = []
+    for runs in comparison.laws:
+        stats = runs.summary["metrics"]
+        record["laws"][runs.law] = {"runs": runs.summary["runs"], "sweep": runs.sweep,
+                                    "metrics": {k: stats.get(k) for k, _, _ in LAW_COLUMNS}}
+        rows.append([f"`{runs.law}`", *(
+            spread(stats.get(key), pattern) if comparison.lands or key != "landing_error_m"
+            else "–" for key, _, pattern in LAW_COLUMNS)])
+    reuse = comparison.of(own)
+    flown = [runs for runs in comparison.laws if runs.law != own]
+    doc.add(f"### `{LAW_SETTING}`: {names} on `{scenario}`", "",
+            f"`{scenario}` on its own parameters (`default` profile) flown on seeds "
+            f"{first}–{last} on the core loop with each control law of `{LAW_SETTING}`: "
+            f"`{own}`, the scenario's own, and "
+            + ", ".join(f"`{runs.law}`" for runs in flown)
+            + ". A seed draws the same sensor noise and wind whatever the law. The "
+            f"`{own}` row is the `{reuse.sweep.replace('=', ': ')}` row of `{scenario}` above "
+            "(the same parameters and seeds: the same runs); "
+            + "; ".join(f"the `{runs.law}` row is `quad-ros sweep {scenario} --core --seeds "
+                        f"{first}-{last} --set {runs.sweep}`" for runs in flown)
+            + f" ({comparison.runs} runs). Each cell is the mean ± the standard deviation over "
+            "the runs, the worst run in brackets.", "",
+            *table(["law", *(heading for _, heading, _ in LAW_COLUMNS)], rows))
+    if not comparison.lands:
+        doc.add(*in_the_air([f"`{scenario}`"]))
+    laws = record["laws"]
+    for law in others:
+        pair = (own, law)
+        tracking = record["paired"].setdefault(law, {})
+        for key, _, _ in LAW_COLUMNS:
+            tracking[key] = paired_difference(reuse.rows, comparison.of(law).rows, key)
+        better = tracking["tracking_rmse_m"]
+        worst = [(laws[name]["metrics"].get("tracking_rmse_m") or {}).get("worst")
+                 for name in pair]
+        name = _law_name(law)
+        clauses = []
+        for key, heading, _ in LAW_COLUMNS:
+            what, unit = heading.rstrip("]").split(" [")
+            against = _against(laws, key, pair, unit)
+            if against is None or (key == "landing_error_m" and not comparison.lands):
+                continue
+            if key == "tracking_rmse_m" and better.get("count"):
+                against += (f", {name} tracking better on {better['smaller']} of the "
+                            f"{better['count']} seeds (per-seed difference "
+                            f"{better['mean']:+.4f} ± {better['std']:.4f} m) and its worst run "
+                            f"at {fmt(worst[1])} m against {fmt(worst[0])} m")
+            clauses.append(f"{what} {against}")
+        sentence = f"{name} against {_law_name(own)}, the means: " + "; ".join(clauses)
+        doc.add(sentence + ".", "")
