@@ -34,7 +34,7 @@ test-fast: $(VENV)/.package
 	$(BIN)/python -m pytest -q -m "core or nodes" test/core test/nodes
 
 report: $(VENV)/.package
-	$(BIN)/quad-ros report --out report
+	$(BIN)/quad-ros report --out docs/report
 
 bench: $(VENV)/.package
 	$(BIN)/quad-ros bench --json bench.json
