@@ -30,6 +30,7 @@ import threading
 
 from quad_ros import signals
 from quad_ros.cli import bag, bench, report, run, sweep, tools
+from quad_ros.cli.arguments import OneLineParser
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.ros.domain import DomainBusy
 from quad_ros.run.folder import OutputFolderError
@@ -40,7 +41,8 @@ COMMANDS = (run, report, bench, sweep, tools, bag)
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``quad-ros``."""
-    parser = argparse.ArgumentParser(prog="quad-ros", description=__doc__.splitlines()[0])
+    # Sub-command parsers are of the same class: every usage error is one line.
+    parser = OneLineParser(prog="quad-ros", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     for module in COMMANDS:
         module.register(commands)
@@ -53,7 +55,10 @@ def main(argv: list[str] | None = None) -> int:
     if threading.current_thread() is threading.main_thread():  # tests call main too
         signals.install()
     try:
-        args = build_parser().parse_args(argv)
+        try:
+            args = build_parser().parse_args(argv)
+        except SystemExit as done:  # --help (0) or a refused argument (2): returned
+            return done.code if isinstance(done.code, int) else 2
         try:
             return args.func(args)
         except (ParameterError, OutputFolderError, DomainBusy, OSError) as error:

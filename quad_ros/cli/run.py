@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 from quad_ros import signals
+from quad_ros.cli.arguments import positive_seconds
 from quad_ros.ros import registry
 from quad_ros.run import TRANSPORTS, WATCHDOG_S
 
@@ -55,7 +56,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     run.add_argument("--transport", choices=TRANSPORTS, default=TRANSPORTS[0],
                      help="in one process: the local bus (default) or plain rclpy "
                           "through the middleware")
-    run.add_argument("--watchdog", type=float, default=WATCHDOG_S, metavar="S",
+    run.add_argument("--watchdog", type=positive_seconds, default=WATCHDOG_S, metavar="S",
                      help="end the run when no tick completes for S wall seconds "
                           f"(default {WATCHDOG_S:g})")
     run.set_defaults(func=command_run)
