@@ -154,8 +154,10 @@ def test_ints_bools_and_strings_keep_their_types(tmp_path, text, expected):
 
 
 def test_numbers_inside_lists_load_as_ros_reads_them(tmp_path):
-    assert _load_value(tmp_path, "[1e3, 2.5e-1, 7]") == [1000.0, 0.25, 7]
-    assert [type(v) for v in _load_value(tmp_path, "[1e3, 2.5e-1, 7]")] == [float, float, int]
+    # A list is of one type, as rcl requires (a mixed one is refused: test_parameter_files).
+    assert _load_value(tmp_path, "[1e3, 2.5e-1, 7.5]") == [1000.0, 0.25, 7.5]
+    assert [type(v) for v in _load_value(tmp_path, "[1e3, 2.5e-1, 7.5]")] == [float] * 3
+    assert [type(v) for v in _load_value(tmp_path, "[7, 8]")] == [int, int]
 
 
 # --- descriptions from the YAML's comments --------------------------------------------

@@ -29,7 +29,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from quad_ros.core.params.getters import ParameterError
+from quad_ros.core.params.getters import MAX_ARRAY_ELEMENTS, ParameterError
 
 
 #: Folder holding the parameter files shipped with the package.
@@ -99,27 +99,144 @@ ParameterLoader.yaml_implicit_resolvers = {
     for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
 ParameterLoader.add_implicit_resolver(_FLOAT_TAG, _ROS_FLOAT, list("-+0123456789."))
 
+#: The event pass needs no values: libyaml's parser where PyYAML has it (fast).
+_EventLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
-def load_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
-    """Read a ROS parameter YAML into ``{node pattern: {dotted key: value}}``.
+#: Largest parameter file read, bytes: default.yaml, the largest shipped, is
+#: some 26 KB, and a run's params.yaml with 32 vehicles under 100 KB.
+MAX_FILE_BYTES = 1024 * 1024
+#: Most values (scalars) in one parameter file: default.yaml holds some 500; the
+#: bound keeps the pure-Python build of the document to a second or so.
+MAX_FILE_VALUES = 20_000
+#: Deepest nesting of a parameter file's mappings: ROS names nest a few levels.
+MAX_DEPTH = 32
+#: The one explicit tag rcl reads (a string, as ``"5"``).
+_ACCEPTED_TAGS = ("tag:yaml.org,2002:str",)
 
-    Numbers are read as ROS reads them (see :class:`ParameterLoader`).
+
+def read_parameter_text(path: Path) -> str:
+    """The text of a parameter file: at most :data:`MAX_FILE_BYTES`, UTF-8 (as rcl reads it).
+
+    The size is checked before the file is read (and the read stops past it), so
+    a huge file costs nothing; a byte that is not UTF-8 is one line with its offset.
+    """
+    try:
+        with open(path, "rb") as file:
+            data = file.read(MAX_FILE_BYTES + 1)
+    except OSError as error:
+        raise ParameterError(f"cannot read parameter file {path}: {error.strerror}") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ParameterError(f"parameter file {path} is larger than {MAX_FILE_BYTES // 1024} KiB: "
+                             f"a parameter file holds at most that")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ParameterError(f"parameter file {path} is not UTF-8 text (byte {error.start}: "
+                             f"0x{data[error.start]:02x})") from None
+
+
+def _refuse(where: str, event: yaml.Event, why: str) -> None:
+    mark = event.start_mark
+    at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+    raise ParameterError(f"{where}{at}: {why}")
+
+
+def check_yaml_events(text: str, where: str) -> None:
+    """Refuse what the YAML of a ROS parameter file has no place for, from the event
+    stream, before any document is built: anchors and aliases (rcl refuses them;
+    PyYAML would expand them, a few lines to gigabytes), explicit tags (but
+    ``!!str``, which rcl reads too), nesting deeper than :data:`MAX_DEPTH`,
+    arrays longer than :data:`MAX_ARRAY_ELEMENTS` and more than
+    :data:`MAX_FILE_VALUES` values (each refused at the event past the bound, so
+    a long array costs no more than that).
 
     Raises
     ------
     ParameterError
-        If the file is missing, is not YAML, or lacks ``ros__parameters``.
+        One line: ``where``, the line and column, what is refused.
+    yaml.YAMLError
+        For text that is not YAML.
+    """
+    items: list[int] = []  # per open collection: elements so far (-1 for a mapping)
+    values = 0
+    for event in yaml.parse(text, Loader=_EventLoader):
+        if isinstance(event, yaml.AliasEvent):
+            _refuse(where, event, f"an alias (*{event.anchor}): ROS parameter files have none")
+        if not isinstance(event, yaml.NodeEvent):
+            if isinstance(event, yaml.CollectionEndEvent):
+                items.pop()
+            continue
+        if event.anchor is not None:
+            _refuse(where, event, f"an anchor (&{event.anchor}): ROS parameter files have none")
+        if event.tag is not None and event.tag not in _ACCEPTED_TAGS and not (
+                isinstance(event, yaml.CollectionStartEvent) and event.implicit):
+            _refuse(where, event, f"a tag ({event.tag}): ROS parameter files have none "
+                                  "but !!str")
+        if items and items[-1] >= 0:
+            items[-1] += 1
+            if items[-1] > MAX_ARRAY_ELEMENTS:
+                _refuse(where, event, f"an array of more than {MAX_ARRAY_ELEMENTS} elements "
+                                      "(the longest a parameter may have)")
+        if isinstance(event, yaml.ScalarEvent):
+            values += 1
+            if values > MAX_FILE_VALUES:
+                _refuse(where, event, f"more than {MAX_FILE_VALUES} values (a parameter file "
+                                      "holds at most that)")
+        elif isinstance(event, yaml.CollectionStartEvent):
+            if len(items) >= MAX_DEPTH:
+                _refuse(where, event, f"nested deeper than {MAX_DEPTH} levels")
+            items.append(0 if isinstance(event, yaml.SequenceStartEvent) else -1)
+
+
+def parse_parameter_yaml(text: str, where: str) -> Any:
+    """YAML text read as ROS reads a parameter (file or value): checked first
+    (:func:`check_yaml_events`), then built with :class:`ParameterLoader`."""
+    try:
+        check_yaml_events(text, where)
+        return yaml.load(text, Loader=ParameterLoader)  # noqa: S506 (a safe loader)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = getattr(error, "problem", None) or "syntax error"
+        raise ParameterError(f"{where} is not valid YAML{at}: {problem}") from None
+
+
+def _check_value(path: Path, pattern: str, key: str, value: Any) -> None:
+    """A value of the ROS form: a scalar, or a flat, non-empty list of one type (rcl
+    refuses a list of lists or mappings and one of mixed types, and cannot type
+    an empty one)."""
+    if not isinstance(value, list):
+        return
+    where = f"parameter file {path}: '{key}' in {pattern}"
+    kinds = {type(item) for item in value}
+    if not value:
+        raise ParameterError(f"{where} is an empty list: ROS cannot tell its type")
+    if not kinds <= {bool, int, float, str}:
+        raise ParameterError(f"{where} holds a list or mapping: a ROS parameter is a value "
+                             "or a flat list of values")
+    if len(kinds) > 1:
+        names = ", ".join(sorted(k.__name__ for k in kinds))
+        raise ParameterError(f"{where} mixes {names}: a ROS list is of one type "
+                             "(write 1.0 for a float)")
+
+
+def load_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Read a ROS parameter YAML into ``{node pattern: {dotted key: value}}``.
+
+    Numbers are read as ROS reads them (see :class:`ParameterLoader`). The file is
+    bounded before it is parsed (:func:`read_parameter_text`,
+    :func:`check_yaml_events`), so any file, however large or odd, is read in
+    bounded time and memory or refused in one line.
+
+    Raises
+    ------
+    ParameterError
+        If the file is missing, too large, not UTF-8, not YAML, uses anchors,
+        aliases or tags, or is not of the ROS form: a mapping of node patterns,
+        each with a ``ros__parameters`` mapping of values and flat lists.
     """
     path = Path(path)
-    try:
-        document = yaml.load(path.read_text(), Loader=ParameterLoader)  # noqa: S506 (safe)
-    except OSError as error:
-        raise ParameterError(f"cannot read parameter file {path}: {error.strerror}") from None
-    except yaml.YAMLError as error:
-        where = getattr(error, "problem_mark", None)
-        at = f" (line {where.line + 1}, column {where.column + 1})" if where else ""
-        problem = getattr(error, "problem", None) or "syntax error"
-        raise ParameterError(f"parameter file {path} is not valid YAML{at}: {problem}") from None
+    document = parse_parameter_yaml(read_parameter_text(path), f"parameter file {path}")
     if not isinstance(document, Mapping):
         raise ParameterError(f"parameter file {path} holds no node sections")
     sections: dict[str, dict[str, Any]] = {}
@@ -128,6 +245,8 @@ def load_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
             raise ParameterError(
                 f"parameter file {path}: section '{pattern}' has no ros__parameters")
         sections[str(pattern)] = flatten(body["ros__parameters"])
+        for key, value in sections[str(pattern)].items():
+            _check_value(path, str(pattern), key, value)
     return sections
 
 

@@ -31,6 +31,11 @@ from dataclasses import dataclass
 from typing import Any, Iterator, Mapping, Sequence
 
 
+#: Longest list a parameter may hold: the longest of config/default.yaml hold 12
+#: numbers (a state, a diagonal); a parameter file or value longer than this is
+#: refused before it is read further.
+MAX_ARRAY_ELEMENTS = 10_000
+
 
 class ParameterError(ValueError):
     """A parameter is missing, of the wrong type, non-finite or out of range.
@@ -234,6 +239,9 @@ def get_vector(values: Mapping[str, Any], key: str, length: int | None = None, *
         raise ParameterError(f"parameter '{key}' must be a list of numbers, got {raw!r}")
     if length is not None and len(raw) != length:
         raise ParameterError(f"parameter '{key}' must have {length} elements, got {len(raw)}")
+    if len(raw) > MAX_ARRAY_ELEMENTS:  # set at run time: refused before it is walked
+        raise ParameterError(f"parameter '{key}' has {len(raw)} elements, at most "
+                             f"{MAX_ARRAY_ELEMENTS}")
     numbers = []
     for index, item in enumerate(raw):
         if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
