@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from quad_ros.cli.arguments import check_local_workers, dashboard_address, worker_count
 from quad_ros.core.params.getters import ParameterError
 
 
@@ -31,19 +32,25 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--seed", type=int, default=0, help="run seed of every flight (default 0)")
     parser.add_argument("--quick", action="store_true",
                         help="shorten every run to a few seconds and skip the seed-profile table")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="worker processes of the many-run sweeps (default: one per core)")
+    parser.add_argument("--workers", type=worker_count, default=None,
+                        help="worker processes of the many-run sweeps, at most one per core "
+                             "(default: one per core)")
+    parser.add_argument("--dashboard", type=dashboard_address, default=None, metavar="ADDR",
+                        help="serve the sweeps' Dask dashboard at ADDR (127.0.0.1:8787; "
+                             ":8787 on every interface; default: none)")
     parser.set_defaults(func=command_report)
 
 
 def command_report(args: argparse.Namespace) -> int:
     """``quad-ros report``: write the report; print where."""
-    from quad_ros.report.command import write_report  # noqa: PLC0415 (the graph's imports)
-
     if args.seed < 0:
         raise ParameterError(f"--seed must be >= 0, got {args.seed}")
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError(f"--workers must be >= 1, got {args.workers}")
-    path = write_report(Path(args.out), seed=args.seed, quick=args.quick, workers=args.workers)
+    check_local_workers(args.workers)
+    from quad_ros.report.command import write_report  # noqa: PLC0415 (the graph's imports)
+    from quad_ros.sweep.execute import local_dashboard  # noqa: PLC0415 (Dask's)
+
+    with local_dashboard(args.dashboard):
+        path = write_report(Path(args.out), seed=args.seed, quick=args.quick,
+                            workers=args.workers)
     print(f"wrote {path}")
     return 0

@@ -21,6 +21,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from quad_ros.cli.arguments import (check_local_workers, dashboard_address, scheduler_address,
+                                    worker_count)
 from quad_ros.core.params.getters import ParameterError
 
 
@@ -31,15 +33,20 @@ def register(commands: argparse._SubParsersAction) -> None:
         description="Run a scenario over many seeds and parameter values on Dask.")
     parser.add_argument("scenario", help="a scenario of config/scenarios/ (mission_noisy, ...)")
     parser.add_argument("--seeds", default="0-9", help="seeds: 0-99, 0,5,7 or 0-9,20-29 "
-                                                        "(default 0-9)")
+                                                        "(default 0-9; at most 100 000 runs)")
     parser.add_argument("--set", action="append", default=[], dest="settings",
                         metavar="KEY=V1,V2",
                         help="run every value of a parameter: node.param (estimator.filter"
                              "=kf,ekf) or a shared one (vehicle.mass_kg=0.3,0.35); "
                              "may be repeated: every combination runs")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="worker processes of the local cluster (default: one per core)")
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+    parser.add_argument("--workers", type=worker_count, default=None,
+                        help="worker processes of the local cluster, at most one per core "
+                             "(default: one per core, no more than runs); with --scheduler, "
+                             "runs at a time, at most the scheduler's workers")
+    parser.add_argument("--dashboard", type=dashboard_address, default=None, metavar="ADDR",
+                        help="serve the local cluster's Dask dashboard at ADDR "
+                             "(127.0.0.1:8787; :8787 on every interface; default: none)")
+    parser.add_argument("--scheduler", type=scheduler_address, default=None, metavar="ADDRESS",
                         help="a running Dask scheduler (tcp://host:8786) instead of a local "
                              "cluster; its workers need quad_ros installed (graph runs leave "
                              "their bags under the same DIR path on the worker's host)")
@@ -55,13 +62,18 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def command_sweep(args: argparse.Namespace) -> int:
     """``quad-ros sweep``: exit 0 when every run completed, 1 when some failed."""
-    # Dask, numpy and the graph take seconds to import: --help does not wait for them.
-    from quad_ros.sweep.execute import run_sweep  # noqa: PLC0415
-    from quad_ros.sweep.spec import (SweepSpec, known_sections, parse_seeds,  # noqa: PLC0415
-                                     parse_setting)
+    if args.scheduler is None:
+        check_local_workers(args.workers)
+    elif args.dashboard is not None:
+        raise ParameterError("--dashboard: the scheduler at --scheduler serves its own "
+                             "dashboard; --dashboard is for the local cluster")
+    # Dask, numpy and the graph take seconds to import: --help (and a refused
+    # option above) does not wait for them.
+    from quad_ros.sweep.execute import local_dashboard, run_sweep  # noqa: PLC0415
+    from quad_ros.sweep.spec import (SweepSpec, check_run_count, known_sections,  # noqa: PLC0415
+                                     parse_seeds, parse_setting)
 
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError(f"--workers must be at least 1, got {args.workers}")
+    seeds = parse_seeds(args.seeds)  # bounded before the list is made
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise ParameterError(f"--duration must be > 0, got {args.duration}")
     known = known_sections()
@@ -69,11 +81,13 @@ def command_sweep(args: argparse.Namespace) -> int:
     keys = [s.key for s in settings]
     if len(set(keys)) != len(keys):
         raise ParameterError(f"--set: a parameter is given twice ({', '.join(keys)})")
-    spec = SweepSpec(args.scenario, parse_seeds(args.seeds), settings, profile=args.profile,
+    check_run_count(len(seeds), settings)
+    spec = SweepSpec(args.scenario, seeds, settings, profile=args.profile,
                      core=args.core, duration_s=args.duration)
     out = Path(args.out)
-    outcome = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
-                        progress=not args.quiet, plots=not args.no_plots)
+    with local_dashboard(args.dashboard):
+        outcome = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
+                            progress=not args.quiet, plots=not args.no_plots)
     print_summary(outcome, out)
     return 1 if outcome.failed or outcome.summary["ended"] else 0
 

@@ -54,25 +54,31 @@ is refused.
 
 from __future__ import annotations
 
+import asyncio
 import itertools
 import json
 import logging
-import os
+import signal
 import sys
 import time
 import uuid
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterator, Mapping
 
 from distributed import Client, LocalCluster, as_completed
 from tqdm import tqdm
 
+from quad_ros.cli.arguments import available_cores, check_local_workers
+from quad_ros.core.params.getters import ParameterError
 from quad_ros.run.folder import OutputFolderError
 from quad_ros.sweep.consistency import Consistency, series_from_arrays
 from quad_ros.sweep.runs import (finished, flatten_figures, read_run, run_one, write_atomically,
                                  write_run)
-from quad_ros.sweep.spec import IDENTITY, Job, SweepSpec, check_combinations, combinations
+from quad_ros.sweep.spec import (IDENTITY, Job, SweepSpec, check_combinations, check_run_count,
+                                 combinations)
 from quad_ros.sweep.summary import summarise, write_outputs
 
 
@@ -85,8 +91,8 @@ RUNS_DIR = "runs"
 TASKS_PER_THREAD = 2
 
 
-def prepare_sweep_folder(out: Path, spec: SweepSpec) -> None:
-    """Make ``out`` and write ``sweep.json``; refuse a folder of another sweep."""
+def check_sweep_folder(out: Path, spec: SweepSpec) -> None:
+    """Refuse ``out`` if it holds another sweep or other files; reads only."""
     identity = spec.identity()
     path = out / SWEEP_FILE
     try:
@@ -99,14 +105,23 @@ def prepare_sweep_folder(out: Path, spec: SweepSpec) -> None:
                                         f"choose another --out")
         elif out.exists() and any(out.iterdir()):
             raise OutputFolderError(f"{out} is not empty and holds no sweep: choose another --out")
-        out.mkdir(parents=True, exist_ok=True)
-        document = {**identity, "seeds": spec.seeds,
-                    "settings": {s.key: s.values for s in spec.settings}}
-        text = json.dumps(document, indent=2) + "\n"
-        write_atomically(path, lambda file: file.write(text.encode()))
     except (OSError, ValueError) as error:
         if isinstance(error, OutputFolderError):
             raise
+        raise OutputFolderError(f"cannot read the sweep in {out}: "
+                                f"{getattr(error, 'strerror', None) or error}") from None
+
+
+def prepare_sweep_folder(out: Path, spec: SweepSpec) -> None:
+    """Make ``out`` and write ``sweep.json``; refuse a folder of another sweep."""
+    check_sweep_folder(out, spec)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        document = {**spec.identity(), "seeds": spec.seeds,
+                    "settings": {s.key: s.values for s in spec.settings}}
+        text = json.dumps(document, indent=2) + "\n"
+        write_atomically(out / SWEEP_FILE, lambda file: file.write(text.encode()))
+    except (OSError, ValueError) as error:
         raise OutputFolderError(f"cannot write the sweep to {out}: "
                                 f"{getattr(error, 'strerror', None) or error}") from None
 
@@ -123,19 +138,72 @@ class SweepOutcome:
     wall_time_s: float
 
 
-def dask_client(workers: int | None, scheduler: str | None):
+#: Where the local cluster's dashboard listens (``--dashboard``): ``None``, none at
+#: all, so a sweep opens no port beyond 127.0.0.1 unless asked. A context value,
+#: so that a command (``quad-ros report``) sets it for every cluster it makes.
+DASHBOARD: ContextVar[str | None] = ContextVar("quad_ros_dashboard", default=None)
+
+
+def dask_setup(worker: Any) -> None:
+    """Run in each local worker process as it starts (Dask's preload of this module).
+
+    Ctrl-C in a terminal reaches the whole process group, the workers too; the
+    command stops its workers itself (:func:`_stop_workers`), so a worker
+    ignores SIGINT rather than die of it with a traceback. A graph run the
+    worker starts sets its own handlers (``quad_ros.signals.install``).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+#: Where the scheduler's HTTP server listens when there is no dashboard.
+LOOPBACK_ANY_PORT = "127.0.0.1:0"
+
+
+@contextmanager
+def local_dashboard(address: str | None) -> Iterator[None]:
+    """Within this block, local clusters serve their dashboard at ``address``."""
+    token = DASHBOARD.set(address)
+    try:
+        yield
+    finally:
+        DASHBOARD.reset(token)
+
+
+def dask_client(workers: int | None, scheduler: str | None, *, runs: int | None = None):
     """A Dask client and the cluster made for it: on the scheduler at ``scheduler``
-    (no cluster made), else on a new local cluster of ``workers`` single-threaded
-    processes (default: one per core)."""
+    (no cluster made; ``workers``, if given, must not exceed its workers), else on
+    a new local cluster of ``workers`` single-threaded processes (default: one per
+    core), never more than ``runs``. The local cluster's scheduler, workers and
+    nannies listen on 127.0.0.1; its dashboard only where :data:`DASHBOARD` says."""
     if scheduler:
         try:
-            return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError) as error:
-            raise OSError(f"cannot reach the Dask scheduler at {scheduler}: {error}") from None
-    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                           processes=True, dashboard_address=":0",  # any free port
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError, ValueError) as error:
+            raise OSError(f"cannot reach the Dask scheduler at {scheduler}: "
+                          f"{str(error).splitlines()[0] if str(error) else error!r}") from None
+        count = len(client.nthreads())
+        if workers is not None and workers > count:
+            client.close()
+            raise ParameterError(f"--workers {workers}: the scheduler at {scheduler} has "
+                                 f"{count} workers")
+        return client, None
+    check_local_workers(workers)
+    count = workers or available_cores()
+    if runs is not None:
+        count = max(1, min(count, runs))  # a worker with no run to do only costs its start
+    dashboard = DASHBOARD.get()
+    # The scheduler always starts its HTTP server (the dashboard's, and JSON pages
+    # of the workers and their memory): with no --dashboard it serves no dashboard,
+    # on a free port of 127.0.0.1 (Dask's default, 8787, may be another's).
+    cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
+                           host="127.0.0.1", dashboard_address=dashboard or LOOPBACK_ANY_PORT,
+                           scheduler_kwargs={"dashboard": dashboard is not None},
+                           preload=[__name__],  # dask_setup below, in each worker
                            silence_logs=logging.ERROR)
-    return Client(cluster), cluster
+    client = Client(cluster)
+    if dashboard is not None:
+        print(f"quad-ros: Dask dashboard at {client.dashboard_link}", file=sys.stderr)
+    return client, cluster
 
 
 def run_sweep(spec: SweepSpec, out: Path, *, client=None, workers: int | None = None,
@@ -146,13 +214,25 @@ def run_sweep(spec: SweepSpec, out: Path, *, client=None, workers: int | None = 
     ``client``: a ``distributed.Client`` to use (else one is made from
     ``workers`` or ``scheduler``, and closed at the end).
     """
+    # Everything is checked before the folder is written: the runs' count, their
+    # parameters, the folder, and the cluster (its size against --workers).
+    check_run_count(len(spec.seeds), spec.settings)
     combos = combinations(spec.settings)
     check_combinations(spec, combos)
-    prepare_sweep_folder(out, spec)
+    check_sweep_folder(out, spec)
     jobs = spec.jobs(combos)
     runs_dir = out / RUNS_DIR
     todo = [job for job in jobs if not finished(runs_dir / job.key)]
     skipped = len(jobs) - len(todo)
+    own = client is None and bool(todo)
+    cluster = None
+    if own:
+        client, cluster = dask_client(workers, scheduler, runs=len(todo))
+    try:
+        prepare_sweep_folder(out, spec)
+    except BaseException:
+        _close(client if own else None, cluster)
+        raise
 
     consistency = {combo.slug: Consistency(combo.period_s) for combo in combos}
     rows: dict[str, dict[str, Any]] = {}
@@ -177,18 +257,17 @@ def run_sweep(spec: SweepSpec, out: Path, *, client=None, workers: int | None = 
     started = time.perf_counter()
     failed, busy_s, cluster_size, cpu = 0, 0.0, None, []
     if todo:
-        own = client is None
-        cluster = None
-        if own:
-            client, cluster = dask_client(workers, scheduler)
         try:
             cluster_size = workers_of(client)
-            failed, busy_s = _execute(client, spec, todo, runs_dir, record, progress, cpu)
-        finally:
-            if own:
-                client.close()
+            limit = workers if own and scheduler else None
+            failed, busy_s = _execute(client, spec, todo, runs_dir, record, progress, cpu,
+                                      limit)
+        except KeyboardInterrupt:  # Ctrl-C, SIGTERM: no waiting for the runs under way
             if cluster is not None:
-                cluster.close()
+                _stop_workers(cluster)
+            raise
+        finally:
+            _close(client if own else None, cluster)
     wall = time.perf_counter() - started
     ordered = [rows[job.key] for job in jobs]
     summary = summarise(spec, combos, ordered, consistency)
@@ -206,14 +285,43 @@ def run_sweep(spec: SweepSpec, out: Path, *, client=None, workers: int | None = 
     return SweepOutcome(ordered, summary, len(todo), skipped, failed, wall)
 
 
+def _close(client, cluster) -> None:
+    """Close a client and its local cluster (either may be ``None``): the workers
+    end, and with them any graph run they hold (its processes die with them)."""
+    if client is not None:
+        client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+#: On Ctrl-C, how long a local worker is given to end its run before it is killed
+#: (its graph run ends with it: the run's processes die with their parent), s.
+STOP_WORKER_S = 1.0
+
+
+def _stop_workers(cluster) -> None:
+    """Stop a local cluster's worker processes at once: a closing cluster would
+    give a worker busy with a run 4 s before it kills it."""
+    async def stop() -> None:
+        await asyncio.gather(*(nanny.close(timeout=STOP_WORKER_S, reason="quad-ros-interrupted")
+                               for nanny in cluster.workers.values() if hasattr(nanny, "close")),
+                             return_exceptions=True)
+    try:
+        cluster.sync(stop)
+    except Exception:  # noqa: BLE001 (the cluster's close that follows stops them anyway)
+        pass
+
+
 def _execute(client, spec: SweepSpec, todo: list[Job], runs_dir: Path, record,
-             progress: bool, cpu: list[float]) -> tuple[int, float]:
-    """Run ``todo`` on the cluster, a bounded window in flight; each result is written
+             progress: bool, cpu: list[float], limit: int | None = None) -> tuple[int, float]:
+    """Run ``todo`` on the cluster, a bounded window in flight (at most ``limit``
+    runs, if given: ``--workers`` of a scheduler's cluster); each result is written
     and recorded as it arrives, its CPU time appended to ``cpu``. Returns the number
     of runs that failed and the wall time from the first submission to the last
     result, s."""
     def window() -> int:  # workers may join or leave a running cluster
-        return TASKS_PER_THREAD * max(1, sum(client.nthreads().values()))
+        size = TASKS_PER_THREAD * max(1, sum(client.nthreads().values()))
+        return min(size, limit) if limit else size
 
     token = uuid.uuid4().hex[:8]
     pending = iter(todo)

@@ -19,14 +19,13 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import re
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-import yaml
-
 from quad_ros.core.closed_loop import simulate
-from quad_ros.core.params.files import ParameterLoader, config_path, load_parameter_file
+from quad_ros.core.params.files import config_path, load_parameter_file, parse_parameter_yaml
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.params.known_keys import check_known_keys
 from quad_ros.run.plan import plan_run
@@ -44,19 +43,53 @@ RESERVED = {"run_seed": "the seeds come from --seeds",
 MAX_SLUG = 96
 
 
-def parse_seeds(text: str) -> list[int]:
-    """``0-99``, ``3``, ``0,5,7`` or ``0-9,20-29`` as a sorted list of distinct seeds."""
-    seeds: set[int] = set()
+#: Most seeds, and most runs (seeds x combinations), of one sweep: its rows,
+#: summary and sweep.json are held and written whole.
+MAX_RUNS = 100_000
+#: Largest seed: the run seed is a ROS integer parameter, 64-bit.
+MAX_SEED = 2**63 - 1
+
+
+def _spaced(number: int) -> str:
+    """``100000`` as ``100 000``."""
+    return f"{number:,}".replace(",", " ")
+
+
+def seed_ranges(text: str) -> list[range]:
+    """``0-99``, ``3``, ``0,5,7`` or ``0-9,20-29`` as sorted, disjoint ranges, refused
+    when they hold more than :data:`MAX_RUNS` seeds: counted from the ranges, so
+    ``0-99999999999`` is one line, not a list of 10^11 seeds."""
+    spans = []
     for part in text.split(","):
         match = re.fullmatch(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?", part)
         if not match:
             raise ParameterError(f"--seeds {text}: expected seeds such as 0-99 or 0,5,7")
+        # 19 digits hold any 64-bit seed: a longer number is not even converted.
+        if any(len(g) > len(str(MAX_SEED)) or int(g) > MAX_SEED for g in match.groups() if g):
+            raise ParameterError(f"--seeds {text}: a seed is at most {MAX_SEED} "
+                                 "(a 64-bit ROS integer)")
         first = int(match.group(1))
         last = int(match.group(2)) if match.group(2) is not None else first
         if last < first:
             raise ParameterError(f"--seeds {text}: {part.strip()} runs backwards")
-        seeds.update(range(first, last + 1))
-    return sorted(seeds)
+        spans.append((first, last + 1))
+    merged: list[list[int]] = []
+    for start, stop in sorted(spans):
+        if merged and start <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], stop)
+        else:
+            merged.append([start, stop])
+    count = sum(stop - start for start, stop in merged)
+    if count > MAX_RUNS:
+        raise ParameterError(f"--seeds {text}: {count} seeds, at most {_spaced(MAX_RUNS)} "
+                             "in one sweep (split it into several)")
+    return [range(start, stop) for start, stop in merged]
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``0-99``, ``3``, ``0,5,7`` or ``0-9,20-29`` as a sorted list of distinct seeds,
+    at most :data:`MAX_RUNS` (see :func:`seed_ranges`)."""
+    return [seed for span in seed_ranges(text) for seed in span]
 
 
 def split_values(text: str) -> list[str]:
@@ -131,9 +164,9 @@ def parse_setting(text: str, known: Mapping[str, Mapping[str, Any]] | None = Non
     values = []
     for raw in split_values(rest):
         try:
-            value = yaml.load(raw, Loader=ParameterLoader)  # noqa: S506 (a safe loader)
-        except yaml.YAMLError:
-            raise ParameterError(f"--set {key}: cannot read the value {raw!r}") from None
+            value = parse_parameter_yaml(raw, f"the value {raw[:40]!r}")
+        except ParameterError as error:
+            raise ParameterError(f"--set {key}: {error}") from None
         if value is None:
             raise ParameterError(f"--set {key}: an empty value in {rest!r}")
         values.append(value)
@@ -173,8 +206,20 @@ class Combination:
     period_s: float = 0.0
 
 
+def check_run_count(seed_count: int, settings: list[Setting]) -> None:
+    """Refuse a sweep of more than :data:`MAX_RUNS` runs (seeds x combinations),
+    counted before any combination is made."""
+    runs = seed_count * math.prod(len(s.values) for s in settings)
+    if runs > MAX_RUNS:
+        raise ParameterError(
+            f"--seeds and --set: {seed_count} seeds x "
+            f"{' x '.join(str(len(s.values)) for s in settings)} values = {runs} runs, "
+            f"at most {_spaced(MAX_RUNS)} in one sweep (split it into several)")
+
+
 def combinations(settings: list[Setting]) -> list[Combination]:
     """Every combination of the settings' values, the first setting varying slowest."""
+    check_run_count(1, settings)
     result = []
     for chosen in itertools.product(*(s.values for s in settings)):
         labels, overrides = {}, {}
