@@ -31,6 +31,10 @@ import io
 import json
 import logging
 import math
+import os
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +49,7 @@ from quad_ros.sweep.consistency import (POSE_INDEX, TWIST_INDEX, AverageSeries, 
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.run.plan import plan_run
 
-from helpers import ros_domain_id
+from helpers import ros_domain_id, subprocess_env, wait_for, wait_for_exit
 
 SEEDS = [0, 1, 2]
 VALUES = ["true", "false"]
@@ -409,3 +413,36 @@ def test_a_graph_sweep_gives_the_figures_of_the_core_loop(cluster, tmp_path):
                 assert np.allclose(g[f"nees.{block}.values"], c[f"nees.{block}.values"],
                                    rtol=3e-7, atol=1e-9)
                 assert np.allclose(g[f"nees.{block}.time_s"], c[f"nees.{block}.time_s"])
+
+
+def test_ctrl_c_ends_a_sweep_and_its_workers(tmp_path):
+    """Ctrl-C in the terminal (SIGINT to the process group) while graph runs fly:
+    exit 130 with one line, no traceback of a worker, no process left behind."""
+    import psutil  # noqa: PLC0415 (Dask's dependency; only here)
+
+    out = tmp_path / "sweep"
+    sweep = subprocess.Popen(
+        [sys.executable, "-m", "quad_ros.cli", "sweep", "hover", "--seeds", "0-1",
+         "--duration", "60", "--workers", "1", "--out", str(out), "--quiet", "--no-plots"],
+        env=subprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True)
+    try:
+        process = psutil.Process(sweep.pid)
+
+        def flying() -> list[psutil.Process]:
+            tree = process.children(recursive=True)
+            return tree if any("--run-one" in p.cmdline() for p in tree
+                               if p.is_running()) else []
+
+        wait_for(flying, "graph run under way", 120.0, sweep)
+        tree = flying()
+        os.killpg(sweep.pid, signal.SIGINT)
+        _, err = sweep.communicate(timeout=60)
+    finally:
+        if sweep.poll() is None:
+            os.killpg(sweep.pid, signal.SIGKILL)
+            sweep.wait()
+    assert sweep.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "quad-ros: stopped by SIGINT", err
+    assert "Traceback" not in err, err
+    assert wait_for_exit([p.pid for p in tree], timeout_s=30.0) == []
