@@ -30,8 +30,8 @@ import re
 
 from quad_ros.core.params.getters import ParameterError
 
-#: The schemes of a Dask scheduler address (``distributed.comm``'s transports).
-SCHEDULER_SCHEMES = ("tcp", "tls", "inproc", "ucx")
+#: The schemes of a Dask scheduler address (the transports of ``distributed.comm``).
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "inproc", "ucx")
 
 #: A host name (RFC 1123 labels), an IPv4 address, or an IPv6 one in brackets.
 _HOST = r"(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9-]{0,61}[A-Za-z0-9])?" \

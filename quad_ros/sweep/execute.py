@@ -17,7 +17,9 @@
 Each seed and each combination of the ``--set`` values is one run: the core
 loop with ``--core``, else the node graph. The runs are Dask tasks on a
 ``distributed`` cluster: a :class:`distributed.LocalCluster` of one
-single-threaded worker process per core by default (``--workers N``), or the
+single-threaded worker process per core by default (``--workers N``, at most
+the cores and the runs), listening on 127.0.0.1 only, its dashboard off
+unless ``--dashboard ADDR``; or the
 cluster of a running scheduler (``--scheduler tcp://host:8786``), whose
 workers need quad_ros installed. Nothing else changes with the cluster: the
 command submits a bounded window of tasks (twice the cluster's threads) and

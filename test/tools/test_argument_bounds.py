@@ -101,7 +101,7 @@ def test_runs_past_the_bound_are_refused_before_any_combination_is_made(tmp_path
 
 
 @pytest.mark.parametrize("address, says", [
-    ("garbage://x:y", "the scheme must be one of tcp://, tls://, inproc://, ucx://"),
+    ("garbage://x:y", "the scheme must be one of tcp://, tls://, ws://, wss://, inproc://, ucx://"),
     ("tcp://host:0", "port 0 is not in 1-65535"),
     ("tcp://host:70000", "port 70000 is not in 1-65535"),
     ("tcp://:8786", "expected tcp://host:port"),
