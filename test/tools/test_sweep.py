@@ -42,6 +42,7 @@ import pytest
 from scipy.stats import chi2
 
 from quad_ros import cli
+from quad_ros.cli.arguments import available_cores
 from quad_ros.sweep.spec import (SweepSpec, check_combinations, combinations, parse_seeds,
                                  parse_setting)
 from quad_ros.sweep.consistency import (POSE_INDEX, TWIST_INDEX, AverageSeries, Consistency, Series,
@@ -65,8 +66,9 @@ HIGHER_IS_BETTER = {"within_0_15m_pct", "nees_inside_pct", "real_time_factor"}
 def cluster():
     from distributed import LocalCluster  # noqa: PLC0415
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=":0", silence_logs=logging.ERROR) as local:
+    # On 127.0.0.1, as the sweep's own cluster: the tests open no port to the network.
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as local:
         yield local
 
 
@@ -380,7 +382,8 @@ def test_a_graph_sweep_gives_the_figures_of_the_core_loop(cluster, tmp_path):
     graph_out, core_out = tmp_path / "graph", tmp_path / "core"
     common = ["sweep", "mission_noisy", "--seeds", "3-4", "--duration", "2", "--quiet",
               "--no-plots"]
-    code, stdout, err = quad_ros(*common, "--workers", "2", "--out", str(graph_out))
+    workers = str(min(2, available_cores()))  # --workers is at most the cores
+    code, stdout, err = quad_ros(*common, "--workers", workers, "--out", str(graph_out))
     assert code == 0, stdout + err
     code, _, _ = quad_ros(*common, "--core", "--scheduler", cluster.scheduler_address,
                           "--out", str(core_out))
