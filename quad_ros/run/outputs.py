@@ -23,7 +23,6 @@ go through :func:`run_figures`, so ``quad-ros run``, ``quad-ros run --core``,
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 from types import SimpleNamespace
@@ -105,8 +104,11 @@ def core_figures(plan, result, profile: str) -> dict[str, Any]:
 
 
 def write_outputs(out: Path, figures: dict[str, Any], result, plots: bool) -> None:
-    """``metrics.json``, and the plots of a flight when ``plots``."""
-    (out / "metrics.json").write_text(json.dumps(figures, indent=2) + "\n")
+    """``metrics.json`` (always valid JSON: :mod:`quad_ros.run.metrics_file`), and the
+    plots of a flight when ``plots``."""
+    from quad_ros.run.metrics_file import METRICS_FILE, write_metrics  # noqa: PLC0415
+
+    write_metrics(out / METRICS_FILE, figures)
     if plots and result is not None and len(result.time_s) > 1:
         from quad_ros.run.plots import write_plots  # noqa: PLC0415  (matplotlib is slow to import)
         write_plots(result, out / "plots")

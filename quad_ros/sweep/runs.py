@@ -32,6 +32,7 @@ from domain_coordinator import domain_id
 
 from quad_ros import signals
 from quad_ros.core.closed_loop import simulate
+from quad_ros.run.metrics_file import write_metrics
 from quad_ros.run.outputs import core_figures, graph_figures, read_flights
 from quad_ros.run.plan import plan_run
 from quad_ros.sweep.consistency import Series, nees_of_run, series_to_arrays
@@ -162,8 +163,7 @@ def write_run(folder: Path, figures: Mapping[str, Any], series: Mapping[str, Any
     finished run)."""
     folder.mkdir(parents=True, exist_ok=True)
     write_atomically(folder / SERIES_FILE, lambda file: np.savez_compressed(file, **series))
-    text = json.dumps(figures, indent=2) + "\n"
-    write_atomically(folder / METRICS_FILE, lambda file: file.write(text.encode()))
+    write_metrics(folder / METRICS_FILE, figures)  # as quad-ros run writes it, atomically
 
 
 def finished(folder: Path) -> bool:

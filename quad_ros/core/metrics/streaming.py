@@ -32,6 +32,12 @@ sums by a few ulps). What it holds does not grow with the run:
   through a fixed-size buffer, and the order statistics are found by radix
   selection over that file with a fixed-size histogram.
 
+One bad figure does not take the others with it: each group of figures
+(tracking, estimation, NEES, landing, saturation) is accumulated on its own,
+and a group whose computation fails (a singular covariance in the NEES, say)
+gives ``None`` for its figures with the reason under ``null_reasons``, as a
+figure that comes out non-finite does (``metrics.json`` holds no NaN).
+
 The no-ROS loop (:meth:`quad_ros.core.closed_loop.SimulationResult.metrics`)
 and the graph's bag (:mod:`quad_ros.run.recorded`) both compute their figures
 here; the array functions stay the reference the tests hold this against.
@@ -64,6 +70,26 @@ _GROUND_M = 1e-9
 
 #: Rotor commands this close to a limit count as at the limit (as in ``saturation_pct``).
 _LIMIT_TOLERANCE = 1e-12
+
+#: The figures of each group accumulated on its own: a group that fails nulls only these.
+FIGURE_GROUPS = {
+    "tracking": ("tracking_rmse_m", "tracking_max_error_m", "tracking_p95_m",
+                 "within_0_15m_pct"),
+    "estimation": ("estimation_rmse_m", "velocity_estimation_rmse_mps"),
+    "nees": ("estimation_nees_mean", "nees_inside_pct"),
+    "touchdown": ("touchdown_speed_mps", "touchdown_time_s", "first_touchdown_speed_mps"),
+    "saturation": ("input_saturation_pct",),
+    "final": ("landing_error_m", "final_position_m"),
+}
+
+#: The figures in the order of ``metrics.json``.
+FIGURE_ORDER = (*FIGURE_GROUPS["tracking"], *FIGURE_GROUPS["estimation"],
+                *FIGURE_GROUPS["nees"], "landing_error_m", *FIGURE_GROUPS["touchdown"],
+                "input_saturation_pct", "final_position_m")
+
+#: What a group's computation may raise on the values it is given (numpy's
+#: ``LinAlgError`` is a ``ValueError``); anything else is a fault of the code.
+_FIGURE_ERRORS = (ValueError, ArithmeticError)
 
 
 class CompensatedSum:
@@ -277,6 +303,9 @@ class FlightMetrics:
         # saturation
         self._at_limit = 0
         self._commands = 0
+        # why a group gave up: {group: reason}; samples whose covariance was singular
+        self._failed: dict[str, str] = {}
+        self._nees_singular = 0
 
     @property
     def retained(self) -> int:
@@ -315,15 +344,33 @@ class FlightMetrics:
             self._first_time_s = float(time_s[0])
         self._last_time_s = float(time_s[-1])
         self.samples += n
-        self._add_tracking(state[:, 0:3], np.asarray(reference_m, dtype=float)[:, 0:3])
+        self._group("tracking", self._add_tracking, state[:, 0:3],
+                    np.asarray(reference_m, dtype=float)[:, 0:3])
         if self.estimator:
-            self._add_estimation(state, np.asarray(estimate, dtype=float),
-                                 None if not self.covariance else covariance)
-        self._add_landing(time_s, state, None if not self.contacts else
-                          np.asarray(contacts, dtype=float).reshape(n, 4))
+            estimate = np.asarray(estimate, dtype=float)
+            self._group("estimation", self._add_estimation, state, estimate)
+            if self.covariance:
+                self._group("nees", self._add_nees, state, estimate,
+                            np.asarray(covariance, dtype=float))
+        self._group("touchdown", self._add_landing, time_s, state, None if not self.contacts
+                    else np.asarray(contacts, dtype=float).reshape(n, 4))
+        self._group("saturation", self._add_saturation, state,
+                    np.asarray(gamma, dtype=float))
+        self._last_state = state[-1].copy()
+        self._last_on_ground = bool(state[-1, 2] <= _GROUND_M)
+
+    def _group(self, group: str, add: Any, *columns: Any) -> None:
+        """Accumulate one group of figures; one that fails is left out from then on."""
+        if group in self._failed:
+            return
+        try:
+            add(*columns)
+        except _FIGURE_ERRORS as error:
+            self._failed[group] = f"{type(error).__name__}: {error}"
+
+    def _add_saturation(self, state: np.ndarray, gamma: np.ndarray) -> None:
         # Rotors at a limit, leaving out a landed vehicle's idle rotors (as
         # ``saturation_pct`` with the height).
-        gamma = np.asarray(gamma, dtype=float)
         at_min = gamma <= self.gamma_min + _LIMIT_TOLERANCE
         flying = ~(np.all(at_min, axis=1) & (state[:, 2] <= _GROUND_M))
         self._at_limit += int(np.count_nonzero(
@@ -337,16 +384,27 @@ class FlightMetrics:
         self._within += int(np.count_nonzero(error <= metrics.TRACKING_BAND_M))
         self._errors.add(error)
 
-    def _add_estimation(self, state: np.ndarray, estimate: np.ndarray,
-                        covariance: np.ndarray | None) -> None:
+    def _add_estimation(self, state: np.ndarray, estimate: np.ndarray) -> None:
         error = estimate[:, 0:6] - state[:, 0:6]
         self._position_square.add(np.sum(np.sum(error[:, 0:3] ** 2, axis=1)))
         self._velocity_square.add(np.sum(np.sum(error[:, 3:6] ** 2, axis=1)))
-        if covariance is not None:
+
+    def _add_nees(self, state: np.ndarray, estimate: np.ndarray,
+                  covariance: np.ndarray) -> None:
+        try:
             nees = metrics.nees_series(state, estimate, covariance)
-            self._nees.add(np.sum(nees))
-            self._nees_inside += int(np.count_nonzero((nees >= self._nees_low)
-                                                      & (nees <= self._nees_high)))
+        except np.linalg.LinAlgError:
+            # A singular covariance has no NEES: the samples that have one are
+            # solved one by one, and those without are counted (the NEES figures
+            # are then None: a mean over the others would not be the run's).
+            nees = np.array([_nees_or_nan(state[i], estimate[i], covariance[i])
+                             for i in range(len(state))])
+            singular = np.isnan(nees)
+            self._nees_singular += int(np.count_nonzero(singular))
+            nees = nees[~singular]
+        self._nees.add(np.sum(nees))
+        self._nees_inside += int(np.count_nonzero((nees >= self._nees_low)
+                                                  & (nees <= self._nees_high)))
 
     def _add_landing(self, time_s: np.ndarray, state: np.ndarray,
                      contacts: np.ndarray | None) -> None:
@@ -375,8 +433,6 @@ class FlightMetrics:
             times, speeds = times[after], speeds[after]
         if self._been_high and self._touchdown is None and times.size:
             self._touchdown = (float(times[0]), float(speeds[0]))
-        self._last_state = state[-1].copy()
-        self._last_on_ground = bool(on_ground[-1])
 
     @property
     def sim_time_s(self) -> float:
@@ -394,37 +450,65 @@ class FlightMetrics:
         ValueError
             Before any sample.
         """
-        n = self.samples
-        if n == 0:
+        if self.samples == 0:
             raise ValueError("no samples: no figures")
-        result: dict[str, Any] = {
-            "tracking_rmse_m": math.sqrt(self._square_error.value / n),
-            "tracking_max_error_m": self._max_error,
-            "tracking_p95_m": self._errors.percentile(95),
-            "within_0_15m_pct": 100.0 * (self._within / n),
-            "estimation_rmse_m": None,
-            "velocity_estimation_rmse_mps": None,
-            "estimation_nees_mean": None,
-            "nees_inside_pct": None,
-        }
-        if self.estimator:
-            result["estimation_rmse_m"] = math.sqrt(self._position_square.value / n)
-            result["velocity_estimation_rmse_mps"] = math.sqrt(self._velocity_square.value / n)
-            if self.covariance:
-                result["estimation_nees_mean"] = self._nees.value / n
-                result["nees_inside_pct"] = 100.0 * (self._nees_inside / n)
-        last = self._last_state
-        result["landing_error_m"] = float(
-            np.linalg.norm(last[0:3] - np.asarray(landing_target_m, dtype=float)))
+        computed: dict[str, Any] = {}
+        reasons: dict[str, str] = {}
+        for group, names in FIGURE_GROUPS.items():
+            reason = self._failed.get(group)
+            if reason is None:
+                try:
+                    computed.update(getattr(self, f"_{group}_figures")(landing_target_m))
+                    continue
+                except _NoFigure as error:
+                    reason = str(error)
+                except _FIGURE_ERRORS as error:
+                    reason = f"{type(error).__name__}: {error}"
+            reasons.update(dict.fromkeys(names, reason))
+        return _with_null_reasons({key: computed.get(key) for key in FIGURE_ORDER}, reasons)
+
+    def _tracking_figures(self, _target: Any) -> dict[str, Any]:
+        n = self.samples
+        if self._errors.nan_count:  # the share within the band would count them outside
+            raise _NoFigure(f"non-finite: NaN input at {self._errors.nan_count} of {n} samples")
+        return {"tracking_rmse_m": math.sqrt(self._square_error.value / n),
+                "tracking_max_error_m": self._max_error,
+                "tracking_p95_m": self._errors.percentile(95),
+                "within_0_15m_pct": 100.0 * (self._within / n)}
+
+    def _estimation_figures(self, _target: Any) -> dict[str, Any]:
+        if not self.estimator:
+            return {}
+        n = self.samples
+        return {"estimation_rmse_m": math.sqrt(self._position_square.value / n),
+                "velocity_estimation_rmse_mps": math.sqrt(self._velocity_square.value / n)}
+
+    def _nees_figures(self, _target: Any) -> dict[str, Any]:
+        if not self.covariance:
+            return {}
+        if self._nees_singular:
+            raise _NoFigure(f"singular covariance at {self._nees_singular} of "
+                            f"{self.samples} samples")
+        n = self.samples
+        return {"estimation_nees_mean": self._nees.value / n,
+                "nees_inside_pct": 100.0 * (self._nees_inside / n)}
+
+    def _touchdown_figures(self, _target: Any) -> dict[str, Any]:
         touchdown = self._touchdown
         landed = touchdown is not None and self._last_on_ground
-        result["touchdown_speed_mps"] = touchdown[1] if landed else None
-        result["touchdown_time_s"] = touchdown[0] if landed else None
-        result["first_touchdown_speed_mps"] = None if touchdown is None else touchdown[1]
-        result["input_saturation_pct"] = (100.0 * (self._at_limit / self._commands)
-                                          if self._commands else 0.0)
-        result["final_position_m"] = [float(v) for v in last[0:3]]
-        return result
+        return {"touchdown_speed_mps": touchdown[1] if landed else None,
+                "touchdown_time_s": touchdown[0] if landed else None,
+                "first_touchdown_speed_mps": None if touchdown is None else touchdown[1]}
+
+    def _saturation_figures(self, _target: Any) -> dict[str, Any]:
+        return {"input_saturation_pct": (100.0 * (self._at_limit / self._commands)
+                                         if self._commands else 0.0)}
+
+    def _final_figures(self, landing_target_m: Any) -> dict[str, Any]:
+        last = self._last_state
+        return {"landing_error_m": float(
+                    np.linalg.norm(last[0:3] - np.asarray(landing_target_m, dtype=float))),
+                "final_position_m": [float(v) for v in last[0:3]]}
 
     def close(self) -> None:
         """Release the percentile's temporary file."""
@@ -435,6 +519,36 @@ class FlightMetrics:
 
     def __exit__(self, *exc_info: object) -> None:
         self.close()
+
+
+class _NoFigure(ValueError):
+    """A group of figures that the run's samples do not define; the message says why."""
+
+
+def _nees_or_nan(state: np.ndarray, estimate: np.ndarray, covariance: np.ndarray) -> float:
+    """The NEES of one sample, NaN when its covariance is singular."""
+    try:
+        return float(metrics.nees_series(state[None], estimate[None], covariance[None])[0])
+    except np.linalg.LinAlgError:
+        return math.nan
+
+
+def _with_null_reasons(figures: dict[str, Any], reasons: dict[str, str]) -> dict[str, Any]:
+    """``figures`` with those of ``reasons`` and the non-finite ones set to ``None``, and
+    ``null_reasons`` (``{figure: reason}``) last when any is."""
+    reasons = dict(reasons)
+    for key, value in figures.items():
+        if key in reasons:
+            figures[key] = None
+        elif isinstance(value, float) and not math.isfinite(value):
+            figures[key] = None
+            reasons[key] = f"non-finite: {value}"
+        elif isinstance(value, list) and not all(math.isfinite(v) for v in value):
+            figures[key] = None
+            reasons[key] = f"non-finite: {value}"
+    if reasons:
+        figures["null_reasons"] = reasons
+    return figures
 
 
 def flight_figures(time_s: np.ndarray, state: np.ndarray, reference_m: np.ndarray,
