@@ -12,11 +12,20 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Reading a bag back: its messages and what its metadata says."""
+"""Reading a bag back: its messages and what its metadata says.
+
+:func:`open_bag` and :func:`bag_messages` read a bag whatever is on disk: a
+folder without a bag, an empty file, one that is no MCAP file, a file cut
+short (no summary or no ``metadata.yaml``: what SIGKILL or a power cut
+leaves) or damaged bytes each raise :class:`BagUnreadable` with one line, the
+cut ones pointing to ``quad-ros bag repair``, never an error of the reading
+library.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -24,6 +33,100 @@ import yaml
 from rosbags.rosbag2 import Reader
 
 from quad_ros.bag.format import typestore
+from quad_ros.bag.repair import MAGIC, OP_FOOTER, NotABag, bag_file
+
+#: An MCAP footer record (opcode, length, summary start, summary offset start,
+#: CRC), then the closing magic: the last bytes of a file its writer closed.
+_FOOTER_TAIL = 1 + 8 + 8 + 8 + 4 + len(MAGIC)
+
+
+class BagUnreadable(ValueError):
+    """A bag that cannot be read back; the message is one line. ``cut``: it looks cut
+    short, which ``quad-ros bag repair`` mends."""
+
+    def __init__(self, message: str, *, cut: bool = False) -> None:
+        super().__init__(message)
+        self.cut = cut
+
+
+def _one_line(error: BaseException) -> str:
+    text = " ".join(str(error).split())
+    return f"{type(error).__name__}: {text}" if text else type(error).__name__
+
+
+def _cut(folder: Path, why: str) -> BagUnreadable:
+    return BagUnreadable(f"{folder}: {why}: the bag looks cut short (a recording that was "
+                         f"killed, or lost power); `quad-ros bag repair {folder}` makes a "
+                         "readable bag of its complete chunks", cut=True)
+
+
+def check_bag(path: str | Path) -> Path:
+    """The bag folder's MCAP file, once the folder looks like a complete bag: one MCAP
+    file, not empty, with its footer, and ``metadata.yaml`` beside it.
+
+    Raises
+    ------
+    BagUnreadable
+        Saying which of those is wrong (``cut`` for a missing footer or metadata).
+    """
+    folder = Path(path)
+    try:
+        file = bag_file(folder)
+    except NotABag as error:
+        raise BagUnreadable(f"no bag to read: {error}") from None
+    size = file.stat().st_size
+    with file.open("rb") as stream:
+        head = stream.read(len(MAGIC))
+        if size == 0:
+            raise BagUnreadable(f"{file} is empty: nothing was recorded in it")
+        if head != MAGIC:
+            raise BagUnreadable(f"{file} is not an MCAP file (it does not begin like one)")
+        stream.seek(max(0, size - _FOOTER_TAIL))
+        tail = stream.read(_FOOTER_TAIL)
+    if len(tail) < _FOOTER_TAIL or tail[-len(MAGIC):] != MAGIC or tail[0] != OP_FOOTER:
+        raise _cut(folder, f"{file.name} ends without its MCAP footer")
+    if not (folder / "metadata.yaml").is_file():
+        raise _cut(folder, "no metadata.yaml")
+    return file
+
+
+@contextmanager
+def open_bag(path: str | Path) -> Iterator[Reader]:
+    """A rosbags ``Reader`` of the bag folder, open; see :func:`check_bag`.
+
+    Raises
+    ------
+    BagUnreadable
+        If the folder holds no complete bag, or the reader refuses it.
+    """
+    check_bag(path)
+    try:
+        reader = Reader(path)
+        reader.open()
+    except Exception as error:  # noqa: BLE001  (a damaged summary or metadata fails
+        # the reader in ways that are no closed list: each is one line here)
+        raise BagUnreadable(f"{path} cannot be read: {_one_line(error)}") from error
+    try:
+        yield reader
+    finally:
+        reader.close()
+
+
+def bag_messages(reader: Reader, connections: Any = None) -> Iterator[tuple[Any, int, bytes]]:
+    """``(connection, log time ns, CDR bytes)`` of every message, in log-time order, as
+    ``reader.messages`` gives them; an error of the reader on damaged bytes (a length
+    or an offset that a flipped bit changed, a chunk that does not decompress) is
+    raised as :class:`BagUnreadable`, once the messages before it were given."""
+    messages = iter(reader.messages() if connections is None
+                    else reader.messages(connections=connections))
+    while True:
+        try:
+            item = next(messages)
+        except StopIteration:
+            return
+        except Exception as error:  # noqa: BLE001  (as in open_bag)
+            raise BagUnreadable(f"{reader.path} is damaged: {_one_line(error)}") from error
+        yield item
 
 
 class BagMessage(NamedTuple):

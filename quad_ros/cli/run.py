@@ -23,7 +23,6 @@ one per node with ``--processes``), runs it to the end in lockstep sim time
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -113,30 +112,7 @@ def command_run(args: argparse.Namespace) -> int:
 
 
 def command_metrics(args: argparse.Namespace) -> int:
-    """Print the figures of a recorded run (``--out`` folder of ``quad-ros run``) as JSON,
-    measured again from its bag in one pass; the folder is left as it is."""
-    from quad_ros.core.metrics.faults import fault_spans  # noqa: PLC0415 (as command_run)
-    from quad_ros.core.params.files import load_parameter_file, node_parameters  # noqa: PLC0415
-    from quad_ros.core.params.getters import get_str  # noqa: PLC0415
-    from quad_ros.core.vehicle.params import VehicleParams  # noqa: PLC0415
-    from quad_ros.run.outputs import run_figures  # noqa: PLC0415
-    from quad_ros.run.recorded import read_run  # noqa: PLC0415
+    """``quad-ros metrics RUN``: :func:`quad_ros.cli.tools.command_metrics`."""
+    from quad_ros.cli.tools import command_metrics as measure  # noqa: PLC0415
 
-    folder = Path(args.run)
-    sections = load_parameter_file(folder / "params.yaml")
-    shared = node_parameters(sections, "plant")
-    try:
-        recorded = read_run(folder / "bag", scenario=get_str(shared, "scenario.name"),
-                            seed=int(shared.get("run_seed", 0)),
-                            vehicle=VehicleParams.from_params(shared),
-                            namespace=args.namespace, plot_ticks=2,
-                            keep_s=fault_spans(sections))
-    except (ValueError, OSError) as error:
-        print(f"quad-ros metrics: {error}", file=sys.stderr)
-        return 1
-    figures = run_figures(recorded, sections=sections)
-    for key in ("wall_time_s", "real_time_factor"):  # of the flight, not known here
-        del figures[key]
-    figures["message_counts"] = recorded.extra["message_counts"]
-    print(json.dumps(figures, indent=2))
-    return 0
+    return measure(args)

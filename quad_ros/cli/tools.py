@@ -16,7 +16,9 @@
 
 Thin equivalents of ``ros2 topic list -t``, ``ros2 topic echo`` and ``ros2 bag
 record`` (:mod:`quad_ros.tools.topics`), for machines that have rclpy and the
-messages from PyPI but no ROS install.
+messages from PyPI but no ROS install. And what ``quad-ros metrics RUN`` runs
+(:func:`command_metrics`, the command registered with ``run``): a recorded
+run's figures measured again from its bag, whatever the bag holds.
 """
 
 from __future__ import annotations
@@ -97,4 +99,40 @@ def command_record(args: argparse.Namespace) -> int:
         return 1
     counts = record(output, args.topics, args.duration, use_sim_time=not args.wall_clock)
     print(f"wrote {output}: {sum(counts.values())} messages on {len(counts)} topics")
+    return 0
+
+
+def command_metrics(args: argparse.Namespace) -> int:
+    """Print the figures of a recorded run (``--out`` folder of ``quad-ros run``) as the
+    JSON of its ``metrics.json``, measured again from its bag in one pass; the folder is
+    left as it is. 0; 2 with one line when the bag cannot be read (no bag, an empty
+    file, not MCAP, cut short: with the command that repairs it, damaged bytes) or
+    holds no flight of ``--namespace``."""
+    # numpy, rosbags and the type store take a second to import: --help does not wait.
+    from quad_ros.core.metrics.faults import fault_spans  # noqa: PLC0415
+    from quad_ros.core.params.files import load_parameter_file, node_parameters  # noqa: PLC0415
+    from quad_ros.core.params.getters import get_str  # noqa: PLC0415
+    from quad_ros.core.vehicle.params import VehicleParams  # noqa: PLC0415
+    from quad_ros.run.metrics_file import metrics_text  # noqa: PLC0415
+    from quad_ros.run.outputs import run_figures  # noqa: PLC0415
+    from quad_ros.run.recorded import read_run  # noqa: PLC0415
+    from quad_ros.run.recorded_checks import TickGrid  # noqa: PLC0415
+
+    folder = Path(args.run)
+    sections = load_parameter_file(folder / "params.yaml")
+    shared = node_parameters(sections, "plant")
+    try:
+        recorded = read_run(folder / "bag", scenario=get_str(shared, "scenario.name"),
+                            seed=int(shared.get("run_seed", 0)),
+                            vehicle=VehicleParams.from_params(shared),
+                            namespace=args.namespace, plot_ticks=2,
+                            keep_s=fault_spans(sections), grid=TickGrid.from_sections(sections))
+    except ValueError as error:  # BagUnreadable is one; a bag with no flight of the namespace
+        print(f"quad-ros metrics: error: {error}", file=sys.stderr)
+        return 2
+    figures = run_figures(recorded, sections=sections)
+    for key in ("wall_time_s", "real_time_factor"):  # of the flight, not known here
+        figures.pop(key, None)
+    figures["message_counts"] = recorded.extra["message_counts"]
+    sys.stdout.write(metrics_text(figures))
     return 0

@@ -18,9 +18,11 @@ The bag is read back (deserialised by rosbags, independently of rclpy) in
 log-time order and matched into the ticks of the core closed loop, so one
 set of metric and plot functions serves both. Ticks are matched by header
 stamp, the command's too (``rotor_cmd`` is stamped with the tick it
-answers); where a tick was offered again, the first message of each stamp
-counts. A tick counts once it has its reference, its command and (with an
-estimator) its estimate.
+answers). The figures take the messages the graph acted on, whatever else
+the bag holds (:mod:`quad_ros.run.recorded_checks`): of each topic and
+stamp the first message that decodes, is finite and is stamped with a tick
+of the run; the others are left out and counted. A tick counts once it has
+its reference, its command and (with an estimator) its estimate.
 
 Nothing here grows with the run: :class:`TickAligner` holds the ticks whose
 messages are still coming (the lockstep graph records every topic at every
@@ -32,20 +34,22 @@ plots; :func:`result_from_bag` keeps every tick, for analyses of short runs.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rosbags.rosbag2 import Reader
 
 from quad_ros.bag.format import typestore
+from quad_ros.bag.reader import bag_messages, open_bag
 from quad_ros.core.closed_loop import SimulationResult
 from quad_ros.core.metrics.streaming import FlightMetrics
 from quad_ros.core.vehicle.frames import quaternion_to_euler, rotation_matrix
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.ros.codecs import header_stamp_ns
+from quad_ros.run.recorded_checks import (REPEATED_STAMP, MessageJudge, SkippedMessages,
+                                          TickGrid, Verdict)
 
 #: The per-vehicle topics a tick is made of, under the vehicle's namespace.
 TRUTH, REFERENCE, COMMAND, WIND, ESTIMATE = (
@@ -193,13 +197,12 @@ class Tick:
 class TickAligner:
     """Groups a bag's messages, in log-time order, into ticks by header stamp, in bounded memory.
 
-    A tick is opened by its ground truth and goes out, in the order the ground
-    truth came, once every expected topic has given it a message, or once
+    A tick is opened by its ground truth and goes out, in the order of the
+    stamps, once every expected topic has given it a message, or once
     ``window`` newer ticks are waiting behind it. Messages that come before
     their tick's ground truth wait as orphans (at most ``window`` stamps).
     The first message of each topic and stamp counts; a message for a stamp
-    at or before the last tick out is a repeat and is dropped. Ground-truth
-    stamps increase: the plant is the clock.
+    at or before the last tick out is a repeat and is dropped.
 
     Parameters
     ----------
@@ -209,15 +212,26 @@ class TickAligner:
         Deserialises the CDR bytes.
     window : int
         Ticks a tick waits for its messages, ≥ 1.
+    judge : callable, optional
+        ``judge(part, msgtype, data)`` → (stamp, value, reason):
+        :meth:`~quad_ros.run.recorded_checks.MessageJudge.tick_message`. A message
+        with a reason is left out; the value of one taken is the tick's, decoded.
+        Without, every message is taken and decoded when a tick reads it.
+    on_skip : callable, optional
+        ``on_skip(part, reason)`` for each message left out, repeats included.
     """
 
-    def __init__(self, expected: set[str], store: Any, window: int = ALIGN_WINDOW_TICKS) -> None:
+    def __init__(self, expected: set[str], store: Any, window: int = ALIGN_WINDOW_TICKS,
+                 judge: Callable[[str, str, bytes], Verdict] | None = None,
+                 on_skip: Callable[[str, str], None] | None = None) -> None:
         if window < 1:
             raise ValueError(f"window must be >= 1, got {window}")
         self.expected = frozenset(expected)
         self.window = int(window)
         self._store = store
-        self._pending: dict[int, Tick] = {}   # ticks with ground truth, in arrival order
+        self._judge = judge
+        self._on_skip = on_skip
+        self._pending: dict[int, Tick] = {}   # ticks with ground truth, by increasing stamp
         self._orphans: dict[int, Tick] = {}   # stamps whose ground truth has not come yet
         self._last_out: int | None = None
 
@@ -226,24 +240,49 @@ class TickAligner:
         """Ticks held now: at most ``2 × window``."""
         return len(self._pending) + len(self._orphans)
 
+    def _skip(self, part: str, reason: str) -> None:
+        if self._on_skip is not None:
+            self._on_skip(part, reason)
+
     def add(self, part: str, msgtype: str, data: bytes) -> Iterator[Tick]:
         """Take one message of a part; yields the ticks that are now complete or given up."""
-        stamp = _header_stamp(self._store, msgtype, data)
+        if self._judge is None:
+            stamp, value, reason = _header_stamp(self._store, msgtype, data), None, None
+        else:
+            stamp, value, reason = self._judge(part, msgtype, data)
+        if reason is not None:
+            self._skip(part, reason)
+            return
         if self._last_out is not None and stamp <= self._last_out:
+            self._skip(part, REPEATED_STAMP)
             return
         if part == TRUTH:
             if stamp in self._pending:
+                self._skip(part, REPEATED_STAMP)
                 return
             tick = self._orphans.pop(stamp, None) or Tick(stamp, self._store)
-            self._pending[stamp] = tick
+            self._open(stamp, tick)
         else:
             tick = self._pending.get(stamp) or self._orphans.get(stamp)
             if tick is None:
                 tick = self._orphans[stamp] = Tick(stamp, self._store)
                 if len(self._orphans) > self.window:
                     del self._orphans[next(iter(self._orphans))]
-        tick.raw.setdefault(part, (msgtype, bytes(data)))
+        if part in tick.raw:
+            self._skip(part, REPEATED_STAMP)
+            return
+        tick.raw[part] = (msgtype, bytes(data))
+        if value is not None:
+            tick._decoded[part] = value
         yield from self._ready()
+
+    def _open(self, stamp: int, tick: Tick) -> None:
+        """Add a tick to the pending ones, kept in stamp order: the plant's ground truth
+        comes in order, a stamp out of order (an outside publisher's) is sorted in."""
+        out_of_order = bool(self._pending) and stamp < next(reversed(self._pending))
+        self._pending[stamp] = tick
+        if out_of_order:
+            self._pending = dict(sorted(self._pending.items()))
 
     def _ready(self) -> Iterator[Tick]:
         while self._pending:
@@ -272,9 +311,32 @@ def _header_stamp(store: Any, msgtype: str, data: bytes) -> int:
     return _stamp_ns(store.deserialize_cdr(data, msgtype)) if stamp is None else stamp
 
 
+def _vector_of(msg: Any) -> np.ndarray:
+    vector = msg.vector
+    return np.array([vector.x, vector.y, vector.z], dtype=float)
+
+
+def _estimate_of(msg: Any) -> tuple[np.ndarray, np.ndarray]:
+    x = state_of(msg)
+    return x, covariance_of(msg, x)
+
+
+#: Each part's value for the figures from its decoded message (see :class:`Tick`).
+_VALUES = {TRUTH: state_of, REFERENCE: _reference_of, COMMAND: _gamma_of, WIND: _vector_of,
+           ESTIMATE: _estimate_of, TOUCHDOWN: _vector_of}
+#: The entries that must be finite, where not all are (the reference's NaN beyond).
+_CHECKED = {REFERENCE: lambda reference: reference[0:6]}
+
+
+def message_judge(grid: TickGrid | None) -> MessageJudge:
+    """The judge of the figures' messages of a run on ``grid`` (see :mod:`.recorded_checks`)."""
+    return MessageJudge(typestore(), _VALUES, grid, _CHECKED)
+
+
 def read_ticks(bag_path: str | Path, namespace: str = "/quad",
                counts: dict[str, int] | None = None,
-               window: int = ALIGN_WINDOW_TICKS) -> Iterator[Tick]:
+               window: int = ALIGN_WINDOW_TICKS, *, grid: TickGrid | None = None,
+               skipped: SkippedMessages | None = None) -> Iterator[Tick]:
     """The complete ticks of one vehicle in a bag, in order, in one pass.
 
     A tick is complete with its ground truth, a reference with a point, a
@@ -282,6 +344,9 @@ def read_ticks(bag_path: str | Path, namespace: str = "/quad",
     records the plant's contacts with the ground (:data:`TOUCHDOWN`), each tick
     carries the first one stamped after the tick before it and by its own stamp
     (:attr:`Tick.contact`; one that came late goes with the next tick out).
+    Of each topic and stamp the first message that decodes and is finite is
+    taken, and only at the ticks of ``grid``; the others are counted in
+    ``skipped``.
 
     Parameters
     ----------
@@ -292,28 +357,40 @@ def read_ticks(bag_path: str | Path, namespace: str = "/quad",
         Filled with the number of messages of every topic in the bag (repeats included).
     window : int
         See :class:`TickAligner`.
+    grid : TickGrid, optional
+        The run's ticks; without, stamps are not checked against them.
+    skipped : SkippedMessages, optional
+        Filled with the messages left out, by topic and reason.
 
     Raises
     ------
+    BagUnreadable
+        If the bag cannot be read (missing, empty, cut short, damaged): a ValueError.
     ValueError
         If the bag has no ground truth for the namespace.
     """
-    store = typestore()
-    parts = {f"{namespace}/{part}": part for part in _PARTS}
-    touchdown = f"{namespace}/{TOUCHDOWN}"
+    topics = {part: f"{namespace}/{part}" for part in (*_PARTS, TOUCHDOWN)}
+    parts = {topic: part for part, topic in topics.items() if part != TOUCHDOWN}
+    touchdown = topics[TOUCHDOWN]
     counts = {} if counts is None else counts
-    with Reader(bag_path) as reader:
+    skipped = SkippedMessages() if skipped is None else skipped
+    judge = message_judge(grid)
+
+    def skip(part: str, reason: str) -> None:
+        skipped.add(topics[part], reason)
+
+    with open_bag(bag_path) as reader:
         expected = {parts[c.topic] for c in reader.connections
                     if c.topic in parts and c.msgcount > 0}
         if TRUTH not in expected:
-            raise ValueError(f"{bag_path}: no ground truth recorded")
-        contacts = _Contacts(store) if any(
+            raise ValueError(f"{bag_path}: no ground truth recorded for {namespace}")
+        contacts = _Contacts(judge, skip) if any(
             c.topic == touchdown for c in reader.connections) else None
-        aligner = TickAligner(expected, store, window)
+        aligner = TickAligner(expected, judge.store, window, judge.tick_message, skip)
         with_estimate = ESTIMATE in expected
         for connection in reader.connections:  # a topic recorded empty counts 0, as in bag info
             counts.setdefault(connection.topic, 0)
-        for connection, _, data in reader.messages():
+        for connection, _, data in bag_messages(reader):
             topic = connection.topic
             counts[topic] = counts.get(topic, 0) + 1
             if topic == touchdown and contacts is not None:
@@ -333,18 +410,21 @@ class _Contacts:
     """The plant's contacts read so far and not yet given to a tick (a few at most:
     each comes just before the tick that follows it), the first of each stamp."""
 
-    def __init__(self, store: Any) -> None:
-        self._store = store
+    def __init__(self, judge: MessageJudge, skip: Callable[[str, str], None]) -> None:
+        self._judge = judge
+        self._skip = skip
         self._pending: list[tuple[int, np.ndarray]] = []
         self._last_ns = -1
 
     def add(self, msgtype: str, data: bytes) -> None:
-        stamp = _header_stamp(self._store, msgtype, data)
-        if stamp <= self._last_ns:
-            return  # offered again with its tick, or out of order: one per instant
+        stamp, velocity, reason = self._judge.instant_message(TOUCHDOWN, msgtype, data)
+        if reason is None and stamp <= self._last_ns:
+            reason = REPEATED_STAMP  # offered again with its tick, or out of order
+        if reason is not None:
+            self._skip(TOUCHDOWN, reason)
+            return
         self._last_ns = stamp
-        vector = self._store.deserialize_cdr(data, msgtype).vector
-        self._pending.append((stamp, np.array([stamp * 1e-9, vector.x, vector.y, vector.z])))
+        self._pending.append((stamp, np.array([stamp * 1e-9, *velocity])))
 
     def take(self, stamp_ns: int) -> np.ndarray:
         """The first contact stamped at or before ``stamp_ns``; those are then done."""
@@ -428,7 +508,8 @@ def _row(tick: Tick, with_estimate: bool, with_wind: bool = True) -> tuple:
 def read_run(bag_path: str | Path, *, scenario: str, seed: int, vehicle: VehicleParams,
              namespace: str = "/quad", wall_time_s: float = 0.0,
              plot_ticks: int = PLOT_TICKS, window: int = ALIGN_WINDOW_TICKS,
-             keep_s: Sequence[tuple[float, float]] = ()) -> RecordedRun:
+             keep_s: Sequence[tuple[float, float]] = (),
+             grid: TickGrid | None = None) -> RecordedRun:
     """A run's figures over every tick, and a thinned copy of its series, in one pass of its bag.
 
     Memory stays bounded whatever the run's length: the aligner's window, the
@@ -437,11 +518,20 @@ def read_run(bag_path: str | Path, *, scenario: str, seed: int, vehicle: Vehicle
     sim-time spans ``keep_s`` (``[start, end)`` pairs, s: a fault's window and the
     seconds after it, bounded by the spans, not by the run) in ``kept``.
 
+    The figures take the messages the graph acted on (:func:`read_ticks`) at the
+    ticks of ``grid``, by default those of the run's ``params.yaml`` beside the
+    bag folder (:meth:`TickGrid.of_run`; stamps unchecked without one), and count
+    the others (``undecodable_messages``, ``skipped_messages``).
+
     Raises
     ------
+    BagUnreadable
+        If the bag cannot be read (missing, empty, cut short, damaged): a ValueError.
     ValueError
         If the bag has no ground truth for the namespace, or no complete tick.
     """
+    grid = TickGrid.of_run(bag_path) if grid is None else grid
+    skipped = SkippedMessages()
     counts: dict[str, int] = {}
     accumulator: FlightMetrics | None = None
     thinned = _Thinned(plot_ticks)
@@ -451,7 +541,8 @@ def read_run(bag_path: str | Path, *, scenario: str, seed: int, vehicle: Vehicle
     last_reference = None
     ticks = 0
     try:
-        for tick in read_ticks(bag_path, namespace, counts, window):
+        for tick in read_ticks(bag_path, namespace, counts, window, grid=grid,
+                               skipped=skipped):
             if accumulator is None:
                 with_estimate = ESTIMATE in tick.raw
                 accumulator = FlightMetrics(vehicle.gamma_min, vehicle.gamma_max,
@@ -472,7 +563,8 @@ def read_run(bag_path: str | Path, *, scenario: str, seed: int, vehicle: Vehicle
             raise ValueError(f"{bag_path}: no complete tick recorded for {namespace}")
         _accumulate(accumulator, chunk, with_estimate)
         landing = last_reference[0:3].copy()
-        figures = {"sim_time_s": accumulator.sim_time_s, **accumulator.figures(landing)}
+        figures = {"sim_time_s": accumulator.sim_time_s, **accumulator.figures(landing),
+                   **skipped.figures()}
     finally:
         if accumulator is not None:
             accumulator.close()
@@ -513,19 +605,23 @@ def _columns(rows: list[tuple], with_estimate: bool) -> dict[str, Any]:
 
 
 def result_from_bag(bag_path: str | Path, *, scenario: str, seed: int, vehicle: VehicleParams,
-                    namespace: str = "/quad", wall_time_s: float = 0.0) -> SimulationResult:
+                    namespace: str = "/quad", wall_time_s: float = 0.0,
+                    grid: TickGrid | None = None) -> SimulationResult:
     """Every complete tick of a run as the time series of the core loop (memory grows
-    with the run: for analyses of short runs; :func:`read_run` for the figures).
+    with the run: for analyses of short runs; :func:`read_run` for the figures). The
+    ticks are taken as :func:`read_run` takes them, on ``grid`` as there.
 
     Raises
     ------
     ValueError
-        If the bag has no ground truth for the namespace, or no complete tick.
+        If the bag cannot be read, has no ground truth for the namespace, or no
+        complete tick.
     """
     counts: dict[str, int] = {}
     rows = []
     with_estimate = False
-    for tick in read_ticks(bag_path, namespace, counts):
+    grid = TickGrid.of_run(bag_path) if grid is None else grid
+    for tick in read_ticks(bag_path, namespace, counts, grid=grid):
         with_estimate = ESTIMATE in tick.raw
         rows.append(_row(tick, with_estimate))
     if not rows:
