@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 from quad_ros import signals
+from quad_ros.cli.tools import command_metrics  # what quad-ros metrics runs
 from quad_ros.ros import registry
 from quad_ros.run import TRANSPORTS, WATCHDOG_S
 
@@ -109,10 +110,3 @@ def command_run(args: argparse.Namespace) -> int:
     if outcome.interrupted or signals.requested():
         return 128 + int(outcome.signal or signals.requested() or 2)
     return 1 if outcome.ended else 0
-
-
-def command_metrics(args: argparse.Namespace) -> int:
-    """``quad-ros metrics RUN``: :func:`quad_ros.cli.tools.command_metrics`."""
-    from quad_ros.cli.tools import command_metrics as measure  # noqa: PLC0415
-
-    return measure(args)

@@ -31,6 +31,7 @@ from typing import Any, Mapping
 from quad_ros.core.metrics.faults import fault_figures, fault_spans
 from quad_ros.core.params.files import node_parameters
 from quad_ros.core.vehicle.params import VehicleParams
+from quad_ros.run.metrics_file import METRICS_FILE, write_metrics
 from quad_ros.run.recorded import RecordedRun, read_run
 
 
@@ -106,8 +107,6 @@ def core_figures(plan, result, profile: str) -> dict[str, Any]:
 def write_outputs(out: Path, figures: dict[str, Any], result, plots: bool) -> None:
     """``metrics.json`` (always valid JSON: :mod:`quad_ros.run.metrics_file`), and the
     plots of a flight when ``plots``."""
-    from quad_ros.run.metrics_file import METRICS_FILE, write_metrics  # noqa: PLC0415
-
     write_metrics(out / METRICS_FILE, figures)
     if plots and result is not None and len(result.time_s) > 1:
         from quad_ros.run.plots import write_plots  # noqa: PLC0415  (matplotlib is slow to import)
