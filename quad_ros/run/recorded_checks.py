@@ -108,7 +108,7 @@ class TickGrid:
         """Why a per-tick message stamped ``stamp_ns`` is no tick's, or ``None``."""
         if not self.within(stamp_ns):
             return OUTSIDE_RUN
-        tick = int(round(stamp_ns / self.period_ns))
+        tick = round(stamp_ns / (self.steps_per_tick * self.physics_dt_s * 1e9))
         if tick_stamp_ns(tick, self.steps_per_tick, self.physics_dt_s) != stamp_ns:
             return OFF_TICK_GRID
         return None
@@ -147,8 +147,8 @@ def _stamp_ns(msg: Any) -> int:
 
 def _all_finite(value: Any) -> bool:
     if isinstance(value, tuple):
-        return all(_all_finite(part) for part in value)
-    return bool(np.all(np.isfinite(value)))
+        return all(map(_all_finite, value))
+    return bool(np.isfinite(value).all())
 
 
 class MessageJudge:
