@@ -60,9 +60,9 @@ def _cut(folder: Path, why: str) -> BagUnreadable:
                          "readable bag of its complete chunks", cut=True)
 
 
-def check_bag(path: str | Path) -> Path:
-    """The bag folder's MCAP file, once the folder looks like a complete bag: one MCAP
-    file, not empty, with its footer, and ``metadata.yaml`` beside it.
+def check_bag(path: str | Path) -> list[Path]:
+    """The bag folder's MCAP files, once the folder looks like a complete bag: MCAP
+    files, none empty, each with its footer, and ``metadata.yaml`` beside them.
 
     Raises
     ------
@@ -70,24 +70,27 @@ def check_bag(path: str | Path) -> Path:
         Saying which of those is wrong (``cut`` for a missing footer or metadata).
     """
     folder = Path(path)
-    try:
-        file = bag_file(folder)
-    except NotABag as error:
-        raise BagUnreadable(f"no bag to read: {error}") from None
-    size = file.stat().st_size
-    with file.open("rb") as stream:
-        head = stream.read(len(MAGIC))
-        if size == 0:
-            raise BagUnreadable(f"{file} is empty: nothing was recorded in it")
-        if head != MAGIC:
-            raise BagUnreadable(f"{file} is not an MCAP file (it does not begin like one)")
-        stream.seek(max(0, size - _FOOTER_TAIL))
-        tail = stream.read(_FOOTER_TAIL)
-    if len(tail) < _FOOTER_TAIL or tail[-len(MAGIC):] != MAGIC or tail[0] != OP_FOOTER:
-        raise _cut(folder, f"{file.name} ends without its MCAP footer")
+    files = sorted(folder.glob("*.mcap")) if folder.is_dir() else []
+    if not files:
+        try:
+            bag_file(folder)  # says what the folder is, or holds instead
+        except NotABag as error:
+            raise BagUnreadable(f"no bag to read: {error}") from None
+    for file in files:
+        size = file.stat().st_size
+        with file.open("rb") as stream:
+            head = stream.read(len(MAGIC))
+            if size == 0:
+                raise BagUnreadable(f"{file} is empty: nothing was recorded in it")
+            if head != MAGIC:
+                raise BagUnreadable(f"{file} is not an MCAP file (it does not begin like one)")
+            stream.seek(max(0, size - _FOOTER_TAIL))
+            tail = stream.read(_FOOTER_TAIL)
+        if len(tail) < _FOOTER_TAIL or tail[-len(MAGIC):] != MAGIC or tail[0] != OP_FOOTER:
+            raise _cut(folder, f"{file.name} ends without its MCAP footer")
     if not (folder / "metadata.yaml").is_file():
         raise _cut(folder, "no metadata.yaml")
-    return file
+    return files
 
 
 @contextmanager
