@@ -37,6 +37,7 @@ import shutil
 import struct
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -464,7 +465,9 @@ def test_truncated_messages_sent_during_a_run_leave_its_figures_and_counts(
         with Outsider("truncator") as outsider:
             # Sent from the run's start to its end: some while it flies, whatever the
             # machine's pace (those before the run's recorder has matched are lost).
+            deadline = time.monotonic() + 300.0
             while child.poll() is None:
+                assert time.monotonic() < deadline, "the run did not end within 300 s"
                 outsider.send_raw(COMMAND, JointState, command[:len(command) // 2])
                 outsider.send_raw(ESTIMATE, Odometry, estimate[:len(estimate) // 3])
                 with contextlib.suppress(subprocess.TimeoutExpired):
