@@ -20,6 +20,7 @@ functions serve the no-ROS closed loop and the recorded messages of the graph.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -106,7 +107,8 @@ def nees_band(dof: int, confidence: float = NEES_CONFIDENCE, samples: int = 1
 
 
 def nees_series(state: np.ndarray, estimate: np.ndarray, covariance: np.ndarray,
-                index: np.ndarray | None = None) -> np.ndarray:
+                index: np.ndarray | None = None, *, singular_as_nan: bool = False
+                ) -> np.ndarray:
     """NEES ``eᵀP⁻¹e`` of every sample, ``e = x̂ − x`` with the Euler-angle errors wrapped.
 
     The one NEES of the package: metrics.json, the report and the tests use it.
@@ -123,6 +125,9 @@ def nees_series(state: np.ndarray, estimate: np.ndarray, covariance: np.ndarray,
         Entries of the state to judge (e.g. :data:`POSE_INDEX`): the error and the
         marginal covariance of those entries, ``len(index)`` degrees of freedom.
         All 12 by default.
+    singular_as_nan : bool
+        A sample whose covariance is singular has no NEES: NaN for it, instead of
+        ``numpy.linalg.LinAlgError`` for the whole series.
 
     Returns
     -------
@@ -139,7 +144,16 @@ def nees_series(state: np.ndarray, estimate: np.ndarray, covariance: np.ndarray,
         index = np.asarray(index)
         error = error[:, index]
         covariance = covariance[:, index[:, None], index[None, :]]
-    solved = np.linalg.solve(covariance, error[:, :, None])[:, :, 0]
+    try:
+        solved = np.linalg.solve(covariance, error[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        if not singular_as_nan:
+            raise
+        # One sample at a time, to find those whose covariance is singular.
+        solved = np.full(error.shape, np.nan)
+        for i, (sample_covariance, sample_error) in enumerate(zip(covariance, error)):
+            with contextlib.suppress(np.linalg.LinAlgError):
+                solved[i] = np.linalg.solve(sample_covariance, sample_error)
     return np.einsum("ni,ni->n", error, solved)
 
 

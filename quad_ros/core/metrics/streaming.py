@@ -33,10 +33,11 @@ sums by a few ulps). What it holds does not grow with the run:
   selection over that file with a fixed-size histogram.
 
 One bad figure does not take the others with it: each group of figures
-(tracking, estimation, NEES, landing, saturation) is accumulated on its own,
-and a group whose computation fails (a singular covariance in the NEES, say)
-gives ``None`` for its figures with the reason under ``null_reasons``, as a
-figure that comes out non-finite does (``metrics.json`` holds no NaN).
+(:data:`FIGURE_GROUPS`: tracking, estimation, consistency, touchdown,
+saturation, final position) is accumulated on its own, and a group whose
+computation fails (a singular covariance in the NEES, say) gives ``None`` for
+its figures with the reason under ``null_reasons``, as a figure that comes out
+non-finite does (``metrics.json`` holds no NaN).
 
 The no-ROS loop (:meth:`quad_ros.core.closed_loop.SimulationResult.metrics`)
 and the graph's bag (:mod:`quad_ros.run.recorded`) both compute their figures
@@ -76,7 +77,7 @@ FIGURE_GROUPS = {
     "tracking": ("tracking_rmse_m", "tracking_max_error_m", "tracking_p95_m",
                  "within_0_15m_pct"),
     "estimation": ("estimation_rmse_m", "velocity_estimation_rmse_mps"),
-    "nees": ("estimation_nees_mean", "nees_inside_pct"),
+    "consistency": ("estimation_nees_mean", "nees_inside_pct"),
     "touchdown": ("touchdown_speed_mps", "touchdown_time_s", "first_touchdown_speed_mps"),
     "saturation": ("input_saturation_pct",),
     "final": ("landing_error_m", "final_position_m"),
@@ -84,7 +85,7 @@ FIGURE_GROUPS = {
 
 #: The figures in the order of ``metrics.json``.
 FIGURE_ORDER = (*FIGURE_GROUPS["tracking"], *FIGURE_GROUPS["estimation"],
-                *FIGURE_GROUPS["nees"], "landing_error_m", *FIGURE_GROUPS["touchdown"],
+                *FIGURE_GROUPS["consistency"], "landing_error_m", *FIGURE_GROUPS["touchdown"],
                 "input_saturation_pct", "final_position_m")
 
 #: What a group's computation may raise on the values it is given (numpy's
@@ -350,7 +351,7 @@ class FlightMetrics:
             estimate = np.asarray(estimate, dtype=float)
             self._group("estimation", self._add_estimation, state, estimate)
             if self.covariance:
-                self._group("nees", self._add_nees, state, estimate,
+                self._group("consistency", self._add_consistency, state, estimate,
                             np.asarray(covariance, dtype=float))
         self._group("touchdown", self._add_landing, time_s, state, None if not self.contacts
                     else np.asarray(contacts, dtype=float).reshape(n, 4))
@@ -389,19 +390,16 @@ class FlightMetrics:
         self._position_square.add(np.sum(np.sum(error[:, 0:3] ** 2, axis=1)))
         self._velocity_square.add(np.sum(np.sum(error[:, 3:6] ** 2, axis=1)))
 
-    def _add_nees(self, state: np.ndarray, estimate: np.ndarray,
-                  covariance: np.ndarray) -> None:
-        try:
-            nees = metrics.nees_series(state, estimate, covariance)
-        except np.linalg.LinAlgError:
-            # A singular covariance has no NEES: the samples that have one are
-            # solved one by one, and those without are counted (the NEES figures
-            # are then None: a mean over the others would not be the run's).
-            nees = np.array([_nees_or_nan(state[i], estimate[i], covariance[i])
-                             for i in range(len(state))])
-            singular = np.isnan(nees)
-            self._nees_singular += int(np.count_nonzero(singular))
-            nees = nees[~singular]
+    def _add_consistency(self, state: np.ndarray, estimate: np.ndarray,
+                         covariance: np.ndarray) -> None:
+        nees = metrics.nees_series(state, estimate, covariance, singular_as_nan=True)
+        # A singular covariance has no NEES: its samples are counted, and the NEES
+        # figures are then None (a mean over the others would not be the run's). A
+        # NaN from a NaN input stays in, and makes the figures non-finite.
+        singular = np.isnan(nees) & np.all(np.isfinite(covariance), axis=(1, 2)) & np.all(
+            np.isfinite(estimate - state), axis=1)
+        self._nees_singular += int(np.count_nonzero(singular))
+        nees = nees[~singular]
         self._nees.add(np.sum(nees))
         self._nees_inside += int(np.count_nonzero((nees >= self._nees_low)
                                                   & (nees <= self._nees_high)))
@@ -483,7 +481,7 @@ class FlightMetrics:
         return {"estimation_rmse_m": math.sqrt(self._position_square.value / n),
                 "velocity_estimation_rmse_mps": math.sqrt(self._velocity_square.value / n)}
 
-    def _nees_figures(self, _target: Any) -> dict[str, Any]:
+    def _consistency_figures(self, _target: Any) -> dict[str, Any]:
         if not self.covariance:
             return {}
         if self._nees_singular:
@@ -523,14 +521,6 @@ class FlightMetrics:
 
 class _NoFigure(ValueError):
     """A group of figures that the run's samples do not define; the message says why."""
-
-
-def _nees_or_nan(state: np.ndarray, estimate: np.ndarray, covariance: np.ndarray) -> float:
-    """The NEES of one sample, NaN when its covariance is singular."""
-    try:
-        return float(metrics.nees_series(state[None], estimate[None], covariance[None])[0])
-    except np.linalg.LinAlgError:
-        return math.nan
 
 
 def _with_null_reasons(figures: dict[str, Any], reasons: dict[str, str]) -> dict[str, Any]:
