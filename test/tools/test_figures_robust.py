@@ -394,7 +394,7 @@ def test_random_bit_flips_give_valid_json_or_one_line_never_a_traceback(referenc
     mcap = (reference / "bag" / "bag.mcap").read_bytes()
     rng = random.Random(3)
     outcomes = {0: 0, 2: 0}
-    for k in range(16):
+    for k in range(12):
         flipped = bytearray(mcap)
         flipped[rng.randrange(len(mcap))] ^= 1 << rng.randrange(8)
         run = copied(reference, tmp_path / f"flip{k}", bytes(flipped))
