@@ -415,28 +415,39 @@ def spin_node(node: Node, stop: Callable[[], bool] = lambda: False) -> None:
         executor.shutdown(timeout_sec=0)
 
 
-def run_node(factory: Callable[[], Node], role: str, args: list[str] | None = None) -> int:
+def run_node(factory: Callable[[], Node], role: str, args: list[str] | None = None,
+             refuse: Callable[[], str | None] | None = None) -> int:
     """Entry point body of a node executable.
 
     A bad parameter or parameter file gives one line on stderr and exit code 2,
-    never a traceback; Ctrl-C and SIGTERM end it quietly with 0. A signal is
-    noted, never raised inside a callback: the spin loop ends on it between two
-    callbacks, and no context is shut down under a publishing one.
+    never a traceback, and so does ``refuse()`` when it says why the node must not
+    start. Ctrl-C and SIGTERM end it quietly, with 130 and 143 as any program a
+    signal ends: only a node whose work is done (the plant at the scenario's end)
+    exits with 0, so a bringup tells the two apart. A signal is noted, never
+    raised inside a callback: the spin loop ends on it between two callbacks,
+    and no context is shut down under a publishing one.
     """
     signals.install()
     with signals.deferred():
-        return _run_node(factory, role, sys.argv if args is None else args)
+        code = _run_node(factory, role, sys.argv if args is None else args, refuse)
+    signum = signals.requested()
+    return 128 + signum if signum and code == 0 else code
 
 
-def _run_node(factory: Callable[[], Node], role: str, args: list[str]) -> int:
+def _run_node(factory: Callable[[], Node], role: str, args: list[str],
+              refuse: Callable[[], str | None] | None = None) -> int:
     try:
         check_command_line(role, args)
+        reason = refuse() if refuse is not None else None
+        if reason:
+            print(f"{role}: error: {reason}", file=sys.stderr)
+            return 2
         rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     except ParameterError as error:
         print(f"{role}: error: {str(error).splitlines()[0]}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        return 0
+        return 0  # the signal's exit code is run_node's
     except Exception as error:  # noqa: BLE001 - rcl's errors for bad --ros-args
         print(f"{role}: error: {str(error).splitlines()[0]}", file=sys.stderr)
         return 2

@@ -54,6 +54,7 @@ from quad_ros.core.timing import contact_stamp_ns, tick_stamp_ns
 from quad_ros.core.rng import make_rng
 from quad_ros.core.vehicle.wind import WindModel
 from quad_ros.nodes.base import QuadNode, run_node
+from quad_ros.ros.domain import graph_on_domain
 from quad_ros.ros.qos import LATCHED_QOS
 
 #: Wall seconds between two looks at whether the graph is connected (autostart).
@@ -320,9 +321,15 @@ class PlantNode(QuadNode):
             self.on_finished()
 
 
+def refuse_a_running_graph() -> str | None:
+    """Started by hand where a quad_ros graph runs, a plant would be a second sim
+    clock on its domain: it refuses, in one line (docs/faults.md)."""
+    return graph_on_domain()
+
+
 def main(args: list[str] | None = None) -> int:
     """``ros2 run quad_ros plant``."""
-    return run_node(PlantNode, PlantNode.ROLE, args)
+    return run_node(PlantNode, PlantNode.ROLE, args, refuse=refuse_a_running_graph)
 
 
 if __name__ == "__main__":
