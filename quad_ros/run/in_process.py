@@ -23,6 +23,7 @@ same bag.
 from __future__ import annotations
 
 import gc
+from operator import attrgetter
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +35,7 @@ from quad_ros.nodes.base import release_time_source_clock
 from quad_ros.nodes.recorder import Recorder
 from quad_ros.ros import registry
 from quad_ros.ros.bus import LocalBus
+from quad_ros.ros.codecs import header_stamp_ns
 from quad_ros.ros.executor import make_executor
 from quad_ros.run import TRANSPORTS, WATCHDOG_S
 from quad_ros.run.phases import (GraphRun, Progress, RunOutcome, graph_connected,
@@ -96,6 +98,15 @@ class InProcessRun(GraphRun):
             self.recorder.record_bus(bus, {n: k for n, k in topics.items() if n not in latched})
         else:
             self.recorder = Recorder(str(self.bag_path), list(topics.items()), context=context)
+        # The run's progress from the graph's own messages: through the bus every one
+        # is this process's; through the middleware, what the recorder receives.
+        for name in topics:
+            if name in latched:
+                continue
+            if bus is not None:
+                bus.subscribe(name, self.stamps_of(name, attrgetter("stamp_ns")))
+            else:
+                self.recorder.watch(name, self.stamps_of(name, header_stamp_ns))
         self.watcher = self.recorder
         self.executor = make_executor(context)
         for node in [*self.nodes, self.recorder]:
@@ -140,9 +151,6 @@ class InProcessRun(GraphRun):
             executor.spin_once(timeout_sec=0.0 if delivered or bus.queue else 0.002)
             if spin + 1 >= MIN_SPINS and bus.from_middleware == before:
                 break
-
-    def tick_stamp_ns(self) -> int:
-        return self.plants[0].time_ns() if self.plants else -1
 
     def nodes_to_destroy(self) -> list[Any]:
         return [*self.nodes, self.recorder]

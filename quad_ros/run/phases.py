@@ -19,8 +19,12 @@ connected (every endpoint the registry says the started nodes bring, and the
 recorder's), starts the plants, then watches the run until the final tick is
 in the bag, a signal comes, the disk is full, a node dies, no tick completes
 for ``watchdog_s`` (naming the node that did not answer) or the run overruns
-its time; whatever ended it, the bag is closed first. Its two transports fill
-in how the graph is built, served and taken down: every node in this process
+its time; whatever ended it, the bag is closed first, and a signal meanwhile
+still ends the run with its exit code. How far the run has come is taken from
+the plant's own ticks (:mod:`quad_ros.run.ticks`): messages from outside,
+whatever their stamps, neither move it on nor end it, and another sim clock
+appearing on the domain is said in one line. Its two transports fill in how
+the graph is built, served and taken down: every node in this process
 (:mod:`quad_ros.run.in_process`) or one OS process per node
 (:mod:`quad_ros.run.processes`).
 """
@@ -43,6 +47,12 @@ from quad_ros.ros import registry
 from quad_ros.ros.domain import DomainBusy, domain_id, foreign_plants
 from quad_ros.run import WATCHDOG_S
 from quad_ros.run.plan import LINEAR_PLANT, RunPlan
+from quad_ros.run.ticks import TickWatch
+
+#: Wall seconds between two looks for another graph's clock on the domain.
+CLOCK_LOOK_S = 0.5
+#: Wall seconds a graph has to connect, at least (``--watchdog`` when longer).
+CONNECT_WAIT_S = 30.0
 
 
 @dataclass
@@ -168,14 +178,34 @@ def refuse_foreign_plants(node: Any, plan: RunPlan) -> None:
             f"(ROS_DOMAIN_ID)")
 
 
+def other_clocks(node: Any, plan: RunPlan) -> list[str]:
+    """The sim-time authorities on the domain besides this run's: publishers of
+    ``/clock`` and of each vehicle's ground truth beyond the run's own, as
+    ``node`` has discovered them (``"/intruder publishes /clock"``)."""
+    expected = expected_endpoints(plan)
+    found: dict[str, list[str]] = {}
+    for topic in ["/clock", *(f"{ns}/ground_truth/odom" for ns in plan.namespaces)]:
+        publishers = node.get_publishers_info_by_topic(topic)
+        if len(publishers) <= expected.get(topic, (0, 0))[0]:
+            continue
+        names = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
+        # The run's own node is the one its name has; what is left is another graph's.
+        for name in dict.fromkeys(names):
+            if name in plan.clock_nodes():
+                names.remove(name)
+        for name in names:
+            found.setdefault(name, []).append(topic)
+    return [f"{name} publishes {', '.join(topics)}" for name, topics in sorted(found.items())]
+
+
 def shut_down(recorder: Any, executor: Any, nodes: list[Any], context: Any,
               after_bag: Callable[[], None] | None = None) -> None:
     """End a run, whatever stopped it: the bag is closed first, so nothing recorded
     is lost, then ``after_bag`` (the node processes), the executor and the nodes
-    (``None`` entries are what was never made). A second signal meanwhile is
-    ignored: the bag must be left readable."""
-    previous = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    (``None`` entries are what was never made). A signal meanwhile is noted, not
+    raised (:func:`quad_ros.signals.deferred`): the bag must be left readable, and
+    the run still ends with the signal's exit code."""
+    with signals.deferred():
         if recorder is not None:
             recorder.close()
         if after_bag is not None:
@@ -186,9 +216,6 @@ def shut_down(recorder: Any, executor: Any, nodes: list[Any], context: Any,
             if node is not None:
                 node.destroy_node()
         rclpy.try_shutdown(context=context)
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
 
 
 class GraphRun:
@@ -212,6 +239,12 @@ class GraphRun:
         self.recorder: Recorder | None = None
         self.executor: Any = None
         self.watcher: Any = None
+        #: The plant's ticks as this process receives them: its view of the run.
+        self.ticks = TickWatch(f"{plan.namespace}/ground_truth/odom",
+                               round(plan.control_period_s * 1e9))
+        #: Whether the final tick came in, every output of it with it.
+        self.completed = False
+        self._told: set[str] = set()  # the other clocks said already
 
     # --- what a transport does -------------------------------------------------------
 
@@ -252,8 +285,16 @@ class GraphRun:
         return True
 
     def tick_stamp_ns(self) -> int:
-        """The stamp of the latest tick the run has reached, ns (−1 before tick 0)."""
-        raise NotImplementedError
+        """The stamp of the latest tick the run has reached, ns (−1 before tick 0): by
+        default the latest the plant's ticks have come to (:attr:`ticks`), which
+        the transport feeds with the stamps of the graph's messages."""
+        return self.ticks.reached_ns
+
+    def stamps_of(self, name: str, stamp_of: Callable[[Any], int | None]) -> Callable[[Any], None]:
+        """A callback handing the stamp of each message on ``name`` (as ``stamp_of``
+        reads it) to :attr:`ticks`."""
+        on_stamp = self.ticks.on_stamp
+        return lambda message: on_stamp(name, stamp_of(message))
 
     def after_final_tick(self) -> None:
         """Once the final tick is in: what else the run waits for."""
@@ -284,20 +325,28 @@ class GraphRun:
             self._watch(outcome)
             self.after_final_tick()
         except (KeyboardInterrupt, ExternalShutdownException) as error:
-            outcome.interrupted = True
             outcome.signal = getattr(error, "signum", signal.SIGINT)
         finally:
             outcome.wall_time_s = time.perf_counter() - started
             shut_down(self.recorder, self.executor, self.nodes_to_destroy(), self.context,
                       after_bag=self.after_bag)
+            # A signal during the bag's closing is noted there: the run still ends with it.
+            outcome.signal = outcome.signal or signals.requested()
+            outcome.interrupted = outcome.signal is not None
         if self.recorder is not None and self.recorder.stopped and not outcome.ended:
             outcome.ended = f"the recorder stopped: {self.recorder.stopped}"  # in the final close
         outcome.message_counts = self.recorder.message_counts if self.recorder else {}
         self.collect(outcome)
+        if outcome.signal is not None and not self.completed and not outcome.ended:
+            outcome.ended = (f"stopped by {signal.Signals(outcome.signal).name} at t = "
+                             f"{outcome.sim_time_s:.3f} s")
         return outcome
 
     def _connect(self, outcome: RunOutcome) -> bool:
-        deadline = time.perf_counter() + self.watchdog_s
+        # A short watchdog is for the ticks: starting many processes on a busy machine
+        # takes longer than a tick may.
+        wait_s = max(self.watchdog_s, CONNECT_WAIT_S)
+        deadline = time.perf_counter() + wait_s
         while not self.connected():
             self.spin_connecting()
             signals.check()
@@ -306,18 +355,42 @@ class GraphRun:
             if outcome.ended:
                 return False
             if time.perf_counter() > deadline:
-                outcome.ended = (f"the graph did not connect within {self.watchdog_s:g} s: "
+                outcome.ended = (f"the graph did not connect within {wait_s:g} s: "
                                  f"missing {self.missing()}")
                 return False
         return True
+
+    def silent_node(self) -> str:
+        """The node that did not answer the tick the run has reached (see
+        :mod:`quad_ros.run.ticks`): the first, in the round's order, whose output is
+        missing or was not sent again while the plant offered the tick again."""
+        plan, ticks = self.plan, self.ticks
+        stamp = max(ticks.reached_ns, 0)
+        outputs = plan.tick_outputs(stamp)
+        # If nothing after the plant answered the offers again (no node sends a tick
+        # twice), go by the first sending only.
+        again = any(ticks.answered(topic, stamp) for _, role, topic in outputs
+                    if role not in ("plant", "clock"))
+        return plan.silent_node(lambda topic: ticks.answered(topic, stamp, since_offers=again),
+                                stamp)
+
+    def _look_for_other_clocks(self) -> None:
+        """Say once, in one line, that another graph's clock is on the domain: its
+        ticks are not this run's (the run goes by its own plant's)."""
+        others = [o for o in other_clocks(self.watcher, self.plan) if o not in self._told]
+        if others:
+            self._told.update(others)
+            print(f"quad-ros: refused another sim clock on ROS domain {domain_id()}: "
+                  f"{'; '.join(others)}; this run keeps to its own plant's ticks (give each "
+                  f"graph its own ROS_DOMAIN_ID)", file=sys.stderr, flush=True)
 
     def _watch(self, outcome: RunOutcome) -> None:
         plan, recorder = self.plan, self.recorder
         end = time.perf_counter() + self.timeout_s
         final_ns = plan.final_stamp_ns
         final_topics = plan.final_topics()
-        latest = recorder.latest_stamps_ns
         last_stamp, last_progress = -1, time.perf_counter()
+        next_clock_look = 0.0
         while True:
             self.spin()
             signals.check()
@@ -325,12 +398,16 @@ class GraphRun:
                 raise ExternalShutdownException()
             if not self.looking():
                 continue
-            if all(latest.get(name, -1) >= final_ns for name in final_topics):
+            if self.ticks.complete(final_topics, final_ns):
+                self.completed = True
                 break
             if recorder.stopped:  # a full disk: the bag is closed with what fit
                 outcome.ended = f"the recorder stopped: {recorder.stopped}"
                 break
             now = time.perf_counter()
+            if now >= next_clock_look:
+                next_clock_look = now + CLOCK_LOOK_S
+                self._look_for_other_clocks()
             stamp = self.tick_stamp_ns()
             self.progress.update(max(stamp, 0) * 1e-9)
             if stamp != last_stamp:
@@ -338,7 +415,7 @@ class GraphRun:
             elif now - last_progress > self.watchdog_s:
                 outcome.ended = (f"no progress for {self.watchdog_s:g} s at t = "
                                  f"{max(stamp, 0) * 1e-9:.3f} s: node "
-                                 f"{plan.silent_node(latest, stamp)} did not answer")
+                                 f"{self.silent_node()} did not answer")
                 break
             outcome.ended = self.dead_node(started=stamp >= 0)
             if outcome.ended:

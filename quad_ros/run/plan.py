@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import yaml
 
@@ -156,15 +156,27 @@ class RunPlan:
                         names[endpoint.resolve(namespace)] = endpoint.type_name
         return names
 
-    def silent_node(self, latest_ns: dict[str, int], stamp_ns: int) -> str:
-        """The node that has not answered the tick at ``stamp_ns``, from the newest
-        stamp received on each topic: the first, in the round's order, whose output of
-        that tick is missing."""
+    def clock_nodes(self) -> set[str]:
+        """The run's own nodes that publish sim time (``/clock``, a vehicle's ground
+        truth): each vehicle's plant and the shared clock."""
+        names = {f"{namespace}/plant" for namespace in self.namespaces}
+        return names | {"/clock"} if self.shared_clock else names
+
+    def silent_node(self, answered: Callable[[str], bool], stamp_ns: int) -> str:
+        """The node that has not answered the tick at ``stamp_ns`` (the tick the run
+        has reached), given whether each topic has carried it (``answered``): the
+        first, in the round's order, whose output of that tick is missing. When every
+        output is there, the one whose output of the next tick is missing: the
+        plant (or the shared clock), which did not go on."""
         for namespace, role, topic in self.tick_outputs(stamp_ns):
-            if latest_ns.get(topic, -1) < stamp_ns:
-                left_out = " (left out: --without)" if role in self.without else ""
-                return f"{namespace.rstrip('/')}/{role}{left_out}"
-        return "none (every topic has the tick)"
+            if not answered(topic):
+                return self._node_name(namespace, role)
+        namespace, role, _ = self.tick_outputs(stamp_ns + round(self.control_period_s * 1e9))[0]
+        return self._node_name(namespace, role)
+
+    def _node_name(self, namespace: str, role: str) -> str:
+        left_out = " (left out: --without)" if role in self.without else ""
+        return f"{namespace.rstrip('/')}/{role}{left_out}"
 
 
 def linear_remaps() -> list[str]:

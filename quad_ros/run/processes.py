@@ -39,6 +39,8 @@ from std_srvs.srv import Trigger
 
 from quad_ros.nodes.recorder import Recorder
 from quad_ros.ros import registry
+from quad_ros.ros.codecs import header_stamp_ns
+from quad_ros.ros.domain import BRINGUP_VARIABLE
 from quad_ros.ros.executor import make_executor
 from quad_ros.run import WATCHDOG_S
 from quad_ros.run.phases import GraphRun, Progress, RunOutcome, graph_connected, recorder_connected
@@ -51,6 +53,11 @@ PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 #: Wall seconds the bringup waits, once the graph is connected, for every node to
 #: say its publishers have their readers.
 MATCHED_WAIT_S = 5.0
+#: Wall seconds a plant that exited with 0 has for its final tick to reach the
+#: bringup before its exit counts as a death.
+EXIT_GRACE_S = 2.0
+#: The names the node processes of plants end with (the linear twin's is its own).
+PLANT_NAMES = ("/plant", f"/{LINEAR_PLANT}")
 
 
 def node_command(role: str, params_file: Path, namespace: str,
@@ -89,13 +96,17 @@ class ProcessesRun(GraphRun):
         self.final_reports: set[str] = set()
         self.tick_wall: list[float] = []
         self.connected_at: float | None = None
+        self.exited_at: dict[str, float] = {}  # when a plant was seen to have exited with 0
         self._next_look = 0.0
 
     def build(self) -> None:
         rclpy.init(args=["quad-ros"], context=self.context,
                    signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        # The node processes are this run's own: the plant's refusal of a running
+        # graph (quad_ros.ros.domain.graph_on_domain) is not for them.
+        env = {**os.environ, BRINGUP_VARIABLE: str(os.getpid())}
         for name, command in self.commands.items():
-            self.children[name] = subprocess.Popen(command, stdin=subprocess.DEVNULL,
+            self.children[name] = subprocess.Popen(command, stdin=subprocess.DEVNULL, env=env,
                                                    preexec_fn=die_with(os.getpid()))
         self.watcher = Node("bringup", context=self.context)
         self.watcher.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics,
@@ -105,6 +116,11 @@ class ProcessesRun(GraphRun):
         self.recorder = Recorder(str(self.bag_path), list(self.plan.topics().items()),
                                  context=self.context)
         self.recorder.watch("/clock", lambda _data: self.tick_wall.append(time.perf_counter()))
+        # The run's progress, from the stamps of what the recorder receives.
+        latched = self.plan.latched_topics()
+        for name in self.plan.topics():
+            if name not in latched:
+                self.recorder.watch(name, self.stamps_of(name, header_stamp_ns))
         self.executor = make_executor(self.context)
         self.executor.add_node(self.watcher)
         self.executor.add_node(self.recorder)
@@ -136,11 +152,23 @@ class ProcessesRun(GraphRun):
                 or time.perf_counter() - self.connected_at > MATCHED_WAIT_S)
 
     def dead_node(self, started: bool) -> str | None:
-        # A plant that completed its scenario exits with 0 on its own.
+        # A plant that completed its scenario exits with 0 on its own: once its final
+        # report or its final tick is in. Any other exit, or a plant's before that
+        # (a signal, a crash), is a node death.
         for name, child in self.children.items():
             code = child.poll()
-            if code is not None and not (code == 0 and name.endswith("plant") and started):
+            if code is None:
+                continue
+            if code != 0 or not started or not name.endswith(PLANT_NAMES):
                 return f"node {name} exited with code {code}"
+            if name in self.final_reports or self.ticks.reached_ns >= self.plan.final_stamp_ns:
+                continue
+            # What it sent before it exited may still be on its way to this process.
+            exited = self.exited_at.setdefault(name, time.perf_counter())
+            if time.perf_counter() - exited > EXIT_GRACE_S:
+                return (f"node {name} exited with code 0 at t = "
+                        f"{max(self.ticks.reached_ns, 0) * 1e-9:.3f} s, before the "
+                        f"scenario's end")
         return None
 
     def start(self) -> None:
@@ -158,9 +186,6 @@ class ProcessesRun(GraphRun):
             return False
         self._next_look = now + 0.02
         return True
-
-    def tick_stamp_ns(self) -> int:
-        return self.recorder.latest_stamps_ns.get(f"{self.plan.namespace}/ground_truth/odom", -1)
 
     def after_final_tick(self, timeout_s: float = 5.0) -> None:
         """Each plant, and each estimator, reports its counts once more when the
