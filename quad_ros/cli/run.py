@@ -91,25 +91,37 @@ def command_run(args: argparse.Namespace) -> int:
         outputs.write_outputs(out, figures, result, not args.no_plots)
         outputs.print_summary(figures, out)
         return 0
-    outcome = run(plan, out, processes=args.processes, progress=not args.quiet,
-                  transport=args.transport, watchdog_s=args.watchdog)
-    if outcome.ended:
-        print(f"quad-ros: run ended early: {outcome.ended}", file=sys.stderr)
-    flights = outputs.read_flights(plan, out, wall_time_s=outcome.wall_time_s)
-    mode = "processes" if args.processes else f"in_process ({args.transport})"
-    figures = outputs.graph_figures(plan, outcome, flights, {
-        "profile": args.profile, "mode": mode, "lockstep": not args.realtime,
-        "without": list(plan.without)})
-    try:
-        outputs.write_outputs(out, figures, flights.get(plan.namespace), not args.no_plots)
-    except OSError as error:  # a full disk: the bag is closed, metrics.json may not fit
-        print(f"quad-ros: could not write the outputs to {out}: {error.strerror or error}",
-              file=sys.stderr)
-        return 1
+    # From the run to metrics.json a signal is noted, not raised: whenever it comes,
+    # the run leaves its figures, then ends with the signal's exit code.
+    with signals.deferred():
+        outcome = run(plan, out, processes=args.processes, progress=not args.quiet,
+                      transport=args.transport, watchdog_s=args.watchdog)
+        if outcome.ended:
+            print(f"quad-ros: run ended early: {outcome.ended}", file=sys.stderr)
+        flights = outputs.read_flights(plan, out, wall_time_s=outcome.wall_time_s)
+        mode = "processes" if args.processes else f"in_process ({args.transport})"
+        figures = outputs.graph_figures(plan, outcome, flights, {
+            "profile": args.profile, "mode": mode, "lockstep": not args.realtime,
+            "without": list(plan.without)})
+        try:
+            outputs.write_outputs(out, figures, flights.get(plan.namespace), False)
+        except OSError as error:  # a full disk: the bag is closed, metrics.json may not fit
+            print(f"quad-ros: could not write the outputs to {out}: "
+                  f"{error.strerror or error}", file=sys.stderr)
+            return exit_code(outcome, failed=True)
+    if signals.requested() is None and not args.no_plots:
+        outputs.write_plots_of(out, flights.get(plan.namespace))  # a signal now stops them
     outputs.print_summary(figures, out)
-    if outcome.interrupted or signals.requested():
-        return 128 + int(outcome.signal or signals.requested() or 2)
-    return 1 if outcome.ended else 0
+    return exit_code(outcome)
+
+
+def exit_code(outcome, failed: bool = False) -> int:
+    """A run's exit code: 128 + the signal that came (130, 143), else 1 when it
+    did not complete (or its outputs could not be written), else 0."""
+    signum = outcome.signal or signals.requested()
+    if signum:
+        return 128 + int(signum)
+    return 1 if failed or outcome.ended else 0
 
 
 def command_metrics(args: argparse.Namespace) -> int:

@@ -112,8 +112,18 @@ def write_outputs(out: Path, figures: dict[str, Any], result, plots: bool) -> No
         write_plots(result, out / "plots")
 
 
+def write_plots_of(out: Path, result) -> None:
+    """The plots of a flight (none for a flight of less than two ticks)."""
+    if result is not None and len(result.time_s) > 1:
+        from quad_ros.run.plots import write_plots  # noqa: PLC0415  (matplotlib is slow to import)
+        write_plots(result, out / "plots")
+
+
 def print_summary(figures: dict[str, Any], out: Path) -> None:
-    """The lines a run prints at its end: its speed, headline figures and faults."""
+    """The lines a run prints at its end: that it is partial when it ended early, its
+    speed, headline figures and faults."""
+    if figures.get("ended"):
+        print(f"partial run: ended at t = {figures['sim_time_s']:.2f} s: {figures['ended']}")
     rtf = figures.get("real_time_factor")
     print(f"{figures.get('scenario')} (seed {figures.get('seed')}): "
           f"{figures['sim_time_s']:.1f} s sim in "
