@@ -14,7 +14,11 @@
 
 """What ends or refuses a run from outside: a node killed, the bringup killed, a
 signal during start-up, a second graph on the domain, an output folder that
-cannot take the run (docs/faults.md)."""
+cannot take the run (docs/faults.md); and that a run says how it ended: one cut
+short is never reported complete, a node that exits before the end is a death,
+the watchdog names the node that did not answer, a signal after the flight
+still leaves metrics.json, and a second sim clock is refused
+(docs/interface.md, "Outputs")."""
 
 from __future__ import annotations
 
@@ -30,12 +34,19 @@ from pathlib import Path
 
 import pytest
 
-from quad_ros import cli
+from quad_ros import cli, signals
 from quad_ros.cli import run as cli_run
+from quad_ros.nodes.recorder import Recorder
 from quad_ros.ros.domain import DomainBusy, DomainClaim, domain_id
+from quad_ros.run import outputs
+from quad_ros.run.in_process import InProcessRun
+from quad_ros.run.phases import expected_endpoints
 from quad_ros.run.plan import plan_run
+from quad_ros.run.processes import ProcessesRun
+from quad_ros.run.ticks import TickWatch
 
-from helpers import NS, ROOT, check_readable_bag, subprocess_env, wait_for_exit
+from helpers import NS, ROOT, check_readable_bag, stamp_ns, subprocess_env, wait_for_exit
+from hostile import Outsider
 
 
 class Bringup:
@@ -282,3 +293,317 @@ def test_a_read_only_output_folder_is_refused_in_one_line(tmp_path, capfd):
         assert list(folder.iterdir()) == []
     finally:
         subprocess.run(["umount", str(folder)], check=True)
+
+
+# --- how a run says it ended -------------------------------------------------------------
+
+PERIOD_NS = 10_000_000  # the control period of the shipped profiles, 100 Hz
+
+
+def node_pid(run: Bringup, role: str) -> int:
+    """The process of one node of the run, by its role (a sensor's runs ``mains.<role>``)."""
+    children = Path(f"/proc/{run.child.pid}/task/{run.child.pid}/children").read_text()
+    found = [int(pid) for pid in children.split()
+             if any(f"{entry}" in Path(f"/proc/{pid}/cmdline").read_bytes().decode()
+                    for entry in (f"quad_ros.nodes.{role} ", f"mains.{role}("))]
+    assert len(found) == 1, (role, found)
+    return found[0]
+
+
+def figures_of(out: Path) -> dict:
+    return json.loads((out / "metrics.json").read_text())
+
+
+def contiguous_ticks_s(bag: Path, topic: str) -> float:
+    """The last tick of ``topic`` in the bag reached from tick 0 with none missing, s."""
+    from quad_ros.bag.reader import read_bag  # noqa: PLC0415
+
+    stamps = {stamp_ns(record.message) for record in read_bag(bag, topics=[topic])}
+    tick = 0
+    while (tick + 1) * PERIOD_NS in stamps:
+        tick += 1
+    return tick * PERIOD_NS * 1e-9
+
+
+# --- what the bringup takes for progress -------------------------------------------------
+
+
+def test_outside_stamps_neither_move_the_run_on_nor_end_it():
+    ticks = TickWatch(f"{NS}/ground_truth/odom", PERIOD_NS)
+    final_ns = 400 * PERIOD_NS
+    for topic in ("/clock", f"{NS}/ground_truth/odom", f"{NS}/rotor_cmd"):
+        ticks.on_stamp(topic, final_ns)  # seven of these cut a run at t = 5.01 s
+    assert ticks.reached_ns == -1
+    for tick in range(3):
+        ticks.on_stamp(f"{NS}/ground_truth/odom", tick * PERIOD_NS)
+        ticks.on_stamp(f"{NS}/rotor_cmd", tick * PERIOD_NS)
+    assert ticks.reached_ns == 2 * PERIOD_NS
+    assert not ticks.complete(["/clock", f"{NS}/rotor_cmd"], final_ns)
+    ticks.on_stamp(f"{NS}/ground_truth/odom", 200 * PERIOD_NS)  # a jump: not the plant's
+    assert ticks.reached_ns == 2 * PERIOD_NS
+
+
+def test_the_watchdog_names_the_node_that_stopped_answering_the_offers():
+    # The gps's fix of the tick reached the bringup, not the estimator, and then the
+    # gps stopped: the plant offers the tick again and again; the IMU, gyro and baro
+    # answer each offer, the gps no more, and the estimator never.
+    plan = plan_run("mission_noisy", duration_s=10.0)
+    run = InProcessRun(plan, Path("params.yaml"), Path("bag"))
+    stamp = 10 * PERIOD_NS  # a tick the gps (10 Hz) is due at
+    lead = f"{NS}/ground_truth/odom"
+    for tick in range(10):
+        run.ticks.on_stamp(lead, tick * PERIOD_NS, wall_s=tick * 0.01)
+    topics = [topic for _, role, topic in plan.tick_outputs(stamp) if role != "estimator"]
+    assert f"{NS}/gps/fix" in topics
+    for offer in range(6):
+        wall = 1.0 + 0.25 * offer
+        for topic in topics:
+            if offer == 0 or topic != f"{NS}/gps/fix":
+                run.ticks.on_stamp(topic, stamp, wall_s=wall + 0.001)
+    assert run.silent_node() == f"{NS}/gps"
+    # Every output in, and no next tick: the plant did not go on.
+    run.ticks.on_stamp(f"{NS}/gps/fix", stamp, wall_s=3.0)
+    for _, _, topic in plan.tick_outputs(stamp):
+        run.ticks.on_stamp(topic, stamp, wall_s=3.0)
+    assert run.silent_node() == f"{NS}/plant"
+
+
+class Exited:
+    """A node process that has exited with ``code``."""
+
+    def __init__(self, code: int) -> None:
+        self.code = code
+
+    def poll(self) -> int:
+        return self.code
+
+
+def test_a_plant_that_exits_with_0_before_the_end_is_a_node_death(tmp_path, monkeypatch):
+    plan = plan_run("hover", duration_s=10.0)
+    run = ProcessesRun(plan, tmp_path / "params.yaml", tmp_path / "bag")
+    run.children = {f"{NS}/plant": Exited(0)}
+    for tick in range(3):
+        run.ticks.on_stamp(f"{NS}/ground_truth/odom", tick * PERIOD_NS)
+    assert run.dead_node(started=True) is None  # what it sent may still be on its way
+    monkeypatch.setattr("quad_ros.run.processes.EXIT_GRACE_S", 0.0)
+    assert run.dead_node(started=True) == (
+        f"node {NS}/plant exited with code 0 at t = 0.020 s, before the scenario's end")
+    run.final_reports.add(f"{NS}/plant")  # it said "scenario complete": done
+    assert run.dead_node(started=True) is None
+
+
+# --- a run cut short says so ------------------------------------------------------------
+
+
+@pytest.mark.parametrize("processes", [False, True], ids=["one process", "processes"])
+def test_outside_messages_stamped_at_the_final_tick_do_not_pass_for_the_end(tmp_path,
+                                                                            processes):
+    from quad_ros.ros.message_types import import_message_type  # noqa: PLC0415
+
+    # In real time, so that the messages surely come while the run flies, and long
+    # enough that a bringup they fooled stops it well before the end.
+    duration_s = 8.0
+    plan = plan_run("hover", duration_s=duration_s, realtime=True)
+    out = tmp_path / "out"
+    readers = {topic: subs + 1 for topic, (_, subs) in expected_endpoints(plan).items()}
+    with Outsider("intruder") as outsider:
+        run = Bringup(out, "--realtime", "--duration", str(duration_s), "--watchdog", "5",
+                      *(["--processes"] if processes else []), scenario="hover")
+        messages = {}
+        for topic in plan.final_topics():
+            message = import_message_type(plan.topics()[topic])()
+            stamp = message.header.stamp if hasattr(message, "header") else message.clock
+            stamp.sec, stamp.nanosec = divmod(plan.final_stamp_ns, 1_000_000_000)
+            messages[topic] = message
+            outsider.publisher(topic, type(message))
+        run.wait_for_line("[quad.plant]: started")
+        for topic, message in messages.items():
+            outsider.wait_for_readers(topic, type(message), readers=readers[topic],
+                                      timeout_s=120.0)
+            outsider.send(topic, message)
+        outsider.wait_for_acks()
+        code, stderr = run.finish(timeout_s=120.0)
+    stdout = run.child.stdout.read()
+    figures = figures_of(out)
+    print(f"exit code {code}, ended: {figures['ended']}")  # which of the two ends it was
+    if f"scenario complete at t = {duration_s:.3f} s" in stderr:  # the plant flew it all
+        assert code == 0 and figures["ended"] is None, stderr[-3000:]
+        assert figures["sim_time_s"] == pytest.approx(duration_s)
+        assert contiguous_ticks_s(out / "bag", f"{NS}/ground_truth/odom") == pytest.approx(
+            duration_s)
+        return
+    line = one_line(stderr, "quad-ros: run ended early: ")
+    assert code == 1, stderr[-3000:]
+    assert figures["ended"] and figures["ended"] in line
+    assert figures["sim_time_s"] < duration_s
+    assert figures["sim_time_s"] == pytest.approx(
+        contiguous_ticks_s(out / "bag", f"{NS}/ground_truth/odom"), abs=0.025)
+    assert stdout.startswith(f"partial run: ended at t = {figures['sim_time_s']:.2f} s: "
+                             f"{figures['ended']}\n"), stdout
+
+
+# --- a node that ends before the scenario ---------------------------------------------
+
+
+def test_a_plant_ended_by_sigterm_ends_the_run_as_a_node_death(tmp_path):
+    out = tmp_path / "out"
+    run = Bringup(out, "--processes", "--duration", "60", "--watchdog", "10", scenario="hover")
+    run.wait_for_line("[quad.plant]: started")
+    os.kill(node_pid(run, "plant"), signal.SIGTERM)
+    code, stderr = run.finish()
+    line = one_line(stderr, "quad-ros: run ended early: ")
+    assert line == f"quad-ros: run ended early: node {NS}/plant exited with code 143"
+    assert code == 1
+    figures = figures_of(out)
+    assert figures["ended"] == f"node {NS}/plant exited with code 143"
+    assert figures["sim_time_s"] < 60.0
+    assert run.child.stdout.read().startswith(
+        f"partial run: ended at t = {figures['sim_time_s']:.2f} s: {figures['ended']}\n")
+    check_readable_bag(out / "bag")
+
+
+def test_the_watchdog_names_the_stopped_gps_whatever_stamps_its_topic_carries(tmp_path):
+    # The gps is stopped (SIGSTOP); a fix stamped far ahead comes on its topic from
+    # outside (the estimator keeps it for that tick). The estimator waits for the
+    # gps's fix of the next tick it is due at: the gps is the one that did not answer.
+    from sensor_msgs.msg import NavSatFix  # noqa: PLC0415
+
+    out = tmp_path / "out"
+    run = Bringup(out, "--processes", "--duration", "10", "--watchdog", "5",
+                  scenario="mission_noisy")
+    gps = None
+    try:
+        with Outsider("ahead") as outsider:
+            run.wait_for_line("[quad.plant]: started")
+            gps = node_pid(run, "gps")
+            os.kill(gps, signal.SIGSTOP)
+            fix = NavSatFix()
+            fix.header.stamp.sec = 50
+            outsider.wait_for_readers(f"{NS}/gps/fix", NavSatFix, readers=2)
+            outsider.send(f"{NS}/gps/fix", fix)
+            outsider.wait_for_acks()
+            # Once the bag is closed, the gps may go on: it ends with the others.
+            run.wait_for_line("[recorder]: wrote", timeout_s=120.0)
+            os.kill(gps, signal.SIGCONT)
+            code, stderr = run.finish(timeout_s=120.0)
+    finally:
+        if gps is not None and run.child.poll() is None:
+            os.kill(gps, signal.SIGCONT)
+    line = one_line(stderr, "quad-ros: run ended early: ")
+    assert line.endswith(f"node {NS}/gps did not answer"), line
+    assert code == 1
+    assert figures_of(out)["ended"] == line.removeprefix("quad-ros: run ended early: ")
+
+
+# --- a signal after the flight --------------------------------------------------------
+
+
+def signal_in(monkeypatch, owner, name: str, signum: int) -> None:
+    """Send ``signum`` to this process as ``owner.name`` is called (once)."""
+    original = getattr(owner, name)
+    sent = []
+
+    def patched(*args, **kwargs):
+        if not sent:
+            sent.append(signum)
+            os.kill(os.getpid(), signum)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(owner, name, patched)
+
+
+def run_here(out: Path, *args: str) -> int:
+    """``quad-ros run hover`` in this process; the signal handlers restored after."""
+    try:
+        return cli.main(["run", "hover", "--out", str(out), "--quiet", "--no-plots", *args])
+    finally:
+        signals.install()  # no signal left pending for the next test
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+#: Where a signal comes once the flight is over: the bag being closed, and each step
+#: from the closed bag to metrics.json.
+AFTER_THE_FLIGHT = {
+    "the bag closing": (Recorder, "close"),
+    "the bag read back": (outputs, "read_flights"),
+    "the figures": (outputs, "graph_figures"),
+    "metrics.json written": (outputs, "write_outputs"),
+}
+
+
+@pytest.mark.parametrize("moment", list(AFTER_THE_FLIGHT))
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_after_the_flight_exits_with_it_and_leaves_metrics(tmp_path, monkeypatch,
+                                                                    capfd, moment, signum):
+    signal_in(monkeypatch, *AFTER_THE_FLIGHT[moment], signum)
+    code = run_here(tmp_path / "out", "--duration", "1")
+    captured = capfd.readouterr()
+    assert code == 128 + signum, captured.err[-3000:]
+    assert "Traceback" not in captured.err
+    figures = figures_of(tmp_path / "out")
+    assert figures["sim_time_s"] == pytest.approx(1.0)  # the flight was complete
+    assert figures["ended"] is None and figures["tracking_rmse_m"] is not None
+
+
+def test_a_signal_while_the_bag_of_a_watchdog_end_closes_exits_130(tmp_path, monkeypatch,
+                                                                  capfd):
+    from sensor_msgs.msg import JointState  # noqa: PLC0415
+
+    signal_in(monkeypatch, Recorder, "close", signal.SIGINT)
+    # The controller left out, its place taken by a publisher that never sends.
+    with Outsider("silent_controller") as outsider:
+        outsider.publisher(f"{NS}/rotor_cmd", JointState)
+        code = run_here(tmp_path / "out", "--duration", "1", "--without", "controller",
+                        "--watchdog", "1")
+    captured = capfd.readouterr()
+    assert code == 130, captured.err[-3000:]
+    figures = figures_of(tmp_path / "out")
+    assert figures["ended"] == ("no progress for 1 s at t = 0.000 s: node /quad/controller "
+                                "(left out: --without) did not answer")
+    assert figures["interrupted"] is True and figures["sim_time_s"] == 0.0
+
+
+# --- one sim clock per domain ---------------------------------------------------------
+
+
+def test_a_plant_started_by_hand_on_the_domain_of_a_running_graph_refuses(tmp_path):
+    run = Bringup(tmp_path / "out", "--processes", "--realtime", "--duration", "60",
+                  scenario="hover")
+    try:
+        run.wait_for_line("[quad.plant]: started")
+        started = time.perf_counter()
+        second = subprocess.run(
+            [sys.executable, "-c",
+             "import sys; from quad_ros.nodes.plant import main; sys.exit(main())"],
+            cwd=ROOT, env=subprocess_env(), stdin=subprocess.DEVNULL, capture_output=True,
+            text=True, timeout=60)
+        print(f"refused in {time.perf_counter() - started:.2f} s")
+    finally:
+        run.child.send_signal(signal.SIGINT)
+        code, stderr = run.finish()
+    assert second.returncode == 2, second.stderr[-2000:]
+    line = one_line(second.stderr, "plant: error: ")
+    assert line.startswith(f"plant: error: a quad_ros graph (process {run.child.pid}) runs "
+                           f"on ROS domain {domain_id()}: ")
+    assert "ROS_DOMAIN_ID" in line
+    assert code == 130, stderr[-2000:]  # the running graph went on until Ctrl-C
+
+
+def test_a_second_sim_clock_appearing_while_a_graph_runs_is_refused_in_one_line(tmp_path):
+    from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+
+    run = Bringup(tmp_path / "out", "--realtime", "--duration", "60", scenario="hover")
+    try:
+        with Outsider("second_clock") as outsider:
+            run.wait_for_line("[quad.plant]: started")
+            outsider.publisher("/clock", Clock)
+            run.wait_for_line("quad-ros: refused another sim clock", timeout_s=30.0)
+    finally:
+        run.child.send_signal(signal.SIGINT)
+        code, stderr = run.finish()
+    line = one_line(stderr, "quad-ros: refused another sim clock")
+    assert line == (f"quad-ros: refused another sim clock on ROS domain {domain_id()}: "
+                    "/second_clock publishes /clock; this run keeps to its own plant's ticks "
+                    "(give each graph its own ROS_DOMAIN_ID)")
+    assert code == 130
