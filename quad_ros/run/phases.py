@@ -360,11 +360,21 @@ class GraphRun:
                 return False
         return True
 
+    def hung_nodes(self) -> set[str]:
+        """The nodes (fully qualified names) that have stopped running altogether, as
+        far as the transport can tell."""
+        return set()
+
     def silent_node(self) -> str:
         """The node that did not answer the tick the run has reached (see
-        :mod:`quad_ros.run.ticks`): the first, in the round's order, whose output is
-        missing or was not sent again while the plant offered the tick again."""
+        :mod:`quad_ros.run.ticks`): the first, in the round's order, that has stopped
+        running (:meth:`hung_nodes`), else the first whose output is missing or was
+        not sent again while the plant offered the tick again."""
         plan, ticks = self.plan, self.ticks
+        hung = self.hung_nodes()
+        for name in plan.node_names():
+            if name in hung:
+                return name
         stamp = max(ticks.reached_ns, 0)
         outputs = plan.tick_outputs(stamp)
         # If nothing after the plant answered the offers again (no node sends a tick

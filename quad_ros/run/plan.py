@@ -156,6 +156,13 @@ class RunPlan:
                         names[endpoint.resolve(namespace)] = endpoint.type_name
         return names
 
+    def node_names(self) -> list[str]:
+        """The fully qualified names of the run's nodes in the round's order (the
+        shared clock first), those left out included."""
+        names = ["/clock"] if self.shared_clock else []
+        return names + [f"{namespace}/{role}" for namespace in self.namespaces
+                        for role in self.round_roles()]
+
     def clock_nodes(self) -> set[str]:
         """The run's own nodes that publish sim time (``/clock``, a vehicle's ground
         truth): each vehicle's plant and the shared clock."""

@@ -56,6 +56,9 @@ MATCHED_WAIT_S = 5.0
 #: Wall seconds a plant that exited with 0 has for its final tick to reach the
 #: bringup before its exit counts as a death.
 EXIT_GRACE_S = 2.0
+#: Wall seconds without a /diagnostics report (one a second) after which a node
+#: counts as stopped.
+HUNG_AFTER_S = 3.0
 #: The names the node processes of plants end with (the linear twin's is its own).
 PLANT_NAMES = ("/plant", f"/{LINEAR_PLANT}")
 
@@ -94,6 +97,8 @@ class ProcessesRun(GraphRun):
         self.node_counts: dict[str, dict[str, int]] = {}
         self.matched: set[str] = set()  # the nodes whose publishers have all their readers
         self.final_reports: set[str] = set()
+        #: When each node last reported on /diagnostics (once a second while it runs).
+        self.reported_wall_s: dict[str, float] = {}
         self.tick_wall: list[float] = []
         self.connected_at: float | None = None
         self.exited_at: dict[str, float] = {}  # when a plant was seen to have exited with 0
@@ -126,7 +131,9 @@ class ProcessesRun(GraphRun):
         self.executor.add_node(self.recorder)
 
     def _on_diagnostics(self, msg: Any) -> None:
+        now = time.perf_counter()
         for status in msg.status:
+            self.reported_wall_s[status.name] = now
             counts = {}
             for item in status.values:
                 try:
@@ -171,6 +178,14 @@ class ProcessesRun(GraphRun):
                         f"scenario's end")
         return None
 
+    def hung_nodes(self) -> set[str]:
+        # A node stopped (SIGSTOP) or stuck in a call no longer reports; one that
+        # waits for its inputs still does. A stopped node can also hold up what
+        # others receive through shared memory, so this comes before the outputs.
+        now = time.perf_counter()
+        return {name for name, last in self.reported_wall_s.items()
+                if now - last > HUNG_AFTER_S and name not in self.final_reports}
+
     def start(self) -> None:
         for client in self.clients:
             client.call_async(Trigger.Request())
@@ -207,6 +222,7 @@ class ProcessesRun(GraphRun):
         for child in self.children.values():
             if child.poll() is None:
                 child.send_signal(signal.SIGTERM)
+                child.send_signal(signal.SIGCONT)  # a stopped node (SIGSTOP) must see it too
         deadline = time.perf_counter() + timeout_s
         for child in self.children.values():
             try:

@@ -368,6 +368,25 @@ def test_the_watchdog_names_the_node_that_stopped_answering_the_offers():
     assert run.silent_node() == f"{NS}/plant"
 
 
+def test_a_node_that_stopped_reporting_is_named_before_the_outputs_it_holds_up(tmp_path):
+    # The gps stopped (SIGSTOP) at a tick it is not due at, and the estimator, whose
+    # shared-memory port the gps held, gets nothing more: its estimate is the first
+    # output missing, but the gps is the node that stopped (no /diagnostics report).
+    plan = plan_run("mission_noisy", duration_s=10.0)
+    run = ProcessesRun(plan, tmp_path / "params.yaml", tmp_path / "bag")
+    stamp = PERIOD_NS  # tick 1: the IMU and gyro are due, the gps is not
+    run.ticks.on_stamp(f"{NS}/ground_truth/odom", 0)
+    for _, role, topic in plan.tick_outputs(stamp):
+        if role != "estimator":
+            run.ticks.on_stamp(topic, stamp)
+    assert f"{NS}/gps/fix" not in [t for _, _, t in plan.tick_outputs(stamp)]
+    assert run.silent_node() == f"{NS}/estimator"
+    now = time.perf_counter()
+    run.reported_wall_s = {name: now for name in plan.node_names()}
+    run.reported_wall_s[f"{NS}/gps"] = now - 10.0
+    assert run.silent_node() == f"{NS}/gps"
+
+
 class Exited:
     """A node process that has exited with ``code``."""
 
@@ -482,9 +501,6 @@ def test_the_watchdog_names_the_stopped_gps_whatever_stamps_its_topic_carries(tm
             outsider.wait_for_readers(f"{NS}/gps/fix", NavSatFix, readers=2)
             outsider.send(f"{NS}/gps/fix", fix)
             outsider.wait_for_acks()
-            # Once the bag is closed, the gps may go on: it ends with the others.
-            run.wait_for_line("[recorder]: wrote", timeout_s=120.0)
-            os.kill(gps, signal.SIGCONT)
             code, stderr = run.finish(timeout_s=120.0)
     finally:
         if gps is not None and run.child.poll() is None:
