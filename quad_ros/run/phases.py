@@ -189,7 +189,8 @@ def other_clocks(node: Any, plan: RunPlan) -> list[str]:
         if len(publishers) <= expected.get(topic, (0, 0))[0]:
             continue
         names = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
-        # The run's own node is the one its name has; what is left is another graph's.
+        # One publisher under each of the run's own names is the run's; the rest, and a
+        # second one under such a name (a plant on another host), are another graph's.
         for name in dict.fromkeys(names):
             if name in plan.clock_nodes():
                 names.remove(name)

@@ -51,8 +51,6 @@ class TickWatch:
         self.lead, self.period_ns = lead, period_ns
         #: The stamp of the latest tick the plant has reached, ns (−1 before tick 0).
         self.reached_ns = -1
-        #: Wall time (perf_counter, s) at which each tick was reached.
-        self.reached_wall_s: list[float] = []
         self._offers: list[float] = []  # when the tick reached was offered, wall s
         self._last: dict[str, dict[int, float]] = {}  # topic -> stamp -> last arrival, wall s
 
@@ -67,7 +65,6 @@ class TickWatch:
                 self._offers = [*self._offers[-KEPT_OFFERS + 1:], wall]
             elif reached < stamp_ns <= reached + period + period // 2:
                 self.reached_ns = reached = stamp_ns
-                self.reached_wall_s.append(wall)
                 self._offers = [wall]
                 self._forget_before(reached - 2 * period)
         # The outputs of a tick may be read before the plant's, or just after the next.
