@@ -323,7 +323,7 @@ class PlantNode(QuadNode):
 
 def refuse_a_running_graph() -> str | None:
     """Started by hand where a quad_ros graph runs, a plant would be a second sim
-    clock on its domain: it refuses, in one line (docs/faults.md)."""
+    clock on its domain: it refuses, in one line (docs/interface.md, "Outputs")."""
     return graph_on_domain()
 
 
