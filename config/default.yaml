@@ -279,6 +279,12 @@
       specific_force_sd: 5.0
       gyro_sd: 5.0                   # gate of the gyro rate update, in standard deviations
       baro_sd: 5.0                   # gate of the barometric height update, in standard deviations
+    # Reset timeout, s: once a channel (GPS, IMU orientation or specific force,
+    # gyro) has had nothing fused for this long, the next reading its gate refuses
+    # makes the filter forget the states it reads (the GPS: position and velocity)
+    # and try it again, as PX4 EKF2 resets to the GPS: a filter that drifted while
+    # it refused its sensors must not lock itself out (docs/faults.md).
+    reset_timeout_s: 1.0
 
 /**/controller:
   ros__parameters:

@@ -40,7 +40,7 @@ from quad_ros.core.control.config import controller_config
 from quad_ros.core.control.landing import Landing
 from quad_ros.core.control.law import ControlLaw
 from quad_ros.core.estimation.config import estimator_config
-from quad_ros.core.estimation.fusion import tally
+from quad_ros.core.estimation.fusion import tally, tally_reset
 from quad_ros.core.metrics.streaming import flight_figures
 from quad_ros.core.params.files import load_run_parameters, node_parameters
 from quad_ros.core.params.getters import get_bool, get_str
@@ -201,6 +201,8 @@ def simulate(sections: Mapping[str, Mapping[str, Any]], seed: int | None = None,
                 if update.error is not None:  # the core's own samples: a bug, not an input
                     raise update.error
                 tally(counts, update.channel.name, update.outcome)
+                if update.reset:
+                    tally_reset(counts, update.channel.name)
                 if update.nis is not None:
                     _, times, values = nis.setdefault(update.channel.name,
                                                       (update.channel.dof, [], []))

@@ -45,7 +45,7 @@ from __future__ import annotations
 from typing import Any
 
 from quad_ros.core.estimation.config import EstimatorConfig, estimator_config
-from quad_ros.core.estimation.fusion import Update, tally
+from quad_ros.core.estimation.fusion import Update, tally, tally_reset
 from quad_ros.core.sensors.checks import NOT_DUE
 from quad_ros.core.sensors.spec import due_at
 from quad_ros.core.timing import tick_stamp_ns
@@ -200,8 +200,14 @@ class EstimatorNode(QuadNode):
         return conversions.odometry_from_state(f.x.tolist(), stamp_ns, f.P)
 
     def _counted(self, update: Update) -> None:
-        """One update, counted; a rejection or an error in it gets its rate-limited line."""
+        """One update, counted; a rejection, a reset or an error in it gets its rate-limited
+        line."""
         topic = self.sensors[update.sensor].topic
+        if update.reset:
+            resets = tally_reset(self.counts, update.channel.name)
+            self.warn_limited(f"{update.channel.name}_reset", (
+                f"{topic}: {update.channel.label} refused for too long: the filter forgot "
+                f"what it reads and took it again ({update.outcome}), {resets} resets so far"))
         if update.error is not None:
             error = update.error
             self.count("callback_errors")

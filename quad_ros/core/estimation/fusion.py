@@ -24,11 +24,15 @@ node calls it on the samples of each tick's messages, the no-ROS loop on the
 sensors' samples, so both fuse and reject exactly the same measurements.
 What it returns says, per update, what happened and its NIS; a channel that
 raises (a bug, or a hostile value nothing foresaw) is :data:`ERROR` and the
-tick goes on without it.
+tick goes on without it. The one thing it remembers from tick to tick is how
+long each channel has gone without a measurement fused: a filter that has
+refused one for ``reset_timeout_s`` forgets the states it reads when it refuses
+the next, and fuses it again (:mod:`quad_ros.core.estimation.lockout`); that
+update says so (``reset``).
 
 Counts (:func:`tally`): ``<channel>_accepted``, ``<channel>_rejected`` and
 ``<channel>_rejected_<reason>``, the reasons those of
-:mod:`quad_ros.core.sensors.checks`.
+:mod:`quad_ros.core.sensors.checks`; ``<channel>_resets``, from the first reset on.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ from typing import Any, Mapping, MutableMapping, Sequence
 
 from quad_ros.core import sensors
 from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION, gate_from_params
+from quad_ros.core.estimation.lockout import FORGETS, Lockout, resets_key
 from quad_ros.core.geodesy import GeodeticDatum
 from quad_ros.core.params.getters import get_bool
 from quad_ros.core.sensors.checks import ERROR
@@ -68,6 +73,9 @@ class Update:
     nis : the update's normalised innovation squared, when the filter computed it.
     gate : the largest NIS the gate passes.
     error : the exception a channel raised (outcome :data:`ERROR`), else ``None``.
+    reset : the measurement was refused after the channel's reset timeout, the
+        filter forgot the states it reads and fused it again (outcome and NIS are
+        that second try's; :mod:`quad_ros.core.estimation.lockout`).
     """
 
     sensor: str
@@ -76,6 +84,7 @@ class Update:
     nis: float | None
     gate: float
     error: Exception | None = None
+    reset: bool = False
 
 
 class TickFusion:
@@ -85,7 +94,8 @@ class TickFusion:
     ----------
     values : mapping
         The estimator's flat parameters: ``innovation_gate.*`` (every channel's,
-        in standard deviations) and the booleans that switch channels on.
+        in standard deviations), the booleans that switch channels on and what
+        the resets need (:class:`~quad_ros.core.estimation.lockout.Lockout`).
 
     Raises
     ------
@@ -105,6 +115,11 @@ class TickFusion:
             if fused:
                 plan.append((spec, tuple(fused)))
         self.plan: tuple[tuple[SensorSpec, tuple[FusedChannel, ...]], ...] = tuple(plan)
+        #: How long each channel with a reset has gone unfused (the one thing the
+        #: fusion remembers from tick to tick).
+        self.lockouts = {item.channel.name: Lockout(values, spec.name, item.channel.name)
+                         for spec, fused in plan for item in fused
+                         if item.channel.name in FORGETS}
 
     @property
     def sensors(self) -> tuple[SensorSpec, ...]:
@@ -134,13 +149,21 @@ class TickFusion:
                 channel = item.channel
                 if channel.needs_command and gamma is None:
                     continue
-                error = None
+                error, reset = None, False
                 try:
-                    outcome = channel.fuse(kalman, sample, Fusion(item.gate, gamma, datum))
+                    fusion = Fusion(item.gate, gamma, datum)
+                    outcome = channel.fuse(kalman, sample, fusion)
+                    lockout = self.lockouts.get(channel.name)
+                    if lockout is not None and lockout.due(outcome):
+                        # Refused for too long: the filter is more likely wrong than
+                        # the sensor. It forgets what it thought and tries again.
+                        lockout.reset(kalman)
+                        outcome = channel.fuse(kalman, sample, fusion)
+                        reset = True
                 except Exception as caught:  # noqa: BLE001 - no input may stall the graph
                     outcome, error = ERROR, caught
                 nis = kalman.last_nis if outcome in WITH_NIS else None
-                updates.append(Update(spec.name, channel, outcome, nis, item.gate, error))
+                updates.append(Update(spec.name, channel, outcome, nis, item.gate, error, reset))
         return updates
 
 
@@ -152,3 +175,10 @@ def tally(counts: MutableMapping[str, int], channel: str, outcome: str) -> None:
         return
     for key in (f"{channel}_rejected", f"{channel}_rejected_{outcome}"):
         counts[key] = counts.get(key, 0) + 1
+
+
+def tally_reset(counts: MutableMapping[str, int], channel: str) -> int:
+    """Count one reset of ``channel`` (:mod:`quad_ros.core.estimation.lockout`); how many so far."""
+    key = resets_key(channel)
+    counts[key] = counts.get(key, 0) + 1
+    return counts[key]
