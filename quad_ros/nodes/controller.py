@@ -22,6 +22,15 @@ with the tick) once the tick's reference and feedback have both arrived. With
 default, :mod:`quad_ros.core.control`) flies inside the landing
 (:mod:`quad_ros.core.control.landing`); what it is and how it was designed
 (the LQR's reachability rank and closed-loop eigenvalues) is logged at start-up.
+
+The reference and the feedback of each tick are checked before the law sees
+them (:mod:`quad_ros.core.control.inputs`): one that is non-finite, whose
+quaternion is not a unit one, or that is beyond where the vehicle can be at
+that time is refused and counted (``<input>_rejected`` and
+``<input>_rejected_<reason>``, the input ``reference``, ``estimate`` or
+``ground_truth``), with a warning at most once a second per input and reason,
+and the tick is answered from the last valid one (at first the known start,
+held there): lockstep goes on.
 """
 
 from __future__ import annotations
@@ -29,6 +38,8 @@ from __future__ import annotations
 from typing import Any
 
 from quad_ros.core.control.config import ControllerConfig, controller_config
+from quad_ros.core.control.inputs import feedback_problem, reference_problem
+from quad_ros.core.trajectory import Setpoint
 from quad_ros.nodes.base import QuadNode, run_node
 from quad_ros.nodes.lockstep import TickInbox
 from quad_ros.ros import codecs, conversions, registry
@@ -51,9 +62,16 @@ class ControllerNode(QuadNode):
         feedback = self.config.feedback
         self.inbox = TickInbox(("reference", "feedback"))
         self.publisher = self.advertise("rotor_cmd")
+        # What a tick is answered from when its input is refused: the last valid one,
+        # at first the known start and a setpoint holding it.
+        start = self.config.initial_state
+        self.last_state = list(start)
+        self.last_setpoint = Setpoint(start[0:3], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), start[8])
         if feedback == "open_loop":
             self.listen("/clock", self._on_clock)
         else:
+            self.topics = {"reference": "reference", feedback: feedback_topics()[feedback]}
+            self.counts.update({f"{name}_rejected": 0 for name in self.topics})
             self.listen("reference", lambda m: self._on_input("reference", m))
             self.listen(feedback_topics()[feedback], lambda m: self._on_input("feedback", m))
         self._log_design()
@@ -82,10 +100,39 @@ class ControllerNode(QuadNode):
                 and self.inbox.has("reference", stamp_ns) and self.inbox.has("feedback", stamp_ns)):
             return
         self.follow_stamp(stamp_ns)
-        setpoint = conversions.setpoint_from_reference(self.inbox.take("reference", stamp_ns))
-        state = conversions.state_from_odometry(self.inbox.take("feedback", stamp_ns))
+        t_s = stamp_ns * 1e-9
+        setpoint = self._checked_reference(self.inbox.take("reference", stamp_ns), t_s)
+        state = self._checked_feedback(self.inbox.take("feedback", stamp_ns), t_s)
         gamma, _ = self.config.law.track(state, setpoint)
         self._send(stamp_ns, gamma)
+
+    def _checked_reference(self, msg: codecs.ReferenceRecord, t_s: float) -> Setpoint:
+        """The tick's setpoint, or the last valid one if ``msg`` is refused."""
+        problem = reference_problem(msg.translation, msg.rotation, msg.velocity,
+                                    msg.acceleration, t_s, self.config.envelope)
+        if problem is None:
+            self.last_setpoint = conversions.setpoint_from_reference(msg)
+        else:
+            self._refused("reference", problem, t_s)
+        return self.last_setpoint
+
+    def _checked_feedback(self, msg: codecs.OdometryRecord, t_s: float) -> list[float]:
+        """The tick's state, or the last valid one if ``msg`` is refused."""
+        problem = feedback_problem(msg.position, msg.orientation, msg.linear, msg.angular,
+                                   t_s, self.config.envelope)
+        if problem is None:
+            self.last_state = conversions.state_from_odometry(msg)
+        else:
+            self._refused(self.config.feedback, problem, t_s)
+        return self.last_state
+
+    def _refused(self, name: str, reason: str, t_s: float) -> None:
+        for key in (f"{name}_rejected", f"{name}_rejected_{reason}"):
+            self.count(key)
+        count = self.counts[f"{name}_rejected_{reason}"]
+        self.warn_limited(f"{name}_{reason}", (
+            f"{self.topics[name]}: refused the input stamped {t_s:.3f} s: {reason}, "
+            f"{count} so far; flying on the last valid one"))
 
     def _send(self, stamp_ns: int, gamma: list[float]) -> None:
         record = conversions.rotor_command(gamma, stamp_ns)

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from quad_ros.core.control import LAWS
+from quad_ros.core.control.inputs import Envelope
 from quad_ros.core.control.landing import Landing, LandingSettings
 from quad_ros.core.params.getters import get_float, get_positive, get_str, get_vector
 from quad_ros.core.timing import tick_timing
@@ -44,11 +45,15 @@ def open_loop_inputs(vehicle: VehicleParams, values: Mapping[str, Any]) -> list[
 
 @dataclass
 class ControllerConfig:
-    """The control law (with its landing) and where its feedback comes from."""
+    """The control law (with its landing), where its feedback comes from, and what
+    its inputs must be (:mod:`quad_ros.core.control.inputs`): the envelope of the
+    vehicle started at ``initial_state``."""
 
     feedback: str
     law: Landing
     open_loop_gamma: list[float]
+    initial_state: tuple[float, ...]
+    envelope: Envelope
 
 
 def landing_settings(values: Mapping[str, Any]) -> LandingSettings:
@@ -68,8 +73,11 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     steps, physics_dt = tick_timing(values)
     period = steps * physics_dt
     law = LAWS[get_str(values, "law", choices=tuple(LAWS))].from_params(vehicle, values, period)
+    initial_state = get_vector(values, "initial_state", 12)
     return ControllerConfig(
         feedback=get_str(values, "feedback", choices=FEEDBACK_CHOICES),
         law=Landing(law, vehicle, landing_settings(values), period),
         open_loop_gamma=open_loop_inputs(vehicle, values),
+        initial_state=initial_state,
+        envelope=Envelope.of(vehicle, initial_state),
     )
