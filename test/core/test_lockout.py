@@ -164,7 +164,7 @@ def test_the_core_loop_recovers_its_estimate_after_the_imu_and_gyro_were_refused
     burst_samples = round((BURST_S[1] - BURST_S[0]) * 100.0)
     assert counts["gyro_rejected_nonfinite"] == burst_samples
     assert counts["imu_orientation_rejected_nonfinite"] == burst_samples
-    assert counts.get("gps_resets", 0) >= 1
     error = np.linalg.norm(result.estimate[-1, 0:3] - result.state[-1, 0:3])
     print("counts:", counts, "final estimate error, m:", error)
     assert error < 1.0
+    assert counts["gps_resets"] >= 1
