@@ -99,11 +99,13 @@ class InProcessRun(GraphRun):
         else:
             self.recorder = Recorder(str(self.bag_path), list(topics.items()), context=context)
         # The run's progress from the graph's own messages: through the bus every one
-        # is this process's; through the middleware, what the recorder receives.
+        # is this process's; through the middleware, what the recorder receives (so
+        # too the topics of a node left out, which a user's node outside publishes).
+        outside = self.plan.topics_of_roles(self.plan.without)
         for name in topics:
             if name in latched:
                 continue
-            if bus is not None:
+            if bus is not None and name not in outside:
                 bus.subscribe(name, self.stamps_of(name, attrgetter("stamp_ns")))
             else:
                 self.recorder.watch(name, self.stamps_of(name, header_stamp_ns))

@@ -96,6 +96,11 @@ class RunPlan:
             wanted.update(self.vehicle_topics(namespace))
         return wanted
 
+    def topics_of_roles(self, roles) -> set[str]:
+        """The absolute names of the topics ``roles`` publish, in every vehicle."""
+        return {endpoint.resolve(namespace) for namespace in self.namespaces for role in roles
+                for endpoint in registry.NODES[role].publications(self.values(role))}
+
     def round_roles(self) -> list[str]:
         """The roles of a vehicle's graph in the order a lockstep round runs them: each
         after the roles whose outputs of the tick it reads, the plant first. What the
