@@ -188,6 +188,7 @@ class OutsiderProcess:
     """An :class:`Outsider` in a process of its own (``python hostile.py``), as a user's
     script would be, told what to do on its standard input, one line each:
     ``join`` (it makes its participant and node; it has loaded rclpy before),
+    ``advertise <topic> <recipe> <qos> 0`` (it makes the publisher),
     ``wait <topic> <recipe> <qos> <readers>`` (it answers ``ready`` once its
     publisher has that many readers) and ``send <topic> <recipe> <qos> <stamp_ns>
     [<times>]``. ``close()`` ends it and returns how many messages it sent."""
@@ -201,6 +202,10 @@ class OutsiderProcess:
         """Have it join the ROS graph (make its participant and node)."""
         self.joined = True
         self._tell("join")
+
+    def advertise(self, topic: str, recipe: str, qos: str) -> None:
+        """Have it make its publisher of ``topic`` (a recorder discovers it)."""
+        self._tell(f"advertise {topic} {recipe} {qos} 0")
 
     def wait_for_readers(self, topic: str, recipe: str, qos: str, readers: int) -> None:
         """Block until the outsider's publisher of ``topic`` has ``readers`` readers."""
@@ -248,7 +253,9 @@ def _serve() -> None:
                 break
             topic, recipe, qos, number, *times = words
             msg_type = type(RECIPES[recipe](0))
-            if verb == "wait":
+            if verb == "advertise":
+                outsider.publisher(topic, msg_type, qos)
+            elif verb == "wait":
                 outsider.wait_for_readers(topic, msg_type, qos, readers=int(number))
                 print(f"{ANSWER}ready", flush=True)
             else:

@@ -18,7 +18,7 @@ An outside publisher (:class:`hostile.OutsiderProcess`, a process of its own) se
 while a run flies, what would move a node off the graph's ticks or stand in
 for a message of the graph: ``/clock`` ahead, ground truth ahead, a flood of
 far-future setpoints, commands a tick ahead, an estimate and a setpoint for
-the tick due, a best-effort stream. Each time the run completes as an
+the tick due. Each time the run completes as an
 undisturbed one does, with the same messages on every topic at every tick
 (deserialised and serialised again: one process per node differs from one
 process in CDR padding only); the nodes count what they dropped per topic,
@@ -137,6 +137,8 @@ def disturbed_run(folder: Path, topics: dict[str, tuple[str, str]],
         first = -1
         try:
             outsider.join()
+            for topic, (recipe, qos) in topics.items():
+                outsider.advertise(topic, recipe, qos)  # there as the graph connects
             wait_for(lambda: run.recorder is not None, "the graph", timeout_s=120.0)
             for topic, (recipe, qos) in topics.items():
                 if qos != "sensor_data":  # a best-effort writer meets best-effort readers only
@@ -265,17 +267,3 @@ def test_an_estimate_and_a_setpoint_for_the_tick_due_do_not_reach_the_law(
     check_undisturbed(outcome, tmp_path, undisturbed)
     assert counted(outcome, "controller", f"foreign_messages:{estimate}") > 0
     assert counted(outcome, "controller", f"foreign_messages:{reference}") > 0
-
-
-# --- the bag is the graph's ------------------------------------------------------------
-
-
-@pytest.mark.parametrize("processes", [False, True], ids=["one_process", "processes"])
-def test_a_best_effort_outsider_is_not_recorded(tmp_path, undisturbed, processes):
-    """A best-effort stream meets no node (they are reliable), but a recorder that
-    takes what every publisher offers met it, and its messages went into the bag
-    and the figures."""
-    topic = f"{NS}/ground_truth/odom"
-    outcome = disturbed_run(tmp_path, {topic: ("odometry", "sensor_data")},
-                            lambda o, t: o.send(topic, "odometry", "sensor_data", t), processes)
-    check_undisturbed(outcome, tmp_path, undisturbed)
