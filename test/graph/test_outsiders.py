@@ -31,6 +31,7 @@ run ends.
 
 from __future__ import annotations
 
+import shutil
 import threading
 import time
 from pathlib import Path
@@ -50,6 +51,8 @@ from hostile import OutsiderProcess
 
 SCENARIO, SEED, DURATION_S = "mission_noisy", 5, 8.0
 TICK_NS = 10_000_000  # the control period of the default profile
+#: Runs flown at most for one case (see :func:`disturbed_run`).
+ATTEMPTS = 3
 #: When the outsider begins, sim time.
 FIRST_NS = 10 * TICK_NS
 #: Watchdog of the disturbed runs, s: a run the outsider stalls ends with it.
@@ -123,9 +126,31 @@ def undisturbed(tmp_path_factory):
     return canonical_messages(folder / "bag")
 
 
+def heard(outcome: Any) -> bool:
+    """Whether a node or the recorder counted a message of the outsider."""
+    return any(value for counts in outcome.node_counts.values() for key, value in counts.items()
+               if key.startswith(("foreign_messages:", "off_tick_messages:")))
+
+
 def disturbed_run(folder: Path, topics: dict[str, tuple[str, str]],
                   send: Callable[[OutsiderProcess, int], None], processes: bool = False,
                   every_ticks: int = 5) -> Any:
+    """:func:`disturbed_run_once`, again (at most :data:`ATTEMPTS` in all) while the run
+    completes and no message of the outsider reached the graph: between two processes
+    of this host, Fast DDS has been seen to leave a pair matched on both sides silent
+    for a whole run, and such a run says nothing."""
+    for _ in range(ATTEMPTS):
+        for item in folder.iterdir():
+            shutil.rmtree(item) if item.is_dir() else item.unlink()
+        outcome = disturbed_run_once(folder, topics, send, processes, every_ticks)
+        if outcome.ended or heard(outcome):
+            break
+    return outcome
+
+
+def disturbed_run_once(folder: Path, topics: dict[str, tuple[str, str]],
+                       send: Callable[[OutsiderProcess, int], None], processes: bool,
+                       every_ticks: int) -> Any:
     """Fly the scenario while an outsider process publishes on ``topics`` (name ->
     (recipe, QoS profile)): once the run is at tick ``t`` and the outsider's
     publishers have every reader the graph has, ``send(outsider, t)`` at every
@@ -133,7 +158,9 @@ def disturbed_run(folder: Path, topics: dict[str, tuple[str, str]],
     sent = []
 
     def intrude(run: Any, ready: threading.Event) -> None:
-        outsider = OutsiderProcess(subprocess_env())
+        # Over UDP, as from another machine: a shared-memory port of this host left
+        # locked by a killed process ("Failed init_port") swallows what is sent to it.
+        outsider = OutsiderProcess(subprocess_env(FASTDDS_BUILTIN_TRANSPORTS="UDPv4"))
         first = -1
         try:
             outsider.join()
