@@ -85,11 +85,14 @@ class TickInbox:
         self.done_ns = -1
         self.done_tick = -1
         self.answer: Any = None
+        self._due_ns: int | None = None  # kept from one finish to the next: every input asks
 
     @property
     def due_ns(self) -> int:
         """The stamp of the tick now due: the one after the tick answered last."""
-        return self.grid.stamp_ns(self.done_tick + 1)
+        if self._due_ns is None:
+            self._due_ns = self.grid.stamp_ns(self.done_tick + 1)
+        return self._due_ns
 
     def put(self, channel: str, stamp_ns: int, message: Any) -> str:
         """File an input: :data:`DUE` for the tick now due, :data:`HELD` for a later
@@ -98,10 +101,9 @@ class TickInbox:
         :data:`OFF_TICK` beyond the window or between ticks (both dropped)."""
         if stamp_ns <= self.done_ns:
             return REPEAT if stamp_ns == self.done_ns else STALE
-        grid = self.grid
-        due_ns = grid.stamp_ns(self.done_tick + 1)
+        due_ns = self.due_ns
         if stamp_ns != due_ns:
-            tick = grid.tick_of(stamp_ns)
+            tick = self.grid.tick_of(stamp_ns)
             if tick is None or tick > self.done_tick + 1 + WINDOW_TICKS:
                 return OFF_TICK
         box = self.inbox[channel]
@@ -116,7 +118,11 @@ class TickInbox:
     def complete(self, channels: Iterable[str]) -> bool:
         """Whether every one of ``channels`` has its input for the tick now due."""
         due_ns = self.due_ns
-        return all(due_ns in self.inbox[name] for name in channels)
+        inbox = self.inbox
+        for name in channels:
+            if due_ns not in inbox[name]:
+                return False
+        return True
 
     def take(self, channel: str, stamp_ns: int) -> Any:
         """Remove and return the input of ``channel`` for this tick (``None`` if absent)."""
@@ -130,8 +136,12 @@ class TickInbox:
     def finish(self, stamp_ns: int, answer: Any = None) -> None:
         """Tick ``stamp_ns`` is answered with ``answer``; inputs up to it are dropped."""
         self.done_ns = stamp_ns
-        tick = self.grid.tick_of(stamp_ns) if self.grid is not None else None
-        self.done_tick = tick if tick is not None else self.done_tick + 1
+        if stamp_ns == self._due_ns or self.grid is None:
+            self.done_tick += 1
+        else:
+            tick = self.grid.tick_of(stamp_ns)
+            self.done_tick = tick if tick is not None else self.done_tick + 1
+        self._due_ns = None
         self.answer = answer
         for box in self.inbox.values():
             for old in [s for s in box if s <= stamp_ns]:
