@@ -222,28 +222,31 @@ class QuadNode(Node):
             self.publish_diagnostics()
 
     def listen(self, topic: str, callback: Callable[[Any], None],
-               foreign_ok: Callable[[], bool] | None = None) -> Any:
+               foreign_ok: Callable[[], bool] | None = None,
+               on_foreign: Callable[[Any], None] | None = None) -> Any:
         """Subscribe to ``topic`` as the registry lists it; ``callback`` gets each
         record of the graph's own publishers, from the local bus or the middleware.
 
         The subscription is a real one in the ROS graph; with a local bus it takes
         only what the bus did not bring (see :mod:`quad_ros.ros.bus`). A message
         from a publisher that is not the graph's (:mod:`quad_ros.ros.provenance`)
-        is counted and dropped, unless ``foreign_ok()`` says it is welcome (the
-        plant in real time takes anyone's command). A message that does not
+        is counted and dropped (and handed to ``on_foreign``, for counts of the
+        node's own), unless ``foreign_ok()`` says it is welcome (the plant in real
+        time takes anyone's command). A message that does not
         decode, or makes ``callback`` raise, gets one rate-limited error line and
         a count, and is dropped.
         """
         endpoint = self._endpoint(self.entry.subscribes, topic)
         codec = codecs.CODECS[endpoint.type_name]
         subscription = self.listen_raw(endpoint.resolve(self.get_namespace()), codec, callback,
-                                       QOS[endpoint.qos], foreign_ok)
+                                       QOS[endpoint.qos], foreign_ok, on_foreign)
         self._listened.append(subscription)
         return subscription
 
     def listen_raw(self, name: str, codec: codecs.Codec, callback: Callable[[Any], None],
                    qos: QoSProfile = STREAM_QOS,
-                   foreign_ok: Callable[[], bool] | None = None) -> Any:
+                   foreign_ok: Callable[[], bool] | None = None,
+                   on_foreign: Callable[[Any], None] | None = None) -> Any:
         """:meth:`listen` for a topic given by its absolute name (not in the registry)."""
         name = self.resolve_topic_name(name)
         guarded = self.guard(name, callback)
@@ -267,6 +270,8 @@ class QuadNode(Node):
                 return
             if not own(info) and (foreign_ok is None or not foreign_ok()):
                 self._refuse_foreign(name)
+                if on_foreign is not None:
+                    on_foreign(record)
                 return
             guarded(record)
 

@@ -96,7 +96,8 @@ class PlantNode(QuadNode):
         self.touchdown_pub = self.advertise("ground_truth/touchdown")
         # In real time the plant takes anyone's command (``ros2 topic pub``), by design.
         self.command_sub = self.listen("rotor_cmd", self._on_command,
-                                       foreign_ok=lambda: not self.config.lockstep)
+                                       foreign_ok=lambda: not self.config.lockstep,
+                                       on_foreign=self._count_foreign_command)
         if not c.own_clock:
             # Several vehicles: a shared clock node publishes /clock once every
             # vehicle has answered; this plant publishes its tick when it comes.
@@ -286,6 +287,12 @@ class PlantNode(QuadNode):
         self._answered_ns = expected
         self._take_command(msg)
         self._advance()
+
+    def _count_foreign_command(self, msg: codecs.JointStateRecord) -> None:
+        """A command from outside the graph, dropped: for the tick the plant waits on
+        (or answered last) a second command for it, else one for another tick."""
+        second = msg.stamp_ns in (self.time_ns(), self._answered_ns)
+        self.count("commands_duplicate" if second else "commands_stale")
 
     def _take_command(self, msg: codecs.JointStateRecord) -> None:
         try:

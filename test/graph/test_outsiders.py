@@ -273,7 +273,8 @@ def test_commands_a_tick_ahead_are_neither_flown_nor_predicted_with(tmp_path, un
     check_undisturbed(outcome, tmp_path, undisturbed)
     assert counted(outcome, "plant", f"foreign_messages:{topic}") > 0
     assert counted(outcome, "estimator", f"foreign_messages:{topic}") > 0
-    assert outcome.rejected_commands == 0  # none of the outsider's came as far as a tick
+    # The plant's count of the commands it dropped holds the outsider's (and nothing else).
+    assert outcome.rejected_commands == counted(outcome, "plant", f"foreign_messages:{topic}")
 
 
 @pytest.mark.parametrize("qos", ["default", "transient_local"])
