@@ -26,9 +26,13 @@ $(VENV)/.package: $(STAMP) $(SOURCES)
 run: $(VENV)/.package
 	$(BIN)/quad-ros run mission_noisy
 
-# The whole suite (test/: core, nodes, graph, tools, packaging), as CI runs it.
+# The whole suite (test/: core, nodes, graph, tools, packaging), as CI runs it:
+# TEST_WORKERS processes, each taking whole modules (their fixtures are made
+# once, and a module's graphs keep its ROS domain); TEST_WORKERS=0 runs it in
+# this process alone.
+TEST_WORKERS ?= 2
 test: $(VENV)/.package
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 test-fast: $(VENV)/.package
 	$(BIN)/python -m pytest -q -m "core or nodes" test/core test/nodes
