@@ -110,6 +110,7 @@ class InProcessRun(GraphRun):
             else:
                 self.recorder.watch(name, self.stamps_of(name, header_stamp_ns))
         self.watcher = self.recorder
+        self.recorder_name = self.recorder.get_fully_qualified_name()  # kept past its end
         self.executor = make_executor(context)
         for node in [*self.nodes, self.recorder]:
             self.executor.add_node(node)
@@ -162,7 +163,7 @@ class InProcessRun(GraphRun):
         outcome.sim_time_s = plant.plant.time_s if plant else 0.0
         outcome.node_counts = {name: dict(node.counts) for name, node in self.named.items()}
         if self.recorder.foreign_counts:  # as the recorder of --processes reports them
-            outcome.node_counts[self.recorder.get_fully_qualified_name()] = {
+            outcome.node_counts[self.recorder_name] = {
                 f"{FOREIGN}:{topic}": count
                 for topic, count in sorted(self.recorder.foreign_counts.items())}
         outcome.tick_wall_s = list(plant.tick_wall_s) if plant else []

@@ -178,6 +178,10 @@ def refuse_foreign_plants(node: Any, plan: RunPlan) -> None:
             f"(ROS_DOMAIN_ID)")
 
 
+#: What rmw names an endpoint whose node discovery has not reported yet.
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+
+
 def other_clocks(node: Any, plan: RunPlan) -> list[str]:
     """The sim-time authorities on the domain besides this run's: publishers of
     ``/clock`` and of each vehicle's ground truth beyond the run's own, as
@@ -189,6 +193,8 @@ def other_clocks(node: Any, plan: RunPlan) -> list[str]:
         if len(publishers) <= expected.get(topic, (0, 0))[0]:
             continue
         names = sorted(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
+        if any(UNKNOWN_NODE in name for name in names):
+            continue  # discovery has the endpoint, not yet its node: named at the next look
         # One publisher under each of the run's own names is the run's; the rest, and a
         # second one under such a name (a plant on another host), are another graph's.
         for name in dict.fromkeys(names):

@@ -434,7 +434,8 @@ def test_outside_messages_stamped_at_the_final_tick_do_not_pass_for_the_end(tmp_
             stamp = message.header.stamp if hasattr(message, "header") else message.clock
             stamp.sec, stamp.nanosec = divmod(plan.final_stamp_ns, 1_000_000_000)
             messages[topic] = message
-            outsider.publisher(topic, type(message))
+        # The outsider joins once the plant flies, as the graph's readers follow the
+        # writer they met first on a topic (docs/interface.md, "Time and lockstep").
         run.wait_for_line("[quad.plant]: started")
         for topic, message in messages.items():
             outsider.wait_for_readers(topic, type(message), readers=readers[topic],
