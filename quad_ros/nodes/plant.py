@@ -64,6 +64,9 @@ READY_POLL_S = 0.05
 #: Wall seconds autostart waits for the default graph's readers once a command
 #: publisher is there (a user's graph may have fewer).
 AUTOSTART_WAIT_S = 5.0
+#: Ticks one real-time timer event may step to catch up with the wall clock: a
+#: late event steps what it missed, a machine too slow for the pace falls behind.
+MAX_CATCH_UP_TICKS = 10
 
 
 class PlantNode(QuadNode):
@@ -194,7 +197,19 @@ class PlantNode(QuadNode):
         if self._timer is not None:
             self.destroy_timer(self._timer)
         period = self.config.physics_dt_s * self.config.steps_per_tick / self.config.realtime_factor
-        self._timer = self.create_timer(period, self._advance, clock=self._wall)
+        self._paced_from = (time.perf_counter(), self.tick, period)
+        self._timer = self.create_timer(period, self._advance_in_real_time, clock=self._wall)
+
+    def _advance_in_real_time(self) -> None:
+        """Real-time timer: step every tick the wall clock has come to since the pace
+        was set. A timer event that came late (a busy machine) would otherwise lose
+        its ticks, and sim time would fall behind the wall clock for good."""
+        since_s, since_tick, period_s = self._paced_from
+        due = since_tick + int((time.perf_counter() - since_s) / period_s)
+        for _ in range(min(due - self.tick, MAX_CATCH_UP_TICKS)):
+            if self.finished:
+                return
+            self._advance()
 
     # --- ticks -----------------------------------------------------------------
 
