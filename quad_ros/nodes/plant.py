@@ -56,7 +56,6 @@ from quad_ros.core.timing import contact_stamp_ns, tick_stamp_ns
 from quad_ros.core.rng import make_rng
 from quad_ros.core.vehicle.wind import WindModel
 from quad_ros.nodes.base import QuadNode, run_node
-from quad_ros.nodes.lockstep import WINDOW_TICKS
 from quad_ros.ros.domain import graph_on_domain
 from quad_ros.ros.qos import LATCHED_QOS
 
@@ -67,9 +66,7 @@ READY_POLL_S = 0.05
 AUTOSTART_WAIT_S = 5.0
 #: Ticks one real-time timer event may step to catch up with the wall clock: a
 #: late event steps what it missed, a machine too slow for the pace falls behind.
-#: Fewer than the ticks a node holds ahead of the one it waits for, so that a
-#: burst never outruns the nodes behind the plant (nodes/lockstep.py).
-MAX_CATCH_UP_TICKS = WINDOW_TICKS - 1
+MAX_CATCH_UP_TICKS = 10
 
 
 class PlantNode(QuadNode):
