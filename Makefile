@@ -35,7 +35,7 @@ test: $(VENV)/.package
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 test-fast: $(VENV)/.package
-	$(BIN)/python -m pytest -q -m "core or nodes" test/core test/nodes
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "core or nodes" test/core test/nodes
 
 report: $(VENV)/.package
 	$(BIN)/quad-ros report --out docs/report
