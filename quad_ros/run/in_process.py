@@ -32,7 +32,7 @@ from rclpy.parameter import Parameter
 
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.nodes.base import release_time_source_clock
-from quad_ros.nodes.recorder import Recorder
+from quad_ros.nodes.recorder import FOREIGN, Recorder
 from quad_ros.ros import registry
 from quad_ros.ros.bus import LocalBus
 from quad_ros.ros.codecs import header_stamp_ns
@@ -110,6 +110,7 @@ class InProcessRun(GraphRun):
             else:
                 self.recorder.watch(name, self.stamps_of(name, header_stamp_ns))
         self.watcher = self.recorder
+        self.recorder_name = self.recorder.get_fully_qualified_name()  # kept past its end
         self.executor = make_executor(context)
         for node in [*self.nodes, self.recorder]:
             self.executor.add_node(node)
@@ -161,6 +162,10 @@ class InProcessRun(GraphRun):
         plant = self.plants[0] if self.plants else None
         outcome.sim_time_s = plant.plant.time_s if plant else 0.0
         outcome.node_counts = {name: dict(node.counts) for name, node in self.named.items()}
+        if self.recorder.foreign_counts:  # as the recorder of --processes reports them
+            outcome.node_counts[self.recorder_name] = {
+                f"{FOREIGN}:{topic}": count
+                for topic, count in sorted(self.recorder.foreign_counts.items())}
         outcome.tick_wall_s = list(plant.tick_wall_s) if plant else []
         outcome.callback_time_s = dict(self.bus.callback_time_s or {}) if self.bus else {}
 
