@@ -24,10 +24,17 @@ but the publishers it sees on a topic.
     with Outsider("intruder") as outsider:
         outsider.wait_for_readers("/quad/rotor_cmd", JointState, "default")
         outsider.send("/quad/rotor_cmd", message, "default")
+
+:class:`OutsiderProcess` is one in a process of its own, told line by line
+what to send (messages of :data:`RECIPES`, stamped as the test says), so that
+a test flying a graph in its own process can stamp them relative to the tick
+the graph is at.
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 from typing import Any
 
@@ -115,3 +122,148 @@ class Outsider:
 
         for publisher in self.publishers.values():
             publisher.wait_for_all_acked(Duration(seconds=timeout_s))
+
+
+
+# --- messages an outsider sends, by name (what a test asks an outsider process for) --------
+
+
+def _stamped(msg: Any, stamp_ns: int) -> Any:
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    return msg
+
+
+def clock_at(stamp_ns: int) -> Any:
+    """A ``/clock`` tick."""
+    from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = divmod(stamp_ns, 1_000_000_000)
+    return msg
+
+
+def odometry_at(stamp_ns: int, z_m: float = 9.0) -> Any:
+    """A well-formed ``nav_msgs/Odometry`` at rest ``z_m`` up (a ground truth, an estimate)."""
+    from nav_msgs.msg import Odometry  # noqa: PLC0415
+
+    msg = _stamped(Odometry(), stamp_ns)
+    msg.header.frame_id, msg.child_frame_id = "map", "base_link"
+    msg.pose.pose.position.z = z_m
+    msg.pose.pose.orientation.w = 1.0
+    return msg
+
+
+def reference_at(stamp_ns: int) -> Any:
+    """A well-formed setpoint, far from the mission's."""
+    from geometry_msgs.msg import Transform, Twist  # noqa: PLC0415
+    from trajectory_msgs.msg import (MultiDOFJointTrajectory,  # noqa: PLC0415
+                                     MultiDOFJointTrajectoryPoint)
+
+    msg = _stamped(MultiDOFJointTrajectory(), stamp_ns)
+    msg.header.frame_id = "map"
+    transform = Transform()
+    transform.translation.x, transform.translation.z = 5.0, 8.0
+    transform.rotation.w = 1.0
+    msg.points = [MultiDOFJointTrajectoryPoint(transforms=[transform], velocities=[Twist()],
+                                               accelerations=[Twist()])]
+    return msg
+
+
+def command_at(stamp_ns: int) -> Any:
+    """A well-formed command, rotors off: taken for the graph's, it drops the vehicle."""
+    from sensor_msgs.msg import JointState  # noqa: PLC0415
+
+    return _stamped(JointState(name=[f"rotor_{i}" for i in range(1, 5)], velocity=[0.0] * 4),
+                    stamp_ns)
+
+
+#: What begins a line an :class:`OutsiderProcess` answers with.
+ANSWER = "outsider: "
+#: The messages an :class:`OutsiderProcess` sends, by name.
+RECIPES = {"clock": clock_at, "odometry": odometry_at, "reference": reference_at,
+           "command": command_at}
+
+
+class OutsiderProcess:
+    """An :class:`Outsider` in a process of its own (``python hostile.py``), as a user's
+    script would be, told what to do on its standard input, one line each:
+    ``join`` (it makes its participant and node; it has loaded rclpy before),
+    ``advertise <topic> <recipe> <qos> 0`` (it makes the publisher),
+    ``wait <topic> <recipe> <qos> <readers>`` (it answers ``ready`` once its
+    publisher has that many readers) and ``send <topic> <recipe> <qos> <stamp_ns>
+    [<times>]``. ``close()`` ends it and returns how many messages it sent."""
+
+    def __init__(self, env: dict[str, str]) -> None:
+        self.joined = False
+        self.child = subprocess.Popen([sys.executable, __file__], env=env, text=True,
+                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+
+    def join(self) -> None:
+        """Have it join the ROS graph (make its participant and node)."""
+        self.joined = True
+        self._tell("join")
+
+    def advertise(self, topic: str, recipe: str, qos: str) -> None:
+        """Have it make its publisher of ``topic`` (a recorder discovers it)."""
+        self._tell(f"advertise {topic} {recipe} {qos} 0")
+
+    def wait_for_readers(self, topic: str, recipe: str, qos: str, readers: int) -> None:
+        """Block until the outsider's publisher of ``topic`` has ``readers`` readers."""
+        self._tell(f"wait {topic} {recipe} {qos} {readers}")
+        assert self._answer().startswith("ready")
+
+    def send(self, topic: str, recipe: str, qos: str, stamp_ns: int, times: int = 1) -> None:
+        """Have it send ``times`` messages of ``recipe`` stamped ``stamp_ns``."""
+        self._tell(f"send {topic} {recipe} {qos} {stamp_ns} {times}")
+
+    def _tell(self, line: str) -> None:
+        self.child.stdin.write(line + "\n")
+        self.child.stdin.flush()
+
+    def close(self) -> int:
+        """End the process once it has sent everything; the number of messages sent."""
+        if not self.joined:
+            self.join()
+        self._tell("done")
+        self.child.stdin.close()
+        sent = int(self._answer().split()[1])
+        self.child.wait(timeout=60)
+        return sent
+
+    def _answer(self) -> str:
+        """Its next answer: a line of its own (Fast DDS writes its errors on the same
+        standard output)."""
+        while True:
+            line = self.child.stdout.readline()
+            assert line, f"the outsider ended with {self.child.wait(timeout=60)}"
+            if line.startswith(ANSWER):
+                return line[len(ANSWER):].strip()
+
+
+def _serve() -> None:
+    """The outsider process: what :class:`OutsiderProcess` tells it, line by line."""
+    import rclpy  # noqa: F401, PLC0415 (loaded before it is told to join)
+
+    if sys.stdin.readline().strip() != "join":
+        return
+    with Outsider("intruder") as outsider:
+        for line in sys.stdin:
+            verb, *words = line.split()
+            if verb == "done":
+                break
+            topic, recipe, qos, number, *times = words
+            msg_type = type(RECIPES[recipe](0))
+            if verb == "advertise":
+                outsider.publisher(topic, msg_type, qos)
+            elif verb == "wait":
+                outsider.wait_for_readers(topic, msg_type, qos, readers=int(number))
+                print(f"{ANSWER}ready", flush=True)
+            else:
+                for _ in range(int(times[0]) if times else 1):
+                    outsider.send(topic, RECIPES[recipe](int(number)), qos)
+        outsider.wait_for_acks(timeout_s=5.0)
+        print(f"{ANSWER}sent {sum(outsider.sent.values())}", flush=True)
+
+
+if __name__ == "__main__":
+    _serve()

@@ -23,9 +23,15 @@ in ``apply``; a change made at run time goes through ``build`` first and is
 rejected with its one-line reason if it fails.
 
 Its publishers and subscriptions are the ones its entry in
-:mod:`quad_ros.ros.registry` lists, with the QoS named there. Every subscription
-callback runs behind a guard: an input that makes it raise costs one
-rate-limited error line and a count, and the node keeps its last valid state.
+:mod:`quad_ros.ros.registry` lists, with the QoS named there. A subscription
+takes only the messages of the graph's own publishers
+(:mod:`quad_ros.ros.provenance`): a foreign one costs a count per topic
+(``foreign_messages:<topic>``) and a rate-limited line naming its publisher.
+An input for a tick other than the one due (:mod:`quad_ros.nodes.lockstep`)
+is dropped and counted per topic too (``off_tick_messages:<topic>``,
+``stale_messages:<topic>``). Every subscription callback runs behind a guard:
+an input that makes it raise costs one rate-limited error line and a count,
+and the node keeps its last valid state.
 Counts of what each node accepted and refused go out on ``/diagnostics``
 (``diagnostic_msgs/DiagnosticArray``) once a second and when a run ends.
 """
@@ -45,7 +51,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -53,14 +59,15 @@ from rclpy.qos import QoSProfile
 from rclpy.time import Time
 
 from quad_ros import signals
-from quad_ros.ros import codecs, registry
+from quad_ros.core.timing import tick_timing
+from quad_ros.ros import codecs, provenance, registry
 from quad_ros.ros.executor import make_executor
 from quad_ros.ros.qos import QOS, STREAM_QOS
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.params.known_keys import check_known_keys
 from quad_ros.core.params.files import config_path, load_parameter_file, node_parameters
 from quad_ros.ros.bus import BusPublisher, LocalBus
-from quad_ros.nodes.lockstep import NEW, REPEAT, TickInbox
+from quad_ros.nodes.lockstep import DUE, OFF_TICK, REPEAT, STALE, TickGrid, TickInbox
 from quad_ros.nodes.parameters import declare_parameters
 
 #: Vehicle namespace when none is given on the command line (``-r __ns:=/quad2``).
@@ -75,6 +82,10 @@ RESEND_GAP_S = 0.1
 MATCHED_POLL_S = 0.02
 #: Wall seconds between two ``/diagnostics`` reports of a node.
 DIAGNOSTICS_PERIOD_S = 1.0
+#: The counts of inputs refused by who sent them or by their tick, per topic
+#: (``<prefix>:<topic>``), and the prefixes of the refused in ``/diagnostics``.
+FOREIGN, OFF_TICK_KEY, STALE_KEY = "foreign_messages", "off_tick_messages", "stale_messages"
+REFUSED_SUFFIXES = ("_invalid", "_stale", "_errors", "_rejected", "messages")
 
 def default_values(role: str) -> dict[str, Any]:
     """The flat parameters of ``role`` in the shipped default profile."""
@@ -120,8 +131,14 @@ class QuadNode(Node):
         super().__init__(kwargs.pop("node_name", self.ROLE), **kwargs)
         release_time_source_clock(self)
         self.entry = registry.NODES[self.ROLE]
+        if bus is not None:
+            bus.node_names.add(self.get_fully_qualified_name())
         # Typed, ranged, described, read-only where structural (nodes/parameters.py).
         self.values = declare_parameters(self, self.ROLE, self.build)
+        #: The stamps of the lockstep ticks, from the control period (read-only rates).
+        self.tick_grid = TickGrid(*tick_timing(self.values))
+        #: The topic of the input being handled (set by :meth:`guard`), for the counts.
+        self.topic_in_hand = ""
         self._pending: tuple[dict[str, Any], Any] | None = None
         self.config = self.build(self.values)
         self.add_on_set_parameters_callback(self._validate_change)
@@ -204,24 +221,32 @@ class QuadNode(Node):
             self.destroy_timer(self._matched_timer)
             self.publish_diagnostics()
 
-    def listen(self, topic: str, callback: Callable[[Any], None]) -> Any:
+    def listen(self, topic: str, callback: Callable[[Any], None],
+               foreign_ok: Callable[[], bool] | None = None,
+               on_foreign: Callable[[Any], None] | None = None) -> Any:
         """Subscribe to ``topic`` as the registry lists it; ``callback`` gets each
-        record, from the local bus and from publishers outside alike.
+        record of the graph's own publishers, from the local bus or the middleware.
 
         The subscription is a real one in the ROS graph; with a local bus it takes
-        only what the bus did not bring (see :mod:`quad_ros.ros.bus`). A
-        message that does not decode, or makes ``callback`` raise, gets one
-        rate-limited error line and a count, and is dropped.
+        only what the bus did not bring (see :mod:`quad_ros.ros.bus`). A message
+        from a publisher that is not the graph's (:mod:`quad_ros.ros.provenance`)
+        is counted and dropped (and handed to ``on_foreign``, for counts of the
+        node's own), unless ``foreign_ok()`` says it is welcome (the plant in real
+        time takes anyone's command). A message that does not
+        decode, or makes ``callback`` raise, gets one rate-limited error line and
+        a count, and is dropped.
         """
         endpoint = self._endpoint(self.entry.subscribes, topic)
         codec = codecs.CODECS[endpoint.type_name]
         subscription = self.listen_raw(endpoint.resolve(self.get_namespace()), codec, callback,
-                                       QOS[endpoint.qos])
+                                       QOS[endpoint.qos], foreign_ok, on_foreign)
         self._listened.append(subscription)
         return subscription
 
     def listen_raw(self, name: str, codec: codecs.Codec, callback: Callable[[Any], None],
-                   qos: QoSProfile = STREAM_QOS) -> Any:
+                   qos: QoSProfile = STREAM_QOS,
+                   foreign_ok: Callable[[], bool] | None = None,
+                   on_foreign: Callable[[Any], None] | None = None) -> Any:
         """:meth:`listen` for a topic given by its absolute name (not in the registry)."""
         name = self.resolve_topic_name(name)
         guarded = self.guard(name, callback)
@@ -230,26 +255,46 @@ class QuadNode(Node):
         if bus is not None:
             bus.subscribe(name, guarded)
             bus.local_subscriptions[name] += 1
+        origin = provenance.TopicOrigin(name, bus)
+        own = origin.own
 
-        def on_bytes(data: bytes) -> None:
+        def on_bytes(data: bytes, info: dict[str, Any]) -> None:
             if bus is not None and bus.is_echo(name, data):
                 return  # published in this process: the bus delivered it already
             try:
                 record = decode(data)
-            except ValueError as error:
+            except ValueError as error:  # bad input, whoever sent it (docs/faults.md)
                 self.count("malformed_messages")
                 self.get_logger().error(f"{name}: dropped a malformed {codec.type_name}: {error}",
                                         throttle_duration_sec=1.0)
                 return
+            if not own(info) and (foreign_ok is None or not foreign_ok()):
+                self._refuse_foreign(name)
+                if on_foreign is not None:
+                    on_foreign(record)
+                return
             guarded(record)
 
-        return self.create_subscription(codec.msg_class(), name, on_bytes, qos, raw=True)
+        origin.subscription = self.create_subscription(
+            codec.msg_class(), name, provenance.with_message_info(on_bytes), qos, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(matched=origin.on_matched))
+        return origin.subscription
+
+    def _refuse_foreign(self, topic: str) -> None:
+        """A message on ``topic`` from a publisher that is not the graph's: counted,
+        and said once a second at most, with the publisher's name."""
+        key = f"{FOREIGN}:{topic}"
+        self.count(key)
+        self.warn_limited(key, lambda: (
+            f"{topic}: dropped a message of {provenance.foreign_publishers(self, topic, self.bus)}"
+            f", not a publisher of this graph; {self.counts[key]} so far"))
 
     def guard(self, name: str, callback: Callable[[Any], None]) -> Callable[[Any], None]:
         """``callback`` that never raises: an exception is one error line and a count."""
         logger = self.get_logger()
 
         def guarded(record: Any) -> None:
+            self.topic_in_hand = name
             try:
                 callback(record)
             except Exception as error:  # noqa: BLE001 - no input may crash a node (docs/faults.md)
@@ -276,13 +321,33 @@ class QuadNode(Node):
 
     def new_input(self, inbox: TickInbox, channel: str, msg: Any,
                   publisher: BusPublisher) -> bool:
-        """File an input stamped with its tick in ``inbox``: true for a tick not acted
-        on yet. For the tick answered last (offered again), send the same answer once
-        more through ``publisher``; older ticks are dropped."""
-        filed = inbox.put(channel, msg.stamp_ns, msg)
-        if filed == REPEAT:
-            self._answer_again(publisher, inbox.answer, msg.stamp_ns)
-        return filed == NEW
+        """File an input stamped with its tick in ``inbox``: true for the tick now
+        due (:mod:`quad_ros.nodes.lockstep`); an input for one of the next few ticks
+        is held, false. For the tick answered last (offered again), send the same
+        answer once more through ``publisher``; an older tick, a stamp further
+        ahead or between two ticks is dropped and counted under the input's topic."""
+        if inbox.grid is None:
+            inbox.grid = self.tick_grid  # an inbox made without one ticks on the node's period
+        stamp_ns = msg.stamp_ns
+        filed = inbox.put(channel, stamp_ns, msg)
+        if filed is DUE:
+            return True
+        if filed is REPEAT:
+            self._answer_again(publisher, inbox.answer, stamp_ns)
+        elif filed is STALE:
+            self.count(f"{STALE_KEY}:{self.topic_in_hand}")  # a tick offered again, come late
+        elif filed is OFF_TICK:
+            self._refuse_off_tick(stamp_ns, inbox.due_ns)
+        return False
+
+    def _refuse_off_tick(self, stamp_ns: int, due_ns: int) -> None:
+        """An input stamped neither for the tick due nor for one of the next few."""
+        topic = self.topic_in_hand
+        key = f"{OFF_TICK_KEY}:{topic}"
+        self.count(key)
+        self.warn_limited(key, lambda: (
+            f"{topic}: dropped a message stamped {stamp_ns * 1e-9:.3f} s: the tick due is "
+            f"t = {due_ns * 1e-9:.3f} s; {self.counts[key]} so far"))
 
     def _answer_again(self, publisher: BusPublisher, answer: Any, stamp_ns: int) -> None:
         # At most once per offer of the tick: it reaches a node on each of its inputs.
@@ -297,15 +362,17 @@ class QuadNode(Node):
         """Add to one of the node's counts."""
         self.counts[name] = self.counts.get(name, 0) + by
 
-    def warn_limited(self, key: str, text: str, period_s: float = 1.0) -> None:
+    def warn_limited(self, key: str, text: str | Callable[[], str],
+                     period_s: float = 1.0) -> None:
         """A warning that repeats at most once per ``period_s`` of wall time for
         each ``key``: the first at once. (rclpy's ``throttle_duration_sec`` limits
-        per line of code: two sensors' rejections would share one budget.)"""
+        per line of code: two sensors' rejections would share one budget.) ``text``
+        may be a function, called only when the line is written."""
         now = time.monotonic()
         if now - self._last_logged.get(key, -math.inf) < period_s:
             return
         self._last_logged[key] = now
-        self.get_logger().warning(text)
+        self.get_logger().warning(text if isinstance(text, str) else text())
 
     def _every_second(self) -> None:
         for publisher in self._bus_publishers:
@@ -317,7 +384,7 @@ class QuadNode(Node):
         if not self.context.ok():
             return
         refused = sum(v for k, v in self.counts.items()
-                      if k.endswith(("_invalid", "_stale", "_errors", "_rejected", "messages")))
+                      if k.endswith(REFUSED_SUFFIXES) or k.startswith((FOREIGN, OFF_TICK_KEY)))
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if refused else DiagnosticStatus.OK,
             name=self.get_fully_qualified_name(), hardware_id=self.ROLE,

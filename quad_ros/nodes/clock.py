@@ -18,7 +18,8 @@ With one vehicle its plant is the sim-time authority. With several, each
 plant runs with ``clock: follow`` and this node publishes ``/clock``: tick
 ``t_{k+1}`` goes out once every vehicle has answered tick ``t_k`` with its
 ``rotor_cmd`` stamped ``t_k``, and each plant then publishes its own state at
-``t_{k+1}``.
+``t_{k+1}``. Only the graph's controllers answer (:mod:`quad_ros.ros.provenance`),
+and a command stamped for a tick not yet sent answers nothing.
 """
 
 from __future__ import annotations
@@ -83,6 +84,9 @@ class ClockNode(QuadNode):
         self.publisher.publish(conversions.clock_message(stamp_ns))
 
     def _on_answer(self, namespace: str, msg: codecs.JointStateRecord) -> None:
+        if msg.stamp_ns > self.time_ns():
+            self._refuse_off_tick(msg.stamp_ns, self.time_ns())  # no tick of this clock's
+            return
         self.answers[namespace] = max(self.answers[namespace], msg.stamp_ns)
         if self.finished or min(self.answers.values()) < self.time_ns():
             return

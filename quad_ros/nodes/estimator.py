@@ -32,8 +32,11 @@ flagged invalid (a ``NavSatFix`` without a fix or with an unknown covariance
 type, an ``Imu`` field whose covariance is marked −1), malformed, or whose
 innovation fails the filter's χ² gate is not fused, and the filter predicts
 through it. So is a message stamped at a tick when its sensor is not due (or
-at no tick at all); one for a tick already estimated is dropped. The tick is
-estimated and published all the same. Counts per channel
+at no tick at all); one for a tick already estimated is dropped, and so is
+one (or a command) stamped beyond the next few ticks
+(:mod:`quad_ros.nodes.lockstep`). The tick is estimated and published all the
+same. Only the graph's own sensors and controller are heard
+(:mod:`quad_ros.ros.provenance`). Counts per channel
 (``<channel>_accepted``, ``<channel>_rejected`` and
 ``<channel>_rejected_<reason>``) and per sensor (``<sensor>_stale``,
 ``<sensor>_duplicate``). Each rejection reason of each channel is logged at
@@ -51,7 +54,7 @@ from quad_ros.core.sensors.spec import due_at
 from quad_ros.core.timing import tick_stamp_ns
 from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION
 from quad_ros.nodes.base import QuadNode, run_node
-from quad_ros.nodes.lockstep import MAX_PENDING, TickInbox
+from quad_ros.nodes.lockstep import WINDOW_TICKS, TickInbox
 from quad_ros.ros import codecs, conversions, registry
 
 
@@ -65,7 +68,7 @@ class EstimatorNode(QuadNode):
         c = self.config
         self.filter = c.make_filter()
         self.sensors = {spec.name: spec for spec in c.fusion.sensors}
-        self.inbox = TickInbox(self.sensors)
+        self.inbox = TickInbox(self.sensors, self.tick_grid)
         #: γ of each command by the stamp of the tick it answers (the first one wins,
         #: as in the plant); an invalid command counts as the last valid one.
         self.commands: dict[int, list[float]] = {}
@@ -144,18 +147,25 @@ class EstimatorNode(QuadNode):
             self._process()
 
     def _on_command(self, msg: codecs.JointStateRecord) -> None:
+        stamp_ns = msg.stamp_ns
+        # The command of the tick before the one due, or of one of the next few: a
+        # command for a tick further ahead, or for none, is none of this graph's.
+        due_ns = self.tick_stamp_ns(self.tick - 1)
+        if type(stamp_ns) is int and stamp_ns > due_ns and (
+                self.tick_grid.tick_of(stamp_ns) is None
+                or stamp_ns > self.tick_stamp_ns(self.tick - 1 + WINDOW_TICKS)):
+            self._refuse_off_tick(stamp_ns, due_ns)
+            return
         # The plant applies the last valid command; so does the filter's prediction.
         try:
             self.last_valid_gamma = conversions.parse_rotor_command(msg)
         except ValueError:
             self.counts["commands_invalid"] += 1
-        if type(msg.stamp_ns) is not int:
+        if type(stamp_ns) is not int:
             return  # no tick's command (rotor_cmd from the wire always has one)
-        if msg.stamp_ns < self.tick_stamp_ns(self.tick - 1) or msg.stamp_ns in self.commands:
+        if stamp_ns < due_ns or stamp_ns in self.commands:
             return  # for a tick predicted already, or a second one for its tick
-        self.commands[msg.stamp_ns] = self.last_valid_gamma
-        if len(self.commands) > MAX_PENDING:
-            del self.commands[min(self.commands)]
+        self.commands[stamp_ns] = self.last_valid_gamma
         self._process()
 
     # --- one tick ------------------------------------------------------------------

@@ -28,11 +28,13 @@ Lockstep (``lockstep: true``, the default): after publishing tick ``t_k`` the
 plant waits for the command stamped ``t_k`` and only then integrates to
 ``t_{k+1}``, so a run goes as fast as the graph answers and is deterministic.
 A command for another tick, or a second one for the same tick, is dropped,
-counted and logged (rate-limited). When no command comes within
+counted and logged (rate-limited), and so is one from a publisher that is not
+the graph's (:mod:`quad_ros.ros.provenance`). When no command comes within
 ``tick_timeout_s`` of wall time, the tick is offered again: a late joiner or a
 lost message costs time, never a stall (docs/interface.md, "Time and lockstep").
 Real time (``lockstep: false``): a wall-clock timer steps the plant at
-``control_rate_hz × realtime_factor`` with the latest valid command, whatever its stamp.
+``control_rate_hz × realtime_factor`` with the latest valid command, whatever its stamp
+and whoever sent it.
 
 A command with NaN, an infinity, a negative speed or the wrong names or length
 is refused with one rate-limited error line and counted; the plant keeps its
@@ -96,7 +98,10 @@ class PlantNode(QuadNode):
         self.accel_pub = self.advertise("ground_truth/accel")
         self.wind_pub = self.advertise("wind")
         self.touchdown_pub = self.advertise("ground_truth/touchdown")
-        self.command_sub = self.listen("rotor_cmd", self._on_command)
+        # In real time the plant takes anyone's command (``ros2 topic pub``), by design.
+        self.command_sub = self.listen("rotor_cmd", self._on_command,
+                                       foreign_ok=lambda: not self.config.lockstep,
+                                       on_foreign=self._count_foreign_command)
         if not c.own_clock:
             # Several vehicles: a shared clock node publishes /clock once every
             # vehicle has answered; this plant publishes its tick when it comes.
@@ -298,6 +303,12 @@ class PlantNode(QuadNode):
         self._answered_ns = expected
         self._take_command(msg)
         self._advance()
+
+    def _count_foreign_command(self, msg: codecs.JointStateRecord) -> None:
+        """A command from outside the graph, dropped: for the tick the plant waits on
+        (or answered last) a second command for it, else one for another tick."""
+        second = msg.stamp_ns in (self.time_ns(), self._answered_ns)
+        self.count("commands_duplicate" if second else "commands_stale")
 
     def _take_command(self, msg: codecs.JointStateRecord) -> None:
         try:

@@ -22,6 +22,14 @@ deterministic as its messages. Other messages are logged at their receive time
 on the node clock, ``/clock`` time (the recorder runs on sim time, as
 ``ros2 bag record --use-sim-time`` does).
 
+Given its topics (as the bringup gives the run's), the recorder writes only
+the messages of the graph's own publishers (:mod:`quad_ros.ros.provenance`):
+a foreign one is counted per topic (:attr:`Recorder.foreign_counts`, and on
+``/diagnostics`` as ``foreign_messages:<topic>``), said once a second at
+most with its publisher's name, and left out of the bag, so a run's bag and
+figures are its graph's. Recording everything, it records everyone, as
+``ros2 bag record -a`` does.
+
 A full disk stops the recording: the bag is closed with what fit (see
 :mod:`quad_ros.bag`), :attr:`Recorder.stopped` says why, and the node's
 executable exits with code 1.
@@ -41,7 +49,9 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -52,9 +62,14 @@ from quad_ros.bag.format import typestore
 from quad_ros.ros.qos import compatible_qos
 from quad_ros.ros.message_types import import_message_type
 from quad_ros.ros.executor import make_executor, spin_until
-from quad_ros.ros import codecs
+from quad_ros.ros import codecs, provenance
 from quad_ros.ros.codecs import header_stamp_ns
 from quad_ros.ros.qos import STREAM_QOS
+
+#: Wall seconds between two ``/diagnostics`` reports of the foreign messages left out.
+REPORT_PERIOD_S = 1.0
+#: The prefix of the count of foreign messages of a topic (as the nodes count them).
+FOREIGN = "foreign_messages"
 
 #: Topics left out when recording everything (``ros2 bag record -a`` keeps
 #: them; here they are only noise).
@@ -98,6 +113,9 @@ class Recorder(Node):
         Wall-clock seconds between two looks at the graph.
     exclude : sequence of str
         Topics not recorded when recording everything.
+    own_only : bool or None
+        Write only the messages of the graph's own publishers; ``None`` (the
+        default) means so when given topics, not when recording everything.
     **kwargs
         Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
         ``parameter_overrides``, ...).
@@ -106,7 +124,8 @@ class Recorder(Node):
     def __init__(self, output: str | Path | None = None, topics: Sequence[Any] | None = None,
                  *, writer: BagWriter | None = None, use_sim_time: bool | None = True,
                  depth: int = 1000, discovery_period_s: float = 0.2,
-                 exclude: Sequence[str] = DEFAULT_EXCLUDE, **kwargs: Any) -> None:
+                 exclude: Sequence[str] = DEFAULT_EXCLUDE, own_only: bool | None = None,
+                 **kwargs: Any) -> None:
         if use_sim_time is not None:
             overrides = list(kwargs.pop("parameter_overrides", None) or [])
             overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time))
@@ -125,6 +144,13 @@ class Recorder(Node):
             name, msgtype = (entry, None) if isinstance(entry, str) else entry
             self._wanted[self.resolve_topic_name(name)] = msgtype
         self._record_all = not self._wanted
+        self._own_only = not self._record_all if own_only is None else own_only
+        self._bus: Any = None
+        #: Foreign messages left out of the bag, by topic.
+        self.foreign_counts: dict[str, int] = {}
+        self._reported: dict[str, int] = {}
+        self._last_warned: dict[str, float] = {}
+        self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._exclude = set(exclude)
         self._depth = depth
         self._bag = writer if writer is not None else BagWriter(output)
@@ -139,8 +165,9 @@ class Recorder(Node):
             f"recording {'all topics' if self._record_all else ', '.join(self._wanted)} "
             f"to {self._bag.path}")
         # Wall-clock polling: the sim clock may not run yet, or run very fast.
-        self._timer = self.create_timer(discovery_period_s, self._discover,
-                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = self.create_timer(discovery_period_s, self._discover, clock=wall)
+        self._report_timer = self.create_timer(REPORT_PERIOD_S, self.report_foreign, clock=wall)
         self._discover()
 
     @property
@@ -197,8 +224,10 @@ class Recorder(Node):
         """
         if self._closed:
             return
+        self.report_foreign()
         self._closed = True
         self._timer.cancel()
+        self._report_timer.cancel()
         for subscription in self._recorded.values():
             self.destroy_subscription(subscription)
         self._recorded.clear()
@@ -222,6 +251,7 @@ class Recorder(Node):
         write = self._bag.write
         received = self._received
         latest = self._latest
+        self._bus = bus
         for name, msgtype in topics.items():
             self._bag.add_topic(name, msgtype, [STREAM_QOS])
             received[name] = 0
@@ -241,22 +271,36 @@ class Recorder(Node):
 
             bus.subscribe(name, on_record)
             bus.local_subscriptions[name] += 1
-            self._recorded[name] = self.create_subscription(
-                codec.msg_class(), name, self._writer_of(name, True, echo_of=bus), STREAM_QOS,
-                raw=True)
+            self._recorded[name] = self._raw_subscription(
+                codec.msg_class(), name, True, STREAM_QOS, bus)
 
-    def _writer_of(self, name: str, stamped: bool, echo_of: Any) -> Any:
+    def _raw_subscription(self, msg_class: Any, name: str, stamped: bool, qos: Any,
+                          bus: Any) -> Any:
+        """The middleware subscription recording ``name`` (see :meth:`_writer_of`)."""
+        origin = provenance.TopicOrigin(name, bus)
+        origin.subscription = self.create_subscription(
+            msg_class, name, provenance.with_message_info(self._writer_of(name, stamped, origin)),
+            qos, raw=True, event_callbacks=SubscriptionEventCallbacks(matched=origin.on_matched))
+        return origin.subscription
+
+    def _writer_of(self, name: str, stamped: bool, origin: provenance.TopicOrigin) -> Any:
         """The callback recording the raw bytes of ``name``: logged at their header
-        stamp when ``stamped``, else at the receive time; with a local bus
-        (``echo_of``), what the bus brought already is skipped."""
+        stamp when ``stamped``, else at the receive time; with a local bus, what the
+        bus brought already is skipped; with ``own_only``, what ``origin`` says is
+        foreign is counted and skipped."""
         write = self._bag.write
         clock = self.get_clock()
         received = self._received
         latest = self._latest
         watchers = self._watchers.setdefault(name, [])
+        bus = origin.bus
+        own_only = self._own_only
 
-        def on_message(data: bytes) -> None:
-            if self._closed or (echo_of is not None and echo_of.is_echo(name, data)):
+        def on_message(data: bytes, info: dict[str, Any]) -> None:
+            if self._closed or (bus is not None and bus.is_echo(name, data)):
+                return
+            if own_only and not origin.own(info):
+                self._left_out(name)
                 return
             stamp = header_stamp_ns(data) if stamped else None
             if stamp is None:
@@ -272,6 +316,31 @@ class Recorder(Node):
                 watcher(data)
 
         return on_message
+
+    def _left_out(self, name: str) -> None:
+        """A foreign message on ``name``: counted, said once a second at most."""
+        count = self.foreign_counts[name] = self.foreign_counts.get(name, 0) + 1
+        now = time.monotonic()
+        if now - self._last_warned.get(name, -REPORT_PERIOD_S) >= REPORT_PERIOD_S:
+            self._last_warned[name] = now
+            self.get_logger().warning(
+                f"{name}: not recording a message of "
+                f"{provenance.foreign_publishers(self, name, self._bus)}, not a publisher of "
+                f"this graph; {count} so far")
+
+    def report_foreign(self) -> None:
+        """The foreign messages left out, per topic, on ``/diagnostics`` (the bringup
+        of ``--processes`` collects the nodes' counts from there), when they changed."""
+        if self._closed or self.foreign_counts == self._reported or not self.context.ok():
+            return
+        self._reported = dict(self.foreign_counts)
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN, name=self.get_fully_qualified_name(),
+            hardware_id="recorder",
+            message=f"{sum(self._reported.values())} foreign messages not recorded",
+            values=[KeyValue(key=f"{FOREIGN}:{topic}", value=str(count))
+                    for topic, count in sorted(self._reported.items())])
+        self._diagnostics.publish(DiagnosticArray(status=[status]))
 
     def _discover(self) -> None:
         """Subscribe to the wanted topics that now have a publisher."""
@@ -302,10 +371,9 @@ class Recorder(Node):
             self._skipped.add(name)
             return
         self._received[name] = 0
-        on_message = self._writer_of(name, begins_with_stamp(msgtype), echo_of=None)
-
-        self._recorded[name] = self.create_subscription(
-            msg_class, name, on_message, compatible_qos(publishers, self._depth), raw=True)
+        self._recorded[name] = self._raw_subscription(
+            msg_class, name, begins_with_stamp(msgtype), compatible_qos(publishers, self._depth),
+            None)
         self.get_logger().debug(f"recording {name} [{msgtype}]")
 
 

@@ -17,7 +17,9 @@
 Publishes ``reference`` (``trajectory_msgs/MultiDOFJointTrajectory``, one point:
 position and yaw, velocity and acceleration feed-forward, world frame) stamped
 with each ``/clock`` tick, and ``path`` (``nav_msgs/Path``, transient local) once.
-A tick offered again gets the same setpoint again.
+Each tick once, in order: a ``/clock`` stamped for another tick (or not from
+the graph's clock) moves nothing; a tick offered again gets the same
+setpoint again.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ class ReferenceNode(QuadNode):
         super().__init__(**kwargs)
         self.publisher = self.advertise("reference")
         self.path_publisher = self.create_publisher(Path, "path", LATCHED_QOS)
-        self.inbox = TickInbox(("clock",))
+        self.inbox = TickInbox(("clock",), self.tick_grid)
         self.listen("/clock", self._on_clock)
         self._publish_path()
         trajectory = self.config
@@ -64,13 +66,14 @@ class ReferenceNode(QuadNode):
         self.path_publisher.publish(conversions.path_message(self.config.path(PATH_STEP_S), 0))
 
     def _on_clock(self, msg: codecs.ClockRecord) -> None:
-        stamp_ns = msg.stamp_ns
-        if not self.new_input(self.inbox, "clock", msg, self.publisher):
-            return
-        self.follow_stamp(stamp_ns)
-        record = conversions.reference_message(self.config.sample(stamp_ns * 1e-9), stamp_ns)
-        self.inbox.finish(stamp_ns, record)
-        self.publisher.publish(record)
+        self.new_input(self.inbox, "clock", msg, self.publisher)
+        while self.inbox.complete(("clock",)):
+            stamp_ns = self.inbox.due_ns
+            self.inbox.take("clock", stamp_ns)
+            self.follow_stamp(stamp_ns)
+            record = conversions.reference_message(self.config.sample(stamp_ns * 1e-9), stamp_ns)
+            self.inbox.finish(stamp_ns, record)
+            self.publisher.publish(record)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -17,12 +17,13 @@
 Each samples the ground truth at its own rate (the shared ``<sensor>_rate_hz``)
 with its own noise and its own seeded random stream, and stamps the
 measurement with the sim time of the truth it measured. It acts on each tick
-once; the truth of a tick offered again gets the same measurement again
-(:mod:`quad_ros.nodes.lockstep`). The faults of its ``faults.*`` parameters
-(:mod:`quad_ros.core.sensors.faults`) act on what it sends; in an outage it
-still answers each tick it is due at, with a message flagged invalid. What it
-subscribes to, publishes and measures is its specification's
-(:class:`~quad_ros.core.sensors.spec.SensorSpec`): the node is the same for all.
+once, in order, on the graph's own truth only; the truth of a tick offered
+again gets the same measurement again (:mod:`quad_ros.nodes.lockstep`). The
+faults of its ``faults.*`` parameters (:mod:`quad_ros.core.sensors.faults`)
+act on what it sends; in an outage it still answers each tick it is due at,
+with a message flagged invalid. What it subscribes to, publishes and measures
+is its specification's (:class:`~quad_ros.core.sensors.spec.SensorSpec`): the
+node is the same for all.
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ class SensorNode(QuadNode):
         self.sensor = self.config.make_sensor(get_int(self.values, "run_seed", minimum=0))
         self.gravity_mps2 = VehicleParams.from_params(self.values).gravity_mps2
         self.inputs = {name: TRUTH_INPUTS[name][0] for name in self.spec.inputs}
-        self.inbox = TickInbox(self.inputs)
+        self.inbox = TickInbox(self.inputs, self.tick_grid)
         self.publisher = self.advertise(self.spec.topic)
         for name, topic in self.inputs.items():
             self.listen(topic, lambda m, n=name: self._on_input(n, m))
@@ -81,10 +82,12 @@ class SensorNode(QuadNode):
         self.get_logger().info(config.faults.describe())
 
     def _on_input(self, name: str, msg: Any) -> None:
-        stamp_ns = msg.stamp_ns
-        if not (self.new_input(self.inbox, name, msg, self.publisher)
-                and all(self.inbox.has(n, stamp_ns) for n in self.inputs)):
-            return
+        self.new_input(self.inbox, name, msg, self.publisher)
+        # The tick due, once all its inputs are in; then any held for the next one.
+        while self.inbox.complete(self.inputs):
+            self._measure(self.inbox.due_ns)
+
+    def _measure(self, stamp_ns: int) -> None:
         self.follow_stamp(stamp_ns)
         inputs = {n: self.inbox.take(n, stamp_ns) for n in self.inputs}
         record = None

@@ -27,9 +27,12 @@ node. The middleware carries a message only when a subscriber outside the
 process listens (a ``ros2 topic echo``, RViz): the publisher's matched count
 then exceeds the subscriptions this process made on the topic. Such a message
 also reaches this process's own subscriptions, which got it from the bus
-already; they drop it by its bytes (:meth:`LocalBus.is_echo`), and take what
-an outside publisher sends. Nodes without a bus, as in one process per node
-or ``ros2 run``, use plain rclpy publishers and subscriptions.
+already; they drop it by its bytes (:meth:`LocalBus.is_echo`). Anything else
+the middleware brings on a topic that a node of this process publishes came
+from outside the graph (:mod:`quad_ros.ros.provenance`): the bus keeps which
+topics those are (:attr:`LocalBus.local_publishers`) and the names of its
+nodes, for the line that names an outsider. Nodes without a bus, as in one
+process per node or ``ros2 run``, use plain rclpy publishers and subscriptions.
 """
 
 from __future__ import annotations
@@ -56,6 +59,10 @@ class LocalBus:
         self.from_middleware = 0
         #: Middleware subscriptions made in this process, by topic.
         self.local_subscriptions: dict[str, int] = defaultdict(int)
+        #: Publishers of this process's nodes, by topic: what they publish comes by the bus.
+        self.local_publishers: dict[str, int] = defaultdict(int)
+        #: Fully qualified names of the nodes on this bus.
+        self.node_names: set[str] = set()
         self._sent: dict[str, dict[bytes, None]] = defaultdict(dict)
         #: With ``timed``: wall seconds spent in each callback (by its name and the
         #: record type it got), what ``quad-ros bench --profile`` reports.
@@ -117,6 +124,8 @@ class BusPublisher:
         self.codec = codec
         self.bus = bus
         self.topic_name = publisher.topic_name
+        if bus is not None:
+            bus.local_publishers[self.topic_name] += 1
         # Kept up to date by on_matched (the publisher's matched event), so a
         # publish does not ask the middleware each time.
         self._matched = publisher.get_subscription_count()

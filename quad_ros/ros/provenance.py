@@ -1,0 +1,166 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""Whose message a subscription got: one of the graph's own publishers', or an outsider's.
+
+Why. In lockstep a node acts on the message of the tick it waits for, and the
+first one of a stamp is the one kept: a message from outside the graph
+stamped like the graph's own would be acted on in its place (a command for
+the tick the estimator predicts with, a setpoint for the controller), and one
+for another tick moves a node off the graph's ticks. The tick window of
+:mod:`quad_ros.nodes.lockstep` bounds the second; this module is for the
+first: a node takes its inputs from the graph's own publishers only, and the
+recorder writes only theirs into the run's bag.
+
+The middleware does not say who sent a message. The message info a callback
+gets in Jazzy holds the source and reception timestamps and the writer's
+publication sequence number (1, 2, 3, ... per writer: two writers on one
+topic each count from 1), no publisher GID; the graph query
+``get_publishers_info_by_topic`` names every publisher of a topic (node,
+namespace, GID), but does not say which one sent a given message. So the
+graph's own messages are told by the way they come, and by the sequence they
+continue.
+
+* One process, a local bus (:mod:`quad_ros.ros.bus`, the default bringup):
+  the messages of the graph's publishers in this process come through the
+  bus. A message the middleware brings that is not an echo of one sent from
+  here (:meth:`~quad_ros.ros.bus.LocalBus.is_echo`) came from another process,
+  so it is foreign, on every topic a node of this process publishes. A topic
+  that no node here publishes (its role left out, ``--without``, and a user's
+  node publishing it) comes through the middleware: the rule below.
+* Through the middleware (one process per node, ``--processes``; nodes started
+  with ``ros2 run``; the user's node in place of a built-in one): each topic of
+  the graph has one publishing node (docs/interface.md), the node of its role
+  or the user's in its place, which lockstep waits for. While the topic has
+  that one publisher (:data:`OWN_WRITERS`), everything on it is the graph's.
+  Once it has more (the subscription's matched count, looked at with each
+  message and announced by the matched event), the topic is contested, and
+  only a message whose sequence number continues the last one taken, at most
+  :data:`SEQUENCE_WINDOW` ahead (room for messages lost on the way), is
+  taken: a writer that joined later counts from 1, far behind the graph's,
+  which has published at every tick since the start.
+
+Limits. On a contested topic, a foreign writer whose sequence number happens
+to fall just after the graph's writer's, and whose stamp is the tick due,
+is taken (the tick window still keeps any other stamp out); so is a writer
+that joined, published and left between two turns of the executor, before
+its matched event was served. A publisher already there before the graph's
+first message (a second writer from the start) makes the topic contested from
+its first message on, and that first message sets the sequence followed. A
+node's own writer that restarts (sequence from 1) while an outsider publishes
+on its topic is refused until the outsider leaves. Messages are checked by
+who sent them, not by what they hold: that is the nodes' input checks.
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any, Callable
+
+#: Publishers each topic of the graph has: the node of its role, or the user's in its place.
+OWN_WRITERS = 1
+#: How far ahead of the last sequence number taken the next one of the graph's
+#: writer may be on a contested topic: messages lost on the way leave gaps
+#: (a reader's history overflowing while an outsider floods the topic).
+SEQUENCE_WINDOW = 16
+
+
+class WriterCheck:
+    """The graph's writer of one topic as one subscription follows it (see the
+    module docstring): whether the topic is contested, and the sequence number
+    of the last message taken from it."""
+
+    __slots__ = ("contested", "last_sequence")
+
+    def __init__(self) -> None:
+        self.contested = False
+        self.last_sequence: int | None = None
+
+    def matched(self, publishers: int) -> None:
+        """The subscription's matched event: ``publishers`` is its count now. More
+        than the graph's marks the topic contested until the next message looks."""
+        if publishers > OWN_WRITERS:
+            self.contested = True
+
+    def own(self, sequence: int, publishers: int) -> bool:
+        """Whether the message numbered ``sequence`` is the graph's writer's, with
+        ``publishers`` matched to the subscription as it is taken."""
+        contested = self.contested or publishers > OWN_WRITERS
+        self.contested = publishers > OWN_WRITERS
+        last = self.last_sequence
+        if contested and last is not None and not last < sequence <= last + SEQUENCE_WINDOW:
+            return False
+        self.last_sequence = sequence
+        return True
+
+
+class TopicOrigin:
+    """Tells the graph's messages on one topic from foreign ones, for one subscription
+    of a node (or of the recorder) in a process with ``bus`` (or none)."""
+
+    __slots__ = ("topic", "bus", "writers", "subscription")
+
+    def __init__(self, topic: str, bus: Any = None) -> None:
+        self.topic = topic
+        self.bus = bus
+        self.writers = WriterCheck()
+        #: The middleware subscription the messages come from (set once it is made).
+        self.subscription: Any = None
+
+    def on_matched(self, info: Any) -> None:
+        """The subscription's matched event callback."""
+        self.writers.matched(info.current_count)
+
+    def own(self, info: dict[str, Any]) -> bool:
+        """Whether a message the middleware brought (not an echo), with its message
+        ``info``, came from one of the graph's own publishers."""
+        bus = self.bus
+        if bus is not None and bus.local_publishers.get(self.topic):
+            return False  # the graph's publisher is in this process: its messages come by the bus
+        return self.writers.own(info["publication_sequence_number"],
+                                self.subscription.get_publisher_count())
+
+
+#: The signature rclpy reads to hand a subscription callback the message info too.
+_WITH_INFO = inspect.Signature([
+    inspect.Parameter("message", inspect.Parameter.POSITIONAL_ONLY),
+    inspect.Parameter("info", inspect.Parameter.POSITIONAL_ONLY)])
+
+
+def with_message_info(callback: Callable[[Any, dict[str, Any]], None]) -> Callable[..., None]:
+    """``callback(message, info)`` as a subscription callback that gets the message
+    info under every executor: rclpy's events executor (Jazzy) hands a callback
+    that takes the info one ``(message, info)`` tuple, the other executors two
+    arguments. rclpy tells the two kinds of callback apart by their signature."""
+    def on_message(*args: Any) -> None:
+        message, info = args if len(args) == 2 else args[0]
+        callback(message, info)
+
+    on_message.__signature__ = _WITH_INFO  # type: ignore[attr-defined]
+    return on_message
+
+
+def foreign_publishers(node: Any, topic: str, bus: Any = None) -> str:
+    """The publishers of ``topic`` that are not the graph's, as ``ros2 node list``
+    names them, for a log line: with a local bus, those of no node of this
+    process; without one, every one beyond the first (the middleware does not
+    say which is the graph's)."""
+    names = [f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+             for info in node.get_publishers_info_by_topic(topic)]
+    if bus is not None:
+        outside = [name for name in names if name not in bus.node_names]
+        if outside:
+            return ", ".join(sorted(set(outside)))
+    elif len(names) > OWN_WRITERS:
+        return "one of " + ", ".join(sorted(set(names)))
+    return "a publisher gone since"

@@ -1,0 +1,125 @@
+# Copyright 2026 The quad_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The tick window of :mod:`quad_ros.nodes.lockstep` and the writer rules of
+:mod:`quad_ros.ros.provenance`, without a graph."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+
+from quad_ros.nodes.lockstep import (DUE, HELD, OFF_TICK, REPEAT, STALE, WINDOW_TICKS, TickGrid,
+                                     TickInbox)
+from quad_ros.ros.bus import LocalBus
+from quad_ros.ros.provenance import (OWN_WRITERS, SEQUENCE_WINDOW, TopicOrigin, WriterCheck,
+                                     with_message_info)
+
+GRID = TickGrid(10, 1e-3)  # 100 Hz ticks of 10 physics steps at 1 kHz
+TICK_NS = 10_000_000
+
+
+def test_the_grid_gives_the_plants_stamps_and_nothing_between():
+    assert [GRID.stamp_ns(k) for k in range(4)] == [0, TICK_NS, 2 * TICK_NS, 3 * TICK_NS]
+    assert GRID.tick_of(7 * TICK_NS) == 7
+    assert GRID.tick_of(7 * TICK_NS + 1) is None and GRID.tick_of(-TICK_NS) is None
+    assert GRID.tick_of(2 ** 62 + 1) is None
+
+
+def test_only_the_tick_due_is_acted_on_and_a_few_after_it_are_held():
+    inbox = TickInbox(("a", "b"), GRID)
+    assert inbox.due_ns == 0
+    assert inbox.put("a", TICK_NS, "a1") == HELD
+    assert inbox.put("a", 0, "a0") == DUE
+    assert not inbox.complete(("a", "b"))
+    assert inbox.put("b", 0, "b0") == DUE and inbox.complete(("a", "b"))
+    inbox.finish(0, "answer 0")
+    assert inbox.due_ns == TICK_NS and inbox.has("a", TICK_NS)  # held, now due
+    assert inbox.put("a", 0, "again") == REPEAT and inbox.answer == "answer 0"
+    last_held = (1 + WINDOW_TICKS) * TICK_NS
+    assert inbox.put("b", last_held, "far") == HELD
+    assert inbox.put("b", last_held + TICK_NS, "too far") == OFF_TICK
+    assert inbox.put("b", TICK_NS + 1, "between ticks") == OFF_TICK
+    assert inbox.put("b", 2 ** 62, "huge") == OFF_TICK
+    inbox.finish(TICK_NS)
+    assert inbox.put("a", 0, "old") == STALE
+
+
+def test_three_hundred_far_future_inputs_leave_the_tick_due_alone():
+    inbox = TickInbox(("reference", "feedback"), GRID)
+    inbox.finish(0)
+    assert inbox.put("reference", TICK_NS, "real") == DUE
+    for k in range(300):
+        assert inbox.put("reference", (1000 + k) * TICK_NS, "flood") == OFF_TICK
+    assert inbox.put("feedback", TICK_NS, "real") == DUE
+    assert inbox.complete(("reference", "feedback"))
+    assert inbox.take("reference", TICK_NS) == "real"
+    assert sum(len(box) for box in inbox.inbox.values()) <= 2 * WINDOW_TICKS
+
+
+def test_an_inbox_made_without_a_grid_takes_one_before_its_first_input():
+    inbox = TickInbox(("reference",))
+    inbox.grid = GRID
+    assert inbox.put("reference", 0, "r0") == DUE
+
+
+# --- who sent it ------------------------------------------------------------------------------
+
+
+def test_one_writer_is_followed_whatever_its_sequence_numbers():
+    check = WriterCheck()
+    # A late joiner's first message is numbered as far as its writer has come.
+    assert all(check.own(n, OWN_WRITERS) for n in (41, 42, 44, 45))
+
+
+def test_on_a_contested_topic_only_the_graphs_sequence_is_taken():
+    check = WriterCheck()
+    assert check.own(500, OWN_WRITERS)
+    two = OWN_WRITERS + 1
+    assert not check.own(1, two)  # a writer that joined later counts from 1
+    assert check.own(501, two)
+    assert check.own(501 + SEQUENCE_WINDOW, two)  # messages lost on the way
+    assert not check.own(502 + 2 * SEQUENCE_WINDOW, two)
+    assert not check.own(3, two)
+
+
+def test_the_matched_event_contests_a_topic_before_the_count_shows_it():
+    check = WriterCheck()
+    assert check.own(80, OWN_WRITERS)
+    check.matched(OWN_WRITERS + 1)
+    assert not check.own(1, OWN_WRITERS)  # a writer gone before its message was taken
+    assert check.own(81, OWN_WRITERS)
+    assert check.own(1, OWN_WRITERS)  # nobody else there: the graph's writer restarted
+
+
+def test_with_a_bus_the_middleware_brings_only_outsiders_on_a_topic_published_here():
+    bus = LocalBus()
+    origin = TopicOrigin("/quad/reference", bus)
+    origin.subscription = SimpleNamespace(get_publisher_count=lambda: OWN_WRITERS)
+    info = {"publication_sequence_number": 1}
+    assert origin.own(info)  # no node here publishes it: a user's node does
+    bus.local_publishers["/quad/reference"] += 1
+    assert not origin.own(info)
+
+
+@pytest.mark.parametrize("as_tuple", [False, True])
+def test_the_message_info_reaches_the_callback_under_either_executors_call(as_tuple):
+    got = []
+    callback = with_message_info(lambda message, info: got.append((message, info)))
+    if as_tuple:
+        callback((b"data", {"publication_sequence_number": 3}))
+    else:
+        callback(b"data", {"publication_sequence_number": 3})
+    assert got == [(b"data", {"publication_sequence_number": 3})]
