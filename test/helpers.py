@@ -23,12 +23,14 @@ time: the core's tests use it without rclpy.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import re
 import select
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Callable
@@ -125,6 +127,22 @@ def wait_for_exit(pids, timeout_s: float = 30.0) -> list[int]:
     finally:
         for fd in fds:
             os.close(fd)
+
+
+@contextlib.contextmanager
+def busy_cores(count: int | None = None):
+    """Keep ``count`` cores (all this process may use, by default) busy with spinning
+    processes of the same priority as the test's, while the block runs."""
+    count = count or len(os.sched_getaffinity(0))
+    spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"],
+                                 stdin=subprocess.DEVNULL) for _ in range(count)]
+    try:
+        yield spinners
+    finally:
+        for spinner in spinners:
+            spinner.kill()
+        for spinner in spinners:
+            spinner.wait()
 
 
 #: A line of rclpy's console output in the format conftest sets:

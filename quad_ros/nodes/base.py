@@ -67,7 +67,7 @@ from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.params.known_keys import check_known_keys
 from quad_ros.core.params.files import config_path, load_parameter_file, node_parameters
 from quad_ros.ros.bus import BusPublisher, LocalBus
-from quad_ros.nodes.lockstep import DUE, OFF_TICK, REPEAT, STALE, TickGrid, TickInbox
+from quad_ros.nodes.lockstep import AHEAD, DUE, HELD, REPEAT, STALE, TickGrid, TickInbox
 from quad_ros.nodes.parameters import declare_parameters
 
 #: Vehicle namespace when none is given on the command line (``-r __ns:=/quad2``).
@@ -150,6 +150,7 @@ class QuadNode(Node):
         self._resent = (-1, 0.0)
         self._bus_publishers: list[BusPublisher] = []
         self._listened: list[Any] = []  # the subscriptions of the registry's topics
+        self._inboxes: list[TickInbox] = []  # made by make_inbox, for ticks_skipped
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_logged: dict[str, float] = {}
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -319,29 +320,40 @@ class QuadNode(Node):
             self._clock.set_ros_time_override(
                 Time(nanoseconds=stamp_ns, clock_type=ClockType.ROS_TIME))
 
+    def make_inbox(self, channels: Any) -> TickInbox:
+        """A :class:`TickInbox` of ``channels`` on this node's tick grid, whose
+        passed-over ticks are among the node's counts (``ticks_skipped``)."""
+        inbox = TickInbox(channels, self.tick_grid)
+        self._inboxes.append(inbox)
+        return inbox
+
     def new_input(self, inbox: TickInbox, channel: str, msg: Any,
                   publisher: BusPublisher) -> bool:
-        """File an input stamped with its tick in ``inbox``: true for the tick now
-        due (:mod:`quad_ros.nodes.lockstep`); an input for one of the next few ticks
-        is held, false. For the tick answered last (offered again), send the same
-        answer once more through ``publisher``; an older tick, a stamp further
-        ahead or between two ticks is dropped and counted under the input's topic."""
+        """File an input stamped with its tick in ``inbox``: true when it was kept, for
+        the tick now due or a later one (:mod:`quad_ros.nodes.lockstep`; the node
+        then asks :meth:`TickInbox.ready` whether the tick due can be acted on). For the tick
+        answered last (offered again), send the same answer once more through
+        ``publisher``; an older tick, or a stamp between two ticks, is dropped and
+        counted under the input's topic, and so is the oldest of the inputs held
+        far ahead when one more comes."""
         if inbox.grid is None:
             inbox.grid = self.tick_grid  # an inbox made without one ticks on the node's period
         stamp_ns = msg.stamp_ns
         filed = inbox.put(channel, stamp_ns, msg)
-        if filed is DUE:
+        if filed is DUE or filed is HELD or filed is AHEAD:
             return True
         if filed is REPEAT:
             self._answer_again(publisher, inbox.answer, stamp_ns)
         elif filed is STALE:
             self.count(f"{STALE_KEY}:{self.topic_in_hand}")  # a tick offered again, come late
-        elif filed is OFF_TICK:
-            self._refuse_off_tick(stamp_ns, inbox.due_ns)
+        else:
+            self._refuse_off_tick(inbox.dropped_ns, inbox.due_ns)
+            return inbox.dropped_ns != stamp_ns  # one held far ahead made room for it
         return False
 
     def _refuse_off_tick(self, stamp_ns: int, due_ns: int) -> None:
-        """An input stamped neither for the tick due nor for one of the next few."""
+        """An input dropped off the tick: stamped between two ticks, or the oldest of
+        those held far ahead when one more came."""
         topic = self.topic_in_hand
         key = f"{OFF_TICK_KEY}:{topic}"
         self.count(key)
@@ -383,6 +395,9 @@ class QuadNode(Node):
         """This node's counts on ``/diagnostics``, one ``DiagnosticStatus``."""
         if not self.context.ok():
             return
+        skipped = sum(inbox.skipped_ticks for inbox in self._inboxes)
+        if skipped:
+            self.counts["ticks_skipped"] = skipped
         refused = sum(v for k, v in self.counts.items()
                       if k.endswith(REFUSED_SUFFIXES) or k.startswith((FOREIGN, OFF_TICK_KEY)))
         status = DiagnosticStatus(

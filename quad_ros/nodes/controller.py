@@ -41,8 +41,12 @@ from quad_ros.core.control.config import ControllerConfig, controller_config
 from quad_ros.core.control.inputs import feedback_problem, reference_problem
 from quad_ros.core.trajectory import Setpoint
 from quad_ros.nodes.base import QuadNode, run_node
-from quad_ros.nodes.lockstep import TickInbox
 from quad_ros.ros import codecs, conversions, registry
+
+#: What the controller needs of a tick: its setpoint (open loop: its ``/clock``
+#: tick, filed as the reference) and, in closed loop, its feedback.
+OPEN_LOOP_INPUTS = ("reference",)
+CLOSED_LOOP_INPUTS = ("reference", "feedback")
 
 
 def feedback_topics() -> dict[str, str]:
@@ -60,7 +64,7 @@ class ControllerNode(QuadNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         feedback = self.config.feedback
-        self.inbox = TickInbox(("reference", "feedback"))
+        self.inbox = self.make_inbox(CLOSED_LOOP_INPUTS)
         self.publisher = self.advertise("rotor_cmd")
         # What a tick is answered from when its input is refused: the last valid one,
         # at first the known start and a setpoint holding it.
@@ -90,24 +94,28 @@ class ControllerNode(QuadNode):
             f"feedback {self.config.feedback}; {self.config.law.law.summary()}")
 
     def _on_clock(self, msg: codecs.ClockRecord) -> None:
-        if self.new_input(self.inbox, "reference", msg, self.publisher):
-            self.follow_stamp(msg.stamp_ns)
-            self._send(msg.stamp_ns, self.config.open_loop_gamma)
+        if not self.new_input(self.inbox, "reference", msg, self.publisher):
+            return
+        while (stamp_ns := self.inbox.ready(OPEN_LOOP_INPUTS)) is not None:
+            self.inbox.take("reference", stamp_ns)
+            self.follow_stamp(stamp_ns)
+            self._send(stamp_ns, self.config.open_loop_gamma)
 
     def _on_input(self, channel: str, msg: Any) -> None:
-        stamp_ns = msg.stamp_ns
-        if not (self.new_input(self.inbox, channel, msg, self.publisher)
-                and self.inbox.has("reference", stamp_ns) and self.inbox.has("feedback", stamp_ns)):
+        if not self.new_input(self.inbox, channel, msg, self.publisher):
             return
-        self.follow_stamp(stamp_ns)
-        t_s = stamp_ns * 1e-9
-        setpoint = self._checked_reference(self.inbox.take("reference", stamp_ns), t_s)
-        state = self._checked_feedback(self.inbox.take("feedback", stamp_ns), t_s)
-        gamma, _ = self.config.law.track(state, setpoint)
-        self._send(stamp_ns, gamma)
+        while (stamp_ns := self.inbox.ready(CLOSED_LOOP_INPUTS)) is not None:
+            self.follow_stamp(stamp_ns)
+            t_s = stamp_ns * 1e-9
+            setpoint = self._checked_reference(self.inbox.take("reference", stamp_ns), t_s)
+            state = self._checked_feedback(self.inbox.take("feedback", stamp_ns), t_s)
+            gamma, _ = self.config.law.track(state, setpoint)
+            self._send(stamp_ns, gamma)
 
     def _checked_reference(self, msg: codecs.ReferenceRecord, t_s: float) -> Setpoint:
-        """The tick's setpoint, or the last valid one if ``msg`` is refused."""
+        """The tick's setpoint, or the last valid one if ``msg`` is refused or lost."""
+        if msg is None:
+            return self.last_setpoint  # lost on the way (real time): the last one stands
         problem = reference_problem(msg.translation, msg.rotation, msg.velocity,
                                     msg.acceleration, t_s, self.config.envelope)
         if problem is None:
@@ -117,7 +125,9 @@ class ControllerNode(QuadNode):
         return self.last_setpoint
 
     def _checked_feedback(self, msg: codecs.OdometryRecord, t_s: float) -> list[float]:
-        """The tick's state, or the last valid one if ``msg`` is refused."""
+        """The tick's state, or the last valid one if ``msg`` is refused or lost."""
+        if msg is None:
+            return self.last_state
         problem = feedback_problem(msg.position, msg.orientation, msg.linear, msg.angular,
                                    t_s, self.config.envelope)
         if problem is None:

@@ -32,11 +32,13 @@ flagged invalid (a ``NavSatFix`` without a fix or with an unknown covariance
 type, an ``Imu`` field whose covariance is marked −1), malformed, or whose
 innovation fails the filter's χ² gate is not fused, and the filter predicts
 through it. So is a message stamped at a tick when its sensor is not due (or
-at no tick at all); one for a tick already estimated is dropped, and so is
-one (or a command) stamped beyond the next few ticks
-(:mod:`quad_ros.nodes.lockstep`). The tick is estimated and published all the
-same. Only the graph's own sensors and controller are heard
-(:mod:`quad_ros.ros.provenance`). Counts per channel
+at no tick at all); one for a tick already estimated is dropped. Inputs
+stamped ahead wait in the tick window (:mod:`quad_ros.nodes.lockstep`); a
+plant that does not wait (real time) may leave the estimator so far behind that
+an input is lost: the tick is then estimated without it (a lost command: the
+last valid one), and ticks all of whose inputs were lost are predicted through.
+The tick is estimated and published all the same. Only the graph's
+own sensors and controller are heard (:mod:`quad_ros.ros.provenance`). Counts per channel
 (``<channel>_accepted``, ``<channel>_rejected`` and
 ``<channel>_rejected_<reason>``) and per sensor (``<sensor>_stale``,
 ``<sensor>_duplicate``). Each rejection reason of each channel is logged at
@@ -54,8 +56,11 @@ from quad_ros.core.sensors.spec import due_at
 from quad_ros.core.timing import tick_stamp_ns
 from quad_ros.core.estimation.gates import ACCEPTED, INNOVATION
 from quad_ros.nodes.base import QuadNode, run_node
-from quad_ros.nodes.lockstep import WINDOW_TICKS, TickInbox
+from quad_ros.nodes.lockstep import OFF_TICK, REPEAT, STALE
 from quad_ros.ros import codecs, conversions, registry
+
+#: The inbox channel of the commands, beside the sensors' names.
+COMMAND = "rotor_cmd"
 
 
 class EstimatorNode(QuadNode):
@@ -68,16 +73,18 @@ class EstimatorNode(QuadNode):
         c = self.config
         self.filter = c.make_filter()
         self.sensors = {spec.name: spec for spec in c.fusion.sensors}
-        self.inbox = TickInbox(self.sensors, self.tick_grid)
-        #: γ of each command by the stamp of the tick it answers (the first one wins,
-        #: as in the plant); an invalid command counts as the last valid one.
-        self.commands: dict[int, list[float]] = {}
+        #: The sensors' messages of each tick, and the γ of each command filed under
+        #: the tick after the one it answers, the tick it is applied up to (the first
+        #: one wins, as in the plant; an invalid command counts as the last valid one).
+        self.inbox = self.make_inbox((*self.sensors, COMMAND))
         self.last_valid_gamma = [0.0] * 4
+        self.gamma = self.last_valid_gamma  # the command the filter predicted with last
         self.counts.update(commands_invalid=0)
         self.counts.update(c.fusion.new_counts())
         self.tick = 0  # the next tick to estimate
         self._predicted = False  # the prediction to ``tick`` is done
         self._expected = self._due_at(0)
+        self._inputs_of = self._inputs_at  # bound once: asked for at every input
 
         self.publisher = self.advertise("estimate/odom")
         for name, spec in self.sensors.items():
@@ -116,6 +123,15 @@ class EstimatorNode(QuadNode):
         """The sensors due at ``tick``."""
         return tuple(name for name in self.sensors if self._due(name, tick))
 
+    def _inputs_at(self, tick: int) -> tuple[str, ...]:
+        """What tick ``tick`` is estimated from: the sensors due at it and, after tick 0,
+        the command applied since the tick before (unless predicted with already)."""
+        if tick == self.tick:
+            return self._expected if tick == 0 or self._predicted else (*self._expected, COMMAND)
+        # A tick after some passed over (their inputs lost): the controller never had
+        # an estimate of the tick before, so its command will not come.
+        return self._due_at(tick)
+
     def _tick_of(self, stamp_ns: Any) -> int | None:
         """The tick stamped ``stamp_ns``, or ``None`` if no tick is."""
         if type(stamp_ns) is not int or stamp_ns < 0:
@@ -148,14 +164,6 @@ class EstimatorNode(QuadNode):
 
     def _on_command(self, msg: codecs.JointStateRecord) -> None:
         stamp_ns = msg.stamp_ns
-        # The command of the tick before the one due, or of one of the next few: a
-        # command for a tick further ahead, or for none, is none of this graph's.
-        due_ns = self.tick_stamp_ns(self.tick - 1)
-        if type(stamp_ns) is int and stamp_ns > due_ns and (
-                self.tick_grid.tick_of(stamp_ns) is None
-                or stamp_ns > self.tick_stamp_ns(self.tick - 1 + WINDOW_TICKS)):
-            self._refuse_off_tick(stamp_ns, due_ns)
-            return
         # The plant applies the last valid command; so does the filter's prediction.
         try:
             self.last_valid_gamma = conversions.parse_rotor_command(msg)
@@ -163,35 +171,52 @@ class EstimatorNode(QuadNode):
             self.counts["commands_invalid"] += 1
         if type(stamp_ns) is not int:
             return  # no tick's command (rotor_cmd from the wire always has one)
-        if stamp_ns < due_ns or stamp_ns in self.commands:
-            return  # for a tick predicted already, or a second one for its tick
-        self.commands[stamp_ns] = self.last_valid_gamma
-        self._process()
+        tick = self.tick_grid.tick_of(stamp_ns)
+        if tick is None:  # a command for no tick is none of this graph's
+            self._refuse_off_tick(stamp_ns, self.tick_stamp_ns(self.tick - 1))
+            return
+        applied_until_ns = self.tick_stamp_ns(tick + 1)
+        if applied_until_ns > self.config.final_stamp_ns:
+            return  # the command of the final tick moves nothing
+        # A command for a tick predicted already, or a second one for its tick, is
+        # dropped by the inbox (the first one wins).
+        filed = self.inbox.put(COMMAND, applied_until_ns, self.last_valid_gamma)
+        if filed is OFF_TICK:
+            self._refuse_off_tick(self.inbox.dropped_ns - self.tick_grid.stamp_ns(1),
+                                  self.tick_stamp_ns(self.tick - 1))
+        if filed is not REPEAT and filed is not STALE:
+            self._process()
 
     # --- one tick ------------------------------------------------------------------
 
     def _process(self) -> None:
+        inbox = self.inbox
         while True:
-            stamp_ns = self.tick_stamp_ns(self.tick)
-            if stamp_ns > self.config.final_stamp_ns:
-                return  # the scenario is over: the command of its final tick moves nothing
-            gamma = None
-            if self.tick > 0:
+            if self.tick > 0 and not self._predicted:
                 # The prediction needs only the command applied since the last tick,
                 # so it runs as soon as that arrives, while the plant integrates and
                 # the sensors sample: off the lockstep round's critical path.
-                gamma = self.commands.get(self.tick_stamp_ns(self.tick - 1))
-                if gamma is None:
-                    return
-                if not self._predicted:
-                    self.filter.predict(gamma)
-                    self._predicted = True
-            if not all(self.inbox.has(name, stamp_ns) for name in self._expected):
-                return
+                gamma = inbox.take(COMMAND, self.tick_stamp_ns(self.tick))
+                if gamma is not None:
+                    self._predict(gamma)
+            stamp_ns = inbox.ready(self._inputs_of)
+            if stamp_ns is None or stamp_ns > self.config.final_stamp_ns:
+                return  # the scenario is over: the command of its final tick moves nothing
+            tick = self.tick_grid.tick_of(stamp_ns)
+            while self.tick < tick:
+                # Ticks every input of which was lost (a plant that does not wait,
+                # real time) are passed over, the filter predicting through them.
+                if self.tick > 0 and not self._predicted:
+                    self._predict(inbox.take(COMMAND, self.tick_stamp_ns(self.tick))
+                                  or self.last_valid_gamma)
+                self.tick += 1
+                self._predicted = False
+                self._expected = self._due_at(self.tick)
+            if self.tick > 0 and not self._predicted:
+                self._predict(inbox.take(COMMAND, stamp_ns) or self.last_valid_gamma)
             self.follow_stamp(stamp_ns)
-            record = self._update(stamp_ns, self._expected, gamma)
-            self.inbox.finish(stamp_ns, record)
-            self.commands.pop(self.tick_stamp_ns(self.tick - 1), None)
+            record = self._update(stamp_ns, self._expected, self.gamma if tick > 0 else None)
+            inbox.finish(stamp_ns, record)
             self.tick += 1
             self._predicted = False
             self._expected = self._due_at(self.tick)
@@ -199,12 +224,19 @@ class EstimatorNode(QuadNode):
             if stamp_ns == self.config.final_stamp_ns:
                 self.publish_diagnostics(registry.FINAL_REPORT)  # the counts of the whole run
 
+    def _predict(self, gamma: list[float]) -> None:
+        self.filter.predict(gamma)
+        self.gamma = gamma
+        self._predicted = True
+
     def _update(self, stamp_ns: int, expected: tuple[str, ...],
                 gamma: list[float] | None) -> codecs.OdometryRecord:
         f = self.filter
-        samples = {name: conversions.sensor_sample(self.sensors[name],
-                                                   self.inbox.take(name, stamp_ns))
-                   for name in expected}
+        # A sample lost on the way (real time only) is not fused: the filter predicts
+        # through it.
+        messages = {name: self.inbox.take(name, stamp_ns) for name in expected}
+        samples = {name: conversions.sensor_sample(self.sensors[name], message)
+                   for name, message in messages.items() if message is not None}
         for update in self.config.fusion.fuse(f, samples, gamma, self.config.datum):
             self._counted(update)
         return conversions.odometry_from_state(f.x.tolist(), stamp_ns, f.P)

@@ -32,7 +32,6 @@ from quad_ros.ros import conversions, codecs
 from quad_ros.core.trajectory import Trajectory, trajectory_from_params
 from quad_ros.nodes.base import QuadNode, run_node
 from quad_ros.ros.qos import LATCHED_QOS
-from quad_ros.nodes.lockstep import TickInbox
 
 #: Spacing of the published planned path, s.
 PATH_STEP_S = 0.5
@@ -47,7 +46,7 @@ class ReferenceNode(QuadNode):
         super().__init__(**kwargs)
         self.publisher = self.advertise("reference")
         self.path_publisher = self.create_publisher(Path, "path", LATCHED_QOS)
-        self.inbox = TickInbox(("clock",), self.tick_grid)
+        self.inbox = self.make_inbox(("clock",))
         self.listen("/clock", self._on_clock)
         self._publish_path()
         trajectory = self.config
@@ -66,9 +65,9 @@ class ReferenceNode(QuadNode):
         self.path_publisher.publish(conversions.path_message(self.config.path(PATH_STEP_S), 0))
 
     def _on_clock(self, msg: codecs.ClockRecord) -> None:
-        self.new_input(self.inbox, "clock", msg, self.publisher)
-        while self.inbox.complete(("clock",)):
-            stamp_ns = self.inbox.due_ns
+        if not self.new_input(self.inbox, "clock", msg, self.publisher):
+            return
+        while (stamp_ns := self.inbox.ready(("clock",))) is not None:
             self.inbox.take("clock", stamp_ns)
             self.follow_stamp(stamp_ns)
             record = conversions.reference_message(self.config.sample(stamp_ns * 1e-9), stamp_ns)

@@ -38,7 +38,6 @@ from quad_ros.core.sensors.config import SensorConfig, sensor_config
 from quad_ros.core.sensors.spec import Truth
 from quad_ros.core.vehicle.params import VehicleParams
 from quad_ros.nodes.base import QuadNode, run_node
-from quad_ros.nodes.lockstep import TickInbox
 from quad_ros.ros import conversions
 from quad_ros.ros.registry import TRUTH_INPUTS
 
@@ -62,7 +61,7 @@ class SensorNode(QuadNode):
         self.sensor = self.config.make_sensor(get_int(self.values, "run_seed", minimum=0))
         self.gravity_mps2 = VehicleParams.from_params(self.values).gravity_mps2
         self.inputs = {name: TRUTH_INPUTS[name][0] for name in self.spec.inputs}
-        self.inbox = TickInbox(self.inputs, self.tick_grid)
+        self.inbox = self.make_inbox(self.inputs)
         self.publisher = self.advertise(self.spec.topic)
         for name, topic in self.inputs.items():
             self.listen(topic, lambda m, n=name: self._on_input(n, m))
@@ -82,16 +81,18 @@ class SensorNode(QuadNode):
         self.get_logger().info(config.faults.describe())
 
     def _on_input(self, name: str, msg: Any) -> None:
-        self.new_input(self.inbox, name, msg, self.publisher)
+        if not self.new_input(self.inbox, name, msg, self.publisher):
+            return
         # The tick due, once all its inputs are in; then any held for the next one.
-        while self.inbox.complete(self.inputs):
-            self._measure(self.inbox.due_ns)
+        while (stamp_ns := self.inbox.ready(self.inputs)) is not None:
+            self._measure(stamp_ns)
 
     def _measure(self, stamp_ns: int) -> None:
         self.follow_stamp(stamp_ns)
         inputs = {n: self.inbox.take(n, stamp_ns) for n in self.inputs}
         record = None
-        if self.sensor.due(stamp_ns * 1e-9):
+        if self.sensor.due(stamp_ns * 1e-9) and None not in inputs.values():
+            # (An input lost on the way, real time only: no sample for the tick.)
             accel = inputs.get("accel")
             truth = Truth(conversions.state_from_odometry(inputs["odom"]),
                           accel.linear if accel is not None else (0.0, 0.0, 0.0),

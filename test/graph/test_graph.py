@@ -62,8 +62,8 @@ from quad_ros.run.plan import RunPlan, plan_run, write_parameter_file
 from quad_ros.run.processes import run_processes
 from quad_ros.run.recorded import covariance_of, read_run, result_from_bag, state_of
 
-from helpers import (INTERFACE_TOPICS, NS, ROOT, check_interrupted_run, clock_ns, stamp_ns,
-                     subprocess_env)
+from helpers import (INTERFACE_TOPICS, NS, PER_TICK_TOPICS, ROOT, busy_cores,
+                     check_interrupted_run, clock_ns, stamp_ns, subprocess_env)
 
 VEHICLE = VehicleParams()
 TICK_NS = 10_000_000  # the control period of the default profile, 100 Hz
@@ -961,3 +961,30 @@ def test_realtime_paces_sim_time_to_the_wall_clock(tmp_path):
     assert abs(span - (sim[-1] - sim[0])) < 0.1
     assert figures["real_time_factor"] == pytest.approx(1.0, abs=0.1)
     assert figures["sim_time_s"] == pytest.approx(2.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("processes", [False, True], ids=["one_process", "processes"])
+def test_in_real_time_on_a_busy_machine_no_node_falls_behind_for_good(tmp_path, processes):
+    """The plant paces ticks to the wall clock and waits for no one while both cores
+    spin: a node that falls behind acts on each tick it can, without an input it
+    lost and passing over ticks all of whose inputs it lost, so it catches up and
+    each stream goes on to the end."""
+    plan = plan_run("mission_noisy", duration_s=6.0, realtime=True)
+    with busy_cores():
+        outcome = graph.run(plan, tmp_path, processes=processes, progress=False)
+    assert outcome.ended is None and not outcome.interrupted
+    end_ns = round(plan.duration_s * 1e9)
+    last: dict[str, int] = {}
+    count: dict[str, set[int]] = {}
+    for record in read_bag(tmp_path / "bag", topics=list(PER_TICK_TOPICS)):
+        stamp = stamp_ns(record.message)
+        last[record.topic] = max(last.get(record.topic, -1), stamp)
+        count.setdefault(record.topic, set()).add(stamp)
+    skipped = {name: counts.get("ticks_skipped", 0)
+               for name, counts in outcome.node_counts.items()}
+    print(f"ticks per topic {({t: len(s) for t, s in count.items()})}, skipped {skipped}")
+    for topic in PER_TICK_TOPICS:
+        # The last of the plant's ticks answered, not a stream stopped seconds before.
+        assert last[topic] >= end_ns - 20 * TICK_NS, (topic, last[topic] * 1e-9)
+    assert len(count[f"{NS}/ground_truth/odom"]) == plan.ticks  # the plant never waits
+    assert Run(plan, tmp_path, outcome).result().metrics()["tracking_rmse_m"] < 0.5

@@ -512,6 +512,46 @@ def test_the_watchdog_names_the_stopped_gps_whatever_stamps_its_topic_carries(tm
     assert figures_of(out)["ended"] == line.removeprefix("quad-ros: run ended early: ")
 
 
+@pytest.mark.parametrize("processes", [False, True], ids=["one process", "processes"])
+def test_in_real_time_a_node_stopped_for_half_a_second_catches_up(tmp_path, processes):
+    """In real time the plant waits for no one: the whole run (one process) or its
+    estimator (``--processes``) stopped for half a second wakes to some fifty ticks
+    of backlog, far past the tick window, and a burst of catch-up ticks. Each node
+    acts on each tick it can, without an input it lost, passing over the ticks all of
+    whose inputs it lost: every per-tick stream goes on to the scenario's end."""
+    from quad_ros.bag.reader import read_bag  # noqa: PLC0415
+
+    out = tmp_path / "out"
+    duration_s = 6.0
+    run = Bringup(out, "--realtime", "--duration", str(duration_s),
+                  *(["--processes"] if processes else []))
+    stopped = None
+    try:
+        run.wait_for_line("[quad.plant]: started")
+        stopped = node_pid(run, "estimator") if processes else run.child.pid
+        os.kill(stopped, signal.SIGSTOP)
+        time.sleep(0.5)  # the fault itself: how long the process stays stopped
+        os.kill(stopped, signal.SIGCONT)
+        stopped = None
+        code, stderr = run.finish(timeout_s=120.0)
+    finally:
+        if stopped is not None:
+            os.kill(stopped, signal.SIGCONT)
+    assert code == 0, stderr[-3000:]
+    assert "Traceback" not in stderr
+    figures = figures_of(out)
+    print({name: {k: v for k, v in counts.items() if "tick" in k}
+           for name, counts in figures["node_counts"].items()})
+    assert figures["ended"] is None and figures["sim_time_s"] == pytest.approx(duration_s)
+    last: dict[str, int] = {}
+    for record in read_bag(out / "bag", topics=[f"{NS}/estimate/odom", f"{NS}/rotor_cmd",
+                                                f"{NS}/imu/data", f"{NS}/reference"]):
+        last[record.topic] = max(last.get(record.topic, -1), stamp_ns(record.message))
+    end_ns = round(duration_s * 1e9)
+    assert all(stamp >= end_ns - 2 * PERIOD_NS for stamp in last.values()), last
+    assert len(last) == 4, last
+
+
 # --- a signal after the flight --------------------------------------------------------
 
 

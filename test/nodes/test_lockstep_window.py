@@ -21,8 +21,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from quad_ros.nodes.lockstep import (DUE, HELD, OFF_TICK, REPEAT, STALE, WINDOW_TICKS, TickGrid,
-                                     TickInbox)
+from quad_ros.nodes.lockstep import (AHEAD, DUE, HELD, OFF_TICK, REPEAT, STALE, WINDOW_TICKS,
+                                     TickGrid, TickInbox)
 from quad_ros.ros.bus import LocalBus
 from quad_ros.ros.provenance import (OWN_WRITERS, SEQUENCE_WINDOW, TopicOrigin, WriterCheck,
                                      with_message_info)
@@ -43,30 +43,82 @@ def test_only_the_tick_due_is_acted_on_and_a_few_after_it_are_held():
     assert inbox.due_ns == 0
     assert inbox.put("a", TICK_NS, "a1") == HELD
     assert inbox.put("a", 0, "a0") == DUE
-    assert not inbox.complete(("a", "b"))
+    assert not inbox.complete(("a", "b")) and inbox.ready(("a", "b")) is None
     assert inbox.put("b", 0, "b0") == DUE and inbox.complete(("a", "b"))
+    assert inbox.ready(("a", "b")) == 0
     inbox.finish(0, "answer 0")
     assert inbox.due_ns == TICK_NS and inbox.has("a", TICK_NS)  # held, now due
     assert inbox.put("a", 0, "again") == REPEAT and inbox.answer == "answer 0"
     last_held = (1 + WINDOW_TICKS) * TICK_NS
     assert inbox.put("b", last_held, "far") == HELD
-    assert inbox.put("b", last_held + TICK_NS, "too far") == OFF_TICK
+    assert inbox.put("b", last_held + TICK_NS, "beyond") == AHEAD
     assert inbox.put("b", TICK_NS + 1, "between ticks") == OFF_TICK
-    assert inbox.put("b", 2 ** 62, "huge") == OFF_TICK
+    assert inbox.dropped_ns == TICK_NS + 1
+    assert inbox.put("b", 2 ** 62, "huge") == OFF_TICK  # on no tick
+    # b holds later ticks and none of tick 1: in order, its input of tick 1 is lost.
+    assert inbox.ready(("a", "b")) == TICK_NS
     inbox.finish(TICK_NS)
     assert inbox.put("a", 0, "old") == STALE
+    assert inbox.skipped_ticks == 0
 
 
 def test_three_hundred_far_future_inputs_leave_the_tick_due_alone():
     inbox = TickInbox(("reference", "feedback"), GRID)
     inbox.finish(0)
     assert inbox.put("reference", TICK_NS, "real") == DUE
-    for k in range(300):
-        assert inbox.put("reference", (1000 + k) * TICK_NS, "flood") == OFF_TICK
+    filed = [inbox.put("reference", (1000 + k) * TICK_NS, "flood") for k in range(300)]
+    # The newest few are held apart; each one more pushes out the oldest of them.
+    assert filed[:WINDOW_TICKS] == [AHEAD] * WINDOW_TICKS
+    assert filed[WINDOW_TICKS:] == [OFF_TICK] * (300 - WINDOW_TICKS)
     assert inbox.put("feedback", TICK_NS, "real") == DUE
-    assert inbox.complete(("reference", "feedback"))
+    assert inbox.ready(("reference", "feedback")) == TICK_NS
     assert inbox.take("reference", TICK_NS) == "real"
     assert sum(len(box) for box in inbox.inbox.values()) <= 2 * WINDOW_TICKS
+    assert sum(len(box) for box in inbox.ahead.values()) == WINDOW_TICKS
+
+
+def test_a_node_behind_a_plant_that_does_not_wait_acts_on_each_tick_it_can():
+    """Real time: the plant's burst reaches one input before the other, far past the
+    window. The node never stalls: a tick one input of which was lost (that input
+    holds a later tick) is acted on without it, one all of whose inputs were lost
+    is passed over, counted."""
+    inbox = TickInbox(("odom", "accel"), GRID)
+    channels = ("odom", "accel")
+    acted = []
+    for k in range(12):
+        inbox.put("odom", k * TICK_NS, k)
+    for k in range(12):
+        inbox.put("accel", k * TICK_NS, k)
+        while (stamp := inbox.ready(channels)) is not None:
+            acted.append((stamp // TICK_NS, inbox.take("odom", stamp), inbox.take("accel", stamp)))
+            inbox.finish(stamp)
+    # Ticks 0-4 in the window with both; the odometry of 5-7 was pushed out by the
+    # newest four held apart: those ticks go on the acceleration alone.
+    assert acted == [(k, k, k) for k in range(5)] + [(k, None, k) for k in (5, 6, 7)] \
+        + [(k, k, k) for k in range(8, 12)]
+    assert inbox.skipped_ticks == 0
+    assert not any(inbox.ahead.values()) and not any(inbox.inbox.values())
+    assert inbox.put("odom", 12 * TICK_NS, 12) == DUE  # the window followed
+
+
+def test_a_tick_all_of_whose_inputs_were_lost_is_passed_over():
+    inbox = TickInbox(("clock",), GRID)
+    inbox.finish(0)
+    assert inbox.put("clock", 40 * TICK_NS, "c40") == AHEAD
+    assert inbox.ready(("clock",)) == 40 * TICK_NS  # ticks 1-39 will not come
+    assert inbox.skipped_ticks == 39 and inbox.take("clock", 40 * TICK_NS) == "c40"
+    inbox.finish(40 * TICK_NS, "answer 40")
+    assert inbox.put("clock", 20 * TICK_NS, "late") == STALE
+
+
+def test_in_lockstep_an_input_still_to_come_is_waited_for():
+    inbox = TickInbox(("gps", "imu"), GRID)
+    needs = lambda tick: ("gps", "imu") if tick % 10 == 0 else ("imu",)  # noqa: E731
+    assert inbox.put("imu", 0, "i0") == DUE and inbox.ready(needs) is None  # the fix is due
+    assert inbox.put("imu", TICK_NS, "i1") == HELD and inbox.ready(needs) is None
+    assert inbox.put("gps", 0, "g0") == DUE and inbox.ready(needs) == 0
+    inbox.finish(0)
+    assert inbox.ready(needs) == TICK_NS  # tick 1 wants no fix
 
 
 def test_an_inbox_made_without_a_grid_takes_one_before_its_first_input():
