@@ -159,8 +159,8 @@ class TickInbox:
     def ready(self, channels: Iterable[str] | Callable[[int], Iterable[str]]) -> int | None:
         """The stamp of the tick now due once each of ``channels`` (or of
         ``channels(tick)``, when a tick's inputs depend on the tick) has its input
-        for it or has lost it (holds a later one); ``None`` while one is still to
-        come. A tick all of whose inputs are lost is passed over first."""
+        for it or has lost it (:meth:`lost`); ``None`` while one is still to come.
+        A tick all of whose inputs are lost is passed over first."""
         while True:
             due_ns = self.due_ns
             needed = channels(self.done_tick + 1) if callable(channels) else channels
@@ -168,12 +168,17 @@ class TickInbox:
             for name in needed:
                 if due_ns in self.inbox[name]:
                     continue
-                if not (self.inbox[name] or self.ahead[name]):
+                if not self.lost(name):
                     return None  # still to come
                 missing += 1
             if not missing or missing < len(needed):
                 return due_ns
             self._pass_over()
+
+    def lost(self, channel: str) -> bool:
+        """Whether ``channel``'s input for the tick due will not come: it holds one for
+        a later tick (its inputs come in order) and none for the tick due."""
+        return bool(self.inbox[channel] or self.ahead[channel])
 
     def _pass_over(self) -> None:
         """Every input of the tick due is lost: the oldest tick held becomes due."""

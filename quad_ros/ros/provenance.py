@@ -50,9 +50,16 @@ continue.
   taken: a writer that joined later counts from 1, far behind the graph's,
   which has published at every tick since the start.
 
-Limits. On a contested topic, a foreign writer whose sequence number happens
-to fall just after the graph's writer's, and whose stamp is the tick due,
-is taken (the tick window still keeps any other stamp out); so is a writer
+A foreign writer's sequence is followed too, once seen: a message that
+continues it more closely than the graph's is foreign, so a flood counting up
+from 1 passes the graph's number without being taken for it.
+
+Limits. On a contested topic, a foreign writer whose sequence number falls
+just after the graph writer's before its own sequence is seen is taken, and as
+the two counts cross a few messages may be taken for the other's (one of them
+stamped later than the tick due and come before the graph's input of that tick
+makes the node go on without it, :mod:`quad_ros.nodes.lockstep`; a message of
+the graph's refused costs a tick offered again); so is a writer
 that joined, published and left between two turns of the executor, before
 its matched event was served. A publisher already there before the graph's
 first message (a second writer from the start) makes the topic contested from
@@ -73,6 +80,12 @@ OWN_WRITERS = 1
 #: writer may be on a contested topic: messages lost on the way leave gaps
 #: (a reader's history overflowing while an outsider floods the topic).
 SEQUENCE_WINDOW = 16
+#: Foreign writers whose sequences a contested topic follows, to tell them apart
+#: from the graph's as they count past it.
+MAX_FOREIGN_WRITERS = 8
+#: Messages on a topic after which a foreign writer that sent none of them is
+#: forgotten.
+FOREIGN_MEMORY = 2 * SEQUENCE_WINDOW
 
 
 class WriterCheck:
@@ -80,11 +93,15 @@ class WriterCheck:
     module docstring): whether the topic is contested, and the sequence number
     of the last message taken from it."""
 
-    __slots__ = ("contested", "last_sequence")
+    __slots__ = ("contested", "last_sequence", "foreign", "seen")
 
     def __init__(self) -> None:
         self.contested = False
         self.last_sequence: int | None = None
+        #: Each foreign writer seen lately on the contested topic: its last sequence
+        #: number and the count of messages (:attr:`seen`) when it came.
+        self.foreign: list[tuple[int, int]] = []
+        self.seen = 0
 
     def matched(self, publishers: int) -> None:
         """The subscription's matched event: ``publishers`` is its count now. More
@@ -98,10 +115,32 @@ class WriterCheck:
         contested = self.contested or publishers > OWN_WRITERS
         self.contested = publishers > OWN_WRITERS
         last = self.last_sequence
-        if contested and last is not None and not last < sequence <= last + SEQUENCE_WINDOW:
-            return False
-        self.last_sequence = sequence
-        return True
+        self.seen += 1
+        if not contested or last is None:
+            self.last_sequence = sequence
+            self.foreign.clear()
+            return True
+        # The foreign writer whose sequence it continues most closely, if any: a
+        # flood counting up from 1 passes the graph's number without taking it
+        # over. A writer quiet for a while is forgotten, or the graph's count would
+        # run into its last number one day.
+        self.foreign = [(head, at) for head, at in self.foreign
+                        if self.seen - at <= FOREIGN_MEMORY]
+        closest = None
+        for index, (head, _) in enumerate(self.foreign):
+            if head < sequence <= head + SEQUENCE_WINDOW and (
+                    closest is None or head > self.foreign[closest][0]):
+                closest = index
+        if last < sequence <= last + SEQUENCE_WINDOW and (
+                closest is None or last > self.foreign[closest][0]):
+            self.last_sequence = sequence
+            return True
+        if closest is not None:
+            self.foreign[closest] = (sequence, self.seen)
+        else:
+            self.foreign.append((sequence, self.seen))
+            del self.foreign[:-MAX_FOREIGN_WRITERS]
+        return False
 
 
 class TopicOrigin:

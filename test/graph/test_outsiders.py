@@ -245,16 +245,19 @@ def test_ground_truth_ahead_moves_no_sensor(tmp_path, undisturbed):
         assert counted(outcome, sensor, f"foreign_messages:{topic}") > 0, sensor
 
 
-def test_a_flood_of_far_future_setpoints_evicts_nothing(tmp_path, undisturbed):
+@pytest.mark.parametrize("processes", [False, True], ids=["one_process", "processes"])
+def test_a_flood_of_far_future_setpoints_evicts_nothing(tmp_path, undisturbed, processes):
     """300 setpoints for ticks far ahead filled the controller's pending table and
-    pushed out the setpoint of the tick it waited for."""
+    pushed out the setpoint of the tick it waited for. Through the middleware the
+    flood's sequence numbers, counting from 1, also pass the graph writer's: they
+    must not be taken for its, then or when its count reaches theirs."""
     topic = f"{NS}/reference"
 
     def send(outsider: OutsiderProcess, t: int) -> None:
         for k in range(300):
             outsider.send(topic, "reference", "default", t + (1000 + k) * TICK_NS)
 
-    outcome = disturbed_run(tmp_path, {topic: ("reference", "default")}, send,
+    outcome = disturbed_run(tmp_path, {topic: ("reference", "default")}, send, processes,
                             every_ticks=100)
     check_undisturbed(outcome, tmp_path, undisturbed)
     assert counted(outcome, "controller", f"foreign_messages:{topic}") > 0

@@ -105,7 +105,7 @@ def test_a_tick_all_of_whose_inputs_were_lost_is_passed_over():
     inbox = TickInbox(("clock",), GRID)
     inbox.finish(0)
     assert inbox.put("clock", 40 * TICK_NS, "c40") == AHEAD
-    assert inbox.ready(("clock",)) == 40 * TICK_NS  # ticks 1-39 will not come
+    assert inbox.ready(("clock",)) == 40 * TICK_NS  # in order: ticks 1-39 will not come
     assert inbox.skipped_ticks == 39 and inbox.take("clock", 40 * TICK_NS) == "c40"
     inbox.finish(40 * TICK_NS, "answer 40")
     assert inbox.put("clock", 20 * TICK_NS, "late") == STALE
@@ -145,6 +145,33 @@ def test_on_a_contested_topic_only_the_graphs_sequence_is_taken():
     assert check.own(501 + SEQUENCE_WINDOW, two)  # messages lost on the way
     assert not check.own(502 + 2 * SEQUENCE_WINDOW, two)
     assert not check.own(3, two)
+
+
+def test_a_flood_counting_past_the_graphs_sequence_is_not_taken_for_it():
+    """An outsider's 300 messages, numbered 1-300, while the graph's writer goes on
+    from 100: where the two counts cross, at most one message is mistaken each way
+    (a stray held apart changes nothing of the tick due; a lost one of the graph's
+    is offered again in lockstep)."""
+    check = WriterCheck()
+    assert check.own(100, OWN_WRITERS)
+    two = OWN_WRITERS + 1
+    graph = iter(range(101, 200))
+    taken_foreign = lost_own = 0
+    for n in range(1, 301):
+        taken_foreign += check.own(n, two)
+        if n % 10 == 0:  # the graph's writer publishes a tenth as fast
+            lost_own += not check.own(next(graph), two)
+    assert taken_foreign <= 1 and lost_own <= 1, (taken_foreign, lost_own)
+    assert all(check.own(next(graph), two) for _ in range(20))
+
+
+def test_a_foreign_writer_gone_quiet_never_catches_the_graphs_count():
+    check = WriterCheck()
+    assert check.own(110, OWN_WRITERS)
+    two = OWN_WRITERS + 1
+    assert not any(check.own(n, two) for n in range(1, 301))  # a burst, then silence
+    # The graph's writer counts on past 300, the burst's last number.
+    assert all(check.own(n, two) for n in range(111, 700))
 
 
 def test_the_matched_event_contests_a_topic_before_the_count_shows_it():
