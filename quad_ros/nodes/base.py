@@ -269,7 +269,7 @@ class QuadNode(Node):
                 self.get_logger().error(f"{name}: dropped a malformed {codec.type_name}: {error}",
                                         throttle_duration_sec=1.0)
                 return
-            if not own(info) and (foreign_ok is None or not foreign_ok()):
+            if not own(info, data) and (foreign_ok is None or not foreign_ok()):
                 self._refuse_foreign(name)
                 if on_foreign is not None:
                     on_foreign(record)

@@ -299,7 +299,7 @@ class Recorder(Node):
         def on_message(data: bytes, info: dict[str, Any]) -> None:
             if self._closed or (bus is not None and bus.is_echo(name, data)):
                 return
-            if own_only and not origin.own(info):
+            if own_only and not origin.own(info, data):
                 self._left_out(name)
                 return
             stamp = header_stamp_ns(data) if stamped else None

@@ -50,16 +50,18 @@ continue.
   taken: a writer that joined later counts from 1, far behind the graph's,
   which has published at every tick since the start.
 
-A foreign writer's sequence is followed too, once seen: a message that
-continues it more closely than the graph's is foreign, so a flood counting up
-from 1 passes the graph's number without being taken for it.
+A foreign writer's sequence is followed too, once seen, with the stamp of its
+last message: a message that may continue either sequence goes to the one whose
+last stamp is nearest to its own (a writer's stamps move on tick by tick), so
+a flood counting up from 1 passes the graph's number without being taken for
+it, and the graph's count never runs into a foreign one.
 
 Limits. On a contested topic, a foreign writer whose sequence number falls
-just after the graph writer's before its own sequence is seen is taken, and as
-the two counts cross a few messages may be taken for the other's (one of them
-stamped later than the tick due and come before the graph's input of that tick
-makes the node go on without it, :mod:`quad_ros.nodes.lockstep`; a message of
-the graph's refused costs a tick offered again); so is a writer
+just after the graph writer's before its own sequence is seen is taken, and so
+is one where the two counts meet whose stamp is as near the graph's last as its
+own writer's (stamped later than the tick due and come before the graph's input
+of that tick, it makes the node go on without that input,
+:mod:`quad_ros.nodes.lockstep`); so is a writer
 that joined, published and left between two turns of the executor, before
 its matched event was served. A publisher already there before the graph's
 first message (a second writer from the start) makes the topic contested from
@@ -73,6 +75,8 @@ from __future__ import annotations
 
 import inspect
 from typing import Any, Callable
+
+from quad_ros.ros.codecs import header_stamp_ns
 
 #: Publishers each topic of the graph has: the node of its role, or the user's in its place.
 OWN_WRITERS = 1
@@ -90,17 +94,18 @@ FOREIGN_MEMORY = 2 * SEQUENCE_WINDOW
 
 class WriterCheck:
     """The graph's writer of one topic as one subscription follows it (see the
-    module docstring): whether the topic is contested, and the sequence number
-    of the last message taken from it."""
+    module docstring): whether the topic is contested, and where the graph's
+    sequence and each foreign one seen lately have come to."""
 
-    __slots__ = ("contested", "last_sequence", "foreign", "seen")
+    __slots__ = ("contested", "graph", "foreign", "seen")
 
     def __init__(self) -> None:
         self.contested = False
-        self.last_sequence: int | None = None
+        #: The graph writer's last message taken: its sequence number and stamp.
+        self.graph: tuple[int, int | None] | None = None
         #: Each foreign writer seen lately on the contested topic: its last sequence
-        #: number and the count of messages (:attr:`seen`) when it came.
-        self.foreign: list[tuple[int, int]] = []
+        #: number, its stamp and the count of messages (:attr:`seen`) when it came.
+        self.foreign: list[tuple[int, int | None, int]] = []
         self.seen = 0
 
     def matched(self, publishers: int) -> None:
@@ -109,38 +114,44 @@ class WriterCheck:
         if publishers > OWN_WRITERS:
             self.contested = True
 
-    def own(self, sequence: int, publishers: int) -> bool:
-        """Whether the message numbered ``sequence`` is the graph's writer's, with
-        ``publishers`` matched to the subscription as it is taken."""
+    def own(self, sequence: int, publishers: int, stamp_ns: int | None = None) -> bool:
+        """Whether the message numbered ``sequence`` (stamped ``stamp_ns``, if it has a
+        stamp) is the graph's writer's, with ``publishers`` matched to the
+        subscription as it is taken."""
         contested = self.contested or publishers > OWN_WRITERS
         self.contested = publishers > OWN_WRITERS
-        last = self.last_sequence
         self.seen += 1
-        if not contested or last is None:
-            self.last_sequence = sequence
+        if not contested or self.graph is None:
+            self.graph = (sequence, stamp_ns)
             self.foreign.clear()
             return True
-        # The foreign writer whose sequence it continues most closely, if any: a
-        # flood counting up from 1 passes the graph's number without taking it
-        # over. A writer quiet for a while is forgotten, or the graph's count would
-        # run into its last number one day.
-        self.foreign = [(head, at) for head, at in self.foreign
-                        if self.seen - at <= FOREIGN_MEMORY]
-        closest = None
-        for index, (head, _) in enumerate(self.foreign):
-            if head < sequence <= head + SEQUENCE_WINDOW and (
-                    closest is None or head > self.foreign[closest][0]):
-                closest = index
-        if last < sequence <= last + SEQUENCE_WINDOW and (
-                closest is None or last > self.foreign[closest][0]):
-            self.last_sequence = sequence
+        # Of the sequences it may continue (at most SEQUENCE_WINDOW on), the one whose
+        # last stamp is nearest to its own, then whose number is: a writer's stamps
+        # move on tick by tick. So a flood counting up from 1 passes the graph's
+        # number without taking it over. A foreign writer quiet for a while is
+        # forgotten. Ties go to the graph.
+        self.foreign = [head for head in self.foreign if self.seen - head[2] <= FOREIGN_MEMORY]
+        best, best_key = None, None
+        for index, (head, head_stamp) in enumerate(
+                [self.graph[:2]] + [head[:2] for head in self.foreign]):
+            if head < sequence <= head + SEQUENCE_WINDOW:
+                key = (_distance(stamp_ns, head_stamp), sequence - head)
+                if best_key is None or key < best_key:
+                    best, best_key = index, key
+        if best == 0:
+            self.graph = (sequence, stamp_ns)
             return True
-        if closest is not None:
-            self.foreign[closest] = (sequence, self.seen)
+        if best is not None:
+            self.foreign[best - 1] = (sequence, stamp_ns, self.seen)
         else:
-            self.foreign.append((sequence, self.seen))
+            self.foreign.append((sequence, stamp_ns, self.seen))
             del self.foreign[:-MAX_FOREIGN_WRITERS]
         return False
+
+
+def _distance(stamp_ns: int | None, last_ns: int | None) -> int:
+    """How far a stamp is from a sequence's last one, ns (0 when either is unknown)."""
+    return 0 if stamp_ns is None or last_ns is None else abs(stamp_ns - last_ns)
 
 
 class TopicOrigin:
@@ -160,14 +171,17 @@ class TopicOrigin:
         """The subscription's matched event callback."""
         self.writers.matched(info.current_count)
 
-    def own(self, info: dict[str, Any]) -> bool:
+    def own(self, info: dict[str, Any], data: bytes = b"") -> bool:
         """Whether a message the middleware brought (not an echo), with its message
-        ``info``, came from one of the graph's own publishers."""
+        ``info`` and its bytes ``data``, came from one of the graph's own publishers."""
         bus = self.bus
         if bus is not None and bus.local_publishers.get(self.topic):
             return False  # the graph's publisher is in this process: its messages come by the bus
-        return self.writers.own(info["publication_sequence_number"],
-                                self.subscription.get_publisher_count())
+        writers = self.writers
+        publishers = self.subscription.get_publisher_count()
+        stamp_ns = header_stamp_ns(data) if writers.contested or publishers > OWN_WRITERS \
+            else None
+        return writers.own(info["publication_sequence_number"], publishers, stamp_ns)
 
 
 #: The signature rclpy reads to hand a subscription callback the message info too.

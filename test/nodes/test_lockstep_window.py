@@ -148,30 +148,41 @@ def test_on_a_contested_topic_only_the_graphs_sequence_is_taken():
 
 
 def test_a_flood_counting_past_the_graphs_sequence_is_not_taken_for_it():
-    """An outsider's 300 messages, numbered 1-300, while the graph's writer goes on
-    from 100: where the two counts cross, at most one message is mistaken each way
-    (a stray held apart changes nothing of the tick due; a lost one of the graph's
-    is offered again in lockstep)."""
+    """An outsider's 300 setpoints for ticks far ahead, numbered 1-300, while the
+    graph's writer goes on from 100: the stamps tell the two sequences apart where
+    their numbers cross."""
     check = WriterCheck()
-    assert check.own(100, OWN_WRITERS)
+    assert check.own(100, OWN_WRITERS, 100 * TICK_NS)
     two = OWN_WRITERS + 1
     graph = iter(range(101, 200))
     taken_foreign = lost_own = 0
     for n in range(1, 301):
-        taken_foreign += check.own(n, two)
+        taken_foreign += check.own(n, two, (1000 + n) * TICK_NS)
         if n % 10 == 0:  # the graph's writer publishes a tenth as fast
-            lost_own += not check.own(next(graph), two)
-    assert taken_foreign <= 1 and lost_own <= 1, (taken_foreign, lost_own)
-    assert all(check.own(next(graph), two) for _ in range(20))
+            tick = next(graph)
+            lost_own += not check.own(tick, two, tick * TICK_NS)
+    assert (taken_foreign, lost_own) == (0, 0)
+    assert all(check.own(tick, two, tick * TICK_NS) for tick in graph)
+
+
+def test_outside_messages_numbered_past_a_young_graph_writer_take_nothing_over():
+    """Seven messages stamped at the final tick, numbered 1-7, as the graph's writer
+    has sent its first three: its count then runs through theirs."""
+    check = WriterCheck()
+    assert check.own(3, OWN_WRITERS, 3 * TICK_NS)
+    two = OWN_WRITERS + 1
+    assert not any(check.own(n, two, 800 * TICK_NS) for n in range(1, 8))
+    assert all(check.own(tick, two, tick * TICK_NS) for tick in range(4, 200))
 
 
 def test_a_foreign_writer_gone_quiet_never_catches_the_graphs_count():
     check = WriterCheck()
-    assert check.own(110, OWN_WRITERS)
+    assert check.own(110, OWN_WRITERS, 110 * TICK_NS)
     two = OWN_WRITERS + 1
-    assert not any(check.own(n, two) for n in range(1, 301))  # a burst, then silence
+    # A burst stamped far ahead, then silence.
+    assert not any(check.own(n, two, (5000 + n) * TICK_NS) for n in range(1, 301))
     # The graph's writer counts on past 300, the burst's last number.
-    assert all(check.own(n, two) for n in range(111, 700))
+    assert all(check.own(tick, two, tick * TICK_NS) for tick in range(111, 700))
 
 
 def test_the_matched_event_contests_a_topic_before_the_count_shows_it():
