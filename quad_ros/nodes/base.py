@@ -47,6 +47,7 @@ from fnmatch import fnmatchcase
 from typing import Any, Callable
 
 import rclpy
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -92,10 +93,19 @@ def default_values(role: str) -> dict[str, Any]:
     return node_parameters(load_parameter_file(config_path("default")), role)
 
 
+#: Why a quad_ros node refuses ``use_sim_time`` false, in one line.
+SIM_TIME_ONLY = ("use_sim_time is false, but a quad_ros node runs on the sim time of the "
+                 "plant's ticks (docs/interface.md, \"Time and lockstep\"): leave it out "
+                 "or set it true")
+
+
 def sim_time_overrides(kwargs: dict[str, Any]) -> None:
-    """Make a node run on sim time whatever its command line says (docs/interface.md): an
-    explicit override wins over ``--ros-args`` ones."""
+    """Make a node run on sim time (docs/interface.md): an explicit override wins over
+    ``--ros-args`` ones, whose ``use_sim_time:=false`` :func:`check_command_line` has
+    refused. An override that asks for false raises :class:`ParameterError`."""
     overrides = list(kwargs.pop("parameter_overrides", None) or [])
+    if any(p.name == "use_sim_time" and p.value is False for p in overrides):
+        raise ParameterError(SIM_TIME_ONLY)
     overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, True))
     kwargs["parameter_overrides"] = overrides
 
@@ -469,9 +479,13 @@ def check_command_line(role: str, args: list[str]) -> None:
                     if item is None:
                         raise ParameterError(f"parameter '{key}' of '{pattern}' in {value} "
                                              "has no value")
+            if node_parameters(sections, role).get("use_sim_time") is False:
+                raise ParameterError(f"{value}: {SIM_TIME_ONLY}")
             check_known_keys(sections, source=value)
         elif arg in ("-p", "--param") and ":=" in value:
-            name = value.split(":=", 1)[0]
+            name, text = value.split(":=", 1)
+            if name == "use_sim_time" and yaml.safe_load(text or "~") is False:
+                raise ParameterError(SIM_TIME_ONLY)
             if name in own or name in known or any(fnmatchcase(name, pattern)
                                                    for pattern in ROS_PARAMETERS):
                 continue

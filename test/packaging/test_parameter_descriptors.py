@@ -34,14 +34,14 @@ from quad_ros.core.params.read_only import READ_ONLY_KEYS, read_only_reason
 from quad_ros.core.params.getters import ParameterError
 from quad_ros.core.params.files import load_profile
 from quad_ros.core.params.descriptions import mentions_unit, unit_of
-from quad_ros.nodes.base import check_command_line
+from quad_ros.nodes.base import check_command_line, sim_time_overrides
 from quad_ros.nodes.clock import ClockNode
 from quad_ros.nodes.controller import ControllerNode
 from quad_ros.nodes.estimator import EstimatorNode
 from quad_ros.nodes.parameters import declare_parameters
 from quad_ros.nodes.plant import PlantNode
 from quad_ros.nodes.reference import ReferenceNode
-from quad_ros.nodes.sensor import sensor_node
+from quad_ros.nodes.sensor import mains, sensor_node
 
 NODE_CLASSES = {cls.ROLE: cls for cls in (PlantNode, *map(sensor_node, sensors.NAMES),
                                           EstimatorNode, ControllerNode, ReferenceNode,
@@ -369,6 +369,23 @@ def test_an_unknown_key_on_the_command_line_names_the_closest_known_one(tmp_path
     # Known keys, of this node or another (a /** file reaches every node), and rclpy's.
     check_command_line("gps", ["gps", "--ros-args", "-p", "sigma_m:=[1.0,1.0,1.0]",
                                "-p", "model:=linear", "-p", "use_sim_time:=true"])
+
+
+def test_use_sim_time_false_is_refused_with_one_line_not_overridden(tmp_path, capsys):
+    """A quad_ros node runs on the sim time of the plant's ticks: asking for the wall
+    clock is refused, on the command line, in a parameter file and from Python."""
+    with pytest.raises(ParameterError, match="use_sim_time is false"):
+        check_command_line("gps", ["gps", "--ros-args", "-p", "use_sim_time:=false"])
+    path = tmp_path / "wall.yaml"
+    path.write_text("/**/gps:\n  ros__parameters:\n    use_sim_time: false\n")
+    with pytest.raises(ParameterError, match=r"wall\.yaml: use_sim_time is false"):
+        check_command_line("gps", ["gps", "--ros-args", "--params-file", str(path)])
+    check_command_line("imu", ["imu", "--ros-args", "--params-file", str(path)])  # not its own
+    with pytest.raises(ParameterError, match="use_sim_time is false"):
+        sim_time_overrides({"parameter_overrides": [Parameter("use_sim_time", value=False)]})
+    assert mains.gps(["gps", "--ros-args", "-p", "use_sim_time:=False"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("gps: error: use_sim_time is false"), err
 
 
 def test_a_key_the_node_does_not_read_is_still_range_checked_at_start(context):
