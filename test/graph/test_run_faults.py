@@ -414,6 +414,30 @@ def test_a_plant_that_exits_with_0_before_the_end_is_a_node_death(tmp_path, monk
 # --- a run cut short says so ------------------------------------------------------------
 
 
+def wait_for_sim_time(outsider: Outsider, t_s: float, child: subprocess.Popen) -> None:
+    """Block until ``/clock``, as the outsider's own reader gets it, reaches ``t_s``."""
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+    from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+
+    latest = [-1]
+    subscription = outsider.node.create_subscription(
+        Clock, "/clock", lambda m: latest.__setitem__(0, m.clock.sec * 10**9 + m.clock.nanosec),
+        QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    executor = SingleThreadedExecutor(context=outsider.context)
+    executor.add_node(outsider.node)
+    deadline = time.monotonic() + 60.0
+    try:
+        while latest[0] < t_s * 1e9:
+            assert child.poll() is None and time.monotonic() < deadline, \
+                f"/clock at {latest[0] * 1e-9:.2f} s, not {t_s} s"
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        executor.remove_node(outsider.node)
+        executor.shutdown(timeout_sec=0)
+        outsider.node.destroy_subscription(subscription)
+
+
 @pytest.mark.parametrize("processes", [False, True], ids=["one process", "processes"])
 def test_outside_messages_stamped_at_the_final_tick_do_not_pass_for_the_end(tmp_path,
                                                                             processes):
@@ -434,9 +458,11 @@ def test_outside_messages_stamped_at_the_final_tick_do_not_pass_for_the_end(tmp_
             stamp = message.header.stamp if hasattr(message, "header") else message.clock
             stamp.sec, stamp.nanosec = divmod(plan.final_stamp_ns, 1_000_000_000)
             messages[topic] = message
-        # The outsider joins once the plant flies, as the graph's readers follow the
-        # writer they met first on a topic (docs/interface.md, "Time and lockstep").
+        # The outsider joins once the plant flies and its ticks have reached the
+        # readers, as the graph's readers follow the writer they met first on a topic
+        # (docs/interface.md, "Time and lockstep").
         run.wait_for_line("[quad.plant]: started")
+        wait_for_sim_time(outsider, 0.3, run.child)
         for topic, message in messages.items():
             outsider.wait_for_readers(topic, type(message), readers=readers[topic],
                                       timeout_s=120.0)
